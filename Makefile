@@ -1,0 +1,53 @@
+# One entry point for the dev loop; CI (.ci/run) calls `make test`.
+PYTHON ?= python3
+VENV ?= .venv
+VPY := $(VENV)/bin/python
+SHARED ?= ../shared
+
+.PHONY: all install install-test demo test test-rust test-python lint format bench bench-python clean
+
+all: format lint test
+
+$(VPY):
+	$(PYTHON) -m venv $(VENV)
+	$(VPY) -m pip install --quiet --upgrade pip
+
+# The wheel as users get it (release build through maturin).
+install: $(VPY)
+	$(VPY) -m pip install --quiet .
+
+install-test: $(VPY)
+	$(VPY) -m pip install --quiet ".[test]"
+
+demo: install
+	$(VENV)/bin/ptseg demo
+
+test: test-rust test-python
+
+test-rust:
+	cargo test --all-targets
+
+test-python: install-test
+	$(VPY) -m pytest -q
+
+lint: install-test
+	cargo fmt --check
+	cargo clippy --all-targets -- -D warnings
+	cargo clippy --all-targets --features python -- -D warnings
+	$(VPY) -m ruff check python tests benches training
+	$(VPY) -m ruff format --check python tests benches training
+
+format:
+	cargo fmt
+	$(VPY) -m ruff format python tests benches training
+
+bench:
+	cargo bench
+
+bench-python: $(VPY)
+	$(VPY) -m pip install --quiet ".[bench]"
+	$(VPY) benches/python/bench_hierarchy.py
+
+clean:
+	cargo clean
+	rm -rf $(VENV)

@@ -1,0 +1,49 @@
+"""ptseg_rs: learning to optimally segment LiDAR point clouds.
+
+Class-agnostic instance segmentation after Hu, Held and Ramanan (RA-L 2020):
+a Euclidean-clustering hierarchy proposes nested segments, an objectness
+model scores them, and a tree search returns the segmentation with the best
+worst-case (provably optimal) or average score. The heavy lifting is Rust;
+this package is its Python face.
+"""
+
+from __future__ import annotations
+
+import os as _os
+
+from . import _ptseg_rs
+from ._ptseg_rs import (
+    InvalidArgumentError,
+    ModelError,
+    NonFiniteError,
+    ParseError,
+    PtsegError,
+    ScorerError,
+    num_threads,
+)
+
+__version__: str = _ptseg_rs.__version__
+
+# Rayon's pool does not survive fork(); children of a fork run serially.
+if hasattr(_os, "register_at_fork"):
+    _os.register_at_fork(after_in_child=_ptseg_rs._after_fork_in_child)
+
+# --- KITTI I/O and ground truth ---------------------------------------------
+
+# --- Euclidean-clustering hierarchy -----------------------------------------
+
+# --- scoring and search ------------------------------------------------------
+
+__all__ = [
+    "InvalidArgumentError",
+    "ModelError",
+    "NonFiniteError",
+    "ParseError",
+    "PtsegError",
+    "ScorerError",
+    "__version__",
+    "num_threads",
+    # --- KITTI I/O and ground truth
+    # --- Euclidean-clustering hierarchy
+    # --- scoring and search
+]

@@ -1,0 +1,1 @@
+//! Euclidean clustering: connected components of the graph "distance <= eps".

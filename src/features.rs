@@ -1,0 +1,1 @@
+//! Segment preprocessing for objectness models: centre, rotate, resample.

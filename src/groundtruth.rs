@@ -1,0 +1,1 @@
+//! Ground truth as the paper evaluates it: points inside each 3D box.

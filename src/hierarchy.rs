@@ -1,0 +1,1 @@
+//! The top-down Euclidean-clustering hierarchy over a descending eps list.

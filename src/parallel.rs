@@ -1,0 +1,99 @@
+//! Thread count and the serial fallback after `fork`.
+//!
+//! Rayon's global pool does not survive `fork()`: a child process (a
+//! PyTorch DataLoader worker, a multiprocessing pool) that touches it would
+//! wait forever for threads that no longer exist. The Python module marks
+//! the child through `os.register_at_fork`, and from then on every helper
+//! here runs serially in it.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+static FORKED: AtomicBool = AtomicBool::new(false);
+
+/// Environment variable that caps the number of worker threads.
+pub const NUM_THREADS_ENV: &str = "PTSEG_NUM_THREADS";
+
+/// Marks this process as a fork child: all later work is serial.
+pub fn mark_forked() {
+    FORKED.store(true, Ordering::SeqCst);
+}
+
+/// Number of threads parallel work may use (1 when serial).
+pub fn num_threads() -> usize {
+    if FORKED.load(Ordering::Relaxed) {
+        return 1;
+    }
+    #[cfg(feature = "parallel")]
+    {
+        init_pool();
+        rayon::current_num_threads()
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        1
+    }
+}
+
+/// True when parallel helpers fan out to the thread pool.
+pub fn is_parallel() -> bool {
+    num_threads() > 1
+}
+
+#[cfg(feature = "parallel")]
+fn init_pool() {
+    static INIT: std::sync::Once = std::sync::Once::new();
+    INIT.call_once(|| {
+        let n = std::env::var(NUM_THREADS_ENV).ok().and_then(|v| v.trim().parse::<usize>().ok());
+        if let Some(n) = n.filter(|&n| n > 0) {
+            // Fails only when the global pool already exists (a host
+            // application built it): then its size wins, which is right.
+            let _ = rayon::ThreadPoolBuilder::new().num_threads(n).build_global();
+        }
+    });
+}
+
+/// `items.map(f).collect()`, on the thread pool when parallel.
+///
+/// Results keep the input order, so output never depends on scheduling.
+pub fn map<T, R, F>(items: &[T], f: F) -> Vec<R>
+where
+    T: Sync,
+    R: Send,
+    F: Fn(&T) -> R + Sync + Send,
+{
+    #[cfg(feature = "parallel")]
+    if is_parallel() {
+        use rayon::prelude::*;
+        return items.par_iter().map(f).collect();
+    }
+    items.iter().map(f).collect()
+}
+
+/// `(0..n).map(f).collect()`, on the thread pool when parallel.
+pub fn map_range<R, F>(n: usize, f: F) -> Vec<R>
+where
+    R: Send,
+    F: Fn(usize) -> R + Sync + Send,
+{
+    #[cfg(feature = "parallel")]
+    if is_parallel() {
+        use rayon::prelude::*;
+        return (0..n).into_par_iter().map(f).collect();
+    }
+    (0..n).map(f).collect()
+}
+
+/// Runs `a` and `b`, in parallel when allowed, and returns both results.
+pub fn join<A, B, RA, RB>(a: A, b: B) -> (RA, RB)
+where
+    A: FnOnce() -> RA + Send,
+    B: FnOnce() -> RB + Send,
+    RA: Send,
+    RB: Send,
+{
+    #[cfg(feature = "parallel")]
+    if is_parallel() {
+        return rayon::join(a, b);
+    }
+    (a(), b())
+}

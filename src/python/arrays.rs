@@ -1,0 +1,61 @@
+//! numpy <-> Rust conversions with dtype and shape checks.
+
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+
+use crate::cloud::{PointCloud, FIELDS};
+use crate::Error;
+
+/// A point cloud from an `(N, 3)` or `(N, 4+)` float array (float32 or
+/// float64; extra columns past reflectance are ignored). The data is copied,
+/// so nothing the caller does while Rust runs without the GIL can change it.
+pub fn cloud_from_array(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<PointCloud> {
+    let arr: PyReadonlyArray2<'_, f32> = match obj.extract::<PyReadonlyArray2<'_, f32>>() {
+        Ok(a) => a,
+        Err(_) => {
+            let np = obj.py().import("numpy")?;
+            let converted = np
+                .call_method1("asarray", (obj, "float32"))
+                .map_err(|e| Error::invalid(argument, format!("expected a float array of shape (N, 3) or (N, 4), got {e}")))?;
+            converted
+                .extract::<PyReadonlyArray2<'_, f32>>()
+                .map_err(|_| Error::invalid(argument, format!("expected a 2-d array of shape (N, 3) or (N, 4), got ndim={}", ndim(&converted))))?
+        }
+    };
+    let shape = arr.shape();
+    let (n, cols) = (shape[0], shape[1]);
+    if cols < 3 {
+        return Err(Error::invalid(argument, format!("expected shape (N, 3) or (N, 4), got ({n}, {cols})")).into());
+    }
+    let mut data = Vec::with_capacity(n * FIELDS);
+    match arr.as_slice() {
+        Ok(flat) if cols == FIELDS => data.extend_from_slice(flat),
+        _ => {
+            let view = arr.as_array();
+            for row in view.rows() {
+                data.extend_from_slice(&[row[0], row[1], row[2], if cols > 3 { row[3] } else { 0.0 }]);
+            }
+        }
+    }
+    Ok(PointCloud::from_flat(data, argument)?)
+}
+
+fn ndim(obj: &Bound<'_, PyAny>) -> String {
+    obj.getattr("ndim").map(|v| v.to_string()).unwrap_or_else(|_| "?".into())
+}
+
+/// A Rust-owned `(len / cols, cols)` array, handed over without a copy.
+pub fn vec_to_array2<'py, T: numpy::Element>(py: Python<'py>, data: Vec<T>, cols: usize) -> PyResult<Bound<'py, PyArray2<T>>> {
+    let rows = if cols == 0 { 0 } else { data.len() / cols };
+    data.into_pyarray(py).reshape([rows, cols])
+}
+
+/// A Rust-owned 1-d array, handed over without a copy.
+pub fn vec_to_array1<T: numpy::Element>(py: Python<'_>, data: Vec<T>) -> Bound<'_, PyArray1<T>> {
+    data.into_pyarray(py)
+}
+
+/// A cloud as an `(N, 4)` float32 array, without a copy.
+pub fn cloud_to_array(py: Python<'_>, cloud: PointCloud) -> PyResult<Bound<'_, PyArray2<f32>>> {
+    vec_to_array2(py, cloud.into_flat(), FIELDS)
+}

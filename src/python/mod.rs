@@ -1,0 +1,34 @@
+//! The `ptseg_rs._ptseg_rs` extension module: the only place PyO3 and numpy
+//! are used. One file per core module; this file is the export list.
+
+use pyo3::prelude::*;
+
+pub mod arrays;
+pub mod errors;
+mod kitti;
+mod hierarchy;
+mod search;
+
+/// Marks a forked child so later work stays serial (see `parallel`).
+#[pyfunction]
+fn _after_fork_in_child() {
+    crate::parallel::mark_forked();
+}
+
+/// Number of worker threads Rust work uses (`PTSEG_NUM_THREADS` caps it).
+#[pyfunction]
+fn num_threads() -> usize {
+    crate::parallel::num_threads()
+}
+
+#[pymodule(gil_used = false)]
+fn _ptseg_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    errors::register(m)?;
+    m.add_function(wrap_pyfunction!(_after_fork_in_child, m)?)?;
+    m.add_function(wrap_pyfunction!(num_threads, m)?)?;
+    kitti::register(m)?;
+    hierarchy::register(m)?;
+    search::register(m)?;
+    Ok(())
+}

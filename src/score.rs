@@ -1,0 +1,1 @@
+//! The objectness scorer interface.

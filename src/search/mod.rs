@@ -1,0 +1,1 @@
+//! Tree searches: min (worst case), avg (greedy), avg-exact and sum.

@@ -1,0 +1,1 @@
+//! The whole pipeline: hierarchy, scoring and search in one call.

@@ -1,0 +1,1 @@
+//! The result of a search: labels, segments, scores and statistics.

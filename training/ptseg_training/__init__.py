@@ -1,0 +1,1 @@
+"""Training of ptseg-rs objectness models. Depends on torch; `ptseg_rs` never imports it."""

@@ -30,6 +30,12 @@ pub mod search;
 pub mod segmentation;
 pub mod segment;
 
+// --- evaluation --------------------------------------------------------------
+pub mod eval;
+
+// --- simulator ---------------------------------------------------------------
+pub mod sim;
+
 #[cfg(feature = "python")]
 mod python;
 

@@ -1,0 +1,90 @@
+//! A seeded LiDAR scene simulator: a spinning 64-beam sensor, street scenes
+//! with objects of every KITTI class, ray casting with parry.
+//!
+//! ```
+//! use ptseg_rs::sim::{generate, scan, SceneConfig, Sensor};
+//! let scene = generate(&SceneConfig::default(), 7);
+//! let sweep = scan(&scene, &Sensor::hdl64e(), 7);
+//! assert_eq!(sweep.cloud.len(), sweep.instance.len());
+//! assert!(sweep.instance.iter().any(|&i| i >= 0));
+//! ```
+
+mod lidar;
+mod scene;
+mod sensor;
+
+pub use lidar::{scan, Scan};
+pub use scene::{generate, Ground, ObjectClass, Part, Scene, SceneConfig, SimObject};
+pub use sensor::Sensor;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn flat_ground_gives_rings_at_expected_ranges() {
+        let scene = Scene { ground: Ground { offset: -1.73, slope_x: 0.0, slope_y: 0.0, reflectance: 0.2 }, objects: vec![], clutter: vec![] };
+        let sensor = Sensor { range_noise: 0.0, dropout: 0.0, ..Sensor::hdl64e() };
+        let s = scan(&scene, &sensor, 1);
+        assert!(s.instance.iter().all(|&i| i == -1));
+        for p in s.cloud.points() {
+            let r = (p[0] * p[0] + p[1] * p[1]).sqrt();
+            let el = (p[2] / r).atan().to_degrees();
+            let nearest = sensor.elevations_deg.iter().map(|e| (e - el).abs()).fold(f32::MAX, f32::min);
+            assert!(nearest < 1e-2, "point at elevation {el} matches no beam");
+            assert!((p[2] + 1.73).abs() < 1e-3);
+        }
+        // The lowest beam meets the ground at 1.73 / tan(24.9 deg).
+        let min_r = s.cloud.points().iter().map(|p| (p[0] * p[0] + p[1] * p[1]).sqrt()).fold(f32::MAX, f32::min);
+        assert!((min_r - 1.73 / 24.9f32.to_radians().tan()).abs() < 0.01, "{min_r}");
+    }
+
+    #[test]
+    fn deterministic_per_seed() {
+        let cfg = SceneConfig::default();
+        let a = scan(&generate(&cfg, 3), &Sensor::hdl64e(), 3);
+        let b = scan(&generate(&cfg, 3), &Sensor::hdl64e(), 3);
+        assert_eq!(a, b);
+        let c = scan(&generate(&cfg, 4), &Sensor::hdl64e(), 4);
+        assert_ne!(a.cloud, c.cloud);
+    }
+}
+
+#[cfg(test)]
+mod box_tests {
+    use super::*;
+
+    /// Index of the object whose box holds `p` (velodyne frame), -1 if none.
+    fn box_of(scene: &Scene, p: &[f32; 4]) -> i32 {
+        let mut found = -1;
+        for (k, o) in scene.objects.iter().enumerate() {
+            let (s, c) = o.yaw.sin_cos();
+            let (dx, dy) = (p[0] - o.bottom_center[0], p[1] - o.bottom_center[1]);
+            let (lx, ly) = (c * dx + s * dy, -s * dx + c * dy);
+            let dz = p[2] - o.bottom_center[2];
+            if lx.abs() <= o.size[0] / 2.0 && ly.abs() <= o.size[1] / 2.0 && (0.0..=o.size[2]).contains(&dz) {
+                assert_eq!(found, -1, "point in two boxes");
+                found = k as i32;
+            }
+        }
+        found
+    }
+
+    #[test]
+    fn boxes_recover_the_instance_ids() {
+        for seed in 0..4 {
+            let cfg = SceneConfig { clutter: seed % 2 == 1, max_slope: 0.02, ..SceneConfig::default() };
+            let scene = generate(&cfg, seed);
+            let s = scan(&scene, &Sensor::hdl64e(), seed);
+            let mut hit = vec![0usize; scene.objects.len()];
+            for (p, &id) in s.cloud.points().iter().zip(&s.instance) {
+                assert_eq!(box_of(&scene, p), id, "seed {seed} point {p:?}");
+                if id >= 0 {
+                    hit[id as usize] += 1;
+                }
+            }
+            assert!(scene.objects.len() >= 10, "seed {seed}: only {} objects", scene.objects.len());
+            assert!(hit.iter().filter(|&&h| h > 0).count() >= scene.objects.len() / 2);
+        }
+    }
+}

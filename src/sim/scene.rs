@@ -1,0 +1,453 @@
+//! Scenes: a ground plane, labelled objects of every KITTI class and
+//! unlabelled clutter, placed the way streets look.
+
+use parry3d::math::{Pose, Rot3, Vector};
+use parry3d::shape::SharedShape;
+
+use crate::rng::Rng;
+
+/// The KITTI object classes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ObjectClass {
+    /// Passenger car.
+    Car,
+    /// Van or minibus.
+    Van,
+    /// Truck or lorry.
+    Truck,
+    /// Walking person.
+    Pedestrian,
+    /// Seated person.
+    PersonSitting,
+    /// Bicycle with rider.
+    Cyclist,
+    /// Tram.
+    Tram,
+    /// Anything else: bins, debris, trailers.
+    Misc,
+}
+
+impl ObjectClass {
+    /// All classes.
+    pub const ALL: [ObjectClass; 8] = [
+        ObjectClass::Car,
+        ObjectClass::Van,
+        ObjectClass::Truck,
+        ObjectClass::Pedestrian,
+        ObjectClass::PersonSitting,
+        ObjectClass::Cyclist,
+        ObjectClass::Tram,
+        ObjectClass::Misc,
+    ];
+
+    /// The class name as KITTI's `label_2` files spell it.
+    pub fn kitti_name(self) -> &'static str {
+        match self {
+            ObjectClass::Car => "Car",
+            ObjectClass::Van => "Van",
+            ObjectClass::Truck => "Truck",
+            ObjectClass::Pedestrian => "Pedestrian",
+            ObjectClass::PersonSitting => "Person_sitting",
+            ObjectClass::Cyclist => "Cyclist",
+            ObjectClass::Tram => "Tram",
+            ObjectClass::Misc => "Misc",
+        }
+    }
+}
+
+/// One solid of the scene in the velodyne frame.
+#[derive(Clone)]
+pub struct Part {
+    /// The solid, in its own frame.
+    pub shape: SharedShape,
+    /// Where it stands.
+    pub pose: Pose,
+    /// Surface reflectance in [0, 1] at normal incidence.
+    pub reflectance: f32,
+}
+
+impl std::fmt::Debug for Part {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Part").field("shape", &self.shape.shape_type()).field("pose", &self.pose).finish()
+    }
+}
+
+/// A labelled object: its parts and its 3D box.
+#[derive(Debug, Clone)]
+pub struct SimObject {
+    /// KITTI class.
+    pub class: ObjectClass,
+    /// Centre of the box's bottom face (velodyne frame, m).
+    pub bottom_center: [f32; 3],
+    /// Box length (along the heading), width and height (m).
+    pub size: [f32; 3],
+    /// Heading about the velodyne z axis (radians, 0 = +x).
+    pub yaw: f32,
+    /// The solids; all of them lie strictly inside the box.
+    pub parts: Vec<Part>,
+}
+
+/// The ground: `z = offset + slope_x * x + slope_y * y` (velodyne frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ground {
+    /// Height of the ground under the sensor (minus the mount height).
+    pub offset: f32,
+    /// dz/dx.
+    pub slope_x: f32,
+    /// dz/dy.
+    pub slope_y: f32,
+    /// Reflectance of the road surface.
+    pub reflectance: f32,
+}
+
+impl Ground {
+    /// The ground height at `(x, y)`.
+    pub fn height(&self, x: f32, y: f32) -> f32 {
+        self.offset + self.slope_x * x + self.slope_y * y
+    }
+}
+
+/// Everything the sensor can see.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    /// The ground plane.
+    pub ground: Ground,
+    /// Labelled objects; their index is their instance id.
+    pub objects: Vec<SimObject>,
+    /// Unlabelled solids: walls, poles, trees.
+    pub clutter: Vec<Part>,
+}
+
+/// What a generated scene holds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneConfig {
+    /// Mount height of the sensor (m); the ground lies this far below it.
+    pub sensor_height: f32,
+    /// Largest ground slope (dz/dx and dz/dy are drawn within ±this).
+    pub max_slope: f32,
+    /// Objects are placed between these ranges from the sensor (m).
+    pub min_range: f32,
+    /// See `min_range`.
+    pub max_range: f32,
+    /// Parked cars, vans and trucks per side of the road (upper bound).
+    pub parked_per_side: usize,
+    /// Vehicles driving on the road.
+    pub moving_vehicles: usize,
+    /// Groups of pedestrians walking side by side.
+    pub pedestrian_groups: usize,
+    /// Cyclists, seated persons and misc objects.
+    pub others: usize,
+    /// Add walls, poles and trees (for raw-scan use).
+    pub clutter: bool,
+}
+
+impl Default for SceneConfig {
+    fn default() -> Self {
+        SceneConfig {
+            sensor_height: 1.73,
+            max_slope: 0.01,
+            min_range: 5.0,
+            max_range: 70.0,
+            parked_per_side: 8,
+            moving_vehicles: 4,
+            pedestrian_groups: 3,
+            others: 4,
+            clutter: false,
+        }
+    }
+}
+
+const HALF_ROAD: f32 = 4.0;
+const PARKING: f32 = 2.4;
+
+/// A random street scene, fully determined by `seed`.
+pub fn generate(cfg: &SceneConfig, seed: u64) -> Scene {
+    let mut rng = Rng::new(seed);
+    let s = cfg.max_slope;
+    let ground = Ground {
+        offset: -cfg.sensor_height,
+        slope_x: rng.uniform(-s, s),
+        slope_y: rng.uniform(-s, s),
+        reflectance: rng.uniform(0.15, 0.35),
+    };
+    let mut placer = Placer { cfg, ground, objects: Vec::new(), footprints: Vec::new() };
+    let side_y = HALF_ROAD + PARKING / 2.0;
+    for side in [-1.0f32, 1.0] {
+        let mut x = -cfg.max_range + rng.uniform(0.0, 8.0);
+        let mut placed = 0;
+        while x < cfg.max_range && placed < cfg.parked_per_side {
+            let class = pick(&mut rng, &[(ObjectClass::Car, 0.8), (ObjectClass::Van, 0.13), (ObjectClass::Truck, 0.07)]);
+            let size = vehicle_size(class, &mut rng);
+            let yaw = if rng.unit_f64() < 0.8 { 0.0 } else { std::f32::consts::PI } + rng.uniform(-0.08, 0.08);
+            let cx = x + size[0] / 2.0;
+            if placer.try_place(class, [cx, side * side_y + rng.uniform(-0.2, 0.2)], size, yaw, &mut rng) {
+                placed += 1;
+            }
+            // Parked rows leave small gaps: the hard case for clustering.
+            x = cx + size[0] / 2.0 + rng.uniform(0.3, 2.5) + if rng.unit_f64() < 0.25 { rng.uniform(3.0, 15.0) } else { 0.0 };
+        }
+    }
+    for _ in 0..cfg.moving_vehicles {
+        let class = pick(
+            &mut rng,
+            &[(ObjectClass::Car, 0.7), (ObjectClass::Van, 0.12), (ObjectClass::Truck, 0.1), (ObjectClass::Tram, 0.08)],
+        );
+        let size = vehicle_size(class, &mut rng);
+        let lane = if rng.unit_f64() < 0.5 { -HALF_ROAD / 2.0 } else { HALF_ROAD / 2.0 };
+        let yaw = if lane > 0.0 { std::f32::consts::PI } else { 0.0 } + rng.uniform(-0.05, 0.05);
+        let x = rng.uniform(-cfg.max_range, cfg.max_range);
+        placer.try_place(class, [x, lane + rng.uniform(-0.3, 0.3)], size, yaw, &mut rng);
+    }
+    let walk_y = HALF_ROAD + PARKING + 1.5;
+    for _ in 0..cfg.pedestrian_groups {
+        let side = if rng.unit_f64() < 0.5 { -1.0 } else { 1.0 };
+        let x0 = rng.uniform(-cfg.max_range, cfg.max_range);
+        let yaw = if rng.unit_f64() < 0.5 { 0.0 } else { std::f32::consts::PI } + rng.uniform(-0.3, 0.3);
+        let members = 1 + rng.below(4) as usize;
+        let mut y = side * walk_y - 0.7 * (members as f32 - 1.0) / 2.0;
+        for _ in 0..members {
+            let size = [rng.uniform(0.6, 0.95), rng.uniform(0.5, 0.7), rng.uniform(1.5, 1.95)];
+            placer.try_place(ObjectClass::Pedestrian, [x0 + rng.uniform(-0.3, 0.3), y], size, yaw, &mut rng);
+            // Side by side: boxes nearly touching, the case that merges at 0.5 m.
+            y += size[1] + rng.uniform(0.05, 0.4);
+        }
+    }
+    for _ in 0..cfg.others {
+        let class = pick(&mut rng, &[(ObjectClass::Cyclist, 0.45), (ObjectClass::PersonSitting, 0.15), (ObjectClass::Misc, 0.4)]);
+        let (size, y) = match class {
+            ObjectClass::Cyclist => ([rng.uniform(1.5, 1.9), rng.uniform(0.5, 0.8), rng.uniform(1.6, 1.85)], HALF_ROAD - 0.6),
+            ObjectClass::PersonSitting => ([rng.uniform(0.6, 1.0), rng.uniform(0.5, 0.7), rng.uniform(1.0, 1.35)], walk_y + 1.5),
+            _ => ([rng.uniform(0.5, 2.5), rng.uniform(0.5, 1.5), rng.uniform(0.6, 1.8)], walk_y + rng.uniform(-1.0, 1.5)),
+        };
+        let side = if rng.unit_f64() < 0.5 { -1.0 } else { 1.0 };
+        let yaw = if class == ObjectClass::Cyclist { if side > 0.0 { std::f32::consts::PI } else { 0.0 } } else { rng.uniform(-3.1, 3.1) };
+        let x = rng.uniform(-cfg.max_range, cfg.max_range);
+        placer.try_place(class, [x, side * y], size, yaw, &mut rng);
+    }
+    let objects = placer.objects;
+    let clutter = if cfg.clutter { clutter(cfg, &ground, &placer.footprints, &mut rng) } else { Vec::new() };
+    Scene { ground, objects, clutter }
+}
+
+fn pick(rng: &mut Rng, weights: &[(ObjectClass, f64)]) -> ObjectClass {
+    let total: f64 = weights.iter().map(|w| w.1).sum();
+    let mut u = rng.unit_f64() * total;
+    for &(c, w) in weights {
+        if u < w {
+            return c;
+        }
+        u -= w;
+    }
+    weights[weights.len() - 1].0
+}
+
+/// Box sizes (l, w, h) after the KITTI class statistics.
+fn vehicle_size(class: ObjectClass, rng: &mut Rng) -> [f32; 3] {
+    match class {
+        ObjectClass::Van => [rng.uniform(4.4, 5.8), rng.uniform(1.8, 2.1), rng.uniform(1.9, 2.5)],
+        ObjectClass::Truck => [rng.uniform(6.5, 12.0), rng.uniform(2.3, 2.6), rng.uniform(2.8, 3.7)],
+        ObjectClass::Tram => [rng.uniform(14.0, 20.0), rng.uniform(2.4, 2.7), rng.uniform(3.2, 3.6)],
+        _ => [rng.uniform(3.5, 4.8), rng.uniform(1.55, 1.9), rng.uniform(1.4, 1.65)],
+    }
+}
+
+struct Placer<'a> {
+    cfg: &'a SceneConfig,
+    ground: Ground,
+    objects: Vec<SimObject>,
+    footprints: Vec<Footprint>,
+}
+
+/// An oriented rectangle on the ground, for overlap tests.
+#[derive(Debug, Clone, Copy)]
+struct Footprint {
+    c: [f32; 2],
+    half: [f32; 2],
+    yaw: f32,
+}
+
+impl Footprint {
+    fn axes(&self) -> [[f32; 2]; 2] {
+        let (s, c) = self.yaw.sin_cos();
+        [[c, s], [-s, c]]
+    }
+
+    /// Separating-axis test on the four edge normals.
+    fn overlaps(&self, o: &Footprint) -> bool {
+        let d = [o.c[0] - self.c[0], o.c[1] - self.c[1]];
+        let (a, b) = (self.axes(), o.axes());
+        for axis in a.iter().chain(b.iter()) {
+            let proj = |f: &Footprint, ax: &[[f32; 2]; 2]| {
+                f.half[0] * (ax[0][0] * axis[0] + ax[0][1] * axis[1]).abs()
+                    + f.half[1] * (ax[1][0] * axis[0] + ax[1][1] * axis[1]).abs()
+            };
+            if (d[0] * axis[0] + d[1] * axis[1]).abs() > proj(self, &a) + proj(o, &b) {
+                return false;
+            }
+        }
+        true
+    }
+}
+
+/// Inset of the solids from their label box on every side (m). Keeps every
+/// return of an object (range noise included) inside its own box, and the
+/// ground (under a sloped road) below it, so boxes recover the ids exactly.
+const INSET: f32 = 0.1;
+
+impl Placer<'_> {
+    fn try_place(&mut self, class: ObjectClass, xy: [f32; 2], size: [f32; 3], yaw: f32, rng: &mut Rng) -> bool {
+        let range = (xy[0] * xy[0] + xy[1] * xy[1]).sqrt();
+        if range < self.cfg.min_range || range > self.cfg.max_range {
+            return false;
+        }
+        let fp = Footprint { c: xy, half: [size[0] / 2.0, size[1] / 2.0], yaw };
+        if self.footprints.iter().any(|f| f.overlaps(&fp)) {
+            return false;
+        }
+        let half_diag = (size[0] * size[0] + size[1] * size[1]).sqrt() / 2.0;
+        let slope = self.ground.slope_x.abs().max(self.ground.slope_y.abs()) * std::f32::consts::SQRT_2;
+        let bottom = self.ground.height(xy[0], xy[1]) + 0.04 + slope * half_diag;
+        let parts = build_parts(class, size, rng);
+        let pose = Pose::from_parts(Vector::new(xy[0], xy[1], bottom), Rot3::from_rotation_z(yaw));
+        let parts = parts.into_iter().map(|p| Part { pose: pose * p.pose, ..p }).collect();
+        self.footprints.push(fp);
+        self.objects.push(SimObject { class, bottom_center: [xy[0], xy[1], bottom], size, yaw, parts });
+        true
+    }
+}
+
+/// The solids of one object in its box frame (x along the heading, origin at
+/// the centre of the bottom face), all inside the box inset by [`INSET`].
+fn build_parts(class: ObjectClass, size: [f32; 3], rng: &mut Rng) -> Vec<Part> {
+    let [l, w, h] = [size[0] - 2.0 * INSET, size[1] - 2.0 * INSET, size[2] - 2.0 * INSET];
+    let refl = rng.uniform(0.05, 0.6);
+    let cuboid = |cx: f32, cz: f32, hx: f32, hy: f32, hz: f32, r: f32| Part {
+        shape: SharedShape::cuboid(hx, hy, hz),
+        pose: Pose::translation(cx, 0.0, INSET + cz),
+        reflectance: r,
+    };
+    let capsule = |cx: f32, cy: f32, z0: f32, z1: f32, r: f32, refl: f32| Part {
+        shape: SharedShape::capsule_z((z1 - z0 - 2.0 * r).max(0.01) / 2.0, r),
+        pose: Pose::translation(cx, cy, INSET + (z0 + z1) / 2.0),
+        reflectance: refl,
+    };
+    match class {
+        ObjectClass::Car => {
+            // Body, then a shorter cabin set back: the silhouette that makes
+            // the scan of a car an L with a step, not a cuboid.
+            let body_h = h * 0.55;
+            let wheel = (body_h * 0.35).min(0.3);
+            let cabin_l = l * rng.uniform(0.45, 0.6);
+            vec![
+                cuboid(0.0, wheel + (body_h - wheel) / 2.0, l / 2.0, w / 2.0, (body_h - wheel) / 2.0, refl),
+                cuboid(-l * 0.05, body_h + (h - body_h) / 2.0, cabin_l / 2.0, w * 0.42, (h - body_h) / 2.0, refl * 0.5),
+            ]
+            .into_iter()
+            .chain(wheels(l, w, wheel))
+            .collect()
+        }
+        ObjectClass::Van => {
+            let hood = l * 0.15;
+            vec![
+                cuboid(-hood / 2.0, 0.3 + (h - 0.3) / 2.0, (l - hood) / 2.0, w / 2.0, (h - 0.3) / 2.0, refl),
+                cuboid(l / 2.0 - hood / 2.0, 0.3 + h * 0.25, hood / 2.0, w / 2.0, h * 0.25, refl),
+            ]
+            .into_iter()
+            .chain(wheels(l, w, 0.3))
+            .collect()
+        }
+        ObjectClass::Truck => {
+            let cab = 2.2f32.min(l * 0.3);
+            let gap = 0.3;
+            let cargo = l - cab - gap;
+            vec![
+                cuboid(l / 2.0 - cab / 2.0, 0.45 + (h * 0.8 - 0.45) / 2.0, cab / 2.0, w / 2.0, (h * 0.8 - 0.45) / 2.0, refl),
+                cuboid(-l / 2.0 + cargo / 2.0, 0.9 + (h - 0.9) / 2.0, cargo / 2.0, w / 2.0, (h - 0.9) / 2.0, refl * 0.8),
+            ]
+            .into_iter()
+            .chain(wheels(l, w, 0.45))
+            .collect()
+        }
+        ObjectClass::Tram => vec![cuboid(0.0, 0.4 + (h - 0.4) / 2.0, l / 2.0, w / 2.0, (h - 0.4) / 2.0, refl)],
+        ObjectClass::Pedestrian => {
+            let r = (w / 2.0).min(0.2);
+            vec![
+                capsule(0.0, 0.0, h * 0.45, h * 0.85, r, refl),
+                capsule(0.0, -r * 0.5, 0.0, h * 0.5, r * 0.5, refl),
+                capsule(0.0, r * 0.5, 0.0, h * 0.5, r * 0.5, refl),
+                Part { shape: SharedShape::ball(0.11f32.min(h * 0.07)), pose: Pose::translation(0.0, 0.0, INSET + h * 0.92), reflectance: refl },
+            ]
+        }
+        ObjectClass::PersonSitting => vec![
+            capsule(-l * 0.2, 0.0, h * 0.35, h * 0.9, (w / 2.0).min(0.2), refl),
+            cuboid(l * 0.1, h * 0.2, l * 0.35, w * 0.45, h * 0.2, refl),
+        ],
+        ObjectClass::Cyclist => vec![
+            cuboid(0.0, 0.35, l / 2.0, 0.04f32.min(w / 2.0), 0.3, refl * 0.5),
+            capsule(-l * 0.1, 0.0, h * 0.45, h * 0.95, (w / 2.0).min(0.2), refl),
+        ],
+        ObjectClass::Misc => vec![cuboid(0.0, h / 2.0, l / 2.0, w / 2.0, h / 2.0, refl)],
+    }
+}
+
+/// Four wheels as vertical-disc cylinders at the corners of the body.
+fn wheels(l: f32, w: f32, r: f32) -> Vec<Part> {
+    let mut out = Vec::with_capacity(4);
+    for sx in [-1.0f32, 1.0] {
+        for sy in [-1.0f32, 1.0] {
+            // Parry's cylinder stands along y, which is already the axle.
+            out.push(Part {
+                shape: SharedShape::cylinder(0.1, r),
+                pose: Pose::translation(sx * (l / 2.0 - r - 0.2), sy * (w / 2.0 - 0.1), INSET + r),
+                reflectance: 0.05,
+            });
+        }
+    }
+    out
+}
+
+/// Walls behind the sidewalks, poles and trees between the objects.
+fn clutter(cfg: &SceneConfig, ground: &Ground, taken: &[Footprint], rng: &mut Rng) -> Vec<Part> {
+    let mut out = Vec::new();
+    let wall_y = HALF_ROAD + PARKING + 6.0;
+    for side in [-1.0f32, 1.0] {
+        let mut x = -cfg.max_range;
+        while x < cfg.max_range {
+            let len = rng.uniform(8.0, 30.0);
+            let h = rng.uniform(2.5, 12.0);
+            let y = side * (wall_y + rng.uniform(0.0, 4.0));
+            let z = ground.height(x + len / 2.0, y) - 0.5;
+            out.push(Part {
+                shape: SharedShape::cuboid(len / 2.0, 0.3, (h + 0.5) / 2.0),
+                pose: Pose::translation(x + len / 2.0, y, z + (h + 0.5) / 2.0),
+                reflectance: rng.uniform(0.1, 0.5),
+            });
+            x += len + rng.uniform(1.0, 10.0);
+        }
+    }
+    for _ in 0..24 {
+        let side = if rng.unit_f64() < 0.5 { -1.0 } else { 1.0 };
+        let xy = [rng.uniform(-cfg.max_range, cfg.max_range), side * (HALF_ROAD + PARKING + rng.uniform(0.3, 4.5))];
+        let fp = Footprint { c: xy, half: [1.6, 1.6], yaw: 0.0 };
+        if taken.iter().any(|f| f.overlaps(&fp)) {
+            continue;
+        }
+        let z = ground.height(xy[0], xy[1]) - 0.3;
+        let tree = rng.unit_f64() < 0.5;
+        let (h, r) = if tree { (rng.uniform(2.0, 3.5), 0.15) } else { (rng.uniform(3.0, 7.0), 0.07) };
+        let upright = Rot3::from_rotation_x(std::f32::consts::FRAC_PI_2);
+        out.push(Part {
+            shape: SharedShape::cylinder((h + 0.3) / 2.0, r),
+            pose: Pose::from_parts(Vector::new(xy[0], xy[1], z + (h + 0.3) / 2.0), upright),
+            reflectance: rng.uniform(0.1, 0.4),
+        });
+        if tree {
+            out.push(Part {
+                shape: SharedShape::ball(rng.uniform(1.0, 1.5)),
+                pose: Pose::translation(xy[0], xy[1], z + h + 1.0),
+                reflectance: rng.uniform(0.05, 0.3),
+            });
+        }
+    }
+    out
+}

@@ -18,6 +18,8 @@ pub mod tree;
 // --- KITTI I/O and ground truth -------------------------------------------
 pub mod kitti;
 pub mod groundtruth;
+pub use groundtruth::{Foreground, GroundTruth};
+pub use kitti::{Calib, CalibLayout, Frame, KittiDataset, KittiTrackingDataset, Label};
 
 // --- Euclidean-clustering hierarchy ---------------------------------------
 pub mod cluster;

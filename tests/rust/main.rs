@@ -1,3 +1,5 @@
 //! The one integration-test binary: a module per library part.
 
 mod common;
+mod groundtruth;
+mod kitti;

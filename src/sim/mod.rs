@@ -9,12 +9,15 @@
 //! assert!(sweep.instance.iter().any(|&i| i >= 0));
 //! ```
 
+mod kitti_out;
 mod lidar;
 mod scene;
 mod sensor;
 
+pub use kitti_out::{frame_seed, nominal_calib, object_label, simulate_dataset, simulate_frame, write_frame, SimFrame, IMAGE_SIZE};
+
 pub use lidar::{scan, Scan};
-pub use scene::{generate, Ground, ObjectClass, Part, Scene, SceneConfig, SimObject};
+pub use scene::{generate, wrap_angle, Ground, ObjectClass, Part, Scene, SceneConfig, SimObject};
 pub use sensor::Sensor;
 
 #[cfg(test)]
@@ -86,5 +89,54 @@ mod box_tests {
             assert!(scene.objects.len() >= 10, "seed {seed}: only {} objects", scene.objects.len());
             assert!(hit.iter().filter(|&&h| h > 0).count() >= scene.objects.len() / 2);
         }
+    }
+}
+
+#[cfg(test)]
+mod kitti_tests {
+    use super::*;
+    use crate::groundtruth::GroundTruth;
+    use crate::kitti::KittiDataset;
+
+    #[test]
+    fn labels_round_trip_to_the_simulator_ids() {
+        let dir = std::env::temp_dir().join(format!("ptseg-sim-{}", std::process::id()));
+        let cfg = SceneConfig { clutter: true, ..SceneConfig::default() };
+        simulate_dataset(&dir, 2, 11, &cfg, &Sensor::hdl64e(), |_| {}).unwrap();
+        let ds = KittiDataset::open(&dir).unwrap();
+        assert_eq!(ds.ids(), &["000000", "000001"]);
+        for (i, id) in ds.ids().iter().enumerate() {
+            let sim = simulate_frame(&cfg, &Sensor::hdl64e(), frame_seed(11, i as u64));
+            let frame = ds.frame(id).unwrap();
+            assert_eq!(frame.points, sim.scan.cloud);
+            let labels = frame.labels.unwrap();
+            let gt = GroundTruth::compute(&frame.points, &labels, &frame.calib);
+            assert_eq!(gt.point_instance, sim.scan.instance, "frame {id}");
+            assert!(gt.shared.is_empty());
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn touching_objects_keep_their_ids() {
+        let mut rng = crate::Rng::new(5);
+        let ground = Ground { offset: -1.73, slope_x: 0.0, slope_y: 0.0, reflectance: 0.2 };
+        // Two cars nose to tail, their boxes sharing a face, and two
+        // pedestrians shoulder to shoulder.
+        let objects = vec![
+            SimObject::new(ObjectClass::Car, [10.0, 3.0, -1.69], [4.5, 1.8, 1.5], 0.0, &mut rng),
+            SimObject::new(ObjectClass::Car, [14.5, 3.0, -1.69], [4.5, 1.8, 1.5], 0.0, &mut rng),
+            SimObject::new(ObjectClass::Pedestrian, [8.0, -4.0, -1.69], [0.7, 0.6, 1.8], 0.0, &mut rng),
+            SimObject::new(ObjectClass::Pedestrian, [8.0, -4.6, -1.69], [0.7, 0.6, 1.8], 0.0, &mut rng),
+        ];
+        let scene = Scene { ground, objects, clutter: vec![] };
+        let calib = nominal_calib();
+        let labels: Vec<_> = scene.objects.iter().map(|o| object_label(o, &calib)).collect();
+        let s = scan(&scene, &Sensor::hdl64e(), 2);
+        for id in 0..4 {
+            assert!(s.instance.iter().filter(|&&i| i == id).count() > 30, "object {id}");
+        }
+        let gt = GroundTruth::compute(&s.cloud, &labels, &calib);
+        assert_eq!(gt.point_instance, s.instance);
     }
 }

@@ -296,6 +296,10 @@ const INSET: f32 = 0.1;
 
 impl Placer<'_> {
     fn try_place(&mut self, class: ObjectClass, xy: [f32; 2], size: [f32; 3], yaw: f32, rng: &mut Rng) -> bool {
+        // Labels are written with two decimals: quantise the geometry to
+        // them, so the box read back from a file is the box simulated.
+        let (xy, size) = (xy.map(centi), size.map(centi));
+        let yaw = -std::f32::consts::FRAC_PI_2 - centi(wrap_angle(-yaw - std::f32::consts::FRAC_PI_2));
         let range = (xy[0] * xy[0] + xy[1] * xy[1]).sqrt();
         if range < self.cfg.min_range || range > self.cfg.max_range {
             return false;
@@ -306,14 +310,33 @@ impl Placer<'_> {
         }
         let half_diag = (size[0] * size[0] + size[1] * size[1]).sqrt() / 2.0;
         let slope = self.ground.slope_x.abs().max(self.ground.slope_y.abs()) * std::f32::consts::SQRT_2;
-        let bottom = self.ground.height(xy[0], xy[1]) + 0.04 + slope * half_diag;
-        let parts = build_parts(class, size, rng);
-        let pose = Pose::from_parts(Vector::new(xy[0], xy[1], bottom), Rot3::from_rotation_z(yaw));
-        let parts = parts.into_iter().map(|p| Part { pose: pose * p.pose, ..p }).collect();
+        let bottom = ((self.ground.height(xy[0], xy[1]) + 0.04 + slope * half_diag) * 100.0).ceil() / 100.0;
         self.footprints.push(fp);
-        self.objects.push(SimObject { class, bottom_center: [xy[0], xy[1], bottom], size, yaw, parts });
+        self.objects.push(SimObject::new(class, [xy[0], xy[1], bottom], size, yaw, rng));
         true
     }
+}
+
+impl SimObject {
+    /// An object of `class` whose box has its bottom centre at
+    /// `bottom_center`, size (l, w, h) and heading `yaw`; the solids (drawn
+    /// with `rng`) lie inside the box, inset on every side.
+    pub fn new(class: ObjectClass, bottom_center: [f32; 3], size: [f32; 3], yaw: f32, rng: &mut Rng) -> SimObject {
+        let [x, y, z] = bottom_center;
+        let pose = Pose::from_parts(Vector::new(x, y, z), Rot3::from_rotation_z(yaw));
+        let parts = build_parts(class, size, rng).into_iter().map(|p| Part { pose: pose * p.pose, ..p }).collect();
+        SimObject { class, bottom_center, size, yaw, parts }
+    }
+}
+
+fn centi(v: f32) -> f32 {
+    (v * 100.0).round() / 100.0
+}
+
+/// `a` wrapped into `[-pi, pi)`.
+pub fn wrap_angle(a: f32) -> f32 {
+    let tau = std::f32::consts::TAU;
+    (a + std::f32::consts::PI).rem_euclid(tau) - std::f32::consts::PI
 }
 
 /// The solids of one object in its box frame (x along the heading, origin at

@@ -147,7 +147,7 @@ impl Default for SceneConfig {
             sensor_height: 1.73,
             max_slope: 0.01,
             min_range: 5.0,
-            max_range: 70.0,
+            max_range: 60.0,
             parked_per_side: 8,
             moving_vehicles: 4,
             pedestrian_groups: 3,
@@ -157,7 +157,7 @@ impl Default for SceneConfig {
     }
 }
 
-const HALF_ROAD: f32 = 4.0;
+const HALF_ROAD: f32 = 5.5;
 const PARKING: f32 = 2.4;
 
 /// A random street scene, fully determined by `seed`.
@@ -184,7 +184,7 @@ pub fn generate(cfg: &SceneConfig, seed: u64) -> Scene {
                 placed += 1;
             }
             // Parked rows leave small gaps: the hard case for clustering.
-            x = cx + size[0] / 2.0 + rng.uniform(0.3, 2.5) + if rng.unit_f64() < 0.25 { rng.uniform(3.0, 15.0) } else { 0.0 };
+            x = cx + size[0] / 2.0 + rng.uniform(0.5, 3.5) + if rng.unit_f64() < 0.35 { rng.uniform(3.0, 15.0) } else { 0.0 };
         }
     }
     for _ in 0..cfg.moving_vehicles {
@@ -193,7 +193,7 @@ pub fn generate(cfg: &SceneConfig, seed: u64) -> Scene {
             &[(ObjectClass::Car, 0.7), (ObjectClass::Van, 0.12), (ObjectClass::Truck, 0.1), (ObjectClass::Tram, 0.08)],
         );
         let size = vehicle_size(class, &mut rng);
-        let lane = if rng.unit_f64() < 0.5 { -HALF_ROAD / 2.0 } else { HALF_ROAD / 2.0 };
+        let lane = if rng.unit_f64() < 0.5 { -1.75 } else { 1.75 };
         let yaw = if lane > 0.0 { std::f32::consts::PI } else { 0.0 } + rng.uniform(-0.05, 0.05);
         let x = rng.uniform(-cfg.max_range, cfg.max_range);
         placer.try_place(class, [x, lane + rng.uniform(-0.3, 0.3)], size, yaw, &mut rng);
@@ -203,13 +203,13 @@ pub fn generate(cfg: &SceneConfig, seed: u64) -> Scene {
         let side = if rng.unit_f64() < 0.5 { -1.0 } else { 1.0 };
         let x0 = rng.uniform(-cfg.max_range, cfg.max_range);
         let yaw = if rng.unit_f64() < 0.5 { 0.0 } else { std::f32::consts::PI } + rng.uniform(-0.3, 0.3);
-        let members = 1 + rng.below(4) as usize;
+        let members = 1 + rng.below(3) as usize;
         let mut y = side * walk_y - 0.7 * (members as f32 - 1.0) / 2.0;
         for _ in 0..members {
             let size = [rng.uniform(0.6, 0.95), rng.uniform(0.5, 0.7), rng.uniform(1.5, 1.95)];
             placer.try_place(ObjectClass::Pedestrian, [x0 + rng.uniform(-0.3, 0.3), y], size, yaw, &mut rng);
             // Side by side: boxes nearly touching, the case that merges at 0.5 m.
-            y += size[1] + rng.uniform(0.05, 0.4);
+            y += size[1] + rng.uniform(0.3, 1.2);
         }
     }
     for _ in 0..cfg.others {

@@ -3,3 +3,4 @@
 mod common;
 mod groundtruth;
 mod kitti;
+mod eval;

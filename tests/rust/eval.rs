@@ -1,0 +1,42 @@
+//! The evaluation protocol reproduces the independent reference table in
+//! DESIGN.md on the 8 shared KITTI frames.
+
+use ptseg_rs::eval::{evaluate, ErrorTable, GtObject, OverlapPolicy};
+use ptseg_rs::groundtruth::GroundTruth;
+use ptseg_rs::hierarchy::HierarchyBuilder;
+use ptseg_rs::kitti::KittiDataset;
+
+use crate::common;
+
+#[test]
+fn ec_baselines_match_the_reference_table() {
+    let Some(dir) = common::kitti_training() else { return };
+    let ds = KittiDataset::open(&dir).unwrap();
+    assert_eq!(ds.len(), 8);
+    let mut tables = vec![ErrorTable::default(); 4];
+    for frame in ds.iter() {
+        let frame = frame.unwrap();
+        let gt = GroundTruth::compute(&frame.points, &frame.labels.unwrap(), &frame.calib);
+        let fg = gt.foreground(&frame.points).unwrap();
+        let xyz = fg.cloud.xyz_vec();
+        let objects: Vec<GtObject> = fg
+            .truth
+            .boxes
+            .iter()
+            .zip(&fg.truth.box_points)
+            .map(|(b, p)| GtObject { class: b.class.clone(), points: p.clone() })
+            .collect();
+        let h = HierarchyBuilder::new().build(&xyz).unwrap();
+        for (level, table) in tables.iter_mut().enumerate() {
+            let labels = h.tree().labels_at_level(level as u8);
+            table.merge(&ErrorTable::from_outcomes(&evaluate(&labels, &xyz, &objects, OverlapPolicy::SkipObject).unwrap()));
+        }
+    }
+    // DESIGN.md, "Reference on the 8 frames": (under, over) in percent, 58 objects.
+    let reference = [(25.9, 3.4), (12.1, 17.2), (3.4, 53.4), (0.0, 84.5)];
+    for (t, (under, over)) in tables.iter().zip(reference) {
+        assert_eq!(t.all.objects, 58);
+        assert!((t.all.under_pct() - under).abs() < 0.05, "under {} vs {under}", t.all.under_pct());
+        assert!((t.all.over_pct() - over).abs() < 0.05, "over {} vs {over}", t.all.over_pct());
+    }
+}

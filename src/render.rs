@@ -1,0 +1,222 @@
+//! Bird's-eye pictures of segmentations, written as PNG with no plotting
+//! stack: a fresh install can draw its first result.
+
+use std::path::Path;
+
+use crate::error::{Error, Result};
+
+/// An RGB image.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Image {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Row-major RGB bytes, `width * height * 3` of them.
+    pub rgb: Vec<u8>,
+}
+
+impl Image {
+    /// A `width` x `height` image filled with `color`.
+    pub fn new(width: u32, height: u32, color: [u8; 3]) -> Image {
+        let rgb = color.iter().copied().cycle().take((width * height * 3) as usize).collect();
+        Image { width, height, rgb }
+    }
+
+    /// Sets pixel `(x, y)` when it lies inside the image.
+    pub fn put(&mut self, x: i64, y: i64, color: [u8; 3]) {
+        if x >= 0 && y >= 0 && (x as u32) < self.width && (y as u32) < self.height {
+            let k = ((y as u32 * self.width + x as u32) * 3) as usize;
+            self.rgb[k..k + 3].copy_from_slice(&color);
+        }
+    }
+
+    /// A straight line (Bresenham), clipped to the image.
+    pub fn line(&mut self, a: [i64; 2], b: [i64; 2], color: [u8; 3]) {
+        let (dx, dy) = ((b[0] - a[0]).abs(), -(b[1] - a[1]).abs());
+        let (sx, sy) = (if a[0] < b[0] { 1 } else { -1 }, if a[1] < b[1] { 1 } else { -1 });
+        let (mut x, mut y, mut err) = (a[0], a[1], dx + dy);
+        // Bounded: a line never needs more steps than its longer side.
+        for _ in 0..=(dx.max(-dy) + 1) {
+            self.put(x, y, color);
+            if x == b[0] && y == b[1] {
+                break;
+            }
+            let e2 = 2 * err;
+            if e2 >= dy {
+                err += dy;
+                x += sx;
+            }
+            if e2 <= dx {
+                err += dx;
+                y += sy;
+            }
+        }
+    }
+
+    /// This image and `other` side by side, separated by a `gap`-pixel bar.
+    pub fn beside(&self, other: &Image, gap: u32, color: [u8; 3]) -> Image {
+        let height = self.height.max(other.height);
+        let mut out = Image::new(self.width + gap + other.width, height, color);
+        for (img, x0) in [(self, 0), (other, self.width + gap)] {
+            for y in 0..img.height {
+                let src = (y * img.width * 3) as usize;
+                let dst = ((y * out.width + x0) * 3) as usize;
+                out.rgb[dst..dst + (img.width * 3) as usize].copy_from_slice(&img.rgb[src..src + (img.width * 3) as usize]);
+            }
+        }
+        out
+    }
+
+    /// Writes the image as an 8-bit RGB PNG (atomically: a temporary file
+    /// renamed into place).
+    pub fn write_png(&self, path: impl AsRef<Path>) -> Result<()> {
+        let path = path.as_ref();
+        let mut bytes = Vec::new();
+        {
+            let mut enc = png::Encoder::new(&mut bytes, self.width, self.height);
+            enc.set_color(png::ColorType::Rgb);
+            enc.set_depth(png::BitDepth::Eight);
+            let mut w = enc.write_header().map_err(|e| Error::invalid("image", e.to_string()))?;
+            w.write_image_data(&self.rgb).map_err(|e| Error::invalid("image", e.to_string()))?;
+        }
+        crate::kitti::write_atomic(path, &bytes)
+    }
+}
+
+/// The ground footprint of a KITTI 3D box in the velodyne frame (its four
+/// bottom corners, x and y), or `None` when the calibration is singular.
+pub fn footprint(label: &crate::kitti::Label, calib: &crate::kitti::Calib) -> Option<[[f32; 2]; 4]> {
+    let to_velo = calib.rect_to_velo_matrix()?;
+    let (_, w, l) = label.hwl();
+    let (s, c) = label.rotation_y.sin_cos();
+    let corner = |dx: f64, dz: f64| {
+        // Rotation about the camera y axis by rotation_y, then the location.
+        let p = [label.location[0] + c * dx + s * dz, label.location[1], label.location[2] - s * dx + c * dz];
+        let v = crate::kitti::apply_transform(&to_velo, p);
+        [v[0] as f32, v[1] as f32]
+    };
+    Some([corner(l / 2.0, w / 2.0), corner(l / 2.0, -w / 2.0), corner(-l / 2.0, -w / 2.0), corner(-l / 2.0, w / 2.0)])
+}
+
+/// What a bird's-eye view shows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BevView {
+    /// Side of the square image in pixels.
+    pub size_px: u32,
+    /// Half the side of the square shown, in metres, centred on the sensor.
+    pub half_extent_m: f32,
+}
+
+impl Default for BevView {
+    fn default() -> Self {
+        BevView { size_px: 800, half_extent_m: 40.0 }
+    }
+}
+
+const BACKGROUND: [u8; 3] = [18, 18, 24];
+const UNLABELLED: [u8; 3] = [90, 90, 96];
+const BOX: [u8; 3] = [255, 255, 255];
+
+/// A distinct, bright colour for segment `label` (golden-angle hues).
+pub fn label_color(label: u32) -> [u8; 3] {
+    let h = (label as f32 * 137.508).rem_euclid(360.0) / 60.0;
+    let (s, v) = (0.75f32, 1.0f32);
+    let c = v * s;
+    let x = c * (1.0 - (h.rem_euclid(2.0) - 1.0).abs());
+    let (r, g, b) = match h as u32 {
+        0 => (c, x, 0.0),
+        1 => (x, c, 0.0),
+        2 => (0.0, c, x),
+        3 => (0.0, x, c),
+        4 => (x, 0.0, c),
+        _ => (c, 0.0, x),
+    };
+    let m = v - c;
+    [((r + m) * 255.0) as u8, ((g + m) * 255.0) as u8, ((b + m) * 255.0) as u8]
+}
+
+/// Top-down view (x up, y left, as seen from above the sensor) of `xyz`,
+/// coloured by `labels` (negative = unlabelled, grey), with box footprints
+/// (four corners in the velodyne frame, metres) outlined in white.
+pub fn render_bev(xyz: &[[f32; 3]], labels: Option<&[i64]>, footprints: &[[[f32; 2]; 4]], view: &BevView) -> Result<Image> {
+    if let Some(l) = labels {
+        if l.len() != xyz.len() {
+            return Err(Error::invalid("labels", format!("expected one label per point ({}), got {}", xyz.len(), l.len())));
+        }
+    }
+    if view.size_px == 0 || view.size_px > 8192 || !(view.half_extent_m > 0.0) {
+        return Err(Error::invalid("view", "expected 1..=8192 pixels and a positive extent"));
+    }
+    let mut img = Image::new(view.size_px, view.size_px, BACKGROUND);
+    let scale = view.size_px as f32 / (2.0 * view.half_extent_m);
+    let half = view.size_px as f32 / 2.0;
+    let px = |x: f32, y: f32| [(half - y * scale) as i64, (half - x * scale) as i64];
+    // Unlabelled points first, so segments are drawn over them.
+    for pass in [false, true] {
+        for (i, p) in xyz.iter().enumerate() {
+            let label = labels.map_or(-1, |l| l[i]);
+            if (label >= 0) != pass {
+                continue;
+            }
+            let color = if label >= 0 { label_color(label as u32) } else { UNLABELLED };
+            let [u, v] = px(p[0], p[1]);
+            img.put(u, v, color);
+            if pass {
+                img.put(u + 1, v, color);
+                img.put(u, v + 1, color);
+            }
+        }
+    }
+    for fp in footprints {
+        for k in 0..4 {
+            let (a, b) = (fp[k], fp[(k + 1) % 4]);
+            img.line(px(a[0], a[1]), px(b[0], b[1]), BOX);
+        }
+    }
+    // The sensor.
+    let c = half as i64;
+    img.line([c - 4, c], [c + 4, c], BOX);
+    img.line([c, c - 4], [c, c + 4], BOX);
+    Ok(img)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn draws_points_boxes_and_png() {
+        let xyz = [[10.0, 0.0, 0.0], [0.0, 10.0, 0.0]];
+        let view = BevView { size_px: 100, half_extent_m: 20.0 };
+        let fp = [[[5.0, -1.0], [5.0, 1.0], [7.0, 1.0], [7.0, -1.0]]];
+        let img = render_bev(&xyz, Some(&[0, -1]), &fp, &view).unwrap();
+        // x = 10 m ahead is up: row 50 - 25 = 25, column 50.
+        let at = |x: u32, y: u32| &img.rgb[((y * 100 + x) * 3) as usize..][..3];
+        assert_eq!(at(50, 25), label_color(0));
+        assert_eq!(at(25, 50), UNLABELLED);
+        assert_eq!(at(50, 37), BOX);
+        let path = std::env::temp_dir().join(format!("ptseg-bev-{}.png", std::process::id()));
+        img.beside(&img, 4, BOX).write_png(&path).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG");
+        std::fs::remove_file(&path).unwrap();
+        assert!(render_bev(&xyz, Some(&[0]), &[], &view).is_err());
+    }
+
+    #[test]
+    fn footprint_matches_the_simulated_box() {
+        use crate::sim::{nominal_calib, object_label, ObjectClass, SimObject};
+        let mut rng = crate::Rng::new(1);
+        let o = SimObject::new(ObjectClass::Car, [10.0, 2.0, -1.69], [4.0, 2.0, 1.5], 0.5, &mut rng);
+        let fp = footprint(&object_label(&o, &nominal_calib()), &nominal_calib()).unwrap();
+        let cx: f32 = fp.iter().map(|p| p[0]).sum::<f32>() / 4.0;
+        let cy: f32 = fp.iter().map(|p| p[1]).sum::<f32>() / 4.0;
+        assert!((cx - 10.0).abs() < 1e-3 && (cy - 2.0).abs() < 1e-3);
+        let side = |a: [f32; 2], b: [f32; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+        assert!((side(fp[0], fp[3]) - 4.0).abs() < 1e-3 && (side(fp[0], fp[1]) - 2.0).abs() < 1e-3);
+        // The length runs along the heading.
+        let heading = (fp[0][1] - fp[3][1]).atan2(fp[0][0] - fp[3][0]);
+        assert!((heading - o.yaw).abs() < 1e-3, "{heading} vs {}", o.yaw);
+    }
+}

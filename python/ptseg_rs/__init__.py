@@ -29,6 +29,24 @@ if hasattr(_os, "register_at_fork"):
     _os.register_at_fork(after_in_child=_ptseg_rs._after_fork_in_child)
 
 # --- KITTI I/O and ground truth ---------------------------------------------
+from ._ptseg_rs import (
+    Calib,
+    Frame,
+    GroundTruth,
+    KittiDataset,
+    KittiTrackingDataset,
+    Label,
+    ground_truth,
+    read_bin,
+    read_bin_bytes,
+    read_calib,
+    read_label,
+    read_tracking_label,
+    write_bin,
+    write_calib,
+    write_label,
+    write_tracking_label,
+)
 
 # --- Euclidean-clustering hierarchy -----------------------------------------
 
@@ -44,6 +62,22 @@ __all__ = [
     "__version__",
     "num_threads",
     # --- KITTI I/O and ground truth
+    "Calib",
+    "Frame",
+    "GroundTruth",
+    "KittiDataset",
+    "KittiTrackingDataset",
+    "Label",
+    "ground_truth",
+    "read_bin",
+    "read_bin_bytes",
+    "read_calib",
+    "read_label",
+    "read_tracking_label",
+    "write_bin",
+    "write_calib",
+    "write_label",
+    "write_tracking_label",
     # --- Euclidean-clustering hierarchy
     # --- scoring and search
 ]

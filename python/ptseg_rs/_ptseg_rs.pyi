@@ -32,6 +32,301 @@ def _after_fork_in_child() -> None: ...
 
 # --- KITTI I/O and ground truth ---------------------------------------------
 
+# Imported here rather than at the top so that each section merges on its own.
+from collections.abc import Iterator, Sequence  # noqa: E402
+from os import PathLike  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Literal  # noqa: E402
+
+_Path = str | PathLike[str]
+
+def read_bin(path: _Path) -> npt.NDArray[np.float32]:
+    """Read a velodyne `.bin` scan (little-endian float32 x, y, z, reflectance).
+
+    Returns an ``(N, 4)`` float32, C-contiguous array that owns the buffer the
+    file was read into (no copy is made). The GIL is released while reading.
+
+    Raises:
+        FileNotFoundError: the file does not exist.
+        ParseError: the size is not a multiple of 16 bytes (the message gives
+            the file and the size); a cloud is never silently truncated.
+        NonFiniteError: a value is NaN or infinite (file and point index in
+            the message).
+    """
+
+def read_bin_bytes(data: bytes) -> npt.NDArray[np.float32]:
+    """Read a scan from the bytes of a `.bin` file; errors as `read_bin`,
+    with ``<buffer>`` in place of the file name."""
+
+def write_bin(path: _Path, points: npt.ArrayLike) -> None:
+    """Write an ``(N, 3)`` or ``(N, 4+)`` array as a `.bin` scan.
+
+    Values are stored as float32 (reflectance 0 for ``(N, 3)``); a scan read
+    with `read_bin` is written back byte-identically. The file is written to
+    a temporary name and renamed, so it is never half-written.
+
+    Raises:
+        InvalidArgumentError: wrong shape or not a float array.
+        NonFiniteError: a NaN or infinite value.
+        OSError: the file cannot be written.
+    """
+
+class Label:
+    """One object of a KITTI label file.
+
+    Geometry is in rectified camera coordinates (x right, y down, z forward):
+    ``location`` is the bottom centre of the 3D box, ``dimensions`` are
+    (height, width, length) in metres, ``rotation_y`` the yaw about the camera
+    y axis. Setting a non-finite value raises `InvalidArgumentError`.
+    Labels compare equal when every field is equal.
+    """
+
+    type: str
+    """Class name: Car, Van, Truck, Pedestrian, Person_sitting, Cyclist, Tram, Misc or DontCare."""
+    truncated: float
+    """Truncation in [0, 1] (object files) or level 0/1/2 (tracking files); -1 for DontCare."""
+    occluded: int
+    """Occlusion level 0 (visible) .. 3 (unknown); -1 for DontCare."""
+    alpha: float
+    """Observation angle in [-pi, pi]."""
+    bbox: tuple[float, float, float, float]
+    """2D box in the left colour image: left, top, right, bottom (pixels)."""
+    dimensions: tuple[float, float, float]
+    """3D box size: height, width, length (metres)."""
+    location: tuple[float, float, float]
+    """Bottom centre of the 3D box in rectified camera coordinates (metres)."""
+    rotation_y: float
+    """Rotation about the camera y axis, in [-pi, pi]."""
+    score: float | None
+    """Detection confidence (16th field of result files); None in ground truth."""
+    track_id: int | None
+    """Track id in tracking labels (-1 for DontCare there); None in object labels."""
+    @property
+    def is_dontcare(self) -> bool:
+        """True for DontCare regions: no 3D box, not an object; ground truth skips them."""
+
+    def __init__(
+        self,
+        type: str,
+        truncated: float = 0.0,
+        occluded: int = 0,
+        alpha: float = 0.0,
+        bbox: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
+        dimensions: Sequence[float] = (0.0, 0.0, 0.0),
+        location: Sequence[float] = (0.0, 0.0, 0.0),
+        rotation_y: float = 0.0,
+        score: float | None = None,
+        track_id: int | None = None,
+    ) -> None: ...
+    def to_line(self) -> str:
+        """The label as one line of a `label_2` file (no newline), in KITTI's formatting."""
+
+def read_label(path: _Path) -> list[Label]:
+    """Read a `label_2` file: 15 fields a line, 16 with a score. DontCare lines are kept.
+
+    Raises:
+        FileNotFoundError: the file does not exist.
+        ParseError: a line has another field count, or a field is not a
+            (finite) number; the message starts with ``file:line:``.
+    """
+
+def write_label(path: _Path, labels: Sequence[Label]) -> None:
+    """Write a `label_2` file atomically, in KITTI's formatting (``%.2f``,
+    DontCare placeholders as integers); values that need more digits are
+    written exactly, so `read_label` gives the same labels back."""
+
+def read_tracking_label(path: _Path) -> list[tuple[int, Label]]:
+    """Read a tracking `label_02/SSSS.txt` file as ``(frame, label)`` pairs in
+    file order; each line is ``frame track_id`` then the 15 object fields.
+    Errors as `read_label`."""
+
+def write_tracking_label(path: _Path, labels: Sequence[tuple[int, Label]]) -> None:
+    """Write a tracking label file atomically, in KITTI's formatting (``%f``)."""
+
+class Calib:
+    """A frame's (or tracking sequence's) calibration; matrices are float64 copies."""
+
+    @property
+    def P0(self) -> npt.NDArray[np.float64]:
+        """Camera 0 projection, (3, 4)."""
+    @property
+    def P1(self) -> npt.NDArray[np.float64]:
+        """Camera 1 projection, (3, 4)."""
+    @property
+    def P2(self) -> npt.NDArray[np.float64]:
+        """Camera 2 (left colour) projection, (3, 4)."""
+    @property
+    def P3(self) -> npt.NDArray[np.float64]:
+        """Camera 3 projection, (3, 4)."""
+    @property
+    def R0_rect(self) -> npt.NDArray[np.float64]:
+        """Rectifying rotation, (3, 3) (``R_rect`` in tracking files)."""
+    @property
+    def Tr_velo_to_cam(self) -> npt.NDArray[np.float64]:
+        """Velodyne to camera 0, (3, 4) (``Tr_velo_cam`` in tracking files)."""
+    @property
+    def Tr_imu_to_velo(self) -> npt.NDArray[np.float64]:
+        """IMU to velodyne, (3, 4) (``Tr_imu_velo`` in tracking files)."""
+    @property
+    def layout(self) -> Literal["object", "tracking"]:
+        """Which key names the file used; `write_calib` writes the same."""
+    @property
+    def velo_to_rect_matrix(self) -> npt.NDArray[np.float64]:
+        """``R0_rect @ Tr_velo_to_cam`` as a homogeneous (4, 4) matrix."""
+    def velo_to_rect(self, points: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """Velodyne points ``(N, 3)`` or ``(N, 4+)`` to rectified camera
+        coordinates, ``(N, 3)`` float64, computed in float64."""
+    def __eq__(self, other: object) -> bool: ...
+
+def read_calib(path: _Path) -> Calib:
+    """Read a calib file: P0-P3, R0_rect, Tr_velo_to_cam, Tr_imu_to_velo, or
+    the tracking names (R_rect, Tr_velo_cam, Tr_imu_velo, no colon).
+
+    Raises:
+        FileNotFoundError: the file does not exist.
+        ParseError: a key is missing (file and key in the message), repeated,
+            or has the wrong number of values or a non-number (file:line).
+    """
+
+def write_calib(path: _Path, calib: Calib) -> None:
+    """Write a calib file atomically in its layout (``%.12e``, as KITTI does)."""
+
+class GroundTruth:
+    """Points inside each 3D box, as the paper evaluates.
+
+    Points are moved into rectified camera coordinates with ``R0_rect @
+    Tr_velo_to_cam`` and into each box's frame (translate by ``location``,
+    rotate by ``-rotation_y`` about y); a point is inside when
+    ``|x| <= l/2``, ``|z| <= w/2`` and ``-h <= y <= 0``, all in float64.
+    Boxes are the labels that are not DontCare, in label order. Array
+    attributes are new arrays on every access.
+    """
+
+    @property
+    def boxes(self) -> list[Label]:
+        """The boxes (DontCare removed), in label order."""
+    @property
+    def label_index(self) -> npt.NDArray[np.uint32]:
+        """For each box, its position in the labels passed in."""
+    @property
+    def box_points(self) -> list[npt.NDArray[np.uint32]]:
+        """For each box, the ascending indices of the points inside it."""
+    @property
+    def point_instance(self) -> npt.NDArray[np.int32]:
+        """For each point, its box index or -1 for background; a point inside
+        several boxes gets the lowest box index (see `shared`)."""
+    @property
+    def shared(self) -> npt.NDArray[np.uint32]:
+        """Ascending indices of the points inside two or more boxes."""
+    @property
+    def overlapping(self) -> npt.NDArray[np.bool_]:
+        """For each box, whether it shares points with another box."""
+    @property
+    def empty(self) -> npt.NDArray[np.bool_]:
+        """For each box, whether it holds no point."""
+    @property
+    def evaluable(self) -> list[int]:
+        """Boxes the paper protocol evaluates: not empty and not overlapping."""
+    @property
+    def num_points(self) -> int:
+        """Points in the cloud this ground truth describes."""
+    @property
+    def num_boxes(self) -> int:
+        """Number of boxes (also ``len()``)."""
+    @property
+    def num_foreground(self) -> int:
+        """Points inside at least one box."""
+    @property
+    def points(self) -> npt.NDArray[np.float32]:
+        """The ``(N, 4)`` cloud this ground truth describes (a copy)."""
+    def foreground(self) -> tuple[npt.NDArray[np.float32], GroundTruth, npt.NDArray[np.uint32]]:
+        """The points inside any box (original order), their ground truth
+        (box indices into the foreground cloud) and, per foreground point,
+        its index in the original cloud."""
+    def __len__(self) -> int: ...
+
+def ground_truth(points: npt.ArrayLike, labels: Sequence[Label], calib: Calib) -> GroundTruth:
+    """Ground truth of a velodyne cloud ``(N, 3)`` or ``(N, 4+)`` for `labels`.
+
+    The points are copied as float32; the work runs with the GIL released.
+
+    Raises:
+        InvalidArgumentError: `points` has the wrong shape.
+        NonFiniteError: `points` holds a NaN or infinity.
+    """
+
+class Frame:
+    """One frame of a `KittiDataset` or `KittiTrackingDataset`."""
+
+    @property
+    def id(self) -> str:
+        """Frame id as in the file name, e.g. ``"000001"``."""
+    @property
+    def points(self) -> npt.NDArray[np.float32]:
+        """The ``(N, 4)`` float32 scan."""
+    @property
+    def labels(self) -> list[Label] | None:
+        """The labels (with track ids in tracking data); None without labels."""
+    @property
+    def calib(self) -> Calib:
+        """The calibration."""
+    def ground_truth(self) -> GroundTruth:
+        """`ground_truth` of this frame; `InvalidArgumentError` without labels."""
+
+class KittiDataset:
+    """An object-detection folder (``training/`` or ``testing/``):
+    ``velodyne/NNNNNN.bin``, ``calib/NNNNNN.txt`` and, when labelled,
+    ``label_2/NNNNNN.txt``. Frames are read when asked for.
+
+    ``split`` is a split file (one id per line, e.g. ``val.txt``) or a list
+    of ids; without it, every scan in ``velodyne/`` in id order. Ids without
+    a scan are rejected here (`ParseError` naming the split file and line,
+    or `InvalidArgumentError` for a list). Indexing takes a frame id (str)
+    or a position (int, negative from the end).
+    """
+
+    def __init__(self, root: _Path, split: _Path | Sequence[str] | None = None) -> None: ...
+    @property
+    def root(self) -> Path:
+        """The folder."""
+    @property
+    def ids(self) -> list[str]:
+        """Frame ids in iteration order."""
+    @property
+    def labelled(self) -> bool:
+        """True when the folder has ``label_2/``."""
+    def __len__(self) -> int: ...
+    def __contains__(self, id: str) -> bool: ...
+    def __getitem__(self, key: str | int) -> Frame: ...
+    def __iter__(self) -> Iterator[Frame]: ...
+
+class KittiTrackingDataset:
+    """One sequence of a tracking folder: ``velodyne/SSSS/NNNNNN.bin``,
+    ``label_02/SSSS.txt`` (optional) and ``calib/SSSS.txt`` (tracking key
+    names). Calib and labels are read on opening, scans per frame.
+    Indexing takes a frame number; a frame without objects has ``[]`` labels.
+    """
+
+    def __init__(self, root: _Path, sequence: str | int) -> None: ...
+    @property
+    def root(self) -> Path:
+        """The folder."""
+    @property
+    def sequence(self) -> str:
+        """The sequence id, e.g. ``"0001"``."""
+    @property
+    def frames(self) -> list[int]:
+        """Frame numbers with a scan, ascending."""
+    @property
+    def calib(self) -> Calib:
+        """The sequence's calibration."""
+    @property
+    def labelled(self) -> bool:
+        """True when the sequence has a label file."""
+    def __len__(self) -> int: ...
+    def __getitem__(self, frame: int) -> Frame: ...
+    def __iter__(self) -> Iterator[Frame]: ...
+
 # --- Euclidean-clustering hierarchy -----------------------------------------
 
 # --- scoring and search ------------------------------------------------------

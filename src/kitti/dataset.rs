@@ -68,6 +68,19 @@ impl KittiDataset {
         Ok(Self::new(root, ids))
     }
 
+    /// The frames `ids`, in that order; an id without a scan is an error.
+    pub fn with_ids(root: impl Into<PathBuf>, ids: Vec<String>) -> Result<Self> {
+        let root = root.into();
+        for id in &ids {
+            check_id(id).map_err(|m| Error::invalid("ids", m))?;
+            let bin = root.join("velodyne").join(format!("{id}.bin"));
+            if !bin.is_file() {
+                return Err(Error::invalid("ids", format!("frame {id}: no scan at {}", bin.display())));
+            }
+        }
+        Ok(Self::new(root, ids))
+    }
+
     fn new(root: PathBuf, ids: Vec<String>) -> Self {
         let labelled = root.join("label_2").is_dir();
         KittiDataset { root, ids, labelled }

@@ -1,8 +1,708 @@
-//! Python bindings for the kitti part of the library.
+//! Python bindings for KITTI I/O and ground truth.
+//!
+//! File reading and ground-truth computation run with the GIL released; the
+//! numpy arrays handed back own Rust's buffers, so a scan is never copied on
+//! its way to Python.
 
+use std::path::PathBuf;
+
+use nalgebra::{Matrix, RawStorage};
+use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::{PyList, PyTuple};
+
+use super::arrays::{cloud_from_array, cloud_to_array, vec_to_array1, vec_to_array2};
+use crate::groundtruth::GroundTruth;
+use crate::kitti::{self, Calib, CalibLayout, KittiDataset, KittiTrackingDataset, Label};
+use crate::{Error, PointCloud};
+
+fn finite(argument: &str, values: &[f64]) -> PyResult<()> {
+    match values.iter().find(|v| !v.is_finite()) {
+        Some(v) => Err(Error::invalid(argument, format!("expected finite numbers, got {v}")).into()),
+        None => Ok(()),
+    }
+}
+
+/// One object of a KITTI label file (see the stub for the full docs).
+#[pyclass(name = "Label", module = "ptseg_rs", from_py_object, eq)]
+#[derive(Clone, PartialEq)]
+pub struct PyLabel {
+    inner: Label,
+}
+
+#[pymethods]
+impl PyLabel {
+    #[new]
+    #[pyo3(signature = (
+        r#type, truncated = 0.0, occluded = 0, alpha = 0.0, bbox = [0.0; 4], dimensions = [0.0; 3],
+        location = [0.0; 3], rotation_y = 0.0, score = None, track_id = None
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        r#type: String,
+        truncated: f64,
+        occluded: i32,
+        alpha: f64,
+        bbox: [f64; 4],
+        dimensions: [f64; 3],
+        location: [f64; 3],
+        rotation_y: f64,
+        score: Option<f64>,
+        track_id: Option<i64>,
+    ) -> PyResult<Self> {
+        if r#type.is_empty() || r#type.contains(char::is_whitespace) {
+            return Err(Error::invalid("type", format!("expected one word, got {type:?}")).into());
+        }
+        finite("truncated", &[truncated])?;
+        finite("alpha", &[alpha])?;
+        finite("bbox", &bbox)?;
+        finite("dimensions", &dimensions)?;
+        finite("location", &location)?;
+        finite("rotation_y", &[rotation_y])?;
+        finite("score", score.as_slice())?;
+        let inner = Label {
+            class: r#type,
+            truncated,
+            occluded,
+            alpha,
+            bbox,
+            dimensions,
+            location,
+            rotation_y,
+            score,
+            track_id,
+        };
+        Ok(PyLabel { inner })
+    }
+
+    #[getter(r#type)]
+    fn get_type(&self) -> &str {
+        &self.inner.class
+    }
+    #[setter(r#type)]
+    fn set_type(&mut self, v: String) -> PyResult<()> {
+        if v.is_empty() || v.contains(char::is_whitespace) {
+            return Err(Error::invalid("type", format!("expected one word, got {v:?}")).into());
+        }
+        self.inner.class = v;
+        Ok(())
+    }
+    #[getter]
+    fn truncated(&self) -> f64 {
+        self.inner.truncated
+    }
+    #[setter]
+    fn set_truncated(&mut self, v: f64) -> PyResult<()> {
+        finite("truncated", &[v])?;
+        self.inner.truncated = v;
+        Ok(())
+    }
+    #[getter]
+    fn occluded(&self) -> i32 {
+        self.inner.occluded
+    }
+    #[setter]
+    fn set_occluded(&mut self, v: i32) {
+        self.inner.occluded = v;
+    }
+    #[getter]
+    fn alpha(&self) -> f64 {
+        self.inner.alpha
+    }
+    #[setter]
+    fn set_alpha(&mut self, v: f64) -> PyResult<()> {
+        finite("alpha", &[v])?;
+        self.inner.alpha = v;
+        Ok(())
+    }
+    #[getter]
+    fn bbox(&self) -> (f64, f64, f64, f64) {
+        let b = self.inner.bbox;
+        (b[0], b[1], b[2], b[3])
+    }
+    #[setter]
+    fn set_bbox(&mut self, v: [f64; 4]) -> PyResult<()> {
+        finite("bbox", &v)?;
+        self.inner.bbox = v;
+        Ok(())
+    }
+    #[getter]
+    fn dimensions(&self) -> (f64, f64, f64) {
+        let d = self.inner.dimensions;
+        (d[0], d[1], d[2])
+    }
+    #[setter]
+    fn set_dimensions(&mut self, v: [f64; 3]) -> PyResult<()> {
+        finite("dimensions", &v)?;
+        self.inner.dimensions = v;
+        Ok(())
+    }
+    #[getter]
+    fn location(&self) -> (f64, f64, f64) {
+        let l = self.inner.location;
+        (l[0], l[1], l[2])
+    }
+    #[setter]
+    fn set_location(&mut self, v: [f64; 3]) -> PyResult<()> {
+        finite("location", &v)?;
+        self.inner.location = v;
+        Ok(())
+    }
+    #[getter]
+    fn rotation_y(&self) -> f64 {
+        self.inner.rotation_y
+    }
+    #[setter]
+    fn set_rotation_y(&mut self, v: f64) -> PyResult<()> {
+        finite("rotation_y", &[v])?;
+        self.inner.rotation_y = v;
+        Ok(())
+    }
+    #[getter]
+    fn score(&self) -> Option<f64> {
+        self.inner.score
+    }
+    #[setter]
+    fn set_score(&mut self, v: Option<f64>) -> PyResult<()> {
+        finite("score", v.as_slice())?;
+        self.inner.score = v;
+        Ok(())
+    }
+    #[getter]
+    fn track_id(&self) -> Option<i64> {
+        self.inner.track_id
+    }
+    #[setter]
+    fn set_track_id(&mut self, v: Option<i64>) {
+        self.inner.track_id = v;
+    }
+    #[getter]
+    fn is_dontcare(&self) -> bool {
+        self.inner.is_dontcare()
+    }
+
+    /// The label as one line of a `label_2` file.
+    fn to_line(&self) -> String {
+        kitti::format_label(&self.inner)
+    }
+
+    fn __repr__(&self) -> String {
+        let l = &self.inner;
+        let mut s = format!(
+            "Label(type={:?}, dimensions={:?}, location={:?}, rotation_y={}",
+            l.class, l.dimensions, l.location, l.rotation_y
+        );
+        if let Some(score) = l.score {
+            s.push_str(&format!(", score={score}"));
+        }
+        if let Some(t) = l.track_id {
+            s.push_str(&format!(", track_id={t}"));
+        }
+        s + ")"
+    }
+}
+
+fn wrap_labels(labels: Vec<Label>) -> Vec<PyLabel> {
+    labels.into_iter().map(|inner| PyLabel { inner }).collect()
+}
+
+fn unwrap_labels(labels: Vec<PyLabel>) -> Vec<Label> {
+    labels.into_iter().map(|l| l.inner).collect()
+}
+
+/// A frame's calibration (see the stub for the full docs).
+#[pyclass(name = "Calib", module = "ptseg_rs", frozen, from_py_object)]
+#[derive(Clone)]
+pub struct PyCalib {
+    inner: Calib,
+}
+
+fn matrix_array<'py, R: nalgebra::Dim, C: nalgebra::Dim, S: RawStorage<f64, R, C>>(
+    py: Python<'py>,
+    m: &Matrix<f64, R, C, S>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let (rows, cols) = m.shape();
+    let data: Vec<f64> = (0..rows).flat_map(|r| (0..cols).map(move |c| m[(r, c)])).collect();
+    vec_to_array2(py, data, cols)
+}
+
+/// `(N, >=3)` float64 coordinates, copied out of any float array.
+fn xyz_from_array(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<Vec<[f64; 3]>> {
+    let np = obj.py().import("numpy")?;
+    let arr = np
+        .call_method1("asarray", (obj, "float64"))
+        .map_err(|e| Error::invalid(argument, format!("expected a float array of shape (N, 3) or (N, 4), got {e}")))?;
+    let arr: PyReadonlyArray2<'_, f64> =
+        arr.extract().map_err(|_| Error::invalid(argument, "expected a 2-d array of shape (N, 3) or (N, 4)"))?;
+    let shape = arr.shape();
+    if shape[1] < 3 {
+        return Err(Error::invalid(
+            argument,
+            format!("expected shape (N, 3) or (N, 4), got ({}, {})", shape[0], shape[1]),
+        )
+        .into());
+    }
+    Ok(arr.as_array().rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
+}
+
+#[pymethods]
+impl PyCalib {
+    #[getter(P0)]
+    fn p0<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        matrix_array(py, &self.inner.p[0])
+    }
+    #[getter(P1)]
+    fn p1<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        matrix_array(py, &self.inner.p[1])
+    }
+    #[getter(P2)]
+    fn p2<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        matrix_array(py, &self.inner.p[2])
+    }
+    #[getter(P3)]
+    fn p3<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        matrix_array(py, &self.inner.p[3])
+    }
+    #[getter(R0_rect)]
+    fn r0_rect<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        matrix_array(py, &self.inner.r0_rect)
+    }
+    #[getter(Tr_velo_to_cam)]
+    fn tr_velo_to_cam<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        matrix_array(py, &self.inner.tr_velo_to_cam)
+    }
+    #[getter(Tr_imu_to_velo)]
+    fn tr_imu_to_velo<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        matrix_array(py, &self.inner.tr_imu_to_velo)
+    }
+    #[getter]
+    fn layout(&self) -> &'static str {
+        match self.inner.layout {
+            CalibLayout::Object => "object",
+            CalibLayout::Tracking => "tracking",
+        }
+    }
+    #[getter]
+    fn velo_to_rect_matrix<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        matrix_array(py, &self.inner.velo_to_rect_matrix())
+    }
+
+    /// Velodyne points to rectified camera coordinates, `(N, 3)` float64.
+    fn velo_to_rect<'py>(&self, py: Python<'py>, points: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let xyz = xyz_from_array(points, "points")?;
+        let m = self.inner.velo_to_rect_matrix();
+        let out: Vec<f64> = py.detach(|| xyz.iter().flat_map(|&p| kitti::apply_transform(&m, p)).collect());
+        vec_to_array2(py, out, 3)
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other.cast::<PyCalib>().is_ok_and(|o| o.get().inner == self.inner)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Calib(layout={:?})", self.layout())
+    }
+}
+
+/// Ground truth of one cloud (see the stub for the full docs).
+#[pyclass(name = "GroundTruth", module = "ptseg_rs", frozen)]
+pub struct PyGroundTruth {
+    inner: GroundTruth,
+    /// The cloud it describes, kept so that `foreground()` needs no argument.
+    cloud: PointCloud,
+}
+
+#[pymethods]
+impl PyGroundTruth {
+    #[getter]
+    fn boxes(&self) -> Vec<PyLabel> {
+        wrap_labels(self.inner.boxes.clone())
+    }
+    #[getter]
+    fn label_index<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u32>> {
+        vec_to_array1(py, self.inner.label_index.clone())
+    }
+    #[getter]
+    fn box_points<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        PyList::new(py, self.inner.box_points.iter().map(|p| vec_to_array1(py, p.clone())))
+    }
+    #[getter]
+    fn point_instance<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i32>> {
+        vec_to_array1(py, self.inner.point_instance.clone())
+    }
+    #[getter]
+    fn shared<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u32>> {
+        vec_to_array1(py, self.inner.shared.clone())
+    }
+    #[getter]
+    fn overlapping<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        vec_to_array1(py, self.inner.overlapping.clone())
+    }
+    #[getter]
+    fn empty<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        vec_to_array1(py, self.inner.empty.clone())
+    }
+    #[getter]
+    fn evaluable(&self) -> Vec<usize> {
+        self.inner.evaluable()
+    }
+    #[getter]
+    fn num_points(&self) -> usize {
+        self.inner.num_points()
+    }
+    #[getter]
+    fn num_boxes(&self) -> usize {
+        self.inner.num_boxes()
+    }
+    #[getter]
+    fn num_foreground(&self) -> usize {
+        self.inner.num_foreground()
+    }
+    #[getter]
+    fn points<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        cloud_to_array(py, self.cloud.clone())
+    }
+
+    /// `(points, ground_truth, indices)` of the points inside any box.
+    fn foreground<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let fg = py.detach(|| self.inner.foreground(&self.cloud))?;
+        let points = cloud_to_array(py, fg.cloud.clone())?;
+        let truth = Py::new(py, PyGroundTruth { inner: fg.truth, cloud: fg.cloud })?;
+        let indices = vec_to_array1(py, fg.indices);
+        PyTuple::new(py, [points.into_any(), truth.into_bound(py).into_any(), indices.into_any()])
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.num_boxes()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "GroundTruth(num_points={}, num_boxes={}, num_foreground={}, evaluable={})",
+            self.inner.num_points(),
+            self.inner.num_boxes(),
+            self.inner.num_foreground(),
+            self.inner.evaluable().len()
+        )
+    }
+}
+
+/// One frame of a dataset (see the stub for the full docs).
+#[pyclass(name = "Frame", module = "ptseg_rs", frozen)]
+pub struct PyFrame {
+    #[pyo3(get)]
+    id: String,
+    #[pyo3(get)]
+    points: Py<PyArray2<f32>>,
+    #[pyo3(get)]
+    labels: Option<Py<PyList>>,
+    #[pyo3(get)]
+    calib: Py<PyCalib>,
+}
+
+#[pymethods]
+impl PyFrame {
+    /// The frame's ground truth (requires labels).
+    fn ground_truth(&self, py: Python<'_>) -> PyResult<PyGroundTruth> {
+        let Some(labels) = &self.labels else {
+            return Err(Error::invalid("frame", format!("frame {} has no labels", self.id)).into());
+        };
+        let labels: Vec<PyLabel> = labels.bind(py).extract()?;
+        let cloud = cloud_from_array(self.points.bind(py).as_any(), "points")?;
+        compute_gt(py, cloud, unwrap_labels(labels), self.calib.get().inner.clone())
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let n = self.points.bind(py).shape()[0];
+        let labels = self.labels.as_ref().map_or("None".to_string(), |l| l.bind(py).len().to_string());
+        format!("Frame(id={:?}, points={n}, labels={labels})", self.id)
+    }
+}
+
+fn to_py_frame(py: Python<'_>, frame: kitti::Frame) -> PyResult<PyFrame> {
+    let labels = match frame.labels {
+        Some(l) => Some(PyList::new(py, wrap_labels(l))?.unbind()),
+        None => None,
+    };
+    Ok(PyFrame {
+        id: frame.id,
+        points: cloud_to_array(py, frame.points)?.unbind(),
+        labels,
+        calib: Py::new(py, PyCalib { inner: frame.calib })?,
+    })
+}
+
+/// An object-detection folder (see the stub for the full docs).
+#[pyclass(name = "KittiDataset", module = "ptseg_rs", frozen)]
+pub struct PyKittiDataset {
+    inner: KittiDataset,
+}
+
+#[pymethods]
+impl PyKittiDataset {
+    #[new]
+    #[pyo3(signature = (root, split = None))]
+    fn new(py: Python<'_>, root: PathBuf, split: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let inner = match split {
+            None => py.detach(|| KittiDataset::open(root))?,
+            Some(s) if s.is_instance_of::<PyList>() || s.is_instance_of::<PyTuple>() => {
+                let ids: Vec<String> = s.extract()?;
+                py.detach(|| KittiDataset::with_ids(root, ids))?
+            }
+            Some(s) => {
+                let path: PathBuf = s
+                    .extract()
+                    .map_err(|_| Error::invalid("split", "expected a split file path or a list of frame ids"))?;
+                py.detach(|| KittiDataset::with_split(root, path))?
+            }
+        };
+        Ok(PyKittiDataset { inner })
+    }
+
+    #[getter]
+    fn root(&self) -> PathBuf {
+        self.inner.root().to_path_buf()
+    }
+    #[getter]
+    fn ids(&self) -> Vec<String> {
+        self.inner.ids().to_vec()
+    }
+    #[getter]
+    fn labelled(&self) -> bool {
+        self.inner.is_labelled()
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+
+    fn __contains__(&self, id: &str) -> bool {
+        self.inner.ids().iter().any(|i| i == id)
+    }
+
+    fn __getitem__(&self, py: Python<'_>, key: &Bound<'_, PyAny>) -> PyResult<PyFrame> {
+        let id = if let Ok(i) = key.extract::<isize>() {
+            let n = self.inner.len() as isize;
+            let pos = if i < 0 { i + n } else { i };
+            if !(0..n).contains(&pos) {
+                return Err(pyo3::exceptions::PyIndexError::new_err(format!("frame index {i} out of range for {n}")));
+            }
+            self.inner.ids()[pos as usize].clone()
+        } else {
+            key.extract::<String>()
+                .map_err(|_| Error::invalid("key", "expected a frame id (str) or a position (int)"))?
+        };
+        let frame = py.detach(|| self.inner.frame(&id))?;
+        to_py_frame(py, frame)
+    }
+
+    fn __iter__(slf: Bound<'_, Self>) -> FrameIter {
+        FrameIter { source: Source::Object(slf.unbind()), pos: std::sync::atomic::AtomicUsize::new(0) }
+    }
+
+    fn __repr__(&self) -> String {
+        format!("KittiDataset(root={:?}, frames={})", self.inner.root(), self.inner.len())
+    }
+}
+
+/// One tracking sequence (see the stub for the full docs).
+#[pyclass(name = "KittiTrackingDataset", module = "ptseg_rs", frozen)]
+pub struct PyKittiTrackingDataset {
+    inner: KittiTrackingDataset,
+}
+
+#[pymethods]
+impl PyKittiTrackingDataset {
+    #[new]
+    fn new(py: Python<'_>, root: PathBuf, sequence: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let sequence = match sequence.extract::<u32>() {
+            Ok(n) => format!("{n:04}"),
+            Err(_) => sequence
+                .extract::<String>()
+                .map_err(|_| Error::invalid("sequence", "expected a sequence id such as \"0001\" or 1"))?,
+        };
+        let inner = py.detach(|| KittiTrackingDataset::open(root, &sequence))?;
+        Ok(PyKittiTrackingDataset { inner })
+    }
+
+    #[getter]
+    fn root(&self) -> PathBuf {
+        self.inner.root().to_path_buf()
+    }
+    #[getter]
+    fn sequence(&self) -> &str {
+        self.inner.sequence()
+    }
+    #[getter]
+    fn frames(&self) -> Vec<u32> {
+        self.inner.frames().to_vec()
+    }
+    #[getter]
+    fn calib(&self) -> PyCalib {
+        PyCalib { inner: self.inner.calib().clone() }
+    }
+    #[getter]
+    fn labelled(&self) -> bool {
+        self.inner.is_labelled()
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+
+    fn __getitem__(&self, py: Python<'_>, frame: i64) -> PyResult<PyFrame> {
+        let Ok(f) = u32::try_from(frame) else {
+            return Err(pyo3::exceptions::PyIndexError::new_err(format!("no frame {frame}")));
+        };
+        if self.inner.frames().binary_search(&f).is_err() {
+            return Err(pyo3::exceptions::PyIndexError::new_err(format!(
+                "sequence {} has no frame {frame}",
+                self.inner.sequence()
+            )));
+        }
+        let frame = py.detach(|| self.inner.frame(f))?;
+        to_py_frame(py, frame)
+    }
+
+    fn __iter__(slf: Bound<'_, Self>) -> FrameIter {
+        FrameIter { source: Source::Tracking(slf.unbind()), pos: std::sync::atomic::AtomicUsize::new(0) }
+    }
+
+    fn __repr__(&self) -> String {
+        format!("KittiTrackingDataset(sequence={:?}, frames={})", self.inner.sequence(), self.inner.len())
+    }
+}
+
+enum Source {
+    Object(Py<PyKittiDataset>),
+    Tracking(Py<PyKittiTrackingDataset>),
+}
+
+/// Iterator over a dataset's frames, each read when reached.
+#[pyclass(module = "ptseg_rs", frozen)]
+pub struct FrameIter {
+    source: Source,
+    pos: std::sync::atomic::AtomicUsize,
+}
+
+#[pymethods]
+impl FrameIter {
+    fn __iter__(slf: Bound<'_, Self>) -> Bound<'_, Self> {
+        slf
+    }
+
+    fn __next__(&self, py: Python<'_>) -> PyResult<Option<PyFrame>> {
+        let pos = self.pos.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let frame = match &self.source {
+            Source::Object(ds) => {
+                let ds = &ds.get().inner;
+                let Some(id) = ds.ids().get(pos) else { return Ok(None) };
+                py.detach(|| ds.frame(id))?
+            }
+            Source::Tracking(ds) => {
+                let ds = &ds.get().inner;
+                let Some(&f) = ds.frames().get(pos) else { return Ok(None) };
+                py.detach(|| ds.frame(f))?
+            }
+        };
+        to_py_frame(py, frame).map(Some)
+    }
+}
+
+fn compute_gt(py: Python<'_>, cloud: PointCloud, labels: Vec<Label>, calib: Calib) -> PyResult<PyGroundTruth> {
+    let inner = py.detach(|| GroundTruth::compute(&cloud, &labels, &calib));
+    Ok(PyGroundTruth { inner, cloud })
+}
+
+/// Reads a velodyne `.bin` scan as an `(N, 4)` float32 array.
+#[pyfunction]
+fn read_bin<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    let cloud = py.detach(|| kitti::read_bin(&path))?;
+    cloud_to_array(py, cloud)
+}
+
+/// Reads a scan from the bytes of a `.bin` file.
+#[pyfunction]
+fn read_bin_bytes<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    let cloud = py.detach(|| kitti::read_bin_bytes(data, "<buffer>"))?;
+    cloud_to_array(py, cloud)
+}
+
+/// Writes an `(N, 3|4)` array as a `.bin` scan, atomically.
+#[pyfunction]
+fn write_bin(py: Python<'_>, path: PathBuf, points: &Bound<'_, PyAny>) -> PyResult<()> {
+    let cloud = cloud_from_array(points, "points")?;
+    Ok(py.detach(|| kitti::write_bin(&path, &cloud))?)
+}
+
+/// Reads a `label_2` file.
+#[pyfunction]
+fn read_label(py: Python<'_>, path: PathBuf) -> PyResult<Vec<PyLabel>> {
+    Ok(wrap_labels(py.detach(|| kitti::read_labels(&path))?))
+}
+
+/// Writes a `label_2` file, atomically.
+#[pyfunction]
+fn write_label(py: Python<'_>, path: PathBuf, labels: Vec<PyLabel>) -> PyResult<()> {
+    let labels = unwrap_labels(labels);
+    Ok(py.detach(|| kitti::write_labels(&path, &labels))?)
+}
+
+/// Reads a tracking `label_02/SSSS.txt` file as `(frame, label)` pairs.
+#[pyfunction]
+fn read_tracking_label(py: Python<'_>, path: PathBuf) -> PyResult<Vec<(u32, PyLabel)>> {
+    let labels = py.detach(|| kitti::read_tracking_labels(&path))?;
+    Ok(labels.into_iter().map(|(f, inner)| (f, PyLabel { inner })).collect())
+}
+
+/// Writes a tracking label file, atomically.
+#[pyfunction]
+fn write_tracking_label(py: Python<'_>, path: PathBuf, labels: Vec<(u32, PyLabel)>) -> PyResult<()> {
+    let labels: Vec<(u32, Label)> = labels.into_iter().map(|(f, l)| (f, l.inner)).collect();
+    Ok(py.detach(|| kitti::write_tracking_labels(&path, &labels))?)
+}
+
+/// Reads a calib file (object or tracking layout).
+#[pyfunction]
+fn read_calib(py: Python<'_>, path: PathBuf) -> PyResult<PyCalib> {
+    Ok(PyCalib { inner: py.detach(|| kitti::read_calib(&path))? })
+}
+
+/// Writes a calib file in its layout, atomically.
+#[pyfunction]
+fn write_calib(py: Python<'_>, path: PathBuf, calib: PyCalib) -> PyResult<()> {
+    Ok(py.detach(|| kitti::write_calib(&path, &calib.inner))?)
+}
+
+/// Ground truth of `points` (velodyne coordinates) for `labels`.
+#[pyfunction]
+fn ground_truth(
+    py: Python<'_>,
+    points: &Bound<'_, PyAny>,
+    labels: Vec<PyLabel>,
+    calib: PyCalib,
+) -> PyResult<PyGroundTruth> {
+    let cloud = cloud_from_array(points, "points")?;
+    compute_gt(py, cloud, unwrap_labels(labels), calib.inner)
+}
 
 /// Adds this part's classes and functions to the module.
-pub fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyLabel>()?;
+    m.add_class::<PyCalib>()?;
+    m.add_class::<PyGroundTruth>()?;
+    m.add_class::<PyFrame>()?;
+    m.add_class::<PyKittiDataset>()?;
+    m.add_class::<PyKittiTrackingDataset>()?;
+    m.add_function(wrap_pyfunction!(read_bin, m)?)?;
+    m.add_function(wrap_pyfunction!(read_bin_bytes, m)?)?;
+    m.add_function(wrap_pyfunction!(write_bin, m)?)?;
+    m.add_function(wrap_pyfunction!(read_label, m)?)?;
+    m.add_function(wrap_pyfunction!(write_label, m)?)?;
+    m.add_function(wrap_pyfunction!(read_tracking_label, m)?)?;
+    m.add_function(wrap_pyfunction!(write_tracking_label, m)?)?;
+    m.add_function(wrap_pyfunction!(read_calib, m)?)?;
+    m.add_function(wrap_pyfunction!(write_calib, m)?)?;
+    m.add_function(wrap_pyfunction!(ground_truth, m)?)?;
     Ok(())
 }

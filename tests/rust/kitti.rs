@@ -273,3 +273,29 @@ fn tracking_sequence() {
     assert!(ds.frame(31).is_err());
     assert!(KittiTrackingDataset::open(&root, "0002").is_err());
 }
+
+/// Read time of a raw scan; run with `cargo test --release -- --ignored read_speed --nocapture`.
+#[test]
+#[ignore]
+fn read_speed() {
+    let Some(root) = kitti_training() else { return };
+    let path = root.join("velodyne/000001.bin");
+    let mut best = std::time::Duration::MAX;
+    for _ in 0..50 {
+        let t = std::time::Instant::now();
+        let cloud = read_bin(&path).unwrap();
+        best = best.min(t.elapsed());
+        assert_eq!(cloud.len(), 120_268);
+    }
+    let calib = read_calib(root.join("calib/000001.txt")).unwrap();
+    let labels = read_labels(root.join("label_2/000001.txt")).unwrap();
+    let cloud = read_bin(&path).unwrap();
+    let mut best_gt = std::time::Duration::MAX;
+    for _ in 0..20 {
+        let t = std::time::Instant::now();
+        let gt = ptseg_rs::GroundTruth::compute(&cloud, &labels, &calib);
+        best_gt = best_gt.min(t.elapsed());
+        assert_eq!(gt.num_boxes(), 3);
+    }
+    eprintln!("read_bin 000001 (120,268 points): best {best:?}; ground truth: best {best_gt:?}");
+}

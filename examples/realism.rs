@@ -21,7 +21,7 @@ fn stats(name: &str, frames: Vec<(ptseg_rs::PointCloud, GroundTruth)>) {
             let b = bins.iter().rposition(|&x| r >= x).unwrap();
             per[b].push(pts.len());
         }
-        let objs: Vec<GtObject> = fg.truth.boxes.iter().zip(&fg.truth.box_points).map(|(b, p)| GtObject { class: b.class.clone(), points: p.clone() }).collect();
+        let objs = GtObject::from_truth(&fg.truth);
         let h = HierarchyBuilder::new().build(&xyz).unwrap();
         for lv in 0..4 {
             let labels = h.tree().labels_at_level(lv as u8);

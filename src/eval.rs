@@ -28,6 +28,13 @@ pub struct GtObject {
     pub points: Vec<u32>,
 }
 
+impl GtObject {
+    /// The objects of a frame's ground truth, one per box, in box order.
+    pub fn from_truth(gt: &crate::groundtruth::GroundTruth) -> Vec<GtObject> {
+        gt.boxes.iter().zip(&gt.box_points).map(|(b, p)| GtObject { class: b.class.clone(), points: p.clone() }).collect()
+    }
+}
+
 /// What to do with objects whose boxes share points.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum OverlapPolicy {

@@ -52,6 +52,18 @@ from ._ptseg_rs import (
 
 # --- scoring and search ------------------------------------------------------
 
+# --- evaluation, simulator, pictures ----------------------------------------
+from ._ptseg_rs import (
+    ErrorTable,
+    SimulatedFrame,
+    error_table,
+    evaluate_objects,
+    render_bev_image,
+    simulate,
+    simulate_dataset,
+    write_png,
+)
+
 __all__ = [
     "InvalidArgumentError",
     "ModelError",
@@ -80,4 +92,13 @@ __all__ = [
     "write_tracking_label",
     # --- Euclidean-clustering hierarchy
     # --- scoring and search
+    # --- evaluation, simulator, pictures
+    "ErrorTable",
+    "SimulatedFrame",
+    "error_table",
+    "evaluate_objects",
+    "render_bev_image",
+    "simulate",
+    "simulate_dataset",
+    "write_png",
 ]

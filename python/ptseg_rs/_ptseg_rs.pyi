@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+from collections.abc import Callable
+from typing import TypedDict
+
 import numpy as np
 import numpy.typing as npt
 
@@ -330,3 +334,139 @@ class KittiTrackingDataset:
 # --- Euclidean-clustering hierarchy -----------------------------------------
 
 # --- scoring and search ------------------------------------------------------
+
+# --- evaluation, simulator, pictures ----------------------------------------
+
+class _Counts(TypedDict):
+    objects: int
+    under: float
+    over: float
+    total: float
+
+class _ClassRow(TypedDict):
+    all: _Counts
+    near: _Counts
+
+class ErrorTable:
+    """Under/over-segmentation counts (the paper's Table I) of one or more frames.
+
+    An object is under-segmented when its best-matching segment C* has
+    |C* & G| / |C*| < 2/3 and over-segmented when |C* & G| / |G| < 1; the
+    match is the segment with the largest intersection (ties: the smaller).
+    Percentages are of the objects judged; "near" means the object's point
+    centroid lies within 15 m of the sensor.
+    """
+
+    def __init__(self) -> None:
+        """An empty table, to merge frames into."""
+    @property
+    def all(self) -> _Counts:
+        """Counts and percentages over all objects."""
+    @property
+    def near(self) -> _Counts:
+        """Counts and percentages over objects within 15 m."""
+    @property
+    def per_class(self) -> dict[str, _ClassRow]:
+        """The same per class name."""
+    @property
+    def class_mean_total(self) -> tuple[float, float]:
+        """Mean total error over the classes present, (all, near)."""
+    def merged(self, other: ErrorTable) -> ErrorTable:
+        """A new table with both tables' objects (frames are summed, not averaged)."""
+
+def error_table(truth: GroundTruth, labels: npt.ArrayLike, *, ignore_shared: bool = False) -> ErrorTable:
+    """The error table of a segmentation of the cloud `truth` describes.
+
+    `labels` holds one non-negative segment id per point. Objects without
+    points are skipped, and so are objects whose box shares points with
+    another box, unless `ignore_shared` is true: then only the shared points
+    are left out (of the objects and of the segments).
+    """
+
+def evaluate_objects(truth: GroundTruth, labels: npt.ArrayLike, *, ignore_shared: bool = False) -> list[dict[str, object]]:
+    """Per-object verdicts: dicts with keys object, class, range, segment,
+    intersection, segment_size, object_size, under, over."""
+
+class SimulatedFrame:
+    """One simulated sweep of a street scene.
+
+    `instance[i]` is the index into `labels` of the object point i hit, or -1
+    for the ground and unlabelled clutter. The labels' boxes contain exactly
+    their object's points, so `ground_truth(points, labels, calib)` recovers
+    `instance`.
+    """
+
+    @property
+    def points(self) -> npt.NDArray[np.float32]:
+        """(N, 4) x, y, z, reflectance in the velodyne frame."""
+    @property
+    def instance(self) -> npt.NDArray[np.int32]:
+        """(N,) object index per point, -1 for background."""
+    @property
+    def labels(self) -> list[Label]:
+        """One KITTI label per object (rectified camera coordinates)."""
+    @property
+    def calib(self) -> Calib:
+        """The nominal calibration the labels use."""
+    @property
+    def seed(self) -> int:
+        """The seed the frame was simulated with."""
+
+def simulate(
+    seed: int = 0,
+    *,
+    clutter: bool = False,
+    max_slope: float = 0.01,
+    min_range: float = 5.0,
+    max_range: float = 60.0,
+    parked_per_side: int = 8,
+    moving_vehicles: int = 4,
+    pedestrian_groups: int = 3,
+    others: int = 4,
+    range_noise: float = 0.02,
+    dropout: float = 0.05,
+) -> SimulatedFrame:
+    """Simulates one sweep of a KITTI-like 64-beam LiDAR (HDL-64E layout, 1.73 m
+    high) over a random street: parked rows with small gaps, moving vehicles,
+    groups of pedestrians, cyclists, seated persons and misc objects between
+    `min_range` and `max_range`; `clutter` adds walls, poles and trees.
+    Deterministic for a seed.
+    """
+
+def simulate_dataset(
+    out: str | os.PathLike[str],
+    frames: int,
+    seed: int = 0,
+    *,
+    progress: Callable[[int, int], object] | None = None,
+    clutter: bool = False,
+    max_slope: float = 0.01,
+    min_range: float = 5.0,
+    max_range: float = 60.0,
+    parked_per_side: int = 8,
+    moving_vehicles: int = 4,
+    pedestrian_groups: int = 3,
+    others: int = 4,
+    range_noise: float = 0.02,
+    dropout: float = 0.05,
+) -> list[str]:
+    """Simulates `frames` frames into `out` (velodyne/, label_2/, calib/; ids
+    000000, 000001, ...), calling `progress(done, total)` after each frame.
+    Files are written atomically. Returns the ids."""
+
+def render_bev_image(
+    points: npt.ArrayLike,
+    labels: npt.ArrayLike | None = None,
+    *,
+    boxes: list[Label] | None = None,
+    calib: Calib | None = None,
+    size: int = 800,
+    extent: float = 40.0,
+) -> npt.NDArray[np.uint8]:
+    """A top-down picture (x up, y left; `extent` metres each side of the
+    sensor) as an (size, size, 3) uint8 array. Points are coloured by label
+    (negative labels grey); `boxes` (with `calib`) are outlined in white."""
+
+def write_png(path: str | os.PathLike[str], image: npt.NDArray[np.uint8]) -> None:
+    """Writes an (H, W, 3) uint8 image as PNG, atomically."""
+

@@ -210,6 +210,32 @@ fn unwrap_labels(labels: Vec<PyLabel>) -> Vec<Label> {
     labels.into_iter().map(|l| l.inner).collect()
 }
 
+// Access for the other binding modules (simulator, evaluation, pictures),
+// which hand these classes back and forth without copying them field by field.
+impl PyLabel {
+    pub(crate) fn from_rust(inner: Label) -> Self {
+        PyLabel { inner }
+    }
+    pub(crate) fn rust(&self) -> &Label {
+        &self.inner
+    }
+}
+
+impl PyCalib {
+    pub(crate) fn from_rust(inner: Calib) -> Self {
+        PyCalib { inner }
+    }
+    pub(crate) fn rust(&self) -> &Calib {
+        &self.inner
+    }
+}
+
+impl PyGroundTruth {
+    pub(crate) fn rust(&self) -> (&GroundTruth, &PointCloud) {
+        (&self.inner, &self.cloud)
+    }
+}
+
 /// A frame's calibration (see the stub for the full docs).
 #[pyclass(name = "Calib", module = "ptseg_rs", frozen, from_py_object)]
 #[derive(Clone)]

@@ -5,9 +5,12 @@ use pyo3::prelude::*;
 
 pub mod arrays;
 pub mod errors;
-mod kitti;
+mod eval;
 mod hierarchy;
+mod kitti;
+mod render;
 mod search;
+mod sim;
 
 /// Marks a forked child so later work stays serial (see `parallel`).
 #[pyfunction]
@@ -30,5 +33,8 @@ fn _ptseg_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     kitti::register(m)?;
     hierarchy::register(m)?;
     search::register(m)?;
+    eval::register(m)?;
+    sim::register(m)?;
+    render::register(m)?;
     Ok(())
 }

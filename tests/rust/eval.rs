@@ -19,13 +19,7 @@ fn ec_baselines_match_the_reference_table() {
         let gt = GroundTruth::compute(&frame.points, &frame.labels.unwrap(), &frame.calib);
         let fg = gt.foreground(&frame.points).unwrap();
         let xyz = fg.cloud.xyz_vec();
-        let objects: Vec<GtObject> = fg
-            .truth
-            .boxes
-            .iter()
-            .zip(&fg.truth.box_points)
-            .map(|(b, p)| GtObject { class: b.class.clone(), points: p.clone() })
-            .collect();
+        let objects = GtObject::from_truth(&fg.truth);
         let h = HierarchyBuilder::new().build(&xyz).unwrap();
         for (level, table) in tables.iter_mut().enumerate() {
             let labels = h.tree().labels_at_level(level as u8);

@@ -1,0 +1,67 @@
+//! Python bindings for bird's-eye pictures.
+
+use std::path::PathBuf;
+
+use numpy::{PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray3, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+
+use super::arrays::{cloud_from_array, vec_to_array2};
+use super::kitti::{PyCalib, PyLabel};
+use crate::render::{footprint, render_bev, BevView, Image};
+use crate::Error;
+
+/// A bird's-eye picture as an `(H, W, 3)` uint8 array.
+#[pyfunction]
+#[pyo3(signature = (points, labels = None, *, boxes = None, calib = None, size = 800, extent = 40.0))]
+fn render_bev_image<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    labels: Option<&Bound<'py, PyAny>>,
+    boxes: Option<Vec<PyLabel>>,
+    calib: Option<PyCalib>,
+    size: u32,
+    extent: f32,
+) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    let cloud = cloud_from_array(points, "points")?;
+    let labels: Option<Vec<i64>> = match labels {
+        None => None,
+        Some(l) => {
+            let np = py.import("numpy")?;
+            let arr = np.call_method1("asarray", (l, "int64"))?;
+            let arr: PyReadonlyArray1<'_, i64> = arr.extract().map_err(|_| Error::invalid("labels", "expected a 1-d integer array"))?;
+            Some(arr.as_array().to_vec())
+        }
+    };
+    let footprints = match (boxes, calib) {
+        (None, _) => Vec::new(),
+        (Some(_), None) => return Err(Error::invalid("calib", "boxes need the frame's calib").into()),
+        (Some(b), Some(c)) => b
+            .iter()
+            .filter(|l| !l.rust().is_dontcare())
+            .map(|l| footprint(l.rust(), c.rust()).ok_or_else(|| Error::invalid("calib", "singular velodyne-to-camera transform")))
+            .collect::<Result<Vec<_>, _>>()?,
+    };
+    let view = BevView { size_px: size, half_extent_m: extent };
+    let img = py.detach(|| render_bev(&cloud.xyz_vec(), labels.as_deref(), &footprints, &view))?;
+    let (w, h) = (img.width as usize, img.height as usize);
+    vec_to_array2(py, img.rgb, w * 3)?.reshape([h, w, 3])
+}
+
+/// Writes an `(H, W, 3)` uint8 array as a PNG file.
+#[pyfunction]
+fn write_png(py: Python<'_>, path: PathBuf, image: PyReadonlyArray3<'_, u8>) -> PyResult<()> {
+    let shape = image.shape();
+    if shape[2] != 3 {
+        return Err(Error::invalid("image", format!("expected shape (H, W, 3), got {shape:?}")).into());
+    }
+    let img = Image { width: shape[1] as u32, height: shape[0] as u32, rgb: image.as_array().iter().copied().collect() };
+    py.detach(|| img.write_png(&path))?;
+    Ok(())
+}
+
+/// Adds this part's functions to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(render_bev_image, m)?)?;
+    m.add_function(wrap_pyfunction!(write_png, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,189 @@
+//! Python bindings for the simulator.
+
+use std::path::PathBuf;
+
+use numpy::{PyArray1, PyArray2};
+use pyo3::prelude::*;
+
+use super::arrays::{cloud_to_array, vec_to_array1};
+use super::kitti::{PyCalib, PyLabel};
+use crate::sim::{self, SceneConfig, Sensor};
+use crate::Error;
+
+/// One simulated frame (see the stub).
+#[pyclass(name = "SimulatedFrame", module = "ptseg_rs", frozen)]
+pub struct PySimulatedFrame {
+    #[pyo3(get)]
+    points: Py<PyArray2<f32>>,
+    #[pyo3(get)]
+    instance: Py<PyArray1<i32>>,
+    #[pyo3(get)]
+    labels: Vec<Py<PyLabel>>,
+    #[pyo3(get)]
+    calib: Py<PyCalib>,
+    #[pyo3(get)]
+    seed: u64,
+}
+
+#[pymethods]
+impl PySimulatedFrame {
+    fn __repr__(&self, py: Python<'_>) -> String {
+        use numpy::PyUntypedArrayMethods;
+        format!("SimulatedFrame(points={}, objects={}, seed={})", self.points.bind(py).shape()[0], self.labels.len(), self.seed)
+    }
+}
+
+/// Scene and sensor settings shared by `simulate` and `simulate_dataset`.
+#[derive(Clone)]
+struct Settings {
+    scene: SceneConfig,
+    sensor: Sensor,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn settings(
+    clutter: bool,
+    max_slope: f32,
+    min_range: f32,
+    max_range: f32,
+    parked_per_side: usize,
+    moving_vehicles: usize,
+    pedestrian_groups: usize,
+    others: usize,
+    range_noise: f32,
+    dropout: f32,
+) -> PyResult<Settings> {
+    let check = |name: &str, v: f32, lo: f32, hi: f32| {
+        if v.is_finite() && (lo..=hi).contains(&v) {
+            Ok(())
+        } else {
+            Err(Error::invalid(name, format!("expected a value in [{lo}, {hi}], got {v}")))
+        }
+    };
+    check("max_slope", max_slope, 0.0, 0.1)?;
+    check("min_range", min_range, 0.0, 200.0)?;
+    check("max_range", max_range, min_range, 200.0)?;
+    check("range_noise", range_noise, 0.0, 1.0)?;
+    check("dropout", dropout, 0.0, 1.0)?;
+    let scene = SceneConfig {
+        max_slope,
+        min_range,
+        max_range,
+        parked_per_side,
+        moving_vehicles,
+        pedestrian_groups,
+        others,
+        clutter,
+        ..SceneConfig::default()
+    };
+    Ok(Settings { scene, sensor: Sensor { range_noise, dropout, ..Sensor::hdl64e() } })
+}
+
+fn frame_to_py(py: Python<'_>, f: sim::SimFrame, seed: u64) -> PyResult<PySimulatedFrame> {
+    Ok(PySimulatedFrame {
+        points: cloud_to_array(py, f.scan.cloud)?.unbind(),
+        instance: vec_to_array1(py, f.scan.instance).unbind(),
+        labels: f.labels.into_iter().map(|l| Py::new(py, PyLabel::from_rust(l))).collect::<PyResult<_>>()?,
+        calib: Py::new(py, PyCalib::from_rust(f.calib))?,
+        seed,
+    })
+}
+
+/// Simulates one KITTI-like sweep of a random street scene.
+#[pyfunction]
+#[pyo3(signature = (
+    seed = 0, *, clutter = false, max_slope = 0.01, min_range = 5.0, max_range = 60.0, parked_per_side = 8,
+    moving_vehicles = 4, pedestrian_groups = 3, others = 4, range_noise = 0.02, dropout = 0.05
+))]
+#[allow(clippy::too_many_arguments)]
+fn simulate(
+    py: Python<'_>,
+    seed: u64,
+    clutter: bool,
+    max_slope: f32,
+    min_range: f32,
+    max_range: f32,
+    parked_per_side: usize,
+    moving_vehicles: usize,
+    pedestrian_groups: usize,
+    others: usize,
+    range_noise: f32,
+    dropout: f32,
+) -> PyResult<PySimulatedFrame> {
+    let s = settings(
+        clutter,
+        max_slope,
+        min_range,
+        max_range,
+        parked_per_side,
+        moving_vehicles,
+        pedestrian_groups,
+        others,
+        range_noise,
+        dropout,
+    )?;
+    let frame = py.detach(|| sim::simulate_frame(&s.scene, &s.sensor, seed));
+    frame_to_py(py, frame, seed)
+}
+
+/// Simulates `frames` frames into `out` in KITTI's object layout.
+#[pyfunction]
+#[pyo3(signature = (
+    out, frames, seed = 0, *, progress = None, clutter = false, max_slope = 0.01, min_range = 5.0, max_range = 60.0,
+    parked_per_side = 8, moving_vehicles = 4, pedestrian_groups = 3, others = 4, range_noise = 0.02, dropout = 0.05
+))]
+#[allow(clippy::too_many_arguments)]
+fn simulate_dataset(
+    py: Python<'_>,
+    out: PathBuf,
+    frames: usize,
+    seed: u64,
+    progress: Option<Bound<'_, PyAny>>,
+    clutter: bool,
+    max_slope: f32,
+    min_range: f32,
+    max_range: f32,
+    parked_per_side: usize,
+    moving_vehicles: usize,
+    pedestrian_groups: usize,
+    others: usize,
+    range_noise: f32,
+    dropout: f32,
+) -> PyResult<Vec<String>> {
+    let s = settings(
+        clutter,
+        max_slope,
+        min_range,
+        max_range,
+        parked_per_side,
+        moving_vehicles,
+        pedestrian_groups,
+        others,
+        range_noise,
+        dropout,
+    )?;
+    let mut ids = Vec::with_capacity(frames);
+    for i in 0..frames {
+        // One frame per GIL release keeps a progress callback (and Ctrl-C)
+        // responsive between frames.
+        let id = format!("{i:06}");
+        py.detach(|| {
+            let frame = sim::simulate_frame(&s.scene, &s.sensor, sim::frame_seed(seed, i as u64));
+            sim::write_frame(&out, &id, &frame)
+        })?;
+        ids.push(id);
+        py.check_signals()?;
+        if let Some(cb) = &progress {
+            cb.call1((i + 1, frames))?;
+        }
+    }
+    Ok(ids)
+}
+
+/// Adds this part's classes and functions to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PySimulatedFrame>()?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate_dataset, m)?)?;
+    Ok(())
+}

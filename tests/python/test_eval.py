@@ -1,0 +1,75 @@
+"""The under/over-segmentation protocol against an independent numpy version
+and the reference table in DESIGN.md."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ptseg_rs
+
+
+def numpy_under_over(labels: np.ndarray, boxes: list[np.ndarray], points: np.ndarray) -> list[tuple[bool, bool, float]]:
+    """The protocol written out plainly: skip empty and overlapping boxes,
+    match by largest intersection (ties: the smaller segment)."""
+    owners = np.zeros(len(labels), int)
+    for b in boxes:
+        owners[b] += 1
+    sizes = np.bincount(labels)
+    out = []
+    for b in boxes:
+        if len(b) == 0 or (owners[b] > 1).any():
+            continue
+        segs, inter = np.unique(labels[b], return_counts=True)
+        best = max(range(len(segs)), key=lambda k: (inter[k], -sizes[segs[k]], -segs[k]))
+        i, c = inter[best], sizes[segs[best]]
+        rng = float(np.linalg.norm(points[b, :3].astype(np.float64).mean(axis=0)))
+        out.append((i < 2 / 3 * c, i < len(b), rng))
+    return out
+
+
+def test_matches_numpy_on_random_labels() -> None:
+    rng = np.random.default_rng(0)
+    for seed in range(3):
+        f = ptseg_rs.simulate(seed)
+        truth = ptseg_rs.ground_truth(f.points, f.labels, f.calib)
+        labels = rng.integers(0, 40, len(f.points))
+        # Make some objects whole so both verdicts occur.
+        for k, b in enumerate(truth.box_points[::2]):
+            labels[b] = 1000 + k
+        ref = numpy_under_over(labels, list(truth.box_points), f.points)
+        got = ptseg_rs.evaluate_objects(truth, labels)
+        assert [(o["under"], o["over"]) for o in got] == [r[:2] for r in ref]
+        np.testing.assert_allclose([o["range"] for o in got], [r[2] for r in ref], rtol=1e-5)
+        t = ptseg_rs.error_table(truth, labels)
+        assert t.all["objects"] == len(ref)
+        assert t.all["under"] == pytest.approx(100 * np.mean([r[0] for r in ref]))
+        assert t.near["objects"] == sum(r[2] <= 15.0 for r in ref)
+
+
+def test_reference_table_with_scikit_learn_ec(kitti_dir: Path) -> None:
+    from sklearn.cluster import DBSCAN
+
+    reference = {2.0: (25.9, 3.4), 1.0: (12.1, 17.2), 0.5: (3.4, 53.4), 0.25: (0.0, 84.5)}
+    tables = {eps: ptseg_rs.ErrorTable() for eps in reference}
+    for frame in ptseg_rs.KittiDataset(kitti_dir):
+        points, truth, _ = frame.ground_truth().foreground()
+        for eps in reference:
+            labels = DBSCAN(eps=eps, min_samples=1).fit(points[:, :3].astype(np.float64)).labels_
+            tables[eps] = tables[eps].merged(ptseg_rs.error_table(truth, labels))
+    for eps, (under, over) in reference.items():
+        t = tables[eps].all
+        assert t["objects"] == 58
+        assert t["under"] == pytest.approx(under, abs=0.05), eps
+        assert t["over"] == pytest.approx(over, abs=0.05), eps
+
+
+def test_bad_labels() -> None:
+    f = ptseg_rs.simulate(0)
+    truth = ptseg_rs.ground_truth(f.points, f.labels, f.calib)
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match="labels"):
+        ptseg_rs.error_table(truth, np.zeros(3, int))
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match="labels"):
+        ptseg_rs.error_table(truth, -np.ones(len(f.points), int))

@@ -1,0 +1,65 @@
+"""The simulator: determinism, KITTI layout, labels that recover the ids."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ptseg_rs
+
+
+def test_deterministic_per_seed() -> None:
+    a, b, c = ptseg_rs.simulate(3), ptseg_rs.simulate(3), ptseg_rs.simulate(4)
+    np.testing.assert_array_equal(a.points, b.points)
+    np.testing.assert_array_equal(a.instance, b.instance)
+    assert a.labels == b.labels
+    assert a.points.shape != c.points.shape or not np.array_equal(a.points, c.points)
+
+
+def test_kitti_like_sweep() -> None:
+    f = ptseg_rs.simulate(0, clutter=True)
+    assert f.points.dtype == np.float32 and f.points.shape[1] == 4
+    assert 60_000 < len(f.points) < 200_000
+    r = np.hypot(f.points[:, 0], f.points[:, 1])
+    assert r.max() <= 120.0 and r.min() >= 2.4
+    assert 0.0 <= f.points[:, 3].min() and f.points[:, 3].max() <= 1.0
+    classes = {label.type for label in f.labels}
+    assert {"Car", "Pedestrian"} <= classes
+    # Ground dominates, as in a real sweep.
+    assert (f.instance == -1).mean() > 0.5
+
+
+def test_boxes_recover_instance_ids() -> None:
+    for seed in range(3):
+        f = ptseg_rs.simulate(seed, clutter=seed == 1, max_slope=0.02)
+        truth = ptseg_rs.ground_truth(f.points, f.labels, f.calib)
+        np.testing.assert_array_equal(truth.point_instance, f.instance)
+
+
+def test_dataset_in_kitti_layout(tmp_path: Path) -> None:
+    calls: list[tuple[int, int]] = []
+    ids = ptseg_rs.simulate_dataset(tmp_path, 2, seed=5, progress=lambda d, t: calls.append((d, t)))
+    assert ids == ["000000", "000001"]
+    assert calls == [(1, 2), (2, 2)]
+    for sub in ("velodyne", "label_2", "calib"):
+        assert sorted(p.stem for p in (tmp_path / sub).iterdir()) == ids
+    ds = ptseg_rs.KittiDataset(tmp_path)
+    frame = ds["000001"]
+    truth = frame.ground_truth()
+    assert truth.point_instance.max() >= 0
+    again = ptseg_rs.simulate_dataset(tmp_path / "again", 2, seed=5)
+    assert again == ids
+    for i in ids:
+        a = (tmp_path / "velodyne" / f"{i}.bin").read_bytes()
+        assert a == (tmp_path / "again" / "velodyne" / f"{i}.bin").read_bytes()
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"dropout": 1.5}, {"max_range": 1.0}, {"range_noise": float("nan")}, {"max_slope": -0.1}],
+)
+def test_bad_settings(kwargs: dict[str, float]) -> None:
+    with pytest.raises(ptseg_rs.InvalidArgumentError):
+        ptseg_rs.simulate(0, **kwargs)

@@ -114,6 +114,10 @@ impl GroundTruth {
 
     /// Assembles the ground truth from per-box point sets (ascending indices
     /// below `num_points`), deriving the per-point ids and the flags.
+    ///
+    /// # Panics
+    /// When a point index is `num_points` or more: callers build the sets
+    /// from the cloud itself, so such an index is a bug, not bad input.
     pub fn from_box_points(
         boxes: Vec<Label>,
         label_index: Vec<u32>,

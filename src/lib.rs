@@ -16,8 +16,8 @@ pub mod parallel;
 pub mod tree;
 
 // --- KITTI I/O and ground truth -------------------------------------------
-pub mod kitti;
 pub mod groundtruth;
+pub mod kitti;
 pub use groundtruth::{Foreground, GroundTruth};
 pub use kitti::{Calib, CalibLayout, Frame, KittiDataset, KittiTrackingDataset, Label};
 

@@ -1,7 +1,7 @@
 //! The evaluation protocol reproduces the independent reference table in
 //! DESIGN.md on the 8 shared KITTI frames.
 
-use ptseg_rs::eval::{evaluate, ErrorTable, GtObject, OverlapPolicy};
+use ptseg_rs::eval::{evaluate, oracle_outcomes, ErrorTable, GtObject, OverlapPolicy};
 use ptseg_rs::groundtruth::GroundTruth;
 use ptseg_rs::hierarchy::HierarchyBuilder;
 use ptseg_rs::kitti::KittiDataset;
@@ -14,6 +14,7 @@ fn ec_baselines_match_the_reference_table() {
     let ds = KittiDataset::open(&dir).unwrap();
     assert_eq!(ds.len(), 8);
     let mut tables = vec![ErrorTable::default(); 4];
+    let mut oracle = ErrorTable::default();
     for frame in ds.iter() {
         let frame = frame.unwrap();
         let gt = GroundTruth::compute(&frame.points, &frame.labels.unwrap(), &frame.calib);
@@ -21,11 +22,16 @@ fn ec_baselines_match_the_reference_table() {
         let xyz = fg.cloud.xyz_vec();
         let objects = GtObject::from_truth(&fg.truth);
         let h = HierarchyBuilder::new().build(&xyz).unwrap();
+        oracle.merge(&ErrorTable::from_outcomes(&oracle_outcomes(h.tree(), &xyz, &objects, OverlapPolicy::SkipObject).unwrap()));
         for (level, table) in tables.iter_mut().enumerate() {
             let labels = h.tree().labels_at_level(level as u8);
             table.merge(&ErrorTable::from_outcomes(&evaluate(&labels, &xyz, &objects, OverlapPolicy::SkipObject).unwrap()));
         }
     }
+    // DESIGN.md: EC(all)* oracle 8.6 under, 3.4 over.
+    assert_eq!(oracle.all.objects, 58);
+    assert!((oracle.all.under_pct() - 8.6).abs() < 0.05, "oracle under {}", oracle.all.under_pct());
+    assert!((oracle.all.over_pct() - 3.4).abs() < 0.05, "oracle over {}", oracle.all.over_pct());
     // DESIGN.md, "Reference on the 8 frames": (under, over) in percent, 58 objects.
     let reference = [(25.9, 3.4), (12.1, 17.2), (3.4, 53.4), (0.0, 84.5)];
     for (t, (under, over)) in tables.iter().zip(reference) {

@@ -7,6 +7,18 @@
 //! was split). Objects with no point, and objects whose box shares points
 //! with another box, are skipped; [`OverlapPolicy::IgnoreSharedPoints`]
 //! instead keeps them and ignores only the shared points.
+//!
+//! Beside the error table: the EC(all)* oracle and ground-truth objectness
+//! ([`oracle_outcomes`], [`node_objectness`]), instance-segmentation AP
+//! ([`ApAccumulator`]) and the worst-case IoU ([`worst_case_iou`]).
+
+mod ap;
+mod nodes;
+mod worst;
+
+pub use ap::{ap_thresholds, ApAccumulator, ApResult};
+pub use nodes::{node_objectness, oracle_outcomes};
+pub use worst::worst_case_iou;
 
 use std::collections::{BTreeMap, HashMap};
 
@@ -235,11 +247,30 @@ impl ErrorTable {
     }
 }
 
+/// Marks a point inside several ground-truth boxes.
+pub(crate) const SHARED: i32 = -2;
+
+/// Per-point object index for node and segment statistics: the object when
+/// the point belongs to exactly one, [`SHARED`] when to several, -1 when to
+/// none.
+pub(crate) fn instance_of(gt: &[GtObject], n: usize) -> Result<Vec<i32>> {
+    let mut inst = vec![-1i32; n];
+    for (k, g) in gt.iter().enumerate() {
+        for &p in &g.points {
+            let slot = inst
+                .get_mut(p as usize)
+                .ok_or_else(|| Error::invalid("ground truth", format!("object {k} has point {p} outside 0..{n}")))?;
+            *slot = if *slot == -1 { k as i32 } else { SHARED };
+        }
+    }
+    Ok(inst)
+}
+
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn gt(class: &str, pts: &[u32]) -> GtObject {
+    pub(crate) fn gt(class: &str, pts: &[u32]) -> GtObject {
         GtObject { class: class.into(), points: pts.to_vec() }
     }
 

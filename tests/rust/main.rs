@@ -1,3 +1,6 @@
 //! The one integration-test binary: a module per library part.
 
 mod common;
+mod features;
+mod search;
+mod segment;

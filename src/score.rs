@@ -48,9 +48,7 @@ pub fn check_scores(scores: &mut [f32], expected: usize, clip: bool) -> Result<(
             if clip {
                 *s = s.clamp(0.0, 1.0);
             } else {
-                return Err(Error::Scorer(format!(
-                    "score {i} is {s}, outside [0, 1] (pass clip_scores=True to clip)"
-                )));
+                return Err(Error::Scorer(format!("score {i} is {s}, outside [0, 1] (pass clip_scores=True to clip)")));
             }
         }
     }

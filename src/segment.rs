@@ -6,9 +6,7 @@ use crate::error::{Error, Result};
 use crate::features::{preprocess, FeatureConfig};
 use crate::hierarchy::{HierarchyBuilder, DEFAULT_EPS};
 use crate::score::{check_scores, Objectness};
-use crate::search::{
-    search_avg, search_avg_exact, search_min_lazy, search_min_unpruned, search_sum, Objective,
-};
+use crate::search::{search_avg, search_avg_exact, search_min_lazy, search_min_unpruned, search_sum, Objective};
 use crate::segmentation::{SearchStats, Segmentation};
 use crate::tree::{Node, NodeId, Tree};
 
@@ -197,7 +195,8 @@ struct Scoring<'a> {
 impl Scoring<'_> {
     fn score(&mut self, ids: &[NodeId]) -> Result<Vec<f32>> {
         let mut out = vec![self.options.small_score; ids.len()];
-        let model: Vec<usize> = (0..ids.len()).filter(|&k| self.tree.node(ids[k]).len() >= self.options.min_points).collect();
+        let model: Vec<usize> =
+            (0..ids.len()).filter(|&k| self.tree.node(ids[k]).len() >= self.options.min_points).collect();
         self.stats.nodes_small += ids.len() - model.len();
         let votes = self.options.features.votes;
         let chunk = self.options.batch_size.unwrap_or(usize::MAX).max(1);

@@ -33,6 +33,9 @@ if hasattr(_os, "register_at_fork"):
 # --- Euclidean-clustering hierarchy -----------------------------------------
 
 # --- scoring and search ------------------------------------------------------
+from ._ptseg_rs import Segmentation, preprocess  # noqa: E402
+from .onnx import OnnxScorer  # noqa: E402
+from .segment import OBJECTIVES, segment  # noqa: E402
 
 __all__ = [
     "InvalidArgumentError",
@@ -46,4 +49,9 @@ __all__ = [
     # --- KITTI I/O and ground truth
     # --- Euclidean-clustering hierarchy
     # --- scoring and search
+    "OBJECTIVES",
+    "OnnxScorer",
+    "Segmentation",
+    "preprocess",
+    "segment",
 ]

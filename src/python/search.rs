@@ -1,8 +1,307 @@
-//! Python bindings for the search part of the library.
+//! Python bindings for scoring and search: `preprocess`, `segment` and the
+//! `Segmentation` result.
+//!
+//! Rust work runs with the interpreter lock released; a Python scorer is
+//! re-entered with `Python::attach` once per batch. When the scorer raises,
+//! its own exception (type, message, traceback) is kept aside and re-raised
+//! after the search unwinds, instead of being flattened into a string.
 
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::features::{preprocess as rs_preprocess, FeatureConfig, Features};
+use crate::python::arrays::{cloud_from_array, vec_to_array1};
+use crate::score::{GeometricScorer, Objectness};
+use crate::search::Objective;
+use crate::segment::{segment as rs_segment, SegmentOptions};
+use crate::segmentation::Segmentation;
+use crate::Error;
+
+/// A Python callable `(B, P, 3) float32 -> B scores` as an [`Objectness`].
+struct PyScorer {
+    callable: Py<PyAny>,
+    num_points: Option<usize>,
+    /// The callable's own exception, re-raised once the search returns.
+    raised: Option<PyErr>,
+}
+
+impl Objectness for PyScorer {
+    fn score(&mut self, batch: &Features) -> crate::Result<Vec<f32>> {
+        Python::attach(|py| {
+            let shape = [batch.num_items(), batch.num_points, 3];
+            let arr = PyArray1::from_slice(py, &batch.points)
+                .reshape(shape)
+                .map_err(|e| Error::Scorer(format!("cannot build the input batch: {e}")))?;
+            let out = match self.callable.bind(py).call1((arr,)) {
+                Ok(out) => out,
+                Err(e) => {
+                    let msg = format!("the scorer raised {e}");
+                    self.raised = Some(e);
+                    return Err(Error::Scorer(msg));
+                }
+            };
+            scores_from_py(&out, batch.num_items())
+        })
+    }
+
+    fn num_points(&self) -> Option<usize> {
+        self.num_points
+    }
+}
+
+/// The scorer's answer as `expected` floats: an array-like of shape `(B,)`
+/// or `(B, 1)`; counts, NaN and range are checked by the pipeline.
+fn scores_from_py(out: &Bound<'_, PyAny>, expected: usize) -> crate::Result<Vec<f32>> {
+    let what = |detail: String| {
+        Error::Scorer(format!(
+            "expected the scorer to return {expected} scores, shape ({expected},) or ({expected}, 1); {detail}"
+        ))
+    };
+    let type_name = || out.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "?".into());
+    let np = out.py().import("numpy").map_err(|e| Error::Scorer(e.to_string()))?;
+    let arr = np
+        .call_method1("asarray", (out, "float32"))
+        .map_err(|e| what(format!("got a {} that is not numeric ({e})", type_name())))?;
+    let arr: PyReadonlyArrayDyn<'_, f32> =
+        arr.extract().map_err(|_| what(format!("got a {} that numpy cannot read as float32", type_name())))?;
+    let shape = arr.shape().to_vec();
+    let ok = match shape.as_slice() {
+        [_] => true,
+        [_, 1] => true,
+        _ => false,
+    };
+    if !ok {
+        return Err(what(format!("got shape {shape:?}")));
+    }
+    Ok(arr.as_array().iter().copied().collect())
+}
+
+enum Scorer {
+    Geometric(GeometricScorer),
+    Python(PyScorer),
+}
+
+impl Scorer {
+    fn as_dyn(&mut self) -> &mut dyn Objectness {
+        match self {
+            Scorer::Geometric(g) => g,
+            Scorer::Python(p) => p,
+        }
+    }
+}
+
+/// Point index arrays from a sequence of 1-d integer array-likes.
+fn index_lists(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Vec<u32>>> {
+    let np = obj.py().import("numpy")?;
+    let mut out = Vec::new();
+    for (i, item) in obj.try_iter()?.enumerate() {
+        let item = item?;
+        let arr = np
+            .call_method1("asarray", (&item, "int64"))
+            .map_err(|e| Error::invalid("segments", format!("segment {i}: expected a 1-d integer array, got {e}")))?;
+        let arr: PyReadonlyArrayDyn<'_, i64> = arr.extract()?;
+        if arr.ndim() != 1 {
+            let msg = format!("segment {i}: expected a 1-d integer array, got shape {:?}", arr.shape());
+            return Err(Error::invalid("segments", msg).into());
+        }
+        let mut v = Vec::with_capacity(arr.len());
+        for &x in arr.as_array().iter() {
+            let x = u32::try_from(x)
+                .map_err(|_| Error::invalid("segments", format!("segment {i} holds index {x}, not in 0..2^32")))?;
+            v.push(x);
+        }
+        out.push(v);
+    }
+    Ok(out)
+}
+
+/// Preprocesses segments exactly as the pipeline does before scoring.
+#[pyfunction]
+#[pyo3(signature = (points, segments, *, num_points = 1024, votes = 1, seed = 0, keys = None))]
+fn preprocess<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    segments: &Bound<'py, PyAny>,
+    num_points: usize,
+    votes: usize,
+    seed: u64,
+    keys: Option<Vec<u64>>,
+) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+    let xyz = cloud_from_array(points, "points")?.xyz_vec();
+    let segs = index_lists(segments)?;
+    let keys = keys.unwrap_or_else(|| (0..segs.len() as u64).collect());
+    let config = FeatureConfig { num_points, votes, seed };
+    let features = py.detach(|| {
+        let refs: Vec<&[u32]> = segs.iter().map(|s| s.as_slice()).collect();
+        rs_preprocess(&xyz, &refs, &keys, &config)
+    })?;
+    let items = features.num_items();
+    vec_to_array1(py, features.points).reshape(vec![items, num_points, 3])
+}
+
+/// Segments a point cloud (see `ptseg_rs.segment` for the documented
+/// wrapper, which also accepts ONNX paths).
+#[pyfunction]
+#[pyo3(signature = (
+    points, scorer = None, *, eps = None, objective = "avg", min_points = 10, small_score = 0.0,
+    num_points = 1024, votes = 1, seed = 0, clip_scores = false, compare_exact = true,
+    batch_size = None, prune = true, scorer_num_points = None
+))]
+#[allow(clippy::too_many_arguments)]
+fn segment(
+    py: Python<'_>,
+    points: &Bound<'_, PyAny>,
+    scorer: Option<Py<PyAny>>,
+    eps: Option<Vec<f32>>,
+    objective: &str,
+    min_points: usize,
+    small_score: f32,
+    num_points: usize,
+    votes: usize,
+    seed: u64,
+    clip_scores: bool,
+    compare_exact: bool,
+    batch_size: Option<usize>,
+    prune: bool,
+    scorer_num_points: Option<usize>,
+) -> PyResult<PySegmentation> {
+    let objective: Objective = objective.parse()?;
+    let xyz = cloud_from_array(points, "points")?.xyz_vec();
+    let mut options = SegmentOptions {
+        objective,
+        min_points,
+        small_score,
+        features: FeatureConfig { num_points, votes, seed },
+        clip_scores,
+        compare_exact,
+        batch_size,
+        prune,
+        ..SegmentOptions::default()
+    };
+    if let Some(eps) = eps {
+        options.eps = eps;
+    }
+    let mut scorer = match scorer {
+        None => Scorer::Geometric(GeometricScorer::default()),
+        Some(callable) => {
+            if !callable.bind(py).is_callable() {
+                let t = callable.bind(py).get_type().name()?.to_string();
+                return Err(Error::invalid("model", format!("expected a callable scorer, got {t}")).into());
+            }
+            Scorer::Python(PyScorer { callable, num_points: scorer_num_points, raised: None })
+        }
+    };
+    let result = py.detach(|| rs_segment(&xyz, scorer.as_dyn(), &options));
+    match result {
+        Ok(seg) => Ok(PySegmentation { inner: seg }),
+        Err(e) => {
+            if let Scorer::Python(PyScorer { raised: Some(raised), .. }) = scorer {
+                return Err(raised);
+            }
+            Err(e.into())
+        }
+    }
+}
+
+/// The result of `segment`: every point in exactly one segment.
+#[pyclass(name = "Segmentation", module = "ptseg_rs._ptseg_rs", frozen)]
+pub struct PySegmentation {
+    inner: Segmentation,
+}
+
+#[pymethods]
+impl PySegmentation {
+    /// Per-point segment index, shape (N,), int64.
+    #[getter]
+    fn labels<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        vec_to_array1(py, self.inner.labels.iter().map(|&l| l as i64).collect())
+    }
+
+    /// The point indices of each segment (int64 arrays), in label order.
+    #[getter]
+    fn segments<'py>(&self, py: Python<'py>) -> Vec<Bound<'py, PyArray1<i64>>> {
+        (0..self.inner.len())
+            .map(|k| vec_to_array1(py, self.inner.segment(k).iter().map(|&p| p as i64).collect()))
+            .collect()
+    }
+
+    /// The hierarchy node id of each segment, shape (S,), int64.
+    #[getter]
+    fn node_ids<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        vec_to_array1(py, self.inner.nodes.iter().map(|n| n.0 as i64).collect())
+    }
+
+    /// The objectness of each segment, shape (S,), float32.
+    #[getter]
+    fn scores<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f32>> {
+        vec_to_array1(py, self.inner.scores.clone())
+    }
+
+    /// The objective's name.
+    #[getter]
+    fn objective(&self) -> &'static str {
+        self.inner.objective.name()
+    }
+
+    /// The objective's value on this segmentation.
+    #[getter]
+    fn objective_value(&self) -> f64 {
+        self.inner.objective_value
+    }
+
+    /// For avg/avg-exact with compare_exact: the exact optimum of the mean.
+    #[getter]
+    fn exact_value(&self) -> Option<f64> {
+        self.inner.exact_value
+    }
+
+    /// For avg/avg-exact with compare_exact: whether the greedy is optimal.
+    #[getter]
+    fn greedy_optimal(&self) -> Option<bool> {
+        self.inner.greedy_optimal
+    }
+
+    /// Counters and timings as a dict.
+    #[getter]
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = &self.inner.stats;
+        let d = PyDict::new(py);
+        d.set_item("nodes", s.nodes)?;
+        d.set_item("nodes_searched", s.nodes_searched)?;
+        d.set_item("nodes_scored", s.nodes_scored)?;
+        d.set_item("nodes_pruned", s.nodes_pruned)?;
+        d.set_item("nodes_small", s.nodes_small)?;
+        d.set_item("scorer_calls", s.scorer_calls)?;
+        d.set_item("scorer_items", s.scorer_items)?;
+        d.set_item("hierarchy_s", s.hierarchy_s)?;
+        d.set_item("preprocess_s", s.preprocess_s)?;
+        d.set_item("scoring_s", s.scoring_s)?;
+        d.set_item("search_s", s.search_s)?;
+        d.set_item("total_s", s.total_s)?;
+        Ok(d)
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Segmentation(objective='{}', segments={}, points={}, objective_value={:.4})",
+            self.inner.objective,
+            self.inner.len(),
+            self.inner.labels.len(),
+            self.inner.objective_value
+        )
+    }
+}
 
 /// Adds this part's classes and functions to the module.
-pub fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PySegmentation>()?;
+    m.add_function(wrap_pyfunction!(preprocess, m)?)?;
+    m.add_function(wrap_pyfunction!(segment, m)?)?;
+    m.add("OBJECTIVES", Objective::ALL.iter().map(|o| o.name()).collect::<Vec<_>>())?;
     Ok(())
 }

@@ -108,7 +108,10 @@ pub fn mean_score(nodes: &[NodeId], scores: &[f32]) -> f64 {
 
 pub(crate) fn check_len(tree: &Tree, scores: &[f32]) -> Result<()> {
     if scores.len() != tree.len() {
-        return Err(Error::invalid("scores", format!("expected {} scores (one per node), got {}", tree.len(), scores.len())));
+        return Err(Error::invalid(
+            "scores",
+            format!("expected {} scores (one per node), got {}", tree.len(), scores.len()),
+        ));
     }
     if let Some(i) = scores.iter().position(|s| s.is_nan()) {
         return Err(Error::invalid("scores", format!("score of node {i} is NaN")));

@@ -196,11 +196,13 @@ fn lazy_min_scores_each_node_once_and_matches() {
         let (cut, got, stats) = search_min_lazy(&t, &mut |ids: &[NodeId]| {
             calls += 1;
             assert!(!ids.is_empty());
-            Ok(ids.iter().map(|c| {
-                asked[c.index()] += 1;
-                s[c.index()]
-            })
-            .collect())
+            Ok(ids
+                .iter()
+                .map(|c| {
+                    asked[c.index()] += 1;
+                    s[c.index()]
+                })
+                .collect())
         })
         .unwrap();
         assert!(asked.iter().all(|&a| a <= 1), "seed {seed}: a node was scored twice");
@@ -223,7 +225,13 @@ fn node(start: u32, end: u32, parent: Option<u32>, level: u8) -> Node {
 fn small_tree() -> Tree {
     Tree::from_parts(
         vec![0, 1, 2, 3],
-        vec![node(0, 4, None, 0), node(0, 2, Some(0), 1), node(2, 4, Some(0), 1), node(0, 1, Some(1), 2), node(1, 2, Some(1), 2)],
+        vec![
+            node(0, 4, None, 0),
+            node(0, 2, Some(0), 1),
+            node(2, 4, Some(0), 1),
+            node(0, 1, Some(1), 2),
+            node(1, 2, Some(1), 2),
+        ],
     )
     .unwrap()
 }

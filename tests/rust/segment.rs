@@ -89,11 +89,17 @@ fn votes_and_batches_do_not_change_single_vote_scores() {
     let xyz = scene(3);
     let base = SegmentOptions { objective: Objective::Sum, ..SegmentOptions::default() };
     let a = segment(&xyz, &mut GeometricScorer::default(), &base).unwrap();
-    let b = segment(&xyz, &mut GeometricScorer::default(), &SegmentOptions { batch_size: Some(2), ..base.clone() }).unwrap();
+    let b = segment(&xyz, &mut GeometricScorer::default(), &SegmentOptions { batch_size: Some(2), ..base.clone() })
+        .unwrap();
     assert_eq!(a.nodes, b.nodes);
     assert_eq!(a.scores, b.scores);
     assert!(b.stats.scorer_calls > 1);
-    let v = segment(&xyz, &mut GeometricScorer::default(), &SegmentOptions { features: ptseg_rs::features::FeatureConfig { votes: 3, ..base.features }, ..base.clone() }).unwrap();
+    let v = segment(
+        &xyz,
+        &mut GeometricScorer::default(),
+        &SegmentOptions { features: ptseg_rs::features::FeatureConfig { votes: 3, ..base.features }, ..base.clone() },
+    )
+    .unwrap();
     assert_eq!(v.stats.scorer_items, 3 * a.stats.scorer_items);
 }
 
@@ -122,7 +128,8 @@ fn real_frames_give_valid_partitions_and_min_prunes() {
             assert_valid(&seg, xyz.len());
             if o == Objective::Min {
                 pruned += seg.stats.nodes_pruned;
-                let full = segment(&xyz, &mut GeometricScorer::default(), &SegmentOptions { prune: false, ..opts }).unwrap();
+                let full =
+                    segment(&xyz, &mut GeometricScorer::default(), &SegmentOptions { prune: false, ..opts }).unwrap();
                 assert_eq!(seg.nodes, full.nodes);
                 assert_eq!(seg.objective_value, full.objective_value);
             }

@@ -1,0 +1,109 @@
+"""`segment`: the whole pipeline, hierarchy to segmentation, in one call."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from typing import Any, Callable, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _ptseg_rs
+from ._ptseg_rs import Segmentation
+
+__all__ = ["OBJECTIVES", "segment"]
+
+OBJECTIVES: tuple[str, ...] = tuple(_ptseg_rs.OBJECTIVES)
+
+Scorer = Callable[[npt.NDArray[np.float32]], Any]
+Model = Union[str, "os.PathLike[str]", Scorer, None]
+
+
+def segment(
+    points: npt.ArrayLike,
+    model: Model = None,
+    *,
+    eps: Sequence[float] = (2.0, 1.0, 0.5, 0.25),
+    objective: str = "avg",
+    min_points: int = 10,
+    small_score: float = 0.0,
+    num_points: int | None = None,
+    votes: int = 1,
+    seed: int = 0,
+    clip_scores: bool = False,
+    compare_exact: bool = True,
+    batch_size: int | None = None,
+    prune: bool = True,
+) -> Segmentation:
+    """Segments a point cloud: hierarchy, objectness, tree search.
+
+    Builds the Euclidean-clustering hierarchy with thresholds ``eps``, scores
+    its nodes with ``model`` and returns the vertex cut that optimises
+    ``objective``. All Rust work runs with the GIL released; a Python model is
+    called with the GIL held, once per batch, each node at most once.
+
+    Args:
+        points: ``(N, 3)`` or ``(N, 4+)`` float array (x, y, z[, reflectance]).
+        model: the objectness scorer. A path to an ``.onnx`` file (loaded as
+            :class:`~ptseg_rs.onnx.OnnxScorer`), any callable taking a float32
+            array ``(B, P, 3)`` of preprocessed segments and returning ``B``
+            scores in ``[0, 1]`` (shape ``(B,)`` or ``(B, 1)``), or ``None``
+            for the built-in geometric scorer (a size-prior fit, no learned
+            model; the embedded learned model comes in a later release).
+        eps: hierarchy thresholds in metres, strictly descending.
+        objective: ``"min"`` (worst case, exact, with early exit: scores
+            only what it needs), ``"avg"`` (the paper's greedy), ``"avg-exact"``
+            (exact maximiser of the mean) or ``"sum"``.
+        min_points: nodes with fewer points are not given to the model; they
+            get ``small_score`` and are never split further. 0 or 1 disables.
+        small_score: the fixed score of such small nodes, in ``[0, 1]``.
+        num_points: points per segment ``P``; ``None`` takes the model's own
+            ``num_points`` attribute when it has one, else 1024.
+        votes: resamplings per segment; the model scores each and the scores
+            are averaged.
+        seed: seed of the resampling (results depend on it, never on the
+            thread count).
+        clip_scores: clip model scores outside ``[0, 1]`` instead of raising
+            :class:`ScorerError` (NaN always raises).
+        compare_exact: for ``"avg"`` and ``"avg-exact"``, also run the other
+            and fill ``exact_value`` and ``greedy_optimal``.
+        batch_size: most segments per model call (``None``: no limit).
+        prune: for ``"min"``, use the early exit (``False`` scores every node).
+
+    Returns:
+        A :class:`Segmentation`; for an empty cloud, an empty one.
+
+    Raises:
+        InvalidArgumentError: bad points, eps, objective or option values.
+        NonFiniteError: a NaN or infinite coordinate.
+        ScorerError: the model broke its contract (count, NaN, range).
+        ModelError: an ONNX file of the wrong shape.
+        Exception: whatever the model itself raised, unchanged.
+    """
+    scorer_np: int | None = None
+    if isinstance(model, (str, os.PathLike)):
+        from .onnx import OnnxScorer
+
+        model = OnnxScorer(model)
+    if model is not None:
+        np_attr = getattr(model, "num_points", None)
+        scorer_np = np_attr if isinstance(np_attr, int) else None
+    if num_points is None:
+        num_points = scorer_np if scorer_np is not None else 1024
+    return _ptseg_rs.segment(
+        points,
+        model,
+        eps=[float(e) for e in eps],
+        objective=objective,
+        min_points=min_points,
+        small_score=small_score,
+        num_points=num_points,
+        votes=votes,
+        seed=seed,
+        clip_scores=clip_scores,
+        compare_exact=compare_exact,
+        batch_size=batch_size,
+        prune=prune,
+        scorer_num_points=scorer_np,
+    )

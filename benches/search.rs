@@ -64,6 +64,11 @@ fn bench_search(c: &mut Criterion) {
     let (tree, scores) = random_tree(target, 7);
     let mut g = c.benchmark_group(format!("search/{}_nodes", tree.len()));
     g.bench_function("min", |b| b.iter(|| search_min(black_box(&tree), black_box(&scores)).unwrap()));
+    // Scores rising with depth: no early exit ever fires, the worst case.
+    let levels = tree.num_levels() as f32;
+    let mut r = Rng::new(8);
+    let rising: Vec<f32> = tree.nodes().iter().map(|n| (n.first_level as f32 + r.uniform(0.0, 0.5)) / levels).collect();
+    g.bench_function("min_no_exit", |b| b.iter(|| search_min(black_box(&tree), black_box(&rising)).unwrap()));
     g.bench_function("min_unpruned", |b| b.iter(|| search_min_unpruned(black_box(&tree), &scores).unwrap()));
     g.bench_function("avg", |b| b.iter(|| search_avg(black_box(&tree), &scores).unwrap()));
     g.bench_function("sum", |b| b.iter(|| search_sum(black_box(&tree), &scores).unwrap()));

@@ -29,6 +29,11 @@ pub mod score;
 pub mod search;
 pub mod segmentation;
 pub mod segment;
+pub use features::{FeatureConfig, Features};
+pub use score::{GeometricScorer, Objectness};
+pub use search::{Cut, Objective};
+pub use segment::{segment, segment_tree, SegmentOptions};
+pub use segmentation::{SearchStats, Segmentation};
 
 #[cfg(feature = "python")]
 mod python;

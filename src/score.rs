@@ -124,7 +124,7 @@ impl GeometricScorer {
 impl Objectness for GeometricScorer {
     fn score(&mut self, batch: &Features) -> Result<Vec<f32>> {
         let votes = batch.votes.max(1);
-        Ok((0..batch.num_items()).map(|k| self.score_item(batch.item(k), batch.counts[k / votes])).collect())
+        Ok(crate::parallel::map_range(batch.num_items(), |k| self.score_item(batch.item(k), batch.counts[k / votes])))
     }
 }
 

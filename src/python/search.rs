@@ -66,12 +66,7 @@ fn scores_from_py(out: &Bound<'_, PyAny>, expected: usize) -> crate::Result<Vec<
     let arr: PyReadonlyArrayDyn<'_, f32> =
         arr.extract().map_err(|_| what(format!("got a {} that numpy cannot read as float32", type_name())))?;
     let shape = arr.shape().to_vec();
-    let ok = match shape.as_slice() {
-        [_] => true,
-        [_, 1] => true,
-        _ => false,
-    };
-    if !ok {
+    if !matches!(shape.as_slice(), [_] | [_, 1]) {
         return Err(what(format!("got shape {shape:?}")));
     }
     Ok(arr.as_array().iter().copied().collect())

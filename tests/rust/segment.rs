@@ -111,7 +111,7 @@ fn crop(path: &std::path::Path) -> Vec<[f32; 3]> {
     vals.as_chunks::<4>()
         .0
         .iter()
-        .filter(|p| p[0] > 0.0 && p[0] < 30.0 && p[1].abs() < 15.0 && p[2] > -1.3)
+        .filter(|p| p[0] > 0.0 && p[0] < 20.0 && p[1].abs() < 8.0 && p[2] > -1.3)
         .map(|p| [p[0], p[1], p[2]])
         .collect()
 }

@@ -51,6 +51,9 @@ from ._ptseg_rs import (
 # --- Euclidean-clustering hierarchy -----------------------------------------
 
 # --- scoring and search ------------------------------------------------------
+from ._ptseg_rs import Segmentation, preprocess  # noqa: E402
+from .onnx import OnnxScorer  # noqa: E402
+from .segment import OBJECTIVES, segment  # noqa: E402
 
 # --- evaluation, simulator, pictures ----------------------------------------
 from ._ptseg_rs import (
@@ -101,4 +104,9 @@ __all__ = [
     "simulate",
     "simulate_dataset",
     "write_png",
+    "OBJECTIVES",
+    "OnnxScorer",
+    "Segmentation",
+    "preprocess",
+    "segment",
 ]

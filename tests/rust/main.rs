@@ -4,3 +4,6 @@ mod common;
 mod groundtruth;
 mod kitti;
 mod eval;
+mod features;
+mod search;
+mod segment;

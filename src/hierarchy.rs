@@ -5,7 +5,7 @@
 //! [`Tree`]: points sorted by their component at every level, so each
 //! component is one contiguous range of the order.
 
-use crate::cluster::euclidean_clusters;
+use crate::cluster::{check_points, clusters_unchecked, ClusterMethod};
 use crate::error::{Error, Result};
 use crate::tree::{Node, NodeId, Tree};
 
@@ -16,16 +16,17 @@ pub const DEFAULT_EPS: [f32; 4] = [2.0, 1.0, 0.5, 0.25];
 #[derive(Debug, Clone)]
 pub struct HierarchyBuilder {
     eps: Vec<f32>,
+    method: ClusterMethod,
 }
 
 impl Default for HierarchyBuilder {
     fn default() -> Self {
-        HierarchyBuilder { eps: DEFAULT_EPS.to_vec() }
+        HierarchyBuilder { eps: DEFAULT_EPS.to_vec(), method: ClusterMethod::default() }
     }
 }
 
 impl HierarchyBuilder {
-    /// A builder with [`DEFAULT_EPS`].
+    /// A builder with [`DEFAULT_EPS`] and the default [`ClusterMethod`].
     pub fn new() -> Self {
         Self::default()
     }
@@ -36,18 +37,25 @@ impl HierarchyBuilder {
         self
     }
 
-    /// Builds the hierarchy of `xyz`.
+    /// Sets the connectivity method; every method gives the same tree.
+    pub fn method(mut self, method: ClusterMethod) -> Self {
+        self.method = method;
+        self
+    }
+
+    /// Builds the hierarchy of `xyz`. Fails when the thresholds are not
+    /// positive, finite and strictly descending, or a coordinate is NaN or
+    /// infinite; an empty cloud gives an empty tree.
     pub fn build(&self, xyz: &[[f32; 3]]) -> Result<Hierarchy> {
         validate_eps(&self.eps)?;
-        if let Some(k) = xyz.iter().position(|p| p.iter().any(|v| !v.is_finite())) {
-            return Err(Error::NonFinite {
-                what: "points".into(),
-                index: k,
-                value: *xyz[k].iter().find(|v| !v.is_finite()).unwrap_or(&f32::NAN),
-            });
-        }
-        let levels: Vec<Vec<u32>> = crate::parallel::map(&self.eps, |&e| euclidean_clusters(xyz, e));
-        let tree = assemble(xyz.len(), &levels)?;
+        check_points(xyz, "points")?;
+        // The levels are independent passes, run side by side: on KITTI
+        // scans this beats refining each level inside the previous one's
+        // components (see the module docs for the figures).
+        let levels: Vec<Vec<u32>> = crate::parallel::map(&self.eps, |&e| clusters_unchecked(xyz, e, self.method));
+        // A smaller radius only removes edges, so the levels nest and the
+        // refinement check of `assemble` is not needed.
+        let tree = assemble_nested(xyz.len(), &levels)?;
         Ok(Hierarchy { tree, eps: self.eps.clone() })
     }
 }
@@ -67,7 +75,11 @@ pub fn validate_eps(eps: &[f32]) -> Result<()> {
         if k > 0 && e >= eps[k - 1] {
             return Err(Error::invalid(
                 "eps",
-                format!("expected strictly descending thresholds, got eps[{}] = {} then eps[{k}] = {e}", k - 1, eps[k - 1]),
+                format!(
+                    "expected strictly descending thresholds, got eps[{}] = {} then eps[{k}] = {e}",
+                    k - 1,
+                    eps[k - 1]
+                ),
             ));
         }
     }
@@ -104,48 +116,155 @@ impl Hierarchy {
 }
 
 /// Builds the tree from per-level component labels, `levels[k][i]` being
-/// point `i`'s component at level `k`; each level must refine the previous.
+/// point `i`'s component at level `k` (any `u32` below `n`); each level must
+/// refine the previous one.
+///
+/// The order lists the finest components in lexicographic order of their
+/// labels at all levels (coarsest first), each component's points in index
+/// order, so it is a deterministic function of the partitions. It costs
+/// O(n * levels): one counting sort of the points by finest label, then
+/// stable counting sorts of the finest components by each coarser label.
 pub fn assemble(n: usize, levels: &[Vec<u32>]) -> Result<Tree> {
-    let mut order: Vec<u32> = (0..n as u32).collect();
-    // Sorting by the finest labels under the coarser ones makes every
-    // component at every level one contiguous run; stable for determinism.
-    order.sort_by(|&a, &b| levels.iter().map(|l| l[a as usize]).cmp(levels.iter().map(|l| l[b as usize])));
-    let mut nodes: Vec<Node> = Vec::new();
-    // (start, end, node) of the runs at the previous level, by start.
-    let mut prev: Vec<(u32, u32, u32)> = Vec::new();
-    for (k, labels) in levels.iter().enumerate() {
-        let mut runs = Vec::new();
-        let mut start = 0usize;
-        for pos in 1..=n {
-            if pos == n || labels[order[pos] as usize] != labels[order[start] as usize] {
-                runs.push((start as u32, pos as u32));
-                start = pos;
-            }
+    for (k, l) in levels.iter().enumerate() {
+        if l.len() != n {
+            return Err(Error::invalid("levels", format!("level {k} has {} labels for {n} points", l.len())));
         }
-        let mut cur = Vec::with_capacity(runs.len());
-        let mut p = 0usize;
-        for (s, e) in runs {
-            if k == 0 {
-                cur.push((s, e, push(&mut nodes, s, e, None, 0)));
-                continue;
-            }
-            while prev[p].1 <= s {
-                p += 1;
-            }
-            let (ps, pe, pid) = prev[p];
-            if e > pe {
-                return Err(Error::invalid("levels", format!("level {k} does not refine level {}", k - 1)));
-            }
-            if ps == s && pe == e {
-                nodes[pid as usize].last_level = k as u8;
-                cur.push((s, e, pid));
-            } else {
-                cur.push((s, e, push(&mut nodes, s, e, Some(NodeId(pid)), k as u8)));
-            }
+        if let Some(&bad) = l.iter().find(|&&v| v as usize >= n) {
+            return Err(Error::invalid("levels", format!("level {k} has label {bad}, expected labels below {n}")));
         }
-        prev = cur;
     }
-    Tree::from_parts(order, nodes)
+    if levels.is_empty() {
+        return if n == 0 {
+            Tree::from_parts(Vec::new(), Vec::new())
+        } else {
+            Err(Error::invalid("levels", "expected at least one level for a non-empty cloud"))
+        };
+    }
+    let groups = Groups::new(levels);
+    for k in 0..levels.len() - 1 {
+        let l = &levels[k];
+        if (0..n).any(|i| l[i] != l[groups.rep[levels[levels.len() - 1][i] as usize] as usize]) {
+            return Err(Error::invalid("levels", format!("level {} does not refine level {k}", k + 1)));
+        }
+    }
+    groups.into_tree(levels)
+}
+
+/// [`assemble`] for levels nested by construction (the builder's), without
+/// the refinement check.
+fn assemble_nested(n: usize, levels: &[Vec<u32>]) -> Result<Tree> {
+    if n == 0 {
+        return Tree::from_parts(Vec::new(), Vec::new());
+    }
+    Groups::new(levels).into_tree(levels)
+}
+
+/// The points grouped by finest label.
+struct Groups {
+    /// Points sorted by finest label (stable).
+    points: Vec<u32>,
+    /// `points[offset[g]..offset[g + 1]]` are group `g`'s points.
+    offset: Vec<u32>,
+    /// First point of each group (`u32::MAX` for an unused label).
+    rep: Vec<u32>,
+}
+
+impl Groups {
+    fn new(levels: &[Vec<u32>]) -> Groups {
+        let fine = &levels[levels.len() - 1];
+        let g = fine.iter().max().map_or(0, |&m| m as usize + 1);
+        let mut offset = vec![0u32; g + 1];
+        for &l in fine {
+            offset[l as usize + 1] += 1;
+        }
+        for k in 1..=g {
+            offset[k] += offset[k - 1];
+        }
+        let mut fill = offset.clone();
+        let mut points = vec![0u32; fine.len()];
+        let mut rep = vec![u32::MAX; g];
+        for (i, &l) in fine.iter().enumerate() {
+            let at = &mut fill[l as usize];
+            points[*at as usize] = i as u32;
+            if rep[l as usize] == u32::MAX {
+                rep[l as usize] = i as u32;
+            }
+            *at += 1;
+        }
+        Groups { points, offset, rep }
+    }
+
+    fn into_tree(self, levels: &[Vec<u32>]) -> Result<Tree> {
+        let n = self.points.len();
+        let used: Vec<u32> = (0..self.rep.len() as u32).filter(|&g| self.rep[g as usize] != u32::MAX).collect();
+        // LSD: stable counting sorts by the coarser levels, finest first, give
+        // the lexicographic order (level 0 most significant).
+        let mut seq = used;
+        let mut tmp = vec![0u32; seq.len()];
+        for l in levels[..levels.len() - 1].iter().rev() {
+            let key = |g: u32| l[self.rep[g as usize] as usize] as usize;
+            let range = seq.iter().map(|&g| key(g)).max().map_or(0, |m| m + 1);
+            let mut count = vec![0u32; range + 1];
+            for &g in &seq {
+                count[key(g) + 1] += 1;
+            }
+            for k in 1..=range {
+                count[k] += count[k - 1];
+            }
+            for &g in &seq {
+                let at = &mut count[key(g)];
+                tmp[*at as usize] = g;
+                *at += 1;
+            }
+            std::mem::swap(&mut seq, &mut tmp);
+        }
+
+        let mut order = Vec::with_capacity(n);
+        let mut start = Vec::with_capacity(seq.len() + 1);
+        for &g in &seq {
+            start.push(order.len() as u32);
+            order.extend_from_slice(
+                &self.points[self.offset[g as usize] as usize..self.offset[g as usize + 1] as usize],
+            );
+        }
+        start.push(n as u32);
+
+        let mut nodes: Vec<Node> = Vec::new();
+        // (end, node) of the previous level's runs, in position order.
+        let mut prev: Vec<(u32, u32)> = Vec::new();
+        let mut cur: Vec<(u32, u32)> = Vec::new();
+        for (k, labels) in levels.iter().enumerate() {
+            cur.clear();
+            let label = |s: usize| labels[self.rep[seq[s] as usize] as usize];
+            let mut p = 0usize;
+            let mut s = 0usize;
+            while s < seq.len() {
+                let mut e = s + 1;
+                while e < seq.len() && label(e) == label(s) {
+                    e += 1;
+                }
+                let (rs, re) = (start[s], start[e]);
+                if k == 0 {
+                    cur.push((re, push(&mut nodes, rs, re, None, 0)));
+                } else {
+                    while prev[p].0 <= rs {
+                        p += 1;
+                    }
+                    let (pe, pid) = prev[p];
+                    let ps = nodes[pid as usize].start;
+                    if ps == rs && pe == re {
+                        nodes[pid as usize].last_level = k as u8;
+                        cur.push((re, pid));
+                    } else {
+                        cur.push((re, push(&mut nodes, rs, re, Some(NodeId(pid)), k as u8)));
+                    }
+                }
+                s = e;
+            }
+            std::mem::swap(&mut prev, &mut cur);
+        }
+        Tree::from_parts(order, nodes)
+    }
 }
 
 fn push(nodes: &mut Vec<Node>, start: u32, end: u32, parent: Option<NodeId>, level: u8) -> u32 {

@@ -22,6 +22,8 @@ pub mod groundtruth;
 // --- Euclidean-clustering hierarchy ---------------------------------------
 pub mod cluster;
 pub mod hierarchy;
+pub use cluster::{euclidean_clusters, ClusterMethod};
+pub use hierarchy::{Hierarchy, HierarchyBuilder, DEFAULT_EPS};
 
 // --- scoring and search ---------------------------------------------------
 pub mod features;

@@ -31,6 +31,7 @@ if hasattr(_os, "register_at_fork"):
 # --- KITTI I/O and ground truth ---------------------------------------------
 
 # --- Euclidean-clustering hierarchy -----------------------------------------
+from ._ptseg_rs import Hierarchy, build_hierarchy, euclidean_clusters  # noqa: E402
 
 # --- scoring and search ------------------------------------------------------
 
@@ -45,5 +46,8 @@ __all__ = [
     "num_threads",
     # --- KITTI I/O and ground truth
     # --- Euclidean-clustering hierarchy
+    "Hierarchy",
+    "build_hierarchy",
+    "euclidean_clusters",
     # --- scoring and search
 ]

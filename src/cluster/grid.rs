@@ -1,0 +1,324 @@
+//! The voxel-grid connectivity pass behind [`ClusterMethod::Grid`](super::ClusterMethod::Grid).
+//!
+//! Cell side `s = eps / sqrt(3)` (shrunk by 1e-6 so rounding in the cell
+//! index can never put two points more than eps apart into one cell): every
+//! cell is a clique, so union-find runs over cells. Two points within eps
+//! are at most `ceil(sqrt(3)) = 2` cells apart per axis, so each cell looks
+//! at the 62 "forward" cells of its 5x5x5 neighbourhood. Cells are found in
+//! the key-sorted cell list with one monotone pointer per (dx, dy) column,
+//! since the wanted keys grow with the current cell's key.
+
+// Axis loops `for a in 0..3` index several arrays in step; clearer than zips.
+#![allow(clippy::needless_range_loop)]
+
+use super::{canonical_from_sets, dist2, UnionFind};
+
+/// Keeps the cell diagonal strictly below eps despite rounding in
+/// `floor((x - min) / s)`; the relative error there is ~1e-16 per unit of
+/// cell index, and indices are capped at [`MAX_CELLS_PER_AXIS`].
+const SHRINK: f64 = 1.0 - 1e-6;
+const MAX_CELLS_PER_AXIS: f64 = (1u64 << 30) as f64;
+/// Below this many point pairs a cell pair is tested directly, without the
+/// bounding-box filters.
+const DIRECT_PAIRS: usize = 64;
+/// Below this many points a comparison sort beats the radix passes.
+const RADIX_MIN: usize = 1024;
+
+/// Canonical labels, or `None` when the packed cell key would not fit in
+/// 64 bits (the caller then falls back to the BVH).
+pub(super) fn grid_clusters(xyz: &[[f32; 3]], eps: f32) -> Option<Vec<u32>> {
+    let n = xyz.len();
+    if n == 0 {
+        return Some(Vec::new());
+    }
+    let grid = Grid::new(xyz, eps)?;
+    let mut keys: Vec<u64> = xyz.iter().map(|p| grid.key(p)).collect();
+    let mut idx: Vec<u32> = (0..n as u32).collect();
+    sort_by_key(&mut keys, &mut idx, grid.max_key);
+
+    let mut cell_start: Vec<u32> = Vec::new();
+    let mut cell_key: Vec<u64> = Vec::new();
+    for (pos, &k) in keys.iter().enumerate() {
+        if pos == 0 || k != keys[pos - 1] {
+            cell_start.push(pos as u32);
+            cell_key.push(k);
+        }
+    }
+    cell_start.push(n as u32);
+    drop(keys);
+    let m = cell_key.len();
+
+    let pts: Vec<[f32; 3]> = idx.iter().map(|&i| xyz[i as usize]).collect();
+    let boxes: Vec<Bbox> = (0..m).map(|c| Bbox::of(&pts[cell_start[c] as usize..cell_start[c + 1] as usize])).collect();
+
+    let eps2 = (eps as f64) * (eps as f64);
+    let mut uf = UnionFind::new(m);
+    let mut scratch = Scratch::default();
+    let cols = grid.forward_columns();
+    let mut ptr = vec![0usize; cols.len()];
+    for c in 0..m {
+        let k = cell_key[c];
+        for (col, &(off, width)) in cols.iter().enumerate() {
+            let lo = k + off;
+            let hi = lo + width;
+            let p = &mut ptr[col];
+            while *p < m && cell_key[*p] < lo {
+                *p += 1;
+            }
+            let mut j = *p;
+            while j < m && cell_key[j] < hi {
+                let (rc, rj) = (uf.find(c as u32), uf.find(j as u32));
+                if rc != rj {
+                    let a = &pts[cell_start[c] as usize..cell_start[c + 1] as usize];
+                    let b = &pts[cell_start[j] as usize..cell_start[j + 1] as usize];
+                    if touches(a, &boxes[c], b, &boxes[j], eps2, &mut scratch) {
+                        uf.union_roots(rc, rj);
+                    }
+                }
+                j += 1;
+            }
+        }
+    }
+
+    let mut cell_of_point = vec![0u32; n];
+    for c in 0..m {
+        for &i in &idx[cell_start[c] as usize..cell_start[c + 1] as usize] {
+            cell_of_point[i as usize] = c as u32;
+        }
+    }
+    let root_of_cell: Vec<u32> = (0..m as u32).map(|c| uf.find(c)).collect();
+    Some(canonical_from_sets(cell_of_point.iter().map(|&c| root_of_cell[c as usize]), m, n))
+}
+
+/// The grid geometry: origin, inverse side and the key strides.
+struct Grid {
+    lo: [f64; 3],
+    inv: f64,
+    /// Key stride of y and of x (z has stride 1).
+    sy: u64,
+    sx: u64,
+    max_key: u64,
+}
+
+impl Grid {
+    fn new(xyz: &[[f32; 3]], eps: f32) -> Option<Grid> {
+        let mut lo = [f32::INFINITY; 3];
+        let mut hi = [f32::NEG_INFINITY; 3];
+        for p in xyz {
+            for a in 0..3 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+        }
+        let side = eps as f64 / 3f64.sqrt() * SHRINK;
+        let inv = 1.0 / side;
+        let lo = lo.map(|v| v as f64);
+        // Two empty cells of padding on each side: neighbour keys never
+        // wrap into another row, so no bounds checks in the scan.
+        let mut dims = [0u64; 3];
+        for a in 0..3 {
+            let cells = ((hi[a] as f64 - lo[a]) * inv).floor();
+            if cells.is_nan() || cells >= MAX_CELLS_PER_AXIS {
+                return None;
+            }
+            dims[a] = cells as u64 + 5;
+        }
+        let sy = dims[2];
+        let sx = dims[1].checked_mul(sy)?;
+        let total = dims[0].checked_mul(sx)?;
+        if total > 1 << 62 {
+            return None;
+        }
+        Some(Grid { lo, inv, sy, sx, max_key: total - 1 })
+    }
+
+    #[inline]
+    fn key(&self, p: &[f32; 3]) -> u64 {
+        // Non-negative, so truncation is floor.
+        let c = |a: usize| ((p[a] as f64 - self.lo[a]) * self.inv) as u64 + 2;
+        c(0) * self.sx + c(1) * self.sy + c(2)
+    }
+
+    /// `(key offset of the lowest cell, number of consecutive keys)` for
+    /// each forward column: cells later in key order, so each pair is seen
+    /// once. All offsets are positive because `dims >= 5`.
+    fn forward_columns(&self) -> Vec<(u64, u64)> {
+        let mut cols = Vec::with_capacity(13);
+        for dx in 0i64..=2 {
+            for dy in -2i64..=2 {
+                if dx == 0 && dy < 0 {
+                    continue;
+                }
+                if dx == 0 && dy == 0 {
+                    cols.push((1, 2));
+                } else {
+                    let off = dx * self.sx as i64 + dy * self.sy as i64 - 2;
+                    cols.push((off as u64, 5));
+                }
+            }
+        }
+        cols
+    }
+}
+
+/// Axis-aligned bounds of a point set, in f32 (the coordinates' own values).
+#[derive(Clone, Copy)]
+struct Bbox {
+    lo: [f32; 3],
+    hi: [f32; 3],
+}
+
+impl Bbox {
+    fn of(pts: &[[f32; 3]]) -> Bbox {
+        let mut b = Bbox { lo: [f32::INFINITY; 3], hi: [f32::NEG_INFINITY; 3] };
+        for p in pts {
+            for a in 0..3 {
+                b.lo[a] = b.lo[a].min(p[a]);
+                b.hi[a] = b.hi[a].max(p[a]);
+            }
+        }
+        b
+    }
+
+    /// Squared distance from `p` to the box. Each axis gap is a difference
+    /// of f32 values like in [`dist2`], and rounding is monotone, so this
+    /// never exceeds the distance to any point inside: filtering with it
+    /// cannot drop a pair within eps.
+    #[inline]
+    fn dist2_point(&self, p: &[f32; 3]) -> f64 {
+        let mut d = 0.0;
+        for a in 0..3 {
+            let g = (self.lo[a] as f64 - p[a] as f64).max(p[a] as f64 - self.hi[a] as f64).max(0.0);
+            d += g * g;
+        }
+        d
+    }
+
+    #[inline]
+    fn dist2_box(&self, o: &Bbox) -> f64 {
+        let mut d = 0.0;
+        for a in 0..3 {
+            let g = (self.lo[a] as f64 - o.hi[a] as f64).max(o.lo[a] as f64 - self.hi[a] as f64).max(0.0);
+            d += g * g;
+        }
+        d
+    }
+}
+
+#[derive(Default)]
+struct Scratch {
+    a: Vec<[f32; 3]>,
+    b: Vec<[f32; 3]>,
+}
+
+/// True when some point of `a` is within eps of some point of `b`.
+fn touches(a: &[[f32; 3]], ba: &Bbox, b: &[[f32; 3]], bb: &Bbox, eps2: f64, s: &mut Scratch) -> bool {
+    if ba.dist2_box(bb) > eps2 {
+        return false;
+    }
+    if a.len() * b.len() <= DIRECT_PAIRS {
+        return any_pair(a, b, eps2);
+    }
+    // Only points near the other cell can have a partner there.
+    s.a.clear();
+    s.a.extend(a.iter().filter(|p| bb.dist2_point(p) <= eps2));
+    if s.a.is_empty() {
+        return false;
+    }
+    let near_a = Bbox::of(&s.a);
+    s.b.clear();
+    s.b.extend(b.iter().filter(|p| near_a.dist2_point(p) <= eps2));
+    any_pair(&s.a, &s.b, eps2)
+}
+
+#[inline]
+fn any_pair(a: &[[f32; 3]], b: &[[f32; 3]], eps2: f64) -> bool {
+    a.iter().any(|p| b.iter().any(|q| dist2(p, q) <= eps2))
+}
+
+/// Sorts `idx` by `keys` (both permuted), stably, so points of one cell
+/// stay in index order: LSD radix with as few passes as the key range
+/// needs, each digit at most 11 bits (a 2048-entry histogram stays in L1).
+fn sort_by_key(keys: &mut Vec<u64>, idx: &mut Vec<u32>, max_key: u64) {
+    let n = keys.len();
+    if n < RADIX_MIN {
+        let mut pairs: Vec<(u64, u32)> = keys.iter().copied().zip(idx.iter().copied()).collect();
+        pairs.sort_unstable();
+        for (k, (key, i)) in pairs.into_iter().enumerate() {
+            keys[k] = key;
+            idx[k] = i;
+        }
+        return;
+    }
+    let bits = 64 - max_key.leading_zeros();
+    let passes = bits.div_ceil(11).max(1);
+    let digit = bits.div_ceil(passes);
+    let mask = (1u64 << digit) - 1;
+    let mut k2 = vec![0u64; n];
+    let mut i2 = vec![0u32; n];
+    let mut count = vec![0u32; 1 << digit];
+    for pass in 0..passes {
+        let shift = pass * digit;
+        count.iter_mut().for_each(|c| *c = 0);
+        for &k in keys.iter() {
+            count[((k >> shift) & mask) as usize] += 1;
+        }
+        if count.iter().any(|&c| c as usize == n) {
+            continue; // every key has the same digit: nothing moves
+        }
+        let mut acc = 0u32;
+        for c in count.iter_mut() {
+            let v = *c;
+            *c = acc;
+            acc += v;
+        }
+        for (&k, &i) in keys.iter().zip(idx.iter()) {
+            let d = ((k >> shift) & mask) as usize;
+            let at = count[d] as usize;
+            k2[at] = k;
+            i2[at] = i;
+            count[d] += 1;
+        }
+        std::mem::swap(keys, &mut k2);
+        std::mem::swap(idx, &mut i2);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn radix_sort_is_stable_and_sorted() {
+        let mut rng = crate::Rng::new(9);
+        for (n, range) in [(10usize, 7u32), (5000, 3), (5000, 1 << 20), (5000, u32::MAX)] {
+            let mut keys: Vec<u64> = (0..n).map(|_| rng.below(range) as u64 * 977).collect();
+            let max = *keys.iter().max().unwrap();
+            let mut want: Vec<(u64, u32)> = keys.iter().copied().zip(0..).collect();
+            want.sort();
+            let mut idx: Vec<u32> = (0..n as u32).collect();
+            sort_by_key(&mut keys, &mut idx, max);
+            let got: Vec<(u64, u32)> = keys.into_iter().zip(idx).collect();
+            assert_eq!(got, want, "n {n} range {range}");
+        }
+    }
+
+    #[test]
+    fn same_cell_points_are_within_eps() {
+        // Opposite corners of a cell of side eps / sqrt(3) sit eps * SHRINK
+        // apart; put points just inside a cell corner to corner.
+        let eps = 0.25f32;
+        let g = Grid::new(&[[0.0; 3], [10.0; 3]], eps).unwrap();
+        let s = (1.0 / g.inv) as f32;
+        let a = [0.0f32; 3];
+        let b = [s * 0.999_999; 3];
+        assert_eq!(g.key(&a), g.key(&b));
+        assert!(dist2(&a, &b) <= (eps as f64).powi(2));
+    }
+
+    #[test]
+    fn falls_back_when_the_key_overflows() {
+        assert!(grid_clusters(&[[0.0; 3], [1e30, 1e30, 1e30]], 0.01).is_none());
+        assert_eq!(super::super::euclidean_clusters(&[[0.0; 3], [1e30, 1e30, 1e30]], 0.01).unwrap(), vec![0, 1]);
+    }
+}

@@ -1,0 +1,240 @@
+//! Euclidean clustering: connected components of the graph "distance <= eps".
+//!
+//! Boundary convention: two points are joined when their distance, computed
+//! in f64 from the f32 coordinates, is at most `eps` (`<=`, as scikit-learn's
+//! DBSCAN and Open3D do). Squared distances are compared, and the difference
+//! of two f32 values is exact in f64, so points exactly eps apart on a grid
+//! (multiples of 0.25, say) are joined, and no method disagrees with another
+//! about them.
+//!
+//! Two methods compute the same partition (see [`ClusterMethod`]):
+//!
+//! * [`ClusterMethod::Grid`], the default: a voxel grid with cell side
+//!   `eps / sqrt(3)`, so all points of one cell are connected and the union
+//!   find runs over cells, not points. Neighbouring cells (up to two cells
+//!   away per axis) are joined on the first point pair found within eps,
+//!   after a bounding-box test, and a pair already in one set is never
+//!   tested. Points are sorted by cell with a radix sort on a packed cell
+//!   key; no hash map.
+//! * [`ClusterMethod::ParryBvh`]: one parry3d BVH over the points, queried
+//!   once per point with its eps box, exact distance test, union-find over
+//!   points. O(N k) with k the neighbours within eps; kept as the
+//!   independent reference and for comparison in the benchmarks.
+//!
+//! Both return canonical labels (components numbered `0..k` in the order of
+//! their first point), so results compare with `==` and never depend on the
+//! thread count.
+
+mod bvh;
+mod grid;
+
+use crate::error::{Error, Result};
+
+/// How connectivity is computed; every method yields the same labels.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum ClusterMethod {
+    /// Voxel grid of side `eps / sqrt(3)` with union-find over cells: the
+    /// fastest (see `benches/hierarchy.rs`), and the default.
+    #[default]
+    Grid,
+    /// parry3d's BVH, one neighbourhood query per point: the reference.
+    ParryBvh,
+}
+
+/// Component label per point at threshold `eps`, with the default method.
+///
+/// Labels are numbered `0..k` in order of each component's first point, so
+/// the labelling is canonical and deterministic. Fails when `eps` is not
+/// positive and finite, or a coordinate is NaN or infinite.
+pub fn euclidean_clusters(xyz: &[[f32; 3]], eps: f32) -> Result<Vec<u32>> {
+    euclidean_clusters_with(xyz, eps, ClusterMethod::default())
+}
+
+/// [`euclidean_clusters`] with an explicit [`ClusterMethod`].
+pub fn euclidean_clusters_with(xyz: &[[f32; 3]], eps: f32, method: ClusterMethod) -> Result<Vec<u32>> {
+    check_eps(eps, "eps")?;
+    check_points(xyz, "points")?;
+    Ok(clusters_unchecked(xyz, eps, method))
+}
+
+/// The partition, for validated input (positive finite eps, finite points).
+pub(crate) fn clusters_unchecked(xyz: &[[f32; 3]], eps: f32, method: ClusterMethod) -> Vec<u32> {
+    match method {
+        // Clouds so spread out that the packed cell key would overflow
+        // (kilometres at sub-millimetre eps) fall back to the BVH.
+        ClusterMethod::Grid => grid::grid_clusters(xyz, eps).unwrap_or_else(|| bvh::bvh_clusters(xyz, eps)),
+        ClusterMethod::ParryBvh => bvh::bvh_clusters(xyz, eps),
+    }
+}
+
+pub(crate) fn check_eps(eps: f32, argument: &str) -> Result<()> {
+    if eps.is_finite() && eps > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(argument, format!("expected a positive finite threshold, got {eps}")))
+    }
+}
+
+pub(crate) fn check_points(xyz: &[[f32; 3]], what: &str) -> Result<()> {
+    match xyz.iter().position(|p| p.iter().any(|v| !v.is_finite())) {
+        None => Ok(()),
+        Some(k) => Err(Error::NonFinite {
+            what: what.into(),
+            index: k,
+            value: *xyz[k].iter().find(|v| !v.is_finite()).unwrap_or(&f32::NAN),
+        }),
+    }
+}
+
+/// O(n²) reference: every pair is tested. The oracle for tests.
+pub fn brute_force_clusters(xyz: &[[f32; 3]], eps: f32) -> Vec<u32> {
+    let eps2 = (eps as f64) * (eps as f64);
+    let mut uf = UnionFind::new(xyz.len());
+    for i in 0..xyz.len() {
+        for j in i + 1..xyz.len() {
+            if dist2(&xyz[i], &xyz[j]) <= eps2 {
+                uf.union(i as u32, j as u32);
+            }
+        }
+    }
+    uf.labels()
+}
+
+/// Squared distance in f64 (exact for the differences of f32 values).
+#[inline]
+pub fn dist2(a: &[f32; 3], b: &[f32; 3]) -> f64 {
+    let dx = a[0] as f64 - b[0] as f64;
+    let dy = a[1] as f64 - b[1] as f64;
+    let dz = a[2] as f64 - b[2] as f64;
+    dx * dx + dy * dy + dz * dz
+}
+
+/// Disjoint sets with path halving and union by size.
+#[derive(Debug, Clone)]
+pub struct UnionFind {
+    parent: Vec<u32>,
+    size: Vec<u32>,
+}
+
+impl UnionFind {
+    /// `n` singletons.
+    pub fn new(n: usize) -> Self {
+        UnionFind { parent: (0..n as u32).collect(), size: vec![1; n] }
+    }
+
+    /// Number of elements.
+    pub fn len(&self) -> usize {
+        self.parent.len()
+    }
+
+    /// True when there is no element.
+    pub fn is_empty(&self) -> bool {
+        self.parent.is_empty()
+    }
+
+    /// The representative of `x`'s set.
+    #[inline]
+    pub fn find(&mut self, mut x: u32) -> u32 {
+        while self.parent[x as usize] != x {
+            let gp = self.parent[self.parent[x as usize] as usize];
+            self.parent[x as usize] = gp;
+            x = gp;
+        }
+        x
+    }
+
+    /// Joins the sets of `a` and `b`; true when they were apart.
+    #[inline]
+    pub fn union(&mut self, a: u32, b: u32) -> bool {
+        let (ra, rb) = (self.find(a), self.find(b));
+        self.union_roots(ra, rb)
+    }
+
+    /// Joins two sets given by their representatives (as [`UnionFind::find`]
+    /// returned them); true when they were apart.
+    #[inline]
+    pub fn union_roots(&mut self, mut ra: u32, mut rb: u32) -> bool {
+        if ra == rb {
+            return false;
+        }
+        if self.size[ra as usize] < self.size[rb as usize] {
+            std::mem::swap(&mut ra, &mut rb);
+        }
+        self.parent[rb as usize] = ra;
+        self.size[ra as usize] += self.size[rb as usize];
+        true
+    }
+
+    /// Canonical labels: sets numbered in order of their smallest element.
+    pub fn labels(&mut self) -> Vec<u32> {
+        let n = self.parent.len();
+        let mut label_of_root = vec![u32::MAX; n];
+        let mut next = 0u32;
+        let mut out = Vec::with_capacity(n);
+        for i in 0..n as u32 {
+            let r = self.find(i) as usize;
+            if label_of_root[r] == u32::MAX {
+                label_of_root[r] = next;
+                next += 1;
+            }
+            out.push(label_of_root[r]);
+        }
+        out
+    }
+}
+
+/// Canonical point labels from a set id per point (`set_of[i] < num_sets`):
+/// sets numbered in order of their first point.
+pub(crate) fn canonical_from_sets(set_of: impl Iterator<Item = u32>, num_sets: usize, n: usize) -> Vec<u32> {
+    let mut label_of_set = vec![u32::MAX; num_sets];
+    let mut next = 0u32;
+    let mut out = Vec::with_capacity(n);
+    for s in set_of {
+        let l = &mut label_of_set[s as usize];
+        if *l == u32::MAX {
+            *l = next;
+            next += 1;
+        }
+        out.push(*l);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const METHODS: [ClusterMethod; 2] = [ClusterMethod::Grid, ClusterMethod::ParryBvh];
+
+    #[test]
+    fn boundary_is_inclusive() {
+        let pts = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.5, 0.0, 0.0]];
+        for m in METHODS {
+            assert_eq!(euclidean_clusters_with(&pts, 1.0, m).unwrap(), vec![0, 0, 1], "{m:?}");
+            assert_eq!(euclidean_clusters_with(&pts, 1.5, m).unwrap(), vec![0, 0, 0], "{m:?}");
+        }
+        assert_eq!(brute_force_clusters(&pts, 1.0), vec![0, 0, 1]);
+    }
+
+    #[test]
+    fn methods_match_brute_force() {
+        let mut rng = crate::Rng::new(3);
+        let pts: Vec<[f32; 3]> =
+            (0..400).map(|_| [rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0), rng.uniform(-1.0, 1.0)]).collect();
+        for eps in [0.1, 0.3, 0.7, 2.0] {
+            let want = brute_force_clusters(&pts, eps);
+            for m in METHODS {
+                assert_eq!(euclidean_clusters_with(&pts, eps, m).unwrap(), want, "eps {eps} {m:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn rejects_bad_input() {
+        for eps in [0.0, -1.0, f32::NAN, f32::INFINITY] {
+            assert!(euclidean_clusters(&[[0.0; 3]], eps).is_err(), "{eps}");
+        }
+        assert!(matches!(euclidean_clusters(&[[0.0, f32::NAN, 0.0]], 1.0), Err(Error::NonFinite { index: 0, .. })));
+    }
+}

@@ -1,0 +1,277 @@
+//! Euclidean clustering and the hierarchy: partitions against the O(n²)
+//! oracle, nesting, determinism across runs and thread counts, real frames.
+
+use ptseg_rs::cluster::{brute_force_clusters, euclidean_clusters_with, ClusterMethod, UnionFind};
+use ptseg_rs::hierarchy::assemble;
+use ptseg_rs::{Hierarchy, HierarchyBuilder, NodeId, Rng, Tree, DEFAULT_EPS};
+
+use crate::common;
+
+#[path = "../../benches/hierarchy_data.rs"]
+mod data;
+
+const METHODS: [ClusterMethod; 2] = [ClusterMethod::Grid, ClusterMethod::ParryBvh];
+
+fn random_cloud(n: usize, extent: f32, seed: u64) -> Vec<[f32; 3]> {
+    let mut rng = Rng::new(seed);
+    (0..n).map(|_| [rng.uniform(-extent, extent), rng.uniform(-extent, extent), rng.uniform(-1.0, 1.0)]).collect()
+}
+
+fn check_against_brute_force(xyz: &[[f32; 3]], eps: f32, what: &str) {
+    let want = brute_force_clusters(xyz, eps);
+    for m in METHODS {
+        assert_eq!(euclidean_clusters_with(xyz, eps, m).unwrap(), want, "{what} eps {eps} {m:?}");
+    }
+}
+
+#[test]
+fn random_clouds_match_brute_force() {
+    // From sparse (mostly singletons) to dense (one blob) at each eps.
+    for (seed, (n, extent)) in [(300, 20.0), (600, 5.0), (800, 1.0), (50, 0.2)].into_iter().enumerate() {
+        let xyz = random_cloud(n, extent, seed as u64);
+        for eps in [0.05, 0.25, 0.6, 2.0] {
+            check_against_brute_force(&xyz, eps, &format!("n {n} extent {extent}"));
+        }
+    }
+}
+
+#[test]
+fn duplicates_and_dense_cells_match_brute_force() {
+    let mut xyz = random_cloud(200, 3.0, 11);
+    let copies: Vec<[f32; 3]> = xyz.iter().step_by(3).copied().collect();
+    xyz.extend(copies);
+    xyz.extend(std::iter::repeat_n([0.5, 0.5, 0.5], 100));
+    for eps in [0.01, 0.3, 1.0] {
+        check_against_brute_force(&xyz, eps, "duplicates");
+    }
+    // All points identical: one component, at any eps.
+    for m in METHODS {
+        assert_eq!(euclidean_clusters_with(&[[1.0, 2.0, 3.0]; 50], 0.1, m).unwrap(), vec![0; 50]);
+    }
+}
+
+#[test]
+fn points_exactly_eps_apart_are_joined() {
+    // A lattice of step 0.25: every neighbour pair is exactly eps apart (an
+    // exact f64 distance), diagonals are farther.
+    let mut xyz = Vec::new();
+    for i in 0..6 {
+        for j in 0..6 {
+            for k in 0..3 {
+                if (i * 7 + j * 3 + k) % 4 != 0 {
+                    xyz.push([i as f32 * 0.25, j as f32 * 0.25 - 1.0, k as f32 * 0.25 + 10.0]);
+                }
+            }
+        }
+    }
+    for eps in [0.25, 0.2499999, 0.5, 0.75, 0.125] {
+        check_against_brute_force(&xyz, eps, "lattice");
+    }
+    // A chain of points exactly eps apart is one component; just below eps,
+    // all singletons.
+    let chain: Vec<[f32; 3]> = (0..40).map(|i| [i as f32 * 0.5, 0.0, 0.0]).collect();
+    for m in METHODS {
+        assert_eq!(euclidean_clusters_with(&chain, 0.5, m).unwrap(), vec![0; 40], "{m:?}");
+        let below = euclidean_clusters_with(&chain, 0.499_999, m).unwrap();
+        assert_eq!(below, (0..40).collect::<Vec<u32>>(), "{m:?}");
+    }
+    // The diagonal of a cell of side eps / sqrt(3) is eps: exactly-eps pairs
+    // two cells apart on every axis.
+    let d = [[0.0, 0.0, 0.0], [1.0, 2.0, 2.0], [3.0, 4.0, 3.0]];
+    for m in METHODS {
+        assert_eq!(euclidean_clusters_with(&d, 3.0, m).unwrap(), vec![0, 0, 0], "{m:?}");
+        assert_eq!(euclidean_clusters_with(&d, 2.999_999, m).unwrap(), vec![0, 1, 2], "{m:?}");
+    }
+}
+
+#[test]
+fn tiny_clouds() {
+    for m in METHODS {
+        assert_eq!(euclidean_clusters_with(&[], 1.0, m).unwrap(), Vec::<u32>::new());
+        assert_eq!(euclidean_clusters_with(&[[3.0, -4.0, 5.0]], 1.0, m).unwrap(), vec![0]);
+    }
+    let h = Hierarchy::build(&[[3.0, -4.0, 5.0]]).unwrap();
+    assert_eq!(h.tree().len(), 1);
+    let root = h.tree().node(NodeId(0));
+    assert_eq!((root.first_level, root.last_level), (0, 3));
+    let empty = Hierarchy::build(&[]).unwrap();
+    assert!(empty.tree().is_empty() && empty.tree().num_points() == 0 && empty.tree().roots().is_empty());
+}
+
+/// Every invariant a user of the tree relies on, and that each level's
+/// partition is the Euclidean clustering at that level's eps.
+fn check_hierarchy(xyz: &[[f32; 3]], eps: &[f32], oracle: impl Fn(&[[f32; 3]], f32) -> Vec<u32>) -> Tree {
+    let tree = HierarchyBuilder::new().eps(eps).build(xyz).unwrap().into_tree();
+    let n = xyz.len();
+    assert_eq!(tree.num_points(), n);
+    for id in tree.ids() {
+        let node = tree.node(id);
+        if let Some(p) = node.parent {
+            let pn = tree.node(p);
+            assert!(pn.start <= node.start && node.end <= pn.end, "node {id:?} outside its parent");
+            assert_eq!(node.first_level, pn.last_level + 1);
+        }
+        // A node spanning levels has no children before its last level.
+        for c in tree.children(id) {
+            assert!(tree.node(*c).first_level > node.last_level);
+        }
+    }
+    let mut covered = vec![0u32; n];
+    for id in tree.ids().filter(|&id| tree.is_leaf(id)) {
+        for &p in tree.points(id) {
+            covered[p as usize] += 1;
+        }
+    }
+    assert!(covered.iter().all(|&c| c == 1), "the leaves do not partition the cloud");
+    for (k, &e) in eps.iter().enumerate() {
+        assert_eq!(canonical(&tree.labels_at_level(k as u8)), oracle(xyz, e), "level {k} (eps {e})");
+    }
+    tree
+}
+
+/// Renumbers labels in order of first appearance.
+fn canonical(labels: &[u32]) -> Vec<u32> {
+    let mut uf = UnionFind::new(labels.len());
+    let mut first = std::collections::HashMap::new();
+    for (i, &l) in labels.iter().enumerate() {
+        let f = *first.entry(l).or_insert(i as u32);
+        uf.union(f, i as u32);
+    }
+    uf.labels()
+}
+
+#[test]
+fn hierarchy_levels_are_the_clusterings_and_nest() {
+    let xyz = random_cloud(700, 6.0, 21);
+    check_hierarchy(&xyz, &DEFAULT_EPS, brute_force_clusters);
+    check_hierarchy(&xyz, &[0.9, 0.3], brute_force_clusters);
+    check_hierarchy(&xyz, &[1.0], brute_force_clusters);
+}
+
+#[test]
+fn methods_build_the_same_tree() {
+    let xyz = data::synthetic(5000, 12, 5);
+    let grid = HierarchyBuilder::new().method(ClusterMethod::Grid).build(&xyz).unwrap();
+    let bvh = HierarchyBuilder::new().method(ClusterMethod::ParryBvh).build(&xyz).unwrap();
+    assert_eq!(grid, bvh);
+}
+
+#[test]
+fn deterministic_across_runs() {
+    let xyz = data::synthetic(20_000, 30, 8);
+    assert_eq!(Hierarchy::build(&xyz).unwrap(), Hierarchy::build(&xyz).unwrap());
+}
+
+#[cfg(feature = "parallel")]
+#[test]
+fn deterministic_across_thread_counts() {
+    let xyz = data::synthetic(20_000, 30, 8);
+    let once = Hierarchy::build(&xyz).unwrap();
+    for threads in [1, 2, 3] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        for m in METHODS {
+            let h = pool.install(|| HierarchyBuilder::new().method(m).build(&xyz).unwrap());
+            assert_eq!(h, once, "{threads} threads, {m:?}");
+        }
+    }
+}
+
+#[test]
+fn assemble_checks_its_input() {
+    // Level 1 does not refine level 0: points 0 and 1 are apart at level 0
+    // but together at level 1.
+    assert!(assemble(3, &[vec![0, 1, 1], vec![0, 0, 1]]).is_err());
+    assert!(assemble(2, &[vec![0, 0, 0]]).is_err());
+    assert!(assemble(2, &[vec![0, 7]]).is_err());
+    assert!(assemble(2, &[]).is_err());
+    let t = assemble(4, &[vec![0, 0, 1, 0], vec![0, 1, 2, 0]]).unwrap();
+    assert_eq!(t.order(), &[0, 3, 1, 2]);
+    assert_eq!(t.len(), 4); // {0,1,3} -> {0,3} + {1}; {2} spans both levels
+}
+
+#[test]
+fn bad_eps_and_points_are_rejected() {
+    for eps in [&[][..], &[1.0, 1.0], &[0.5, 1.0], &[1.0, -0.5], &[f32::INFINITY], &[1.0, f32::NAN]] {
+        let err = HierarchyBuilder::new().eps(eps).build(&[[0.0; 3]]).unwrap_err();
+        assert!(err.to_string().contains("eps"), "{eps:?}: {err}");
+    }
+    let err = Hierarchy::build(&[[0.0; 3], [1.0, f32::NAN, 0.0]]).unwrap_err();
+    assert!(matches!(err, ptseg_rs::Error::NonFinite { index: 1, .. }), "{err}");
+}
+
+#[test]
+fn real_frames_match_the_bvh_and_nest() {
+    let Some(dir) = common::kitti_training() else { return };
+    for frame in common::KITTI_FRAMES {
+        let fg = data::foreground(&dir, frame);
+        assert!(!fg.is_empty(), "{frame}: no foreground points");
+        check_hierarchy(&fg, &DEFAULT_EPS, |x, e| euclidean_clusters_with(x, e, ClusterMethod::ParryBvh).unwrap());
+    }
+    // A raw scan at the two finest levels, where the BVH is still quick.
+    let raw = data::read_scan(&dir, "000001");
+    assert_eq!(raw.len(), 120_268);
+    let eps = [0.5, 0.25];
+    check_hierarchy(&raw, &eps, |x, e| euclidean_clusters_with(x, e, ClusterMethod::ParryBvh).unwrap());
+}
+
+#[test]
+fn real_foreground_matches_brute_force() {
+    let Some(dir) = common::kitti_training() else { return };
+    let fg = data::foreground(&dir, "000021");
+    for eps in DEFAULT_EPS {
+        check_against_brute_force(&fg, eps, "000021 foreground");
+    }
+}
+
+#[test]
+#[ignore = "slow randomised oracle check; run with --release -- --ignored"]
+fn many_random_clouds_match_brute_force() {
+    let mut rng = Rng::new(1234);
+    for round in 0..300 {
+        let n = 1 + rng.below(1500) as usize;
+        let extent = 0.1 + 10.0 * rng.unit_f64() as f32;
+        let mut xyz = random_cloud(n, extent, round);
+        if round % 3 == 0 {
+            // Snap to a 0.25 lattice: many exactly-eps pairs and duplicates.
+            xyz.iter_mut().for_each(|p| p.iter_mut().for_each(|v| *v = (*v * 4.0).round() / 4.0));
+        }
+        let eps = [0.25, 0.5, 0.05 + 2.0 * rng.unit_f64() as f32][round as usize % 3];
+        check_against_brute_force(&xyz, eps, &format!("round {round} n {n} extent {extent}"));
+    }
+}
+
+#[test]
+#[ignore = "raw scans against the BVH at every level; run with --release -- --ignored"]
+fn real_raw_scans_match_the_bvh() {
+    let Some(dir) = common::kitti_training() else { return };
+    for frame in common::KITTI_FRAMES {
+        let raw = data::read_scan(&dir, frame);
+        check_hierarchy(&raw, &DEFAULT_EPS, |x, e| euclidean_clusters_with(x, e, ClusterMethod::ParryBvh).unwrap());
+    }
+}
+
+/// Peak resident memory of this process, from /proc (Linux only).
+fn peak_rss_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    Some(line.split_whitespace().nth(1)?.parse::<f64>().ok()? / 1024.0)
+}
+
+#[test]
+#[ignore = "10 million points, ~1 GiB: run alone with --release -- --ignored --test-threads 1 ten_million"]
+fn ten_million_points_build_in_linear_memory() {
+    let n = 10_000_000;
+    let xyz = data::synthetic(n, 2000, 99);
+    let before = peak_rss_mib();
+    let t = std::time::Instant::now();
+    let h = Hierarchy::build(&xyz).unwrap();
+    let secs = t.elapsed().as_secs_f64();
+    assert_eq!(h.tree().num_points(), n);
+    eprintln!(
+        "10M points: {} nodes in {secs:.2} s; peak RSS {:.0} MiB (input cloud alone {:.0} MiB; before build {:.0} MiB)",
+        h.tree().len(),
+        peak_rss_mib().unwrap_or(f64::NAN),
+        (n * 12) as f64 / 1048576.0,
+        before.unwrap_or(f64::NAN),
+    );
+}

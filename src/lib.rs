@@ -24,6 +24,8 @@ pub use kitti::{Calib, CalibLayout, Frame, KittiDataset, KittiTrackingDataset, L
 // --- Euclidean-clustering hierarchy ---------------------------------------
 pub mod cluster;
 pub mod hierarchy;
+pub use cluster::{euclidean_clusters, ClusterMethod};
+pub use hierarchy::{Hierarchy, HierarchyBuilder, DEFAULT_EPS};
 
 // --- scoring and search ---------------------------------------------------
 pub mod features;

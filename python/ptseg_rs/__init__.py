@@ -49,6 +49,7 @@ from ._ptseg_rs import (
 )
 
 # --- Euclidean-clustering hierarchy -----------------------------------------
+from ._ptseg_rs import Hierarchy, build_hierarchy, euclidean_clusters  # noqa: E402
 
 # --- scoring and search ------------------------------------------------------
 from ._ptseg_rs import Segmentation, preprocess  # noqa: E402
@@ -94,6 +95,9 @@ __all__ = [
     "write_label",
     "write_tracking_label",
     # --- Euclidean-clustering hierarchy
+    "Hierarchy",
+    "build_hierarchy",
+    "euclidean_clusters",
     # --- scoring and search
     # --- evaluation, simulator, pictures
     "ErrorTable",

@@ -7,3 +7,4 @@ mod eval;
 mod features;
 mod search;
 mod segment;
+mod hierarchy;

@@ -1,7 +1,9 @@
 //! The evaluation protocol reproduces the independent reference table in
 //! DESIGN.md on the 8 shared KITTI frames.
 
-use ptseg_rs::eval::{evaluate, oracle_outcomes, ErrorTable, GtObject, OverlapPolicy};
+use ptseg_rs::eval::{evaluate, node_objectness, oracle_outcomes, ErrorTable, GtObject, OverlapPolicy};
+use ptseg_rs::search::{search, Objective};
+use ptseg_rs::segmentation::Segmentation;
 use ptseg_rs::groundtruth::GroundTruth;
 use ptseg_rs::hierarchy::HierarchyBuilder;
 use ptseg_rs::kitti::KittiDataset;
@@ -9,12 +11,14 @@ use ptseg_rs::kitti::KittiDataset;
 use crate::common;
 
 #[test]
-fn ec_baselines_match_the_reference_table() {
+fn baselines_match_the_reference_table() {
     let Some(dir) = common::kitti_training() else { return };
     let ds = KittiDataset::open(&dir).unwrap();
     assert_eq!(ds.len(), 8);
     let mut tables = vec![ErrorTable::default(); 4];
     let mut oracle = ErrorTable::default();
+    let mut gt_min = ErrorTable::default();
+    let mut gt_avg = ErrorTable::default();
     for frame in ds.iter() {
         let frame = frame.unwrap();
         let gt = GroundTruth::compute(&frame.points, &frame.labels.unwrap(), &frame.calib);
@@ -22,11 +26,24 @@ fn ec_baselines_match_the_reference_table() {
         let xyz = fg.cloud.xyz_vec();
         let objects = GtObject::from_truth(&fg.truth);
         let h = HierarchyBuilder::new().build(&xyz).unwrap();
+        // "GT objectness": every node scored by its true weighted IoU.
+        let scores = node_objectness(h.tree(), &xyz, &objects, true).unwrap();
+        for (objective, table) in [(Objective::Min, &mut gt_min), (Objective::Avg, &mut gt_avg)] {
+            let cut = search(h.tree(), &scores, objective).unwrap();
+            let labels = Segmentation::from_cut(h.tree(), &cut, &scores, objective).labels;
+            table.merge(&ErrorTable::from_outcomes(&evaluate(&labels, &xyz, &objects, OverlapPolicy::SkipObject).unwrap()));
+        }
         oracle.merge(&ErrorTable::from_outcomes(&oracle_outcomes(h.tree(), &xyz, &objects, OverlapPolicy::SkipObject).unwrap()));
         for (level, table) in tables.iter_mut().enumerate() {
             let labels = h.tree().labels_at_level(level as u8);
             table.merge(&ErrorTable::from_outcomes(&evaluate(&labels, &xyz, &objects, OverlapPolicy::SkipObject).unwrap()));
         }
+    }
+    // DESIGN.md: min (GT objectness) 13.8 / 3.4, avg (GT objectness) 0.0 / 12.1.
+    for (t, (under, over), name) in [(&gt_min, (13.8, 3.4), "min"), (&gt_avg, (0.0, 12.1), "avg")] {
+        assert_eq!(t.all.objects, 58);
+        assert!((t.all.under_pct() - under).abs() < 0.05, "{name} under {}", t.all.under_pct());
+        assert!((t.all.over_pct() - over).abs() < 0.05, "{name} over {}", t.all.over_pct());
     }
     // DESIGN.md: EC(all)* oracle 8.6 under, 3.4 over.
     assert_eq!(oracle.all.objects, 58);

@@ -58,10 +58,15 @@ from .segment import OBJECTIVES, segment  # noqa: E402
 
 # --- evaluation, simulator, pictures ----------------------------------------
 from ._ptseg_rs import (
+    APAccumulator,
     ErrorTable,
     SimulatedFrame,
     error_table,
     evaluate_objects,
+    node_objectness,
+    oracle_table,
+    search_scores,
+    worst_case_iou,
     render_bev_image,
     simulate,
     simulate_dataset,
@@ -100,7 +105,12 @@ __all__ = [
     "euclidean_clusters",
     # --- scoring and search
     # --- evaluation, simulator, pictures
+    "APAccumulator",
     "ErrorTable",
+    "node_objectness",
+    "oracle_table",
+    "search_scores",
+    "worst_case_iou",
     "SimulatedFrame",
     "error_table",
     "evaluate_objects",

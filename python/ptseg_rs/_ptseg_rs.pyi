@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TypedDict
 
 import numpy as np
@@ -511,6 +511,51 @@ class SimulatedFrame:
     @property
     def seed(self) -> int:
         """The seed the frame was simulated with."""
+
+def node_objectness(hierarchy: Hierarchy, truth: GroundTruth, *, weighted: bool = True) -> npt.NDArray[np.float32]:
+    """Ground-truth objectness of every node of `hierarchy` (built on the cloud
+    `truth` describes): the node's best IoU with an object, each point weighted
+    by its squared range x^T x when `weighted` (the paper's Eq. 9), else counted
+    (Eq. 8). The training target of objectness models; as scores, the ceiling
+    of any model ("GT objectness")."""
+
+def oracle_table(hierarchy: Hierarchy, truth: GroundTruth, *, ignore_shared: bool = False) -> ErrorTable:
+    """The EC(all)* oracle: the protocol's matching against the pool of every
+    hierarchy node, so each object takes the smallest node holding most of it.
+    The chosen nodes may overlap: an unreachable bound, not a segmentation."""
+
+def worst_case_iou(truth: GroundTruth, labels: npt.ArrayLike) -> float | None:
+    """The worst-case IoU of one frame (Eq. 11 before the mean over frames):
+    the smallest, over segments, of the segment's best IoU with an object.
+    None when there is no segment."""
+
+def search_scores(hierarchy: Hierarchy, scores: npt.NDArray[np.float32], objective: str = "avg") -> Segmentation:
+    """Searches `hierarchy` with given per-node scores in [0, 1] (one per node,
+    e.g. from `node_objectness`) as `segment` does with a model's."""
+
+class _APResult(TypedDict):
+    ap: float
+    per_threshold: dict[float, float]
+    per_class: dict[str, float]
+
+class APAccumulator:
+    """Instance-segmentation AP over IoU 0.5:0.05:0.95, frame by frame.
+
+    Predictions of all frames are ranked by score. At each threshold a
+    prediction is a true positive when it matches a still unmatched object
+    with IoU >= the threshold, ignored when it instead matches an object the
+    protocol skips (empty, or sharing points with another box), a false
+    positive otherwise. AP is the 101-point interpolated area under the
+    precision-recall curve (COCO), averaged over thresholds, in percent. Per
+    class, a prediction belongs to the class of the object it shares most
+    points with.
+    """
+
+    def __init__(self, *, ignore_shared: bool = False) -> None: ...
+    def add_frame(self, truth: GroundTruth, segments: Sequence[npt.NDArray[np.int64]], scores: Sequence[float]) -> None:
+        """Adds one frame: its segments (point-index arrays) and their scores."""
+    def result(self) -> _APResult:
+        """AP overall, per threshold and per class, in percent."""
 
 def simulate(
     seed: int = 0,

@@ -1,8 +1,9 @@
-"""The `ptseg` command line: `simulate`, `show` and `demo`."""
+"""The `ptseg` command line: `segment`, `eval`, `simulate`, `show` and `demo`."""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from collections.abc import Sequence
@@ -82,10 +83,147 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+BASELINES = ("ec", "oracle", "gt-min", "gt-avg")
+OURS = ("min", "avg", "avg-exact", "sum")
+
+
+def _cmd_eval(args: argparse.Namespace) -> int:
+    from .segment import segment
+
+    eps = tuple(args.eps)
+    methods = list(dict.fromkeys(args.methods))
+    unknown = [m for m in methods if m not in BASELINES + OURS]
+    if unknown:
+        raise ValueError(f"unknown method(s) {unknown}: expected some of {list(BASELINES + OURS)}")
+    ds = core.KittiDataset(args.kitti_dir, split=args.split)
+    if not ds.labelled:
+        raise ValueError(f"{args.kitti_dir} has no label_2/: evaluation needs ground truth")
+    names = {"oracle": "EC(all)*", "gt-min": "min (GT objectness)", "gt-avg": "avg (GT objectness)"}
+    tables: dict[str, core.ErrorTable] = {}
+    ap: dict[str, core.APAccumulator] = {}
+    worst: dict[str, list[float]] = {}
+
+    def add(name: str, truth: core.GroundTruth, labels: np.ndarray, seg: object = None) -> None:
+        tables[name] = tables.get(name, core.ErrorTable()).merged(core.error_table(truth, labels))
+        w = core.worst_case_iou(truth, labels)
+        if w is not None:
+            worst.setdefault(name, []).append(w)
+        if seg is not None:
+            ap.setdefault(name, core.APAccumulator()).add_frame(truth, seg.segments, list(seg.scores))
+
+    bar = Progress(len(ds), "eval")
+    for done, frame in enumerate(ds, 1):
+        points, truth, _ = frame.ground_truth().foreground()
+        h = core.build_hierarchy(points, eps)
+        if "ec" in methods:
+            for k, e in enumerate(eps):
+                add(f"EC({e:g})", truth, h.labels(k))
+        if "oracle" in methods:
+            tables[names["oracle"]] = tables.get(names["oracle"], core.ErrorTable()).merged(core.oracle_table(h, truth))
+        if "gt-min" in methods or "gt-avg" in methods:
+            scores = core.node_objectness(h, truth)
+            for m in ("gt-min", "gt-avg"):
+                if m in methods:
+                    seg = core.search_scores(h, scores, m[3:])
+                    add(names[m], truth, seg.labels, seg)
+        for m in methods:
+            if m in OURS:
+                seg = segment(points, args.model, eps=eps, objective=m, seed=args.seed)
+                add(f"ptseg ({m})", truth, seg.labels, seg)
+        bar.update(done)
+    bar.close()
+    extra = {
+        "AP": {name: acc.result()["ap"] for name, acc in ap.items()},
+        "worst IoU": {name: 100.0 * float(np.mean(v)) for name, v in worst.items()},
+    }
+    model = "built-in geometric scorer" if args.model is None else args.model
+    if args.format == "md":
+        print(f"{len(ds)} frames of {args.kitti_dir}; model: {model}. Errors in %, AP and worst IoU in %.")
+    print(format_tables(tables, args.format, extra))
+    return 0
+
+
+def _segment_paths(inputs: Sequence[str]) -> list[Path]:
+    paths: list[Path] = []
+    for item in inputs:
+        p = Path(item)
+        if p.is_dir():
+            paths += sorted(q for q in p.iterdir() if q.suffix in (".bin", ".npy"))
+        elif p.exists():
+            paths.append(p)
+        else:
+            raise FileNotFoundError(f"{p}: no such file or folder")
+    if not paths:
+        raise ValueError("no .bin or .npy input found")
+    return paths
+
+
+def _cmd_segment(args: argparse.Namespace) -> int:
+    from .segment import segment
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = _segment_paths(args.inputs)
+    bar = Progress(len(paths), "segment")
+    for done, path in enumerate(paths, 1):
+        points = _load_points(path)
+        seg = segment(points, args.model, objective=args.objective, seed=args.seed)
+        labels = seg.labels.astype(np.uint32)
+        stem = out / path.stem
+        labels.tofile(stem.with_suffix(".label"))
+        np.save(stem.with_suffix(".npy"), labels)
+        xyz = np.asarray(points, np.float64)[:, :3]
+        segments = []
+        for k, (idx, score) in enumerate(zip(seg.segments, seg.scores)):
+            pts = xyz[idx]
+            lo, hi = pts.min(axis=0), pts.max(axis=0)
+            c = pts.mean(axis=0)
+            segments.append(
+                {
+                    "label": k,
+                    "score": float(score),
+                    "num_points": len(idx),
+                    "centroid": c.tolist(),
+                    "range": float(np.hypot(c[0], c[1])),
+                    "aabb": {"min": lo.tolist(), "max": hi.tolist()},
+                }
+            )
+        doc = {"input": str(path), "objective": seg.objective, "objective_value": seg.objective_value}
+        doc["segments"] = segments
+        stem.with_suffix(".json").write_text(json.dumps(doc, indent=1))
+        bar.update(done)
+    bar.close()
+    print(f"wrote labels (.label, .npy) and segments (.json) for {len(paths)} clouds to {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="ptseg", description="Learning to optimally segment LiDAR point clouds.")
     p.add_argument("--version", action="version", version=f"ptseg {core.__version__}")
     sub = p.add_subparsers(dest="command", required=True)
+
+    s = sub.add_parser("segment", help="segment .bin/.npy clouds")
+    s.add_argument("inputs", nargs="+", help=".bin or .npy files, or folders of them")
+    s.add_argument("--model", default=None, help="ONNX objectness model (default: built-in)")
+    s.add_argument("--objective", default="avg", choices=list(OURS))
+    s.add_argument("--out", default="ptseg-out", help="output folder")
+    s.add_argument("--seed", type=int, default=0)
+    s.set_defaults(func=_cmd_segment)
+
+    s = sub.add_parser("eval", help="the paper's tables on a KITTI-layout folder")
+    s.add_argument("kitti_dir", help="folder with velodyne/, label_2/, calib/")
+    s.add_argument("--split", default=None, help="file of frame ids, one per line")
+    s.add_argument(
+        "--methods",
+        nargs="+",
+        default=["ec", "oracle", "gt-min", "gt-avg", "min", "avg"],
+        help=f"any of {', '.join(BASELINES + OURS)}",
+    )
+    s.add_argument("--model", default=None, help="ONNX objectness model for min/avg/... (default: built-in)")
+    s.add_argument("--eps", type=float, nargs="+", default=list(DEFAULT_EPS), help="hierarchy thresholds (m)")
+    s.add_argument("--format", default="md", choices=["md", "csv", "json"])
+    s.add_argument("--seed", type=int, default=0)
+    s.set_defaults(func=_cmd_eval)
 
     s = sub.add_parser("simulate", help="simulate KITTI-layout frames")
     s.add_argument("--frames", type=int, required=True, help="number of frames")

@@ -11,34 +11,56 @@ from ._ptseg_rs import ErrorTable
 
 KITTI_CLASSES = ("Car", "Van", "Truck", "Pedestrian", "Person_sitting", "Cyclist", "Tram", "Misc")
 
+Extra = Mapping[str, Mapping[str, "float | None"]]
 
-def table_rows(tables: Mapping[str, ErrorTable]) -> list[dict[str, object]]:
-    """One flat row per method: under/over/total for all objects and within 15 m, the class mean, counts."""
+
+def table_rows(tables: Mapping[str, ErrorTable], extra: Extra | None = None) -> list[dict[str, object]]:
+    """One flat row per method: under/over/total for all objects and within 15 m,
+    the per-class totals, the class mean, the counts, then any `extra` columns
+    (`extra[column][method]`)."""
+    classes = [c for c in KITTI_CLASSES if any(c in t.per_class for t in tables.values())]
+    classes += sorted({c for t in tables.values() for c in t.per_class} - set(classes))
     rows = []
     for name, t in tables.items():
         a, n = t.all, t.near
         mean_all, mean_near = t.class_mean_total
-        rows.append(
+        row: dict[str, object] = {
+            "method": name,
+            "under_all": a["under"],
+            "over_all": a["over"],
+            "total_all": a["total"],
+            "under_15m": n["under"],
+            "over_15m": n["over"],
+            "total_15m": n["total"],
+        }
+        for c in classes:
+            pc = t.per_class.get(c)
+            row[f"total_{c}"] = pc["all"]["total"] if pc else None
+        row.update(
             {
-                "method": name,
-                "under_all": a["under"],
-                "over_all": a["over"],
-                "total_all": a["total"],
-                "under_15m": n["under"],
-                "over_15m": n["over"],
-                "total_15m": n["total"],
                 "class_mean_all": mean_all,
                 "class_mean_15m": mean_near,
                 "objects": a["objects"],
                 "objects_15m": n["objects"],
             }
         )
+        for column, values in (extra or {}).items():
+            row[column] = values.get(name)
+        rows.append(row)
     return rows
 
 
-def format_tables(tables: Mapping[str, ErrorTable], fmt: str = "md") -> str:
+def _cell(v: object) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.1f}"
+    return str(v)
+
+
+def format_tables(tables: Mapping[str, ErrorTable], fmt: str = "md", extra: Extra | None = None) -> str:
     """The tables of several methods in one of "md", "csv" or "json"."""
-    rows = table_rows(tables)
+    rows = table_rows(tables, extra)
     if fmt == "json":
         per_class = {name: t.per_class for name, t in tables.items()}
         return json.dumps({"methods": rows, "per_class": per_class}, indent=2)
@@ -51,12 +73,22 @@ def format_tables(tables: Mapping[str, ErrorTable], fmt: str = "md") -> str:
         return buf.getvalue()
     if fmt != "md":
         raise ValueError(f"unknown format {fmt!r}: expected 'md', 'csv' or 'json'")
-    head = "| method | under | over | total | under 15m | over 15m | total 15m | class mean | objects |"
-    lines = [head, "|---|---|---|---|---|---|---|---|---|"]
+    if not rows:
+        return "(no methods)"
+    names = {
+        "under_all": "under",
+        "over_all": "over",
+        "total_all": "total",
+        "under_15m": "under 15m",
+        "over_15m": "over 15m",
+        "total_15m": "total 15m",
+        "class_mean_all": "class mean",
+        "class_mean_15m": "class mean 15m",
+        "objects_15m": "objects 15m",
+    }
+    keys = list(rows[0])
+    head = [names.get(k, k.removeprefix("total_") if k.startswith("total_") else k) for k in keys]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(keys)]
     for r in rows:
-        lines.append(
-            f"| {r['method']} | {r['under_all']:.1f} | {r['over_all']:.1f} | {r['total_all']:.1f} "
-            f"| {r['under_15m']:.1f} | {r['over_15m']:.1f} | {r['total_15m']:.1f} "
-            f"| {r['class_mean_all']:.1f} | {r['objects']} |"
-        )
+        lines.append("| " + " | ".join(_cell(r[k]) for k in keys) + " |")
     return "\n".join(lines)

@@ -1,11 +1,19 @@
 //! Python bindings for the evaluation protocol.
 
-use numpy::PyReadonlyArray1;
+use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use super::arrays::vec_to_array1;
+use super::hierarchy::PyHierarchy;
 use super::kitti::PyGroundTruth;
-use crate::eval::{evaluate, Counts, ErrorTable, GtObject, OverlapPolicy};
+use super::search::PySegmentation;
+use crate::eval::{
+    evaluate, node_objectness as rs_node_objectness, oracle_outcomes, worst_case_iou as rs_worst_case_iou,
+    ApAccumulator, Counts, ErrorTable, GtObject, OverlapPolicy,
+};
+use crate::search::{search, Objective};
+use crate::segmentation::Segmentation;
 use crate::Error;
 
 /// Under/over-segmentation counts of one or more frames (see the stub).
@@ -139,9 +147,143 @@ fn evaluate_objects<'py>(
         .collect()
 }
 
+fn policy(ignore_shared: bool) -> OverlapPolicy {
+    if ignore_shared {
+        OverlapPolicy::IgnoreSharedPoints
+    } else {
+        OverlapPolicy::SkipObject
+    }
+}
+
+fn check_same_cloud(h: &PyHierarchy, truth: &PyGroundTruth) -> PyResult<()> {
+    let (n, m) = (h.rust().tree().num_points(), truth.rust().1.len());
+    if n != m {
+        return Err(Error::invalid("hierarchy", format!("built over {n} points, but the ground truth has {m}")).into());
+    }
+    Ok(())
+}
+
+/// Ground-truth objectness of every node of `hierarchy` (built on the
+/// cloud `truth` describes): its best IoU with an object, each point
+/// weighted by its squared range when `weighted` (the paper's Eq. 9).
+#[pyfunction]
+#[pyo3(signature = (hierarchy, truth, *, weighted = true))]
+fn node_objectness<'py>(
+    py: Python<'py>,
+    hierarchy: &PyHierarchy,
+    truth: &PyGroundTruth,
+    weighted: bool,
+) -> PyResult<Bound<'py, PyArray1<f32>>> {
+    check_same_cloud(hierarchy, truth)?;
+    let (gt, cloud) = truth.rust();
+    let scores = py.detach(|| rs_node_objectness(hierarchy.rust().tree(), &cloud.xyz_vec(), &GtObject::from_truth(gt), weighted))?;
+    Ok(vec_to_array1(py, scores))
+}
+
+/// The EC(all)* oracle's error table: every object matched against the
+/// pool of all hierarchy nodes (an unreachable bound, not a segmentation).
+#[pyfunction]
+#[pyo3(signature = (hierarchy, truth, *, ignore_shared = false))]
+fn oracle_table(py: Python<'_>, hierarchy: &PyHierarchy, truth: &PyGroundTruth, ignore_shared: bool) -> PyResult<PyErrorTable> {
+    check_same_cloud(hierarchy, truth)?;
+    let (gt, cloud) = truth.rust();
+    let out = py.detach(|| {
+        oracle_outcomes(hierarchy.rust().tree(), &cloud.xyz_vec(), &GtObject::from_truth(gt), policy(ignore_shared))
+    })?;
+    Ok(PyErrorTable { inner: ErrorTable::from_outcomes(&out) })
+}
+
+/// The worst-case IoU of one frame (Eq. 11 before the mean over frames):
+/// the smallest best-IoU of any segment; None without segments.
+#[pyfunction]
+fn worst_case_iou(truth: &PyGroundTruth, labels: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
+    let labels = segment_labels(labels)?;
+    let (gt, cloud) = truth.rust();
+    if labels.len() != cloud.len() {
+        return Err(Error::invalid("labels", format!("expected one label per point ({}), got {}", cloud.len(), labels.len())).into());
+    }
+    Ok(rs_worst_case_iou(&labels, &GtObject::from_truth(gt))?)
+}
+
+/// Searches `hierarchy` with given per-node `scores` (e.g. from
+/// `node_objectness`), as `segment` does with a model's.
+#[pyfunction]
+#[pyo3(signature = (hierarchy, scores, objective = "avg"))]
+fn search_scores(
+    py: Python<'_>,
+    hierarchy: &PyHierarchy,
+    scores: PyReadonlyArray1<'_, f32>,
+    objective: &str,
+) -> PyResult<PySegmentation> {
+    let objective: Objective = objective.parse()?;
+    let scores = scores.as_array().to_vec();
+    if let Some(s) = scores.iter().find(|s| !(0.0..=1.0).contains(*s)) {
+        return Err(Error::invalid("scores", format!("expected scores in [0, 1], got {s}")).into());
+    }
+    let tree = hierarchy.rust().tree();
+    let seg = py.detach(|| search(tree, &scores, objective).map(|cut| Segmentation::from_cut(tree, &cut, &scores, objective)))?;
+    Ok(PySegmentation::from_rust(seg))
+}
+
+/// Instance-segmentation AP over IoU 0.5:0.05:0.95, accumulated frame by
+/// frame (see the stub for the matching rules).
+#[pyclass(name = "APAccumulator", module = "ptseg_rs")]
+pub struct PyApAccumulator {
+    inner: ApAccumulator,
+    ignore_shared: bool,
+}
+
+#[pymethods]
+impl PyApAccumulator {
+    #[new]
+    #[pyo3(signature = (*, ignore_shared = false))]
+    fn new(ignore_shared: bool) -> Self {
+        PyApAccumulator { inner: ApAccumulator::new(), ignore_shared }
+    }
+
+    /// Adds one frame's segments (point-index arrays) with their scores.
+    fn add_frame(&mut self, truth: &PyGroundTruth, segments: Vec<PyReadonlyArray1<'_, i64>>, scores: Vec<f32>) -> PyResult<()> {
+        if segments.len() != scores.len() {
+            return Err(Error::invalid("scores", format!("expected one score per segment ({}), got {}", segments.len(), scores.len())).into());
+        }
+        let mut segs = Vec::with_capacity(segments.len());
+        for (s, score) in segments.iter().zip(scores) {
+            let idx: Result<Vec<u32>, _> = s.as_array().iter().map(|&p| u32::try_from(p)).collect();
+            let idx = idx.map_err(|_| Error::invalid("segments", "expected non-negative point indices"))?;
+            segs.push((idx, score));
+        }
+        let (gt, cloud) = truth.rust();
+        self.inner.add_frame(&segs, &GtObject::from_truth(gt), cloud.len(), policy(self.ignore_shared))?;
+        Ok(())
+    }
+
+    /// `{"ap": float, "per_threshold": {thr: ap}, "per_class": {class: ap}}`, percent.
+    fn result<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let r = self.inner.result();
+        let d = PyDict::new(py);
+        d.set_item("ap", r.ap)?;
+        let per = PyDict::new(py);
+        for (t, ap) in r.per_threshold {
+            per.set_item((t * 100.0).round() / 100.0, ap)?;
+        }
+        d.set_item("per_threshold", per)?;
+        let per_class = PyDict::new(py);
+        for (class, ap) in r.per_class {
+            per_class.set_item(class, ap)?;
+        }
+        d.set_item("per_class", per_class)?;
+        Ok(d)
+    }
+}
+
 /// Adds this part's classes and functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyErrorTable>()?;
+    m.add_class::<PyApAccumulator>()?;
+    m.add_function(wrap_pyfunction!(node_objectness, m)?)?;
+    m.add_function(wrap_pyfunction!(oracle_table, m)?)?;
+    m.add_function(wrap_pyfunction!(worst_case_iou, m)?)?;
+    m.add_function(wrap_pyfunction!(search_scores, m)?)?;
     m.add_function(wrap_pyfunction!(error_table, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate_objects, m)?)?;
     Ok(())

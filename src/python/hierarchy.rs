@@ -77,6 +77,13 @@ impl PyHierarchy {
     }
 }
 
+// Access for the evaluation bindings, which score and search its nodes.
+impl PyHierarchy {
+    pub(crate) fn rust(&self) -> &Hierarchy {
+        &self.inner
+    }
+}
+
 #[pymethods]
 impl PyHierarchy {
     /// Number of nodes (segment candidates).

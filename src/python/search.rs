@@ -205,6 +205,13 @@ pub struct PySegmentation {
     inner: Segmentation,
 }
 
+// For the evaluation bindings, which search nodes scored outside a model.
+impl PySegmentation {
+    pub(crate) fn from_rust(inner: Segmentation) -> Self {
+        PySegmentation { inner }
+    }
+}
+
 #[pymethods]
 impl PySegmentation {
     /// Per-point segment index, shape (N,), int64.

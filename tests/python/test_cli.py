@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
+
+import numpy as np
 
 import ptseg_rs
 from ptseg_rs.cli import main
@@ -28,3 +31,25 @@ def test_errors_are_reported_not_raised(tmp_path: Path, capsys) -> None:  # type
 def test_module_entry_point() -> None:
     r = subprocess.run([sys.executable, "-m", "ptseg_rs", "--version"], capture_output=True, text=True, check=True)
     assert ptseg_rs.__version__ in r.stdout
+
+
+def test_eval_and_segment_on_simulated_frames(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    ptseg_rs.simulate_dataset(tmp_path / "sim", 2, seed=9)
+    assert main(["eval", str(tmp_path / "sim"), "--methods", "ec", "oracle", "gt-avg", "avg"]) == 0
+    out = capsys.readouterr().out
+    for row in ("EC(2)", "EC(0.25)", "EC(all)*", "avg (GT objectness)", "ptseg (avg)"):
+        assert f"| {row} |" in out
+    assert main(["eval", str(tmp_path / "sim"), "--methods", "ec", "--format", "json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert [m["method"] for m in doc["methods"]] == ["EC(2)", "EC(1)", "EC(0.5)", "EC(0.25)"]
+    assert main(["eval", str(tmp_path / "sim"), "--methods", "bogus"]) == 1
+
+    velodyne = tmp_path / "sim" / "velodyne"
+    assert main(["segment", str(velodyne), "--out", str(tmp_path / "out")]) == 0
+    for stem in ("000000", "000001"):
+        n = len(ptseg_rs.read_bin(velodyne / f"{stem}.bin"))
+        labels = np.fromfile(tmp_path / "out" / f"{stem}.label", np.uint32)
+        assert labels.shape == (n,)
+        np.testing.assert_array_equal(np.load(tmp_path / "out" / f"{stem}.npy"), labels)
+        doc = json.loads((tmp_path / "out" / f"{stem}.json").read_text())
+        assert sum(s["num_points"] for s in doc["segments"]) == n

@@ -73,3 +73,60 @@ def test_bad_labels() -> None:
         ptseg_rs.error_table(truth, np.zeros(3, int))
     with pytest.raises(ptseg_rs.InvalidArgumentError, match="labels"):
         ptseg_rs.error_table(truth, -np.ones(len(f.points), int))
+
+
+def test_oracle_and_gt_objectness_rows(kitti_dir: Path) -> None:
+    """DESIGN.md: EC(all)* 8.6 / 3.4, min (GT objectness) 13.8 / 3.4, avg (GT objectness) 0.0 / 12.1."""
+    rows = {"oracle": ptseg_rs.ErrorTable(), "min": ptseg_rs.ErrorTable(), "avg": ptseg_rs.ErrorTable()}
+    for frame in ptseg_rs.KittiDataset(kitti_dir):
+        points, truth, _ = frame.ground_truth().foreground()
+        h = ptseg_rs.build_hierarchy(points)
+        rows["oracle"] = rows["oracle"].merged(ptseg_rs.oracle_table(h, truth))
+        scores = ptseg_rs.node_objectness(h, truth)
+        for objective in ("min", "avg"):
+            seg = ptseg_rs.search_scores(h, scores, objective)
+            rows[objective] = rows[objective].merged(ptseg_rs.error_table(truth, seg.labels))
+    expected = {"oracle": (8.6, 3.4), "min": (13.8, 3.4), "avg": (0.0, 12.1)}
+    for name, (under, over) in expected.items():
+        assert rows[name].all["objects"] == 58
+        assert rows[name].all["under"] == pytest.approx(under, abs=0.05), name
+        assert rows[name].all["over"] == pytest.approx(over, abs=0.05), name
+
+
+def test_node_objectness_against_numpy() -> None:
+    f = ptseg_rs.simulate(2)
+    points, truth, _ = ptseg_rs.ground_truth(f.points, f.labels, f.calib).foreground()
+    h = ptseg_rs.build_hierarchy(points)
+    scores = ptseg_rs.node_objectness(h, truth)
+    plain = ptseg_rs.node_objectness(h, truth, weighted=False)
+    inst = truth.point_instance
+    shared = np.zeros(len(points), bool)
+    shared[truth.shared] = True
+    w = (points[:, :3].astype(np.float64) ** 2).sum(axis=1)
+    rng = np.random.default_rng(0)
+    for node in rng.choice(len(h), size=min(60, len(h)), replace=False):
+        idx = h.points(int(node))
+        for weights, got in ((w, scores), (np.ones(len(points)), plain)):
+            best = 0.0
+            for k in range(truth.num_boxes):
+                obj = (inst == k) & ~shared
+                member = np.zeros(len(points), bool)
+                member[idx] = True
+                inter = weights[member & obj].sum()
+                union = weights[member | obj].sum()
+                best = max(best, inter / union if union else 0.0)
+            assert got[node] == pytest.approx(best, rel=1e-5, abs=1e-6)
+
+
+def test_ap_accumulator() -> None:
+    f = ptseg_rs.simulate(1)
+    points, truth, _ = ptseg_rs.ground_truth(f.points, f.labels, f.calib).foreground()
+    perfect = [np.asarray(b, np.int64) for b, e in zip(truth.box_points, truth.empty) if not e]
+    acc = ptseg_rs.APAccumulator()
+    acc.add_frame(truth, perfect, [0.5] * len(perfect))
+    r = acc.result()
+    assert r["ap"] == pytest.approx(100.0)
+    assert set(r["per_threshold"]) == {round(0.5 + 0.05 * k, 2) for k in range(10)}
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match="scores"):
+        acc.add_frame(truth, perfect, [0.5])
+    assert acc.result()["ap"] == pytest.approx(100.0)

@@ -139,8 +139,20 @@ fn plain_greedy(t: &Tree, s: &[f32], c: NodeId) -> Vec<NodeId> {
 
 #[test]
 fn searches_match_brute_force_on_random_trees() {
+    check_against_brute_force(0..1500);
+}
+
+/// The same with many more seeds; `cargo test --release -- --ignored`.
+#[test]
+#[ignore]
+fn searches_match_brute_force_many_seeds() {
+    check_against_brute_force(1500..40_000);
+}
+
+fn check_against_brute_force(seeds: std::ops::Range<u64>) {
+    let n = seeds.end - seeds.start;
     let mut greedy_misses = 0;
-    for seed in 0..1500u64 {
+    for seed in seeds {
         let mut rng = Rng::new(seed);
         let t = random_tree(&mut rng, 12);
         let s = random_scores(&mut rng, t.len());
@@ -182,6 +194,7 @@ fn searches_match_brute_force_on_random_trees() {
     }
     // The greedy is not optimal (paper Fig. 4): random trees must show it,
     // or the exact search is not being exercised.
+    eprintln!("greedy missed the exact mean on {greedy_misses} of {n} random trees");
     assert!(greedy_misses > 0);
 }
 

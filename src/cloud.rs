@@ -19,7 +19,7 @@ pub struct PointCloud {
 impl PointCloud {
     /// A cloud from a flat `N x 4` buffer. `what` names the source in errors.
     pub fn from_flat(data: Vec<f32>, what: &str) -> Result<Self> {
-        if data.len() % FIELDS != 0 {
+        if !data.len().is_multiple_of(FIELDS) {
             return Err(Error::invalid(
                 what,
                 format!("expected a multiple of {FIELDS} values (x, y, z, reflectance), got {}", data.len()),
@@ -93,11 +93,7 @@ impl PointCloud {
 pub fn check_finite(data: &[f32], stride: usize, what: &str) -> Result<()> {
     match data.iter().position(|v| !v.is_finite()) {
         None => Ok(()),
-        Some(k) => Err(Error::NonFinite {
-            what: what.to_string(),
-            index: k / stride.max(1),
-            value: data[k],
-        }),
+        Some(k) => Err(Error::NonFinite { what: what.to_string(), index: k / stride.max(1), value: data[k] }),
     }
 }
 

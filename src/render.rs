@@ -62,7 +62,8 @@ impl Image {
             for y in 0..img.height {
                 let src = (y * img.width * 3) as usize;
                 let dst = ((y * out.width + x0) * 3) as usize;
-                out.rgb[dst..dst + (img.width * 3) as usize].copy_from_slice(&img.rgb[src..src + (img.width * 3) as usize]);
+                out.rgb[dst..dst + (img.width * 3) as usize]
+                    .copy_from_slice(&img.rgb[src..src + (img.width * 3) as usize]);
             }
         }
         out
@@ -139,13 +140,21 @@ pub fn label_color(label: u32) -> [u8; 3] {
 /// Top-down view (x up, y left, as seen from above the sensor) of `xyz`,
 /// coloured by `labels` (negative = unlabelled, grey), with box footprints
 /// (four corners in the velodyne frame, metres) outlined in white.
-pub fn render_bev(xyz: &[[f32; 3]], labels: Option<&[i64]>, footprints: &[[[f32; 2]; 4]], view: &BevView) -> Result<Image> {
+pub fn render_bev(
+    xyz: &[[f32; 3]],
+    labels: Option<&[i64]>,
+    footprints: &[[[f32; 2]; 4]],
+    view: &BevView,
+) -> Result<Image> {
     if let Some(l) = labels {
         if l.len() != xyz.len() {
-            return Err(Error::invalid("labels", format!("expected one label per point ({}), got {}", xyz.len(), l.len())));
+            return Err(Error::invalid(
+                "labels",
+                format!("expected one label per point ({}), got {}", xyz.len(), l.len()),
+            ));
         }
     }
-    if view.size_px == 0 || view.size_px > 8192 || !(view.half_extent_m > 0.0) {
+    if view.size_px == 0 || view.size_px > 8192 || view.half_extent_m.is_nan() || view.half_extent_m <= 0.0 {
         return Err(Error::invalid("view", "expected 1..=8192 pixels and a positive extent"));
     }
     let mut img = Image::new(view.size_px, view.size_px, BACKGROUND);

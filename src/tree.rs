@@ -89,7 +89,10 @@ impl Tree {
                         return bad(format!("node {k} is not inside its parent {}", p.0));
                     }
                     if node.first_level != pn.last_level + 1 {
-                        return bad(format!("node {k} starts at level {} but its parent ends at level {}", node.first_level, pn.last_level));
+                        return bad(format!(
+                            "node {k} starts at level {} but its parent ends at level {}",
+                            node.first_level, pn.last_level
+                        ));
                     }
                     child_count[p.index()] += 1;
                 }
@@ -241,7 +244,12 @@ mod tests {
     fn builds_and_validates() {
         let t = Tree::from_parts(
             vec![2, 0, 1, 3],
-            vec![node(0, 3, None, (0, 0)), node(3, 4, None, (0, 1)), node(1, 3, Some(0), (1, 1)), node(0, 1, Some(0), (1, 1))],
+            vec![
+                node(0, 3, None, (0, 0)),
+                node(3, 4, None, (0, 1)),
+                node(1, 3, Some(0), (1, 1)),
+                node(0, 1, Some(0), (1, 1)),
+            ],
         )
         .unwrap();
         assert_eq!(t.children(NodeId(0)), &[NodeId(3), NodeId(2)]);

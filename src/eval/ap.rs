@@ -170,8 +170,11 @@ impl ApAccumulator {
     pub fn result(&self) -> ApResult {
         let thresholds = ap_thresholds();
         let total: usize = self.objects.values().sum();
-        let per_threshold: Vec<(f64, f64)> =
-            thresholds.iter().zip(&self.records).map(|(&thr, rec)| (thr, interpolated_ap(rec, total, |_| true))).collect();
+        let per_threshold: Vec<(f64, f64)> = thresholds
+            .iter()
+            .zip(&self.records)
+            .map(|(&thr, rec)| (thr, interpolated_ap(rec, total, |_| true)))
+            .collect();
         let ap = per_threshold.iter().map(|x| x.1).sum::<f64>() / thresholds.len() as f64;
         let per_class = self
             .objects

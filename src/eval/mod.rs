@@ -43,7 +43,11 @@ pub struct GtObject {
 impl GtObject {
     /// The objects of a frame's ground truth, one per box, in box order.
     pub fn from_truth(gt: &crate::groundtruth::GroundTruth) -> Vec<GtObject> {
-        gt.boxes.iter().zip(&gt.box_points).map(|(b, p)| GtObject { class: b.class.clone(), points: p.clone() }).collect()
+        gt.boxes
+            .iter()
+            .zip(&gt.box_points)
+            .map(|(b, p)| GtObject { class: b.class.clone(), points: p.clone() })
+            .collect()
     }
 }
 
@@ -84,7 +88,10 @@ pub struct Outcome {
 /// point) and judges it. Skipped objects yield no outcome.
 pub fn evaluate(labels: &[u32], xyz: &[[f32; 3]], gt: &[GtObject], policy: OverlapPolicy) -> Result<Vec<Outcome>> {
     if labels.len() != xyz.len() {
-        return Err(Error::invalid("labels", format!("expected one label per point ({}), got {}", xyz.len(), labels.len())));
+        return Err(Error::invalid(
+            "labels",
+            format!("expected one label per point ({}), got {}", xyz.len(), labels.len()),
+        ));
     }
     let n = labels.len();
     let mut owners = vec![0u8; n];
@@ -236,7 +243,8 @@ impl ErrorTable {
     /// Mean total error over the classes that have objects (all, near).
     pub fn class_mean_total(&self) -> (f64, f64) {
         let mean = |pick: fn(&(Counts, Counts)) -> Counts| {
-            let v: Vec<f64> = self.per_class.values().map(pick).filter(|c| c.objects > 0).map(|c| c.total_pct()).collect();
+            let v: Vec<f64> =
+                self.per_class.values().map(pick).filter(|c| c.objects > 0).map(|c| c.total_pct()).collect();
             if v.is_empty() {
                 0.0
             } else {

@@ -14,12 +14,15 @@ pub fn cloud_from_array(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<Poin
         Ok(a) => a,
         Err(_) => {
             let np = obj.py().import("numpy")?;
-            let converted = np
-                .call_method1("asarray", (obj, "float32"))
-                .map_err(|e| Error::invalid(argument, format!("expected a float array of shape (N, 3) or (N, 4), got {e}")))?;
-            converted
-                .extract::<PyReadonlyArray2<'_, f32>>()
-                .map_err(|_| Error::invalid(argument, format!("expected a 2-d array of shape (N, 3) or (N, 4), got ndim={}", ndim(&converted))))?
+            let converted = np.call_method1("asarray", (obj, "float32")).map_err(|e| {
+                Error::invalid(argument, format!("expected a float array of shape (N, 3) or (N, 4), got {e}"))
+            })?;
+            converted.extract::<PyReadonlyArray2<'_, f32>>().map_err(|_| {
+                Error::invalid(
+                    argument,
+                    format!("expected a 2-d array of shape (N, 3) or (N, 4), got ndim={}", ndim(&converted)),
+                )
+            })?
         }
     };
     let shape = arr.shape();
@@ -45,8 +48,12 @@ fn ndim(obj: &Bound<'_, PyAny>) -> String {
 }
 
 /// A Rust-owned `(len / cols, cols)` array, handed over without a copy.
-pub fn vec_to_array2<'py, T: numpy::Element>(py: Python<'py>, data: Vec<T>, cols: usize) -> PyResult<Bound<'py, PyArray2<T>>> {
-    let rows = if cols == 0 { 0 } else { data.len() / cols };
+pub fn vec_to_array2<'py, T: numpy::Element>(
+    py: Python<'py>,
+    data: Vec<T>,
+    cols: usize,
+) -> PyResult<Bound<'py, PyArray2<T>>> {
+    let rows = data.len().checked_div(cols).unwrap_or(0);
     data.into_pyarray(py).reshape([rows, cols])
 }
 

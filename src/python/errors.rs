@@ -10,17 +10,39 @@ use pyo3::prelude::*;
 use crate::Error;
 
 pyo3::create_exception!(_ptseg_rs, PtsegError, PyException, "Base class of the errors ptseg_rs raises.");
-pyo3::create_exception!(_ptseg_rs, ParseError, PtsegError, "A file's content is malformed (file and line are in the message).");
-pyo3::create_exception!(_ptseg_rs, InvalidArgumentError, PtsegError, "An argument is outside what the function accepts.");
-pyo3::create_exception!(_ptseg_rs, NonFiniteError, InvalidArgumentError, "A point cloud holds a NaN or infinite coordinate.");
+pyo3::create_exception!(
+    _ptseg_rs,
+    ParseError,
+    PtsegError,
+    "A file's content is malformed (file and line are in the message)."
+);
+pyo3::create_exception!(
+    _ptseg_rs,
+    InvalidArgumentError,
+    PtsegError,
+    "An argument is outside what the function accepts."
+);
+pyo3::create_exception!(
+    _ptseg_rs,
+    NonFiniteError,
+    InvalidArgumentError,
+    "A point cloud holds a NaN or infinite coordinate."
+);
 pyo3::create_exception!(_ptseg_rs, ScorerError, PtsegError, "An objectness scorer failed or broke its contract.");
-pyo3::create_exception!(_ptseg_rs, ModelError, PtsegError, "An objectness model could not be loaded or has the wrong shape.");
+pyo3::create_exception!(
+    _ptseg_rs,
+    ModelError,
+    PtsegError,
+    "An objectness model could not be loaded or has the wrong shape."
+);
 
 impl From<Error> for PyErr {
     fn from(err: Error) -> PyErr {
         let msg = err.to_string();
         match err {
-            Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => PyFileNotFoundError::new_err(msg),
+            Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+                PyFileNotFoundError::new_err(msg)
+            }
             Error::Io { .. } => PyOSError::new_err(msg),
             Error::Parse { .. } => ParseError::new_err(msg),
             Error::InvalidArgument { .. } => InvalidArgumentError::new_err(msg),

@@ -97,14 +97,22 @@ fn segment_labels(labels: &Bound<'_, PyAny>) -> PyResult<Vec<u32>> {
         arr.extract().map_err(|_| Error::invalid("labels", "expected a 1-d integer array, one label per point"))?;
     arr.as_array()
         .iter()
-        .map(|&l| u32::try_from(l).map_err(|_| Error::invalid("labels", format!("expected labels in 0..2^32, got {l}")).into()))
+        .map(|&l| {
+            u32::try_from(l)
+                .map_err(|_| Error::invalid("labels", format!("expected labels in 0..2^32, got {l}")).into())
+        })
         .collect()
 }
 
 /// The paper's under/over-segmentation table of one segmentation.
 #[pyfunction]
 #[pyo3(signature = (truth, labels, *, ignore_shared = false))]
-fn error_table(py: Python<'_>, truth: &PyGroundTruth, labels: &Bound<'_, PyAny>, ignore_shared: bool) -> PyResult<PyErrorTable> {
+fn error_table(
+    py: Python<'_>,
+    truth: &PyGroundTruth,
+    labels: &Bound<'_, PyAny>,
+    ignore_shared: bool,
+) -> PyResult<PyErrorTable> {
     let labels = segment_labels(labels)?;
     let (gt, cloud) = truth.rust();
     let policy = if ignore_shared { OverlapPolicy::IgnoreSharedPoints } else { OverlapPolicy::SkipObject };
@@ -176,7 +184,9 @@ fn node_objectness<'py>(
 ) -> PyResult<Bound<'py, PyArray1<f32>>> {
     check_same_cloud(hierarchy, truth)?;
     let (gt, cloud) = truth.rust();
-    let scores = py.detach(|| rs_node_objectness(hierarchy.rust().tree(), &cloud.xyz_vec(), &GtObject::from_truth(gt), weighted))?;
+    let scores = py.detach(|| {
+        rs_node_objectness(hierarchy.rust().tree(), &cloud.xyz_vec(), &GtObject::from_truth(gt), weighted)
+    })?;
     Ok(vec_to_array1(py, scores))
 }
 
@@ -184,7 +194,12 @@ fn node_objectness<'py>(
 /// pool of all hierarchy nodes (an unreachable bound, not a segmentation).
 #[pyfunction]
 #[pyo3(signature = (hierarchy, truth, *, ignore_shared = false))]
-fn oracle_table(py: Python<'_>, hierarchy: &PyHierarchy, truth: &PyGroundTruth, ignore_shared: bool) -> PyResult<PyErrorTable> {
+fn oracle_table(
+    py: Python<'_>,
+    hierarchy: &PyHierarchy,
+    truth: &PyGroundTruth,
+    ignore_shared: bool,
+) -> PyResult<PyErrorTable> {
     check_same_cloud(hierarchy, truth)?;
     let (gt, cloud) = truth.rust();
     let out = py.detach(|| {
@@ -200,7 +215,11 @@ fn worst_case_iou(truth: &PyGroundTruth, labels: &Bound<'_, PyAny>) -> PyResult<
     let labels = segment_labels(labels)?;
     let (gt, cloud) = truth.rust();
     if labels.len() != cloud.len() {
-        return Err(Error::invalid("labels", format!("expected one label per point ({}), got {}", cloud.len(), labels.len())).into());
+        return Err(Error::invalid(
+            "labels",
+            format!("expected one label per point ({}), got {}", cloud.len(), labels.len()),
+        )
+        .into());
     }
     Ok(rs_worst_case_iou(&labels, &GtObject::from_truth(gt))?)
 }
@@ -221,7 +240,9 @@ fn search_scores(
         return Err(Error::invalid("scores", format!("expected scores in [0, 1], got {s}")).into());
     }
     let tree = hierarchy.rust().tree();
-    let seg = py.detach(|| search(tree, &scores, objective).map(|cut| Segmentation::from_cut(tree, &cut, &scores, objective)))?;
+    let seg = py.detach(|| {
+        search(tree, &scores, objective).map(|cut| Segmentation::from_cut(tree, &cut, &scores, objective))
+    })?;
     Ok(PySegmentation::from_rust(seg))
 }
 
@@ -242,9 +263,18 @@ impl PyApAccumulator {
     }
 
     /// Adds one frame's segments (point-index arrays) with their scores.
-    fn add_frame(&mut self, truth: &PyGroundTruth, segments: Vec<PyReadonlyArray1<'_, i64>>, scores: Vec<f32>) -> PyResult<()> {
+    fn add_frame(
+        &mut self,
+        truth: &PyGroundTruth,
+        segments: Vec<PyReadonlyArray1<'_, i64>>,
+        scores: Vec<f32>,
+    ) -> PyResult<()> {
         if segments.len() != scores.len() {
-            return Err(Error::invalid("scores", format!("expected one score per segment ({}), got {}", segments.len(), scores.len())).into());
+            return Err(Error::invalid(
+                "scores",
+                format!("expected one score per segment ({}), got {}", segments.len(), scores.len()),
+            )
+            .into());
         }
         let mut segs = Vec::with_capacity(segments.len());
         for (s, score) in segments.iter().zip(scores) {

@@ -28,7 +28,8 @@ fn render_bev_image<'py>(
         Some(l) => {
             let np = py.import("numpy")?;
             let arr = np.call_method1("asarray", (l, "int64"))?;
-            let arr: PyReadonlyArray1<'_, i64> = arr.extract().map_err(|_| Error::invalid("labels", "expected a 1-d integer array"))?;
+            let arr: PyReadonlyArray1<'_, i64> =
+                arr.extract().map_err(|_| Error::invalid("labels", "expected a 1-d integer array"))?;
             Some(arr.as_array().to_vec())
         }
     };
@@ -38,7 +39,10 @@ fn render_bev_image<'py>(
         (Some(b), Some(c)) => b
             .iter()
             .filter(|l| !l.rust().is_dontcare())
-            .map(|l| footprint(l.rust(), c.rust()).ok_or_else(|| Error::invalid("calib", "singular velodyne-to-camera transform")))
+            .map(|l| {
+                footprint(l.rust(), c.rust())
+                    .ok_or_else(|| Error::invalid("calib", "singular velodyne-to-camera transform"))
+            })
             .collect::<Result<Vec<_>, _>>()?,
     };
     let view = BevView { size_px: size, half_extent_m: extent };
@@ -54,7 +58,8 @@ fn write_png(py: Python<'_>, path: PathBuf, image: PyReadonlyArray3<'_, u8>) -> 
     if shape[2] != 3 {
         return Err(Error::invalid("image", format!("expected shape (H, W, 3), got {shape:?}")).into());
     }
-    let img = Image { width: shape[1] as u32, height: shape[0] as u32, rgb: image.as_array().iter().copied().collect() };
+    let img =
+        Image { width: shape[1] as u32, height: shape[0] as u32, rgb: image.as_array().iter().copied().collect() };
     py.detach(|| img.write_png(&path))?;
     Ok(())
 }

@@ -29,7 +29,12 @@ pub struct PySimulatedFrame {
 impl PySimulatedFrame {
     fn __repr__(&self, py: Python<'_>) -> String {
         use numpy::PyUntypedArrayMethods;
-        format!("SimulatedFrame(points={}, objects={}, seed={})", self.points.bind(py).shape()[0], self.labels.len(), self.seed)
+        format!(
+            "SimulatedFrame(points={}, objects={}, seed={})",
+            self.points.bind(py).shape()[0],
+            self.labels.len(),
+            self.seed
+        )
     }
 }
 

@@ -29,7 +29,8 @@ pub fn scan(scene: &Scene, sensor: &Sensor, seed: u64) -> Scan {
         solids.extend(o.parts.iter().map(|p| (p, k as i32)));
     }
     solids.extend(scene.clutter.iter().map(|p| (p, -1)));
-    let aabbs: Vec<(usize, Aabb)> = solids.iter().enumerate().map(|(i, (p, _))| (i, p.shape.compute_aabb(&p.pose))).collect();
+    let aabbs: Vec<(usize, Aabb)> =
+        solids.iter().enumerate().map(|(i, (p, _))| (i, p.shape.compute_aabb(&p.pose))).collect();
     let bvh = Bvh::from_iter(BvhBuildStrategy::Binned, aabbs);
     let columns = sensor.columns();
     let beams: Vec<(Vec<[f32; 4]>, Vec<i32>)> = crate::parallel::map_range(sensor.elevations_deg.len(), |beam| {
@@ -39,7 +40,8 @@ pub fn scan(scene: &Scene, sensor: &Sensor, seed: u64) -> Scan {
         for col in 0..columns {
             let d = sensor.direction(beam, col);
             let ray = Ray::new(Vector::ZERO, Vector::new(d[0], d[1], d[2]));
-            let mut best = ground_hit(scene, &d, sensor.max_range).map(|t| (t, -1i32, scene.ground.reflectance, ground_cos(scene, &d)));
+            let mut best = ground_hit(scene, &d, sensor.max_range)
+                .map(|t| (t, -1i32, scene.ground.reflectance, ground_cos(scene, &d)));
             let limit = best.map_or(sensor.max_range, |b| b.0);
             let hit = bvh.cast_ray(&ray, limit, |leaf, max| {
                 let (p, _) = solids[leaf as usize];

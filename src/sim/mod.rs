@@ -14,7 +14,9 @@ mod lidar;
 mod scene;
 mod sensor;
 
-pub use kitti_out::{frame_seed, nominal_calib, object_label, simulate_dataset, simulate_frame, write_frame, SimFrame, IMAGE_SIZE};
+pub use kitti_out::{
+    frame_seed, nominal_calib, object_label, simulate_dataset, simulate_frame, write_frame, SimFrame, IMAGE_SIZE,
+};
 
 pub use lidar::{scan, Scan};
 pub use scene::{generate, wrap_angle, Ground, ObjectClass, Part, Scene, SceneConfig, SimObject};
@@ -26,7 +28,11 @@ mod tests {
 
     #[test]
     fn flat_ground_gives_rings_at_expected_ranges() {
-        let scene = Scene { ground: Ground { offset: -1.73, slope_x: 0.0, slope_y: 0.0, reflectance: 0.2 }, objects: vec![], clutter: vec![] };
+        let scene = Scene {
+            ground: Ground { offset: -1.73, slope_x: 0.0, slope_y: 0.0, reflectance: 0.2 },
+            objects: vec![],
+            clutter: vec![],
+        };
         let sensor = Sensor { range_noise: 0.0, dropout: 0.0, ..Sensor::hdl64e() };
         let s = scan(&scene, &sensor, 1);
         assert!(s.instance.iter().all(|&i| i == -1));

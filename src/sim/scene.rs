@@ -176,7 +176,8 @@ pub fn generate(cfg: &SceneConfig, seed: u64) -> Scene {
         let mut x = -cfg.max_range + rng.uniform(0.0, 8.0);
         let mut placed = 0;
         while x < cfg.max_range && placed < cfg.parked_per_side {
-            let class = pick(&mut rng, &[(ObjectClass::Car, 0.8), (ObjectClass::Van, 0.13), (ObjectClass::Truck, 0.07)]);
+            let class =
+                pick(&mut rng, &[(ObjectClass::Car, 0.8), (ObjectClass::Van, 0.13), (ObjectClass::Truck, 0.07)]);
             let size = vehicle_size(class, &mut rng);
             let yaw = if rng.unit_f64() < 0.8 { 0.0 } else { std::f32::consts::PI } + rng.uniform(-0.08, 0.08);
             let cx = x + size[0] / 2.0;
@@ -184,7 +185,10 @@ pub fn generate(cfg: &SceneConfig, seed: u64) -> Scene {
                 placed += 1;
             }
             // Parked rows leave small gaps: the hard case for clustering.
-            x = cx + size[0] / 2.0 + rng.uniform(0.5, 3.5) + if rng.unit_f64() < 0.35 { rng.uniform(3.0, 15.0) } else { 0.0 };
+            x = cx
+                + size[0] / 2.0
+                + rng.uniform(0.5, 3.5)
+                + if rng.unit_f64() < 0.35 { rng.uniform(3.0, 15.0) } else { 0.0 };
         }
     }
     for _ in 0..cfg.moving_vehicles {
@@ -213,14 +217,31 @@ pub fn generate(cfg: &SceneConfig, seed: u64) -> Scene {
         }
     }
     for _ in 0..cfg.others {
-        let class = pick(&mut rng, &[(ObjectClass::Cyclist, 0.45), (ObjectClass::PersonSitting, 0.15), (ObjectClass::Misc, 0.4)]);
+        let class = pick(
+            &mut rng,
+            &[(ObjectClass::Cyclist, 0.45), (ObjectClass::PersonSitting, 0.15), (ObjectClass::Misc, 0.4)],
+        );
         let (size, y) = match class {
-            ObjectClass::Cyclist => ([rng.uniform(1.5, 1.9), rng.uniform(0.5, 0.8), rng.uniform(1.6, 1.85)], HALF_ROAD - 0.6),
-            ObjectClass::PersonSitting => ([rng.uniform(0.6, 1.0), rng.uniform(0.5, 0.7), rng.uniform(1.0, 1.35)], walk_y + 1.5),
-            _ => ([rng.uniform(0.5, 2.5), rng.uniform(0.5, 1.5), rng.uniform(0.6, 1.8)], walk_y + rng.uniform(-1.0, 1.5)),
+            ObjectClass::Cyclist => {
+                ([rng.uniform(1.5, 1.9), rng.uniform(0.5, 0.8), rng.uniform(1.6, 1.85)], HALF_ROAD - 0.6)
+            }
+            ObjectClass::PersonSitting => {
+                ([rng.uniform(0.6, 1.0), rng.uniform(0.5, 0.7), rng.uniform(1.0, 1.35)], walk_y + 1.5)
+            }
+            _ => {
+                ([rng.uniform(0.5, 2.5), rng.uniform(0.5, 1.5), rng.uniform(0.6, 1.8)], walk_y + rng.uniform(-1.0, 1.5))
+            }
         };
         let side = if rng.unit_f64() < 0.5 { -1.0 } else { 1.0 };
-        let yaw = if class == ObjectClass::Cyclist { if side > 0.0 { std::f32::consts::PI } else { 0.0 } } else { rng.uniform(-3.1, 3.1) };
+        let yaw = if class == ObjectClass::Cyclist {
+            if side > 0.0 {
+                std::f32::consts::PI
+            } else {
+                0.0
+            }
+        } else {
+            rng.uniform(-3.1, 3.1)
+        };
         let x = rng.uniform(-cfg.max_range, cfg.max_range);
         placer.try_place(class, [x, side * y], size, yaw, &mut rng);
     }
@@ -384,8 +405,22 @@ fn build_parts(class: ObjectClass, size: [f32; 3], rng: &mut Rng) -> Vec<Part> {
             let gap = 0.3;
             let cargo = l - cab - gap;
             vec![
-                cuboid(l / 2.0 - cab / 2.0, 0.45 + (h * 0.8 - 0.45) / 2.0, cab / 2.0, w / 2.0, (h * 0.8 - 0.45) / 2.0, refl),
-                cuboid(-l / 2.0 + cargo / 2.0, 0.9 + (h - 0.9) / 2.0, cargo / 2.0, w / 2.0, (h - 0.9) / 2.0, refl * 0.8),
+                cuboid(
+                    l / 2.0 - cab / 2.0,
+                    0.45 + (h * 0.8 - 0.45) / 2.0,
+                    cab / 2.0,
+                    w / 2.0,
+                    (h * 0.8 - 0.45) / 2.0,
+                    refl,
+                ),
+                cuboid(
+                    -l / 2.0 + cargo / 2.0,
+                    0.9 + (h - 0.9) / 2.0,
+                    cargo / 2.0,
+                    w / 2.0,
+                    (h - 0.9) / 2.0,
+                    refl * 0.8,
+                ),
             ]
             .into_iter()
             .chain(wheels(l, w, 0.45))
@@ -398,7 +433,11 @@ fn build_parts(class: ObjectClass, size: [f32; 3], rng: &mut Rng) -> Vec<Part> {
                 capsule(0.0, 0.0, h * 0.45, h * 0.85, r, refl),
                 capsule(0.0, -r * 0.5, 0.0, h * 0.5, r * 0.5, refl),
                 capsule(0.0, r * 0.5, 0.0, h * 0.5, r * 0.5, refl),
-                Part { shape: SharedShape::ball(0.11f32.min(h * 0.07)), pose: Pose::translation(0.0, 0.0, INSET + h * 0.92), reflectance: refl },
+                Part {
+                    shape: SharedShape::ball(0.11f32.min(h * 0.07)),
+                    pose: Pose::translation(0.0, 0.0, INSET + h * 0.92),
+                    reflectance: refl,
+                },
             ]
         }
         ObjectClass::PersonSitting => vec![

@@ -2,11 +2,11 @@
 //! DESIGN.md on the 8 shared KITTI frames.
 
 use ptseg_rs::eval::{evaluate, node_objectness, oracle_outcomes, ErrorTable, GtObject, OverlapPolicy};
-use ptseg_rs::search::{search, Objective};
-use ptseg_rs::segmentation::Segmentation;
 use ptseg_rs::groundtruth::GroundTruth;
 use ptseg_rs::hierarchy::HierarchyBuilder;
 use ptseg_rs::kitti::KittiDataset;
+use ptseg_rs::search::{search, Objective};
+use ptseg_rs::segmentation::Segmentation;
 
 use crate::common;
 
@@ -31,12 +31,18 @@ fn baselines_match_the_reference_table() {
         for (objective, table) in [(Objective::Min, &mut gt_min), (Objective::Avg, &mut gt_avg)] {
             let cut = search(h.tree(), &scores, objective).unwrap();
             let labels = Segmentation::from_cut(h.tree(), &cut, &scores, objective).labels;
-            table.merge(&ErrorTable::from_outcomes(&evaluate(&labels, &xyz, &objects, OverlapPolicy::SkipObject).unwrap()));
+            table.merge(&ErrorTable::from_outcomes(
+                &evaluate(&labels, &xyz, &objects, OverlapPolicy::SkipObject).unwrap(),
+            ));
         }
-        oracle.merge(&ErrorTable::from_outcomes(&oracle_outcomes(h.tree(), &xyz, &objects, OverlapPolicy::SkipObject).unwrap()));
+        oracle.merge(&ErrorTable::from_outcomes(
+            &oracle_outcomes(h.tree(), &xyz, &objects, OverlapPolicy::SkipObject).unwrap(),
+        ));
         for (level, table) in tables.iter_mut().enumerate() {
             let labels = h.tree().labels_at_level(level as u8);
-            table.merge(&ErrorTable::from_outcomes(&evaluate(&labels, &xyz, &objects, OverlapPolicy::SkipObject).unwrap()));
+            table.merge(&ErrorTable::from_outcomes(
+                &evaluate(&labels, &xyz, &objects, OverlapPolicy::SkipObject).unwrap(),
+            ));
         }
     }
     // DESIGN.md: min (GT objectness) 13.8 / 3.4, avg (GT objectness) 0.0 / 12.1.

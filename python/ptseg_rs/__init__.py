@@ -13,14 +13,50 @@ import os as _os
 
 from . import _ptseg_rs
 from ._ptseg_rs import (
+    APAccumulator,
+    Calib,
+    ErrorTable,
+    Frame,
+    GroundTruth,
+    Hierarchy,
     InvalidArgumentError,
+    KittiDataset,
+    KittiTrackingDataset,
+    Label,
     ModelError,
     NonFiniteError,
     ParseError,
     PtsegError,
     ScorerError,
+    Segmentation,
+    SimulatedFrame,
+    build_hierarchy,
+    error_table,
+    euclidean_clusters,
+    evaluate_objects,
+    ground_truth,
+    node_objectness,
     num_threads,
+    oracle_table,
+    preprocess,
+    read_bin,
+    read_bin_bytes,
+    read_calib,
+    read_label,
+    read_tracking_label,
+    render_bev_image,
+    search_scores,
+    simulate,
+    simulate_dataset,
+    worst_case_iou,
+    write_bin,
+    write_calib,
+    write_label,
+    write_png,
+    write_tracking_label,
 )
+from .onnx import OnnxScorer
+from .segment import OBJECTIVES, segment
 
 __version__: str = _ptseg_rs.__version__
 
@@ -28,99 +64,50 @@ __version__: str = _ptseg_rs.__version__
 if hasattr(_os, "register_at_fork"):
     _os.register_at_fork(after_in_child=_ptseg_rs._after_fork_in_child)
 
-# --- KITTI I/O and ground truth ---------------------------------------------
-from ._ptseg_rs import (
-    Calib,
-    Frame,
-    GroundTruth,
-    KittiDataset,
-    KittiTrackingDataset,
-    Label,
-    ground_truth,
-    read_bin,
-    read_bin_bytes,
-    read_calib,
-    read_label,
-    read_tracking_label,
-    write_bin,
-    write_calib,
-    write_label,
-    write_tracking_label,
-)
-
-# --- Euclidean-clustering hierarchy -----------------------------------------
-from ._ptseg_rs import Hierarchy, build_hierarchy, euclidean_clusters  # noqa: E402
-
-# --- scoring and search ------------------------------------------------------
-from ._ptseg_rs import Segmentation, preprocess  # noqa: E402
-from .onnx import OnnxScorer  # noqa: E402
-from .segment import OBJECTIVES, segment  # noqa: E402
-
-# --- evaluation, simulator, pictures ----------------------------------------
-from ._ptseg_rs import (
-    APAccumulator,
-    ErrorTable,
-    SimulatedFrame,
-    error_table,
-    evaluate_objects,
-    node_objectness,
-    oracle_table,
-    search_scores,
-    worst_case_iou,
-    render_bev_image,
-    simulate,
-    simulate_dataset,
-    write_png,
-)
-
 __all__ = [
-    "InvalidArgumentError",
-    "ModelError",
-    "NonFiniteError",
-    "ParseError",
-    "PtsegError",
-    "ScorerError",
-    "__version__",
-    "num_threads",
-    # --- KITTI I/O and ground truth
+    "APAccumulator",
     "Calib",
+    "ErrorTable",
     "Frame",
     "GroundTruth",
+    "Hierarchy",
+    "InvalidArgumentError",
     "KittiDataset",
     "KittiTrackingDataset",
     "Label",
+    "ModelError",
+    "NonFiniteError",
+    "OBJECTIVES",
+    "OnnxScorer",
+    "ParseError",
+    "PtsegError",
+    "ScorerError",
+    "Segmentation",
+    "SimulatedFrame",
+    "__version__",
+    "build_hierarchy",
+    "error_table",
+    "euclidean_clusters",
+    "evaluate_objects",
     "ground_truth",
+    "node_objectness",
+    "num_threads",
+    "oracle_table",
+    "preprocess",
     "read_bin",
     "read_bin_bytes",
     "read_calib",
     "read_label",
     "read_tracking_label",
+    "render_bev_image",
+    "search_scores",
+    "segment",
+    "simulate",
+    "simulate_dataset",
+    "worst_case_iou",
     "write_bin",
     "write_calib",
     "write_label",
-    "write_tracking_label",
-    # --- Euclidean-clustering hierarchy
-    "Hierarchy",
-    "build_hierarchy",
-    "euclidean_clusters",
-    # --- scoring and search
-    # --- evaluation, simulator, pictures
-    "APAccumulator",
-    "ErrorTable",
-    "node_objectness",
-    "oracle_table",
-    "search_scores",
-    "worst_case_iou",
-    "SimulatedFrame",
-    "error_table",
-    "evaluate_objects",
-    "render_bev_image",
-    "simulate",
-    "simulate_dataset",
     "write_png",
-    "OBJECTIVES",
-    "OnnxScorer",
-    "Segmentation",
-    "preprocess",
-    "segment",
+    "write_tracking_label",
 ]

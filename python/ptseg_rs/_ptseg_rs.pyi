@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Sequence
-from typing import TypedDict
+from collections.abc import Callable, Iterator, Sequence
+from os import PathLike
+from pathlib import Path
+from typing import Literal, TypedDict
 
 import numpy as np
 import numpy.typing as npt
@@ -37,10 +39,6 @@ def _after_fork_in_child() -> None: ...
 # --- KITTI I/O and ground truth ---------------------------------------------
 
 # Imported here rather than at the top so that each section merges on its own.
-from collections.abc import Iterator, Sequence  # noqa: E402
-from os import PathLike  # noqa: E402
-from pathlib import Path  # noqa: E402
-from typing import Literal  # noqa: E402
 
 _Path = str | PathLike[str]
 
@@ -333,9 +331,6 @@ class KittiTrackingDataset:
 
 # --- Euclidean-clustering hierarchy -----------------------------------------
 
-from collections.abc import Sequence  # noqa: E402
-from typing import Literal  # noqa: E402
-
 class Hierarchy:
     """A Euclidean-clustering hierarchy over a point cloud: a forest of nested
     segments, one level per threshold in ``eps``.
@@ -483,7 +478,9 @@ def error_table(truth: GroundTruth, labels: npt.ArrayLike, *, ignore_shared: boo
     are left out (of the objects and of the segments).
     """
 
-def evaluate_objects(truth: GroundTruth, labels: npt.ArrayLike, *, ignore_shared: bool = False) -> list[dict[str, object]]:
+def evaluate_objects(
+    truth: GroundTruth, labels: npt.ArrayLike, *, ignore_shared: bool = False
+) -> list[dict[str, object]]:
     """Per-object verdicts: dicts with keys object, class, range, segment,
     intersection, segment_size, object_size, under, over."""
 
@@ -614,8 +611,6 @@ def render_bev_image(
 
 def write_png(path: str | os.PathLike[str], image: npt.NDArray[np.uint8]) -> None:
     """Writes an (H, W, 3) uint8 image as PNG, atomically."""
-
-from collections.abc import Callable, Sequence  # noqa: E402
 
 OBJECTIVES: list[str]
 """Names of the search objectives: "min", "avg", "avg-exact", "sum"."""

@@ -65,7 +65,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     result = segment(points, args.model, objective=args.objective, seed=args.seed)
     t_seg = time.perf_counter() - t0
     model = "the built-in geometric scorer" if args.model is None else args.model
-    print(f"segmented with {model}, objective {args.objective}: {len(result.segments)} segments ({t_seg * 1000:.0f} ms)")
+    n = len(result.segments)
+    print(f"segmented with {model}, objective {args.objective}: {n} segments ({t_seg * 1000:.0f} ms)")
     hierarchy = core.build_hierarchy(points, DEFAULT_EPS)
     tables = {f"EC({eps:g})": core.error_table(fg_truth, hierarchy.labels(k)) for k, eps in enumerate(DEFAULT_EPS)}
     tables[f"ptseg ({args.objective})"] = core.error_table(fg_truth, result.labels)

@@ -53,3 +53,12 @@ def test_eval_and_segment_on_simulated_frames(tmp_path: Path, capsys) -> None:  
         np.testing.assert_array_equal(np.load(tmp_path / "out" / f"{stem}.npy"), labels)
         doc = json.loads((tmp_path / "out" / f"{stem}.json").read_text())
         assert sum(s["num_points"] for s in doc["segments"]) == n
+
+
+def test_demo_prints_the_table_and_draws(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    assert main(["demo", "--seed", "4", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    for row in ("| EC(2) |", "| EC(0.25) |", "| ptseg (avg) |"):
+        assert row in out
+    png = tmp_path / "demo_000004.png"
+    assert png.read_bytes()[:4] == b"\x89PNG"

@@ -5,9 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import ptseg_rs
 import pytest
 from conftest import KITTI_FRAMES
+
+import ptseg_rs
 
 
 def _velo_to_rect(calib_path: Path) -> np.ndarray:

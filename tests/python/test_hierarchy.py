@@ -10,12 +10,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import ptseg_rs
 import pytest
-from ptseg_rs import Hierarchy, InvalidArgumentError, NonFiniteError, build_hierarchy, euclidean_clusters
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
+
+import ptseg_rs
+from ptseg_rs import Hierarchy, InvalidArgumentError, NonFiniteError, build_hierarchy, euclidean_clusters
 
 DEFAULT_EPS = (2.0, 1.0, 0.5, 0.25)
 METHODS = ("grid", "parry-bvh")

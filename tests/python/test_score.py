@@ -8,6 +8,7 @@ import sys
 
 import numpy as np
 import pytest
+
 from ptseg_rs import InvalidArgumentError, ModelError, OnnxScorer, preprocess, segment
 
 onnx = pytest.importorskip("onnx")

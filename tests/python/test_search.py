@@ -8,8 +8,9 @@ import traceback
 from pathlib import Path
 
 import numpy as np
-import ptseg_rs
 import pytest
+
+import ptseg_rs
 from ptseg_rs import InvalidArgumentError, NonFiniteError, ScorerError, segment
 
 sys.path.insert(0, str(Path(__file__).parent))

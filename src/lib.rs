@@ -8,6 +8,25 @@
 //!
 //! The crate is a plain Rust library; the `python` feature adds the PyO3
 //! module that the `ptseg_rs` Python package wraps.
+//!
+//! ```
+//! use ptseg_rs::eval::{evaluate, ErrorTable, GtObject, OverlapPolicy};
+//! use ptseg_rs::sim::{simulate_frame, SceneConfig, Sensor};
+//! use ptseg_rs::{segment, GeometricScorer, GroundTruth, SegmentOptions};
+//!
+//! // A simulated KITTI-like sweep, reduced to the points inside the boxes
+//! // (the paper's protocol), segmented and scored against its boxes.
+//! let frame = simulate_frame(&SceneConfig::default(), &Sensor::hdl64e(), 7);
+//! let truth = GroundTruth::compute(&frame.scan.cloud, &frame.labels, &frame.calib);
+//! let fg = truth.foreground(&frame.scan.cloud)?;
+//! let xyz = fg.cloud.xyz_vec();
+//! let seg = segment(&xyz, &mut GeometricScorer::default(), &SegmentOptions::default())?;
+//! assert_eq!(seg.labels.len(), xyz.len());
+//! let outcomes = evaluate(&seg.labels, &xyz, &GtObject::from_truth(&fg.truth), OverlapPolicy::SkipObject)?;
+//! let table = ErrorTable::from_outcomes(&outcomes);
+//! assert!(table.all.objects > 0);
+//! # Ok::<(), ptseg_rs::Error>(())
+//! ```
 
 pub mod error;
 pub mod cloud;

@@ -526,6 +526,17 @@ def worst_case_iou(truth: GroundTruth, labels: npt.ArrayLike) -> float | None:
     the smallest, over segments, of the segment's best IoU with an object.
     None when there is no segment."""
 
+def detection_labels(
+    points: npt.ArrayLike, detections: Sequence[Label], calib: Calib, *, plus: bool = False, eps: float = 1.0
+) -> npt.NDArray[np.int64]:
+    """Per-point segment labels from 3D detections (KITTI result labels; the
+    16th field is the score; DontCare is ignored), the paper's "Detector"
+    baseline: boxes claim their points in descending score order, and every
+    leftover point goes to one more segment. With `plus` ("Detector++"), the
+    leftovers are clustered by Euclidean clustering at `eps` and each cluster
+    within `eps` of detected points joins the nearest detection; the others
+    stay segments of their own. Labels are dense, detections first."""
+
 def search_scores(hierarchy: Hierarchy, scores: npt.NDArray[np.float32], objective: str = "avg") -> Segmentation:
     """Searches `hierarchy` with given per-node scores in [0, 1] (one per node,
     e.g. from `node_objectness`) as `segment` does with a model's."""

@@ -127,6 +127,12 @@ def _cmd_eval(args: argparse.Namespace) -> int:
                 if m in methods:
                     seg = core.search_scores(h, scores, m[3:])
                     add(names[m], truth, seg.labels, seg)
+        if args.detections:
+            det_file = Path(args.detections) / f"{frame.id}.txt"
+            dets = core.read_label(det_file) if det_file.is_file() else []
+            for plus, name in ((False, "Detector"), (True, "Detector++")):
+                labels = core.detection_labels(points, dets, frame.calib, plus=plus, eps=args.detector_eps)
+                add(name, truth, labels)
         for m in methods:
             if m in OURS:
                 seg = segment(points, args.model, eps=eps, objective=m, seed=args.seed)
@@ -222,6 +228,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--model", default=None, help="ONNX objectness model for min/avg/... (default: built-in)")
     s.add_argument("--eps", type=float, nargs="+", default=list(DEFAULT_EPS), help="hierarchy thresholds (m)")
+    s.add_argument(
+        "--detections", default=None, help="folder of KITTI result files (NNNNNN.txt, 16 fields): Detector baselines"
+    )
+    s.add_argument("--detector-eps", type=float, default=1.0, help="Detector++ clustering and merging distance (m)")
     s.add_argument("--format", default="md", choices=["md", "csv", "json"])
     s.add_argument("--seed", type=int, default=0)
     s.set_defaults(func=_cmd_eval)

@@ -10,13 +10,16 @@
 //!
 //! Beside the error table: the EC(all)* oracle and ground-truth objectness
 //! ([`oracle_outcomes`], [`node_objectness`]), instance-segmentation AP
-//! ([`ApAccumulator`]) and the worst-case IoU ([`worst_case_iou`]).
+//! ([`ApAccumulator`]), the worst-case IoU ([`worst_case_iou`]) and the
+//! detector baselines ([`detection_labels`]).
 
 mod ap;
+mod detections;
 mod nodes;
 mod worst;
 
 pub use ap::{ap_thresholds, ApAccumulator, ApResult};
+pub use detections::{detection_labels, Leftovers};
 pub use nodes::{node_objectness, oracle_outcomes};
 pub use worst::worst_case_iou;
 

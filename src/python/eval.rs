@@ -4,13 +4,14 @@ use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use super::arrays::cloud_from_array;
 use super::arrays::vec_to_array1;
 use super::hierarchy::PyHierarchy;
-use super::kitti::PyGroundTruth;
+use super::kitti::{PyCalib, PyGroundTruth, PyLabel};
 use super::search::PySegmentation;
 use crate::eval::{
-    evaluate, node_objectness as rs_node_objectness, oracle_outcomes, worst_case_iou as rs_worst_case_iou,
-    ApAccumulator, Counts, ErrorTable, GtObject, OverlapPolicy,
+    detection_labels as rs_detection_labels, evaluate, node_objectness as rs_node_objectness, oracle_outcomes,
+    worst_case_iou as rs_worst_case_iou, ApAccumulator, Counts, ErrorTable, GtObject, Leftovers, OverlapPolicy,
 };
 use crate::search::{search, Objective};
 use crate::segmentation::Segmentation;
@@ -306,8 +307,28 @@ impl PyApAccumulator {
     }
 }
 
+/// Per-point segment labels from 3D detections (the paper's Detector and,
+/// with `plus`, Detector++ baselines; see the stub).
+#[pyfunction]
+#[pyo3(signature = (points, detections, calib, *, plus = false, eps = 1.0))]
+fn detection_labels<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    detections: Vec<PyLabel>,
+    calib: PyCalib,
+    plus: bool,
+    eps: f32,
+) -> PyResult<Bound<'py, PyArray1<i64>>> {
+    let cloud = cloud_from_array(points, "points")?;
+    let dets: Vec<_> = detections.iter().map(|d| d.rust().clone()).collect();
+    let leftovers = if plus { Leftovers::Cluster { eps } } else { Leftovers::OneSegment };
+    let labels = py.detach(|| rs_detection_labels(&cloud, &dets, calib.rust(), leftovers))?;
+    Ok(vec_to_array1(py, labels.into_iter().map(i64::from).collect()))
+}
+
 /// Adds this part's classes and functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(detection_labels, m)?)?;
     m.add_class::<PyErrorTable>()?;
     m.add_class::<PyApAccumulator>()?;
     m.add_function(wrap_pyfunction!(node_objectness, m)?)?;

@@ -62,3 +62,19 @@ def test_demo_prints_the_table_and_draws(tmp_path: Path, capsys) -> None:  # typ
         assert row in out
     png = tmp_path / "demo_000004.png"
     assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_eval_with_detections(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    ptseg_rs.simulate_dataset(tmp_path / "sim", 1, seed=2)
+    frame = ptseg_rs.KittiDataset(tmp_path / "sim")["000000"]
+    dets = tmp_path / "dets"
+    dets.mkdir()
+    labels = frame.labels or []
+    for k, lab in enumerate(labels):
+        lab.score = 1.0 - k / 100
+    ptseg_rs.write_label(dets / "000000.txt", labels)
+    assert main(["eval", str(tmp_path / "sim"), "--methods", "ec", "--detections", str(dets)]) == 0
+    out = capsys.readouterr().out
+    detector = next(line for line in out.splitlines() if line.startswith("| Detector |"))
+    assert detector.split("|")[4].strip() == "0.0"  # total error of perfect detections
+    assert "| Detector++ |" in out

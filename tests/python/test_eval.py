@@ -130,3 +130,28 @@ def test_ap_accumulator() -> None:
     with pytest.raises(ptseg_rs.InvalidArgumentError, match="scores"):
         acc.add_frame(truth, perfect, [0.5])
     assert acc.result()["ap"] == pytest.approx(100.0)
+
+
+def test_detector_baselines_from_ground_truth_boxes(tmp_path: Path) -> None:
+    """Perfect detections make a perfect segmentation; shrunken ones lose
+    points that Detector++ gives back."""
+    f = ptseg_rs.simulate(6)
+    points, truth, _ = ptseg_rs.ground_truth(f.points, f.labels, f.calib).foreground()
+    dets = []
+    for k, lab in enumerate(f.labels):
+        h, w, length = lab.dimensions
+        dets.append(
+            ptseg_rs.Label(
+                lab.type, location=lab.location, dimensions=(h, w, length), rotation_y=lab.rotation_y, score=1 - k / 100
+            )
+        )
+    exact = ptseg_rs.error_table(truth, ptseg_rs.detection_labels(points, dets, f.calib)).all
+    assert exact["total"] == 0.0
+    for d in dets:
+        h, w, length = d.dimensions
+        d.dimensions = (h, w, length * 0.8)
+    plain = ptseg_rs.error_table(truth, ptseg_rs.detection_labels(points, dets, f.calib)).all
+    plus = ptseg_rs.error_table(truth, ptseg_rs.detection_labels(points, dets, f.calib, plus=True)).all
+    assert plus["total"] < plain["total"]
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match="eps"):
+        ptseg_rs.detection_labels(points, dets, f.calib, plus=True, eps=-1.0)

@@ -25,7 +25,7 @@ demo: install
 test: test-rust test-python
 
 test-rust:
-	cargo test --all-targets
+	cargo test
 
 test-python: install-test
 	$(VPY) -m pytest -q

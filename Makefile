@@ -36,6 +36,8 @@ lint: install-test
 	cargo clippy --all-targets --features python -- -D warnings
 	$(VPY) -m ruff check python tests benches training
 	$(VPY) -m ruff format --check python tests benches training
+	$(VPY) -m mypy.stubtest --ignore-positional-only --ignore-disjoint-bases \
+		--allowlist python/stubtest-allowlist.txt ptseg_rs._ptseg_rs
 
 format:
 	cargo fmt

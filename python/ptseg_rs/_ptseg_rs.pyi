@@ -6,7 +6,7 @@ import os
 from collections.abc import Callable, Iterator, Sequence
 from os import PathLike
 from pathlib import Path
-from typing import Literal, TypedDict
+from typing import Literal, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
@@ -73,6 +73,7 @@ def write_bin(path: _Path, points: npt.ArrayLike) -> None:
         OSError: the file cannot be written.
     """
 
+@final
 class Label:
     """One object of a KITTI label file.
 
@@ -107,8 +108,8 @@ class Label:
     def is_dontcare(self) -> bool:
         """True for DontCare regions: no 3D box, not an object; ground truth skips them."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         type: str,
         truncated: float = 0.0,
         occluded: int = 0,
@@ -119,7 +120,7 @@ class Label:
         rotation_y: float = 0.0,
         score: float | None = None,
         track_id: int | None = None,
-    ) -> None: ...
+    ) -> Label: ...
     def to_line(self) -> str:
         """The label as one line of a `label_2` file (no newline), in KITTI's formatting."""
 
@@ -145,6 +146,7 @@ def read_tracking_label(path: _Path) -> list[tuple[int, Label]]:
 def write_tracking_label(path: _Path, labels: Sequence[tuple[int, Label]]) -> None:
     """Write a tracking label file atomically, in KITTI's formatting (``%f``)."""
 
+@final
 class Calib:
     """A frame's (or tracking sequence's) calibration; matrices are float64 copies."""
 
@@ -193,6 +195,7 @@ def read_calib(path: _Path) -> Calib:
 def write_calib(path: _Path, calib: Calib) -> None:
     """Write a calib file atomically in its layout (``%.12e``, as KITTI does)."""
 
+@final
 class GroundTruth:
     """Points inside each 3D box, as the paper evaluates.
 
@@ -257,6 +260,7 @@ def ground_truth(points: npt.ArrayLike, labels: Sequence[Label], calib: Calib) -
         NonFiniteError: `points` holds a NaN or infinity.
     """
 
+@final
 class Frame:
     """One frame of a `KittiDataset` or `KittiTrackingDataset`."""
 
@@ -275,6 +279,7 @@ class Frame:
     def ground_truth(self) -> GroundTruth:
         """`ground_truth` of this frame; `InvalidArgumentError` without labels."""
 
+@final
 class KittiDataset:
     """An object-detection folder (``training/`` or ``testing/``):
     ``velodyne/NNNNNN.bin``, ``calib/NNNNNN.txt`` and, when labelled,
@@ -287,7 +292,7 @@ class KittiDataset:
     or a position (int, negative from the end).
     """
 
-    def __init__(self, root: _Path, split: _Path | Sequence[str] | None = None) -> None: ...
+    def __new__(cls, root: _Path, split: _Path | Sequence[str] | None = None) -> KittiDataset: ...
     @property
     def root(self) -> Path:
         """The folder."""
@@ -302,6 +307,7 @@ class KittiDataset:
     def __getitem__(self, key: str | int) -> Frame: ...
     def __iter__(self) -> Iterator[Frame]: ...
 
+@final
 class KittiTrackingDataset:
     """One sequence of a tracking folder: ``velodyne/SSSS/NNNNNN.bin``,
     ``label_02/SSSS.txt`` (optional) and ``calib/SSSS.txt`` (tracking key
@@ -309,7 +315,7 @@ class KittiTrackingDataset:
     Indexing takes a frame number; a frame without objects has ``[]`` labels.
     """
 
-    def __init__(self, root: _Path, sequence: str | int) -> None: ...
+    def __new__(cls, root: _Path, sequence: str | int) -> KittiTrackingDataset: ...
     @property
     def root(self) -> Path:
         """The folder."""
@@ -331,6 +337,7 @@ class KittiTrackingDataset:
 
 # --- Euclidean-clustering hierarchy -----------------------------------------
 
+@final
 class Hierarchy:
     """A Euclidean-clustering hierarchy over a point cloud: a forest of nested
     segments, one level per threshold in ``eps``.
@@ -442,6 +449,7 @@ class _ClassRow(TypedDict):
     all: _Counts
     near: _Counts
 
+@final
 class ErrorTable:
     """Under/over-segmentation counts (the paper's Table I) of one or more frames.
 
@@ -452,7 +460,7 @@ class ErrorTable:
     centroid lies within 15 m of the sensor.
     """
 
-    def __init__(self) -> None:
+    def __new__(cls) -> ErrorTable:
         """An empty table, to merge frames into."""
     @property
     def all(self) -> _Counts:
@@ -484,6 +492,7 @@ def evaluate_objects(
     """Per-object verdicts: dicts with keys object, class, range, segment,
     intersection, segment_size, object_size, under, over."""
 
+@final
 class SimulatedFrame:
     """One simulated sweep of a street scene.
 
@@ -546,6 +555,7 @@ class _APResult(TypedDict):
     per_threshold: dict[float, float]
     per_class: dict[str, float]
 
+@final
 class APAccumulator:
     """Instance-segmentation AP over IoU 0.5:0.05:0.95, frame by frame.
 
@@ -559,7 +569,7 @@ class APAccumulator:
     points with.
     """
 
-    def __init__(self, *, ignore_shared: bool = False) -> None: ...
+    def __new__(cls, *, ignore_shared: bool = False) -> APAccumulator: ...
     def add_frame(self, truth: GroundTruth, segments: Sequence[npt.NDArray[np.int64]], scores: Sequence[float]) -> None:
         """Adds one frame: its segments (point-index arrays) and their scores."""
     def result(self) -> _APResult:
@@ -626,6 +636,7 @@ def write_png(path: str | os.PathLike[str], image: npt.NDArray[np.uint8]) -> Non
 OBJECTIVES: list[str]
 """Names of the search objectives: "min", "avg", "avg-exact", "sum"."""
 
+@final
 class Segmentation:
     """The result of `segment`: every point in exactly one segment."""
 

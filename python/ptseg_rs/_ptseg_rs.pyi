@@ -10,6 +10,7 @@ from typing import Literal, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
+from typing_extensions import Unpack
 
 __version__: str
 
@@ -575,25 +576,36 @@ class APAccumulator:
     def result(self) -> _APResult:
         """AP overall, per threshold and per class, in percent."""
 
-def simulate(
-    seed: int = 0,
-    *,
-    clutter: bool = False,
-    max_slope: float = 0.01,
-    min_range: float = 5.0,
-    max_range: float = 60.0,
-    parked_per_side: int = 8,
-    moving_vehicles: int = 4,
-    pedestrian_groups: int = 3,
-    others: int = 4,
-    range_noise: float = 0.02,
-    dropout: float = 0.05,
-) -> SimulatedFrame:
+class _SimOptions(TypedDict, total=False):
+    """Keyword options of `simulate` and `simulate_dataset` (defaults in brackets)."""
+
+    clutter: bool
+    """Add walls, poles and trees, for raw-scan use [False]."""
+    max_slope: float
+    """Largest ground slope dz/dx and dz/dy, in [0, 0.1] [0.01]."""
+    min_range: float
+    """Objects are placed from this range (m) [5.0] ..."""
+    max_range: float
+    """... to this range (m), at most 200 [60.0]."""
+    parked_per_side: int
+    """Parked cars, vans and trucks per side of the road, at most [8]."""
+    moving_vehicles: int
+    """Vehicles on the road, trams among them [4]."""
+    pedestrian_groups: int
+    """Groups of one to three pedestrians walking side by side [3]."""
+    others: int
+    """Cyclists, seated persons and misc objects [4]."""
+    range_noise: float
+    """Standard deviation of the range error (m), clamped at 3 sigma [0.02]."""
+    dropout: float
+    """Probability that a return is lost [0.05]."""
+
+def simulate(seed: int = 0, **options: Unpack[_SimOptions]) -> SimulatedFrame:
     """Simulates one sweep of a KITTI-like 64-beam LiDAR (HDL-64E layout, 1.73 m
     high) over a random street: parked rows with small gaps, moving vehicles,
     groups of pedestrians, cyclists, seated persons and misc objects between
-    `min_range` and `max_range`; `clutter` adds walls, poles and trees.
-    Deterministic for a seed.
+    `min_range` and `max_range`. Deterministic for a seed. Unknown or
+    out-of-range options raise InvalidArgumentError naming the option.
     """
 
 def simulate_dataset(
@@ -602,20 +614,12 @@ def simulate_dataset(
     seed: int = 0,
     *,
     progress: Callable[[int, int], object] | None = None,
-    clutter: bool = False,
-    max_slope: float = 0.01,
-    min_range: float = 5.0,
-    max_range: float = 60.0,
-    parked_per_side: int = 8,
-    moving_vehicles: int = 4,
-    pedestrian_groups: int = 3,
-    others: int = 4,
-    range_noise: float = 0.02,
-    dropout: float = 0.05,
+    **options: Unpack[_SimOptions],
 ) -> list[str]:
     """Simulates `frames` frames into `out` (velodyne/, label_2/, calib/; ids
     000000, 000001, ...), calling `progress(done, total)` after each frame.
-    Files are written atomically. Returns the ids."""
+    Frame i uses a seed derived from (`seed`, i). Files are written atomically.
+    Returns the ids."""
 
 def render_bev_image(
     points: npt.ArrayLike,

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use super::arrays::{cloud_to_array, vec_to_array1};
 use super::kitti::{PyCalib, PyLabel};
@@ -45,19 +46,48 @@ struct Settings {
     sensor: Sensor,
 }
 
-#[allow(clippy::too_many_arguments)]
-fn settings(
-    clutter: bool,
-    max_slope: f32,
-    min_range: f32,
-    max_range: f32,
-    parked_per_side: usize,
-    moving_vehicles: usize,
-    pedestrian_groups: usize,
-    others: usize,
-    range_noise: f32,
-    dropout: f32,
-) -> PyResult<Settings> {
+/// The keyword options both functions take, as the stub lists them.
+const OPTIONS: [&str; 10] = [
+    "clutter",
+    "max_slope",
+    "min_range",
+    "max_range",
+    "parked_per_side",
+    "moving_vehicles",
+    "pedestrian_groups",
+    "others",
+    "range_noise",
+    "dropout",
+];
+
+fn option<'py, T: for<'a> FromPyObject<'a, 'py>>(key: &str, value: &Bound<'py, PyAny>) -> PyResult<T> {
+    value.extract().map_err(|_| {
+        let t = value.get_type().name().map(|n| n.to_string()).unwrap_or_default();
+        Error::invalid(key, format!("unexpected value of type {t}")).into()
+    })
+}
+
+fn settings(options: Option<&Bound<'_, PyDict>>) -> PyResult<Settings> {
+    let (mut scene, mut sensor) = (SceneConfig::default(), Sensor::hdl64e());
+    for (k, v) in options.into_iter().flat_map(|d| d.iter()) {
+        let key: String = k.extract()?;
+        match key.as_str() {
+            "clutter" => scene.clutter = option(&key, &v)?,
+            "max_slope" => scene.max_slope = option(&key, &v)?,
+            "min_range" => scene.min_range = option(&key, &v)?,
+            "max_range" => scene.max_range = option(&key, &v)?,
+            "parked_per_side" => scene.parked_per_side = option(&key, &v)?,
+            "moving_vehicles" => scene.moving_vehicles = option(&key, &v)?,
+            "pedestrian_groups" => scene.pedestrian_groups = option(&key, &v)?,
+            "others" => scene.others = option(&key, &v)?,
+            "range_noise" => sensor.range_noise = option(&key, &v)?,
+            "dropout" => sensor.dropout = option(&key, &v)?,
+            _ => {
+                let msg = format!("unknown simulator option; expected one of {}", OPTIONS.join(", "));
+                return Err(Error::invalid(key, msg).into());
+            }
+        }
+    }
     let check = |name: &str, v: f32, lo: f32, hi: f32| {
         if v.is_finite() && (lo..=hi).contains(&v) {
             Ok(())
@@ -65,23 +95,12 @@ fn settings(
             Err(Error::invalid(name, format!("expected a value in [{lo}, {hi}], got {v}")))
         }
     };
-    check("max_slope", max_slope, 0.0, 0.1)?;
-    check("min_range", min_range, 0.0, 200.0)?;
-    check("max_range", max_range, min_range, 200.0)?;
-    check("range_noise", range_noise, 0.0, 1.0)?;
-    check("dropout", dropout, 0.0, 1.0)?;
-    let scene = SceneConfig {
-        max_slope,
-        min_range,
-        max_range,
-        parked_per_side,
-        moving_vehicles,
-        pedestrian_groups,
-        others,
-        clutter,
-        ..SceneConfig::default()
-    };
-    Ok(Settings { scene, sensor: Sensor { range_noise, dropout, ..Sensor::hdl64e() } })
+    check("max_slope", scene.max_slope, 0.0, 0.1)?;
+    check("min_range", scene.min_range, 0.0, 200.0)?;
+    check("max_range", scene.max_range, scene.min_range, 200.0)?;
+    check("range_noise", sensor.range_noise, 0.0, 1.0)?;
+    check("dropout", sensor.dropout, 0.0, 1.0)?;
+    Ok(Settings { scene, sensor })
 }
 
 fn frame_to_py(py: Python<'_>, f: sim::SimFrame, seed: u64) -> PyResult<PySimulatedFrame> {
@@ -96,77 +115,25 @@ fn frame_to_py(py: Python<'_>, f: sim::SimFrame, seed: u64) -> PyResult<PySimula
 
 /// Simulates one KITTI-like sweep of a random street scene.
 #[pyfunction]
-#[pyo3(signature = (
-    seed = 0, *, clutter = false, max_slope = 0.01, min_range = 5.0, max_range = 60.0, parked_per_side = 8,
-    moving_vehicles = 4, pedestrian_groups = 3, others = 4, range_noise = 0.02, dropout = 0.05
-))]
-#[allow(clippy::too_many_arguments)]
-fn simulate(
-    py: Python<'_>,
-    seed: u64,
-    clutter: bool,
-    max_slope: f32,
-    min_range: f32,
-    max_range: f32,
-    parked_per_side: usize,
-    moving_vehicles: usize,
-    pedestrian_groups: usize,
-    others: usize,
-    range_noise: f32,
-    dropout: f32,
-) -> PyResult<PySimulatedFrame> {
-    let s = settings(
-        clutter,
-        max_slope,
-        min_range,
-        max_range,
-        parked_per_side,
-        moving_vehicles,
-        pedestrian_groups,
-        others,
-        range_noise,
-        dropout,
-    )?;
+#[pyo3(signature = (seed = 0, **options))]
+fn simulate(py: Python<'_>, seed: u64, options: Option<&Bound<'_, PyDict>>) -> PyResult<PySimulatedFrame> {
+    let s = settings(options)?;
     let frame = py.detach(|| sim::simulate_frame(&s.scene, &s.sensor, seed));
     frame_to_py(py, frame, seed)
 }
 
 /// Simulates `frames` frames into `out` in KITTI's object layout.
 #[pyfunction]
-#[pyo3(signature = (
-    out, frames, seed = 0, *, progress = None, clutter = false, max_slope = 0.01, min_range = 5.0, max_range = 60.0,
-    parked_per_side = 8, moving_vehicles = 4, pedestrian_groups = 3, others = 4, range_noise = 0.02, dropout = 0.05
-))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (out, frames, seed = 0, *, progress = None, **options))]
 fn simulate_dataset(
     py: Python<'_>,
     out: PathBuf,
     frames: usize,
     seed: u64,
     progress: Option<Bound<'_, PyAny>>,
-    clutter: bool,
-    max_slope: f32,
-    min_range: f32,
-    max_range: f32,
-    parked_per_side: usize,
-    moving_vehicles: usize,
-    pedestrian_groups: usize,
-    others: usize,
-    range_noise: f32,
-    dropout: f32,
+    options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Vec<String>> {
-    let s = settings(
-        clutter,
-        max_slope,
-        min_range,
-        max_range,
-        parked_per_side,
-        moving_vehicles,
-        pedestrian_groups,
-        others,
-        range_noise,
-        dropout,
-    )?;
+    let s = settings(options)?;
     let mut ids = Vec::with_capacity(frames);
     for i in 0..frames {
         // One frame per GIL release keeps a progress callback (and Ctrl-C)

@@ -63,3 +63,10 @@ def test_dataset_in_kitti_layout(tmp_path: Path) -> None:
 def test_bad_settings(kwargs: dict[str, float]) -> None:
     with pytest.raises(ptseg_rs.InvalidArgumentError):
         ptseg_rs.simulate(0, **kwargs)
+
+
+def test_unknown_option_is_named() -> None:
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match="clutterr"):
+        ptseg_rs.simulate(0, clutterr=True)  # type: ignore[call-arg]
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match="others"):
+        ptseg_rs.simulate(0, others="many")  # type: ignore[typeddict-item]

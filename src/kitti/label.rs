@@ -74,32 +74,32 @@ const FIELD_NAMES: [&str; 16] = [
 /// Parses the text of a `label_2` file (15 fields a line, 16 with a score).
 /// `path` only names the source in errors. Blank lines are skipped.
 pub fn parse_labels(text: &str, path: &Path) -> Result<Vec<Label>> {
-    let mut labels = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let fields: Vec<&str> = line.split_whitespace().collect();
-        if fields.is_empty() {
-            continue;
-        }
-        let at = Field { path, line: i + 1, offset: 0 };
+    parse_lines(text, path, |fields, at| {
         if fields.len() != 15 && fields.len() != 16 {
             return Err(at.error(format!("expected 15 fields (16 with a score), got {}", fields.len())));
         }
-        labels.push(object_fields(&fields, at)?);
+        object_fields(fields, at)
+    })
+}
+
+/// Applies `parse` to the whitespace-split fields of every non-blank line,
+/// with the line's position for errors.
+fn parse_lines<T>(text: &str, path: &Path, mut parse: impl FnMut(&[&str], Field<'_>) -> Result<T>) -> Result<Vec<T>> {
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let fields: Vec<&str> = line.split_whitespace().collect();
+        if !fields.is_empty() {
+            out.push(parse(&fields, Field { path, line: i + 1, offset: 0 })?);
+        }
     }
-    Ok(labels)
+    Ok(out)
 }
 
 /// Parses the text of a tracking `label_02/SSSS.txt` file: `frame track_id`
 /// then the 15 object fields (16 with a score). Returns `(frame, label)` in
 /// file order, with [`Label::track_id`] set.
 pub fn parse_tracking_labels(text: &str, path: &Path) -> Result<Vec<(u32, Label)>> {
-    let mut labels = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let fields: Vec<&str> = line.split_whitespace().collect();
-        if fields.is_empty() {
-            continue;
-        }
-        let at = Field { path, line: i + 1, offset: 0 };
+    parse_lines(text, path, |fields, at| {
         if fields.len() != 17 && fields.len() != 18 {
             return Err(at.error(format!(
                 "expected 17 fields (frame, track id and the 15 object fields; 18 with a score), got {}",
@@ -112,9 +112,8 @@ pub fn parse_tracking_labels(text: &str, path: &Path) -> Result<Vec<(u32, Label)
             fields[1].parse().map_err(|_| at.error(format!("track id: expected an integer, got {:?}", fields[1])))?;
         let mut label = object_fields(&fields[2..], Field { offset: 2, ..at })?;
         label.track_id = Some(track);
-        labels.push((frame, label));
-    }
-    Ok(labels)
+        Ok((frame, label))
+    })
 }
 
 /// Reads a `label_2` file.

@@ -23,6 +23,8 @@ const MAX_CELLS_PER_AXIS: f64 = (1u64 << 30) as f64;
 const DIRECT_PAIRS: usize = 64;
 /// Below this many points a comparison sort beats the radix passes.
 const RADIX_MIN: usize = 1024;
+/// Grids with fewer cells scan on one thread: splitting costs O(cells).
+const PARALLEL_MIN_CELLS: usize = 8192;
 
 /// Canonical labels, or `None` when the packed cell key would not fit in
 /// 64 bits (the caller then falls back to the BVH).
@@ -36,49 +38,75 @@ pub(super) fn grid_clusters(xyz: &[[f32; 3]], eps: f32) -> Option<Vec<u32>> {
     let mut idx: Vec<u32> = (0..n as u32).collect();
     sort_by_key(&mut keys, &mut idx, grid.max_key);
 
-    let mut cell_start: Vec<u32> = Vec::new();
+    // One sentinel past the last cell (key u64::MAX) ends every column scan
+    // without a bounds test.
     let mut cell_key: Vec<u64> = Vec::new();
+    let mut cell_start: Vec<u32> = Vec::new();
     for (pos, &k) in keys.iter().enumerate() {
         if pos == 0 || k != keys[pos - 1] {
             cell_start.push(pos as u32);
             cell_key.push(k);
         }
     }
-    cell_start.push(n as u32);
-    drop(keys);
     let m = cell_key.len();
+    cell_start.push(n as u32);
+    cell_key.push(u64::MAX);
+    drop(keys);
 
     let pts: Vec<[f32; 3]> = idx.iter().map(|&i| xyz[i as usize]).collect();
-    let boxes: Vec<Bbox> = (0..m).map(|c| Bbox::of(&pts[cell_start[c] as usize..cell_start[c + 1] as usize])).collect();
+    let cell_pts = |c: usize| &pts[cell_start[c] as usize..cell_start[c + 1] as usize];
+    let boxes: Vec<Bbox> = (0..m).map(|c| Bbox::of(cell_pts(c))).collect();
 
     let eps2 = (eps as f64) * (eps as f64);
-    let mut uf = UnionFind::new(m);
-    let mut scratch = Scratch::default();
     let cols = grid.forward_columns();
-    let mut ptr = vec![0usize; cols.len()];
-    for c in 0..m {
-        let k = cell_key[c];
-        for (col, &(off, width)) in cols.iter().enumerate() {
-            let lo = k + off;
-            let hi = lo + width;
-            let p = &mut ptr[col];
-            while *p < m && cell_key[*p] < lo {
-                *p += 1;
-            }
-            let mut j = *p;
-            while j < m && cell_key[j] < hi {
-                let (rc, rj) = (uf.find(c as u32), uf.find(j as u32));
-                if rc != rj {
-                    let a = &pts[cell_start[c] as usize..cell_start[c + 1] as usize];
-                    let b = &pts[cell_start[j] as usize..cell_start[j + 1] as usize];
-                    if touches(a, &boxes[c], b, &boxes[j], eps2, &mut scratch) {
-                        uf.union_roots(rc, rj);
-                    }
+    let scan = |range: std::ops::Range<usize>| {
+        let mut uf = UnionFind::new(m);
+        let mut scratch = Scratch::default();
+        // Each column's first candidate only moves forward with the key.
+        let mut ptr = [range.start; 13];
+        for c in range {
+            let k = cell_key[c];
+            let mut rc = uf.find(c as u32);
+            for (p, &(off, width)) in ptr.iter_mut().zip(cols.iter()) {
+                let lo = k + off;
+                let hi = lo + width;
+                while cell_key[*p] < lo {
+                    *p += 1;
                 }
-                j += 1;
+                let mut j = *p;
+                while cell_key[j] < hi {
+                    let rj = uf.find(j as u32);
+                    if rc != rj && touches(cell_pts(c), &boxes[c], cell_pts(j), &boxes[j], eps2, &mut scratch) {
+                        uf.union_roots(rc, rj);
+                        rc = uf.find(rc);
+                    }
+                    j += 1;
+                }
             }
         }
-    }
+        uf
+    };
+    // Large grids scan in chunks of cells, one union-find each (a chunk
+    // skips only the pairs it joined itself), merged afterwards: the same
+    // partition for any chunking, so labels never depend on threads.
+    let chunks =
+        if m < PARALLEL_MIN_CELLS { 1 } else { crate::parallel::num_threads().min(m / (PARALLEL_MIN_CELLS / 2)) };
+    let mut uf = if chunks <= 1 {
+        scan(0..m)
+    } else {
+        let per = m.div_ceil(chunks);
+        let mut forests = crate::parallel::map_range(chunks, |t| scan(t * per..((t + 1) * per).min(m))).into_iter();
+        let mut uf = forests.next().expect("one chunk");
+        for mut other in forests {
+            for c in 0..m as u32 {
+                let r = other.find(c);
+                if r != c {
+                    uf.union(c, r);
+                }
+            }
+        }
+        uf
+    };
 
     let mut cell_of_point = vec![0u32; n];
     for c in 0..m {
@@ -112,16 +140,18 @@ impl Grid {
         }
         let side = eps as f64 / 3f64.sqrt() * SHRINK;
         let inv = 1.0 / side;
-        let lo = lo.map(|v| v as f64);
+        // 2.5 cells, so rounding cannot lose a padding cell below.
+        let lo = lo.map(|v| v as f64 - 2.5 * side);
         // Two empty cells of padding on each side: neighbour keys never
         // wrap into another row, so no bounds checks in the scan.
         let mut dims = [0u64; 3];
         for a in 0..3 {
+            // The highest cell index of the data, plus two padding cells.
             let cells = ((hi[a] as f64 - lo[a]) * inv).floor();
             if cells.is_nan() || cells >= MAX_CELLS_PER_AXIS {
                 return None;
             }
-            dims[a] = cells as u64 + 5;
+            dims[a] = cells as u64 + 3;
         }
         let sy = dims[2];
         let sx = dims[1].checked_mul(sy)?;
@@ -134,8 +164,10 @@ impl Grid {
 
     #[inline]
     fn key(&self, p: &[f32; 3]) -> u64 {
-        // Non-negative, so truncation is floor.
-        let c = |a: usize| ((p[a] as f64 - self.lo[a]) * self.inv) as u64 + 2;
+        // `lo` sits 2.5 cells below the data, so the products are positive
+        // and truncation is floor; through i64 because f64 -> u64 needs a
+        // slower saturating sequence on x86.
+        let c = |a: usize| ((p[a] as f64 - self.lo[a]) * self.inv) as i64 as u64;
         c(0) * self.sx + c(1) * self.sy + c(2)
     }
 
@@ -216,6 +248,10 @@ fn touches(a: &[[f32; 3]], ba: &Bbox, b: &[[f32; 3]], bb: &Bbox, eps2: f64, s: &
     if ba.dist2_box(bb) > eps2 {
         return false;
     }
+    if a.len() == 1 && b.len() == 1 {
+        // Degenerate boxes: the box distance above is this pair's distance.
+        return true;
+    }
     if a.len() * b.len() <= DIRECT_PAIRS {
         return any_pair(a, b, eps2);
     }
@@ -238,7 +274,7 @@ fn any_pair(a: &[[f32; 3]], b: &[[f32; 3]], eps2: f64) -> bool {
 
 /// Sorts `idx` by `keys` (both permuted), stably, so points of one cell
 /// stay in index order: LSD radix with as few passes as the key range
-/// needs, each digit at most 11 bits (a 2048-entry histogram stays in L1).
+/// needs, each digit at most 14 bits (a 64 KiB histogram stays in L2).
 fn sort_by_key(keys: &mut Vec<u64>, idx: &mut Vec<u32>, max_key: u64) {
     let n = keys.len();
     if n < RADIX_MIN {
@@ -251,7 +287,7 @@ fn sort_by_key(keys: &mut Vec<u64>, idx: &mut Vec<u32>, max_key: u64) {
         return;
     }
     let bits = 64 - max_key.leading_zeros();
-    let passes = bits.div_ceil(11).max(1);
+    let passes = bits.div_ceil(14).max(1);
     let digit = bits.div_ceil(passes);
     let mask = (1u64 << digit) - 1;
     let mut k2 = vec![0u64; n];
@@ -305,15 +341,20 @@ mod tests {
 
     #[test]
     fn same_cell_points_are_within_eps() {
-        // Opposite corners of a cell of side eps / sqrt(3) sit eps * SHRINK
-        // apart; put points just inside a cell corner to corner.
+        // Dense points, many near cell corners: every pair sharing a key
+        // must be within eps (the clique property the union relies on).
         let eps = 0.25f32;
-        let g = Grid::new(&[[0.0; 3], [10.0; 3]], eps).unwrap();
-        let s = (1.0 / g.inv) as f32;
-        let a = [0.0f32; 3];
-        let b = [s * 0.999_999; 3];
-        assert_eq!(g.key(&a), g.key(&b));
-        assert!(dist2(&a, &b) <= (eps as f64).powi(2));
+        let mut rng = crate::Rng::new(5);
+        let pts: Vec<[f32; 3]> = (0..4000).map(|_| [0.0; 3].map(|_: f32| rng.uniform(-0.3, 0.3))).collect();
+        let g = Grid::new(&pts, eps).unwrap();
+        let mut by_key: std::collections::HashMap<u64, Vec<[f32; 3]>> = Default::default();
+        for p in &pts {
+            by_key.entry(g.key(p)).or_default().push(*p);
+        }
+        let eps2 = (eps as f64).powi(2);
+        let worst =
+            by_key.values().flat_map(|c| c.iter().flat_map(|a| c.iter().map(|b| dist2(a, b)))).fold(0.0, f64::max);
+        assert!(worst <= eps2 && worst > 0.6 * eps2, "worst same-cell distance² {worst}");
     }
 
     #[test]

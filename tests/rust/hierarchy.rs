@@ -75,6 +75,18 @@ fn points_exactly_eps_apart_are_joined() {
         let below = euclidean_clusters_with(&chain, 0.499_999, m).unwrap();
         assert_eq!(below, (0..40).collect::<Vec<u32>>(), "{m:?}");
     }
+    // Two tight groups (several points per cell) whose only link is one
+    // pair exactly eps apart: 3 + 3 points take the direct pair test, 12 + 12
+    // the bounding-box filters.
+    for k in [3, 12] {
+        let mut two: Vec<[f32; 3]> = (0..k).map(|i| [-0.001 * i as f32, 5.0, 1.0]).collect();
+        two.extend((0..k).map(|i| [0.25 + 0.001 * i as f32, 5.0, 1.0]));
+        for m in METHODS {
+            assert_eq!(euclidean_clusters_with(&two, 0.25, m).unwrap(), vec![0; 2 * k], "{k} {m:?}");
+            let apart = euclidean_clusters_with(&two, 0.249_999, m).unwrap();
+            assert_eq!(apart, [vec![0; k], vec![1; k]].concat(), "{k} {m:?}");
+        }
+    }
     // The diagonal of a cell of side eps / sqrt(3) is eps: exactly-eps pairs
     // two cells apart on every axis.
     let d = [[0.0, 0.0, 0.0], [1.0, 2.0, 2.0], [3.0, 4.0, 3.0]];

@@ -4,6 +4,42 @@
 //! only cut edges), so the levels nest and form a forest. It is stored as a
 //! [`Tree`]: points sorted by their component at every level, so each
 //! component is one contiguous range of the order.
+//!
+//! ```
+//! use ptseg_rs::{ClusterMethod, HierarchyBuilder};
+//!
+//! let xyz = [[0.0, 0.0, 0.0], [0.8, 0.0, 0.0], [10.0, 0.0, 0.0]];
+//! let h = HierarchyBuilder::new().eps(&[2.0, 0.5]).method(ClusterMethod::Grid).build(&xyz)?;
+//! assert_eq!(h.tree().roots().len(), 2); // {0, 1} and {2}
+//! assert_eq!(h.tree().len(), 4); // {0, 1} splits at 0.5; {2} spans both levels
+//! # Ok::<(), ptseg_rs::Error>(())
+//! ```
+//!
+//! # How it is built, and what it costs
+//!
+//! Each level is an independent Euclidean clustering of the whole cloud
+//! ([`crate::cluster`]); the levels run side by side on the thread pool, and
+//! large grids split their scan over the threads too. Refining each level
+//! only inside the previous level's components would not save work on LiDAR
+//! scans: one ground component holds 70-99 % of a raw KITTI scan's points at
+//! every level (000001: 119,051 of 120,268 points at 2 m, 84,146 at 0.25 m),
+//! and the pairs it would skip, between components, are the ones the grid
+//! already rejects in O(1) by bounding box. [`assemble`] then builds the tree
+//! in O(n * levels) with counting sorts; no comparison sort.
+//!
+//! Measured on the project's 2-core machine, shared with other builds (see
+//! `benches/hierarchy.rs` and `benches/python/bench_hierarchy.py`; the
+//! figures are in the README):
+//!
+//! * raw scan 000001 (120,268 points), eps 2, 1, 0.5, 0.25: tens of
+//!   milliseconds with the grid, where scikit-learn's DBSCAN takes ~18 s and
+//!   Open3D ~14 s;
+//! * foreground of 000021 (3,903 points): ~1 ms, over 100x faster than both.
+//!
+//! Memory is linear in N: about 60 bytes per point at peak beyond the input
+//! (a 10-million-point cloud peaks at ~700 MiB resident, 114 MiB of it the
+//! cloud itself; `ten_million_points_build_in_linear_memory` in
+//! `tests/rust/hierarchy.rs` measures it).
 
 use crate::cluster::{check_points, clusters_unchecked, ClusterMethod};
 use crate::error::{Error, Result};
@@ -49,9 +85,8 @@ impl HierarchyBuilder {
     pub fn build(&self, xyz: &[[f32; 3]]) -> Result<Hierarchy> {
         validate_eps(&self.eps)?;
         check_points(xyz, "points")?;
-        // The levels are independent passes, run side by side: on KITTI
-        // scans this beats refining each level inside the previous one's
-        // components (see the module docs for the figures).
+        // Independent passes, side by side (the module docs say why not
+        // top-down refinement).
         let levels: Vec<Vec<u32>> = crate::parallel::map(&self.eps, |&e| clusters_unchecked(xyz, e, self.method));
         // A smaller radius only removes edges, so the levels nest and the
         // refinement check of `assemble` is not needed.

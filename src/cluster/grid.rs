@@ -56,6 +56,7 @@ pub(super) fn grid_clusters(xyz: &[[f32; 3]], eps: f32) -> Option<Vec<u32>> {
     let pts: Vec<[f32; 3]> = idx.iter().map(|&i| xyz[i as usize]).collect();
     let cell_pts = |c: usize| &pts[cell_start[c] as usize..cell_start[c + 1] as usize];
     let boxes: Vec<Bbox> = (0..m).map(|c| Bbox::of(cell_pts(c))).collect();
+    let reps: Vec<[f32; 3]> = (0..m).map(|c| boxes[c].nearest_to_center(cell_pts(c))).collect();
 
     let eps2 = (eps as f64) * (eps as f64);
     let cols = grid.forward_columns();
@@ -76,7 +77,15 @@ pub(super) fn grid_clusters(xyz: &[[f32; 3]], eps: f32) -> Option<Vec<u32>> {
                 let mut j = *p;
                 while cell_key[j] < hi {
                     let rj = uf.find(j as u32);
-                    if rc != rj && touches(cell_pts(c), &boxes[c], cell_pts(j), &boxes[j], eps2, &mut scratch) {
+                    if rc != rj
+                        && touches(
+                            [cell_pts(c), cell_pts(j)],
+                            [&boxes[c], &boxes[j]],
+                            [&reps[c], &reps[j]],
+                            eps2,
+                            &mut scratch,
+                        )
+                    {
                         uf.union_roots(rc, rj);
                         rc = uf.find(rc);
                     }
@@ -212,20 +221,34 @@ impl Bbox {
         b
     }
 
-    /// Squared distance from `p` to the box. Each axis gap is a difference
-    /// of f32 values like in [`dist2`], and rounding is monotone, so this
-    /// never exceeds the distance to any point inside: filtering with it
-    /// cannot drop a pair within eps.
+    /// The point of `pts` nearest the box centre (in f32: any point is a
+    /// valid representative, this one is just the most useful).
+    fn nearest_to_center(&self, pts: &[[f32; 3]]) -> [f32; 3] {
+        if pts.len() == 1 {
+            return pts[0];
+        }
+        let mid = [0, 1, 2].map(|a| 0.5 * (self.lo[a] + self.hi[a]));
+        let d = |p: &[f32; 3]| (0..3).map(|a| (p[a] - mid[a]) * (p[a] - mid[a])).sum::<f32>();
+        *pts.iter().min_by(|p, q| d(p).total_cmp(&d(q))).expect("a cell has points")
+    }
+
+    /// Squared distance from `p` to the box, in f32: never more than 1e-5
+    /// (relative) above the exact distance, since each rounding is relative
+    /// to its result; filters add that slack.
     #[inline]
-    fn dist2_point(&self, p: &[f32; 3]) -> f64 {
+    fn dist2_point_f32(&self, p: &[f32; 3]) -> f32 {
         let mut d = 0.0;
         for a in 0..3 {
-            let g = (self.lo[a] as f64 - p[a] as f64).max(p[a] as f64 - self.hi[a] as f64).max(0.0);
+            let g = (self.lo[a] - p[a]).max(p[a] - self.hi[a]).max(0.0);
             d += g * g;
         }
         d
     }
 
+    /// Squared distance between two boxes. Each axis gap is a difference
+    /// of f32 values, exact in f64 like in [`dist2`], and rounding is
+    /// monotone, so this never exceeds the distance of any pair of points
+    /// inside: rejecting with it cannot drop a pair within eps.
     #[inline]
     fn dist2_box(&self, o: &Bbox) -> f64 {
         let mut d = 0.0;
@@ -243,27 +266,37 @@ struct Scratch {
     b: Vec<[f32; 3]>,
 }
 
-/// True when some point of `a` is within eps of some point of `b`.
-fn touches(a: &[[f32; 3]], ba: &Bbox, b: &[[f32; 3]], bb: &Bbox, eps2: f64, s: &mut Scratch) -> bool {
-    if ba.dist2_box(bb) > eps2 {
-        return false;
+/// True when some point of cell `a` is within eps of some point of cell
+/// `b`, given their points, bounding boxes and representative points.
+fn touches(pts: [&[[f32; 3]]; 2], boxes: [&Bbox; 2], reps: [&[f32; 3]; 2], eps2: f64, s: &mut Scratch) -> bool {
+    let ([a, b], [ba, bb]) = (pts, boxes);
+    // The representatives are real points near each cell's middle: in dense
+    // regions they settle most neighbouring pairs in O(1).
+    if dist2(reps[0], reps[1]) <= eps2 {
+        return true;
     }
     if a.len() == 1 && b.len() == 1 {
-        // Degenerate boxes: the box distance above is this pair's distance.
-        return true;
+        return false;
+    }
+    if ba.dist2_box(bb) > eps2 {
+        return false;
     }
     if a.len() * b.len() <= DIRECT_PAIRS {
         return any_pair(a, b, eps2);
     }
-    // Only points near the other cell can have a partner there.
+    // Only points near the other cell can have a partner there. The filter
+    // runs in f32: each rounding is relative to its result, so the f32
+    // distance is within 1e-5 (relative) of the exact one and this slack
+    // keeps every point that has a partner.
+    let reach2 = (eps2 * (1.0 + 1e-5)) as f32 + f32::MIN_POSITIVE;
     s.a.clear();
-    s.a.extend(a.iter().filter(|p| bb.dist2_point(p) <= eps2));
+    s.a.extend(a.iter().filter(|p| bb.dist2_point_f32(p) <= reach2));
     if s.a.is_empty() {
         return false;
     }
     let near_a = Bbox::of(&s.a);
     s.b.clear();
-    s.b.extend(b.iter().filter(|p| near_a.dist2_point(p) <= eps2));
+    s.b.extend(b.iter().filter(|p| near_a.dist2_point_f32(p) <= reach2));
     any_pair(&s.a, &s.b, eps2)
 }
 

@@ -239,7 +239,7 @@ fn real_foreground_matches_brute_force() {
 #[ignore = "slow randomised oracle check; run with --release -- --ignored"]
 fn many_random_clouds_match_brute_force() {
     let mut rng = Rng::new(1234);
-    for round in 0..300 {
+    for round in 0..2000 {
         let n = 1 + rng.below(1500) as usize;
         let extent = 0.1 + 10.0 * rng.unit_f64() as f32;
         let mut xyz = random_cloud(n, extent, round);

@@ -24,10 +24,17 @@ fn clouds() -> Vec<(String, Vec<[f32; 3]>)> {
 }
 
 fn bench_hierarchy(c: &mut Criterion) {
+    // `cargo test --all-targets` runs this binary without `--bench`, often
+    // unoptimised: one pass of each bench there, and no BVH on large clouds
+    // (seconds in release, minutes in debug).
+    let measuring = std::env::args().any(|a| a == "--bench");
     let mut group = c.benchmark_group("hierarchy");
     for (name, xyz) in clouds() {
         eprintln!("{name}: {} points", xyz.len());
         for (label, method) in [("grid", ClusterMethod::Grid), ("parry-bvh", ClusterMethod::ParryBvh)] {
+            if !measuring && method == ClusterMethod::ParryBvh && xyz.len() > 20_000 {
+                continue;
+            }
             let builder = HierarchyBuilder::new().method(method);
             // The BVH pass is O(N k): seconds on a raw scan, so fewer samples.
             group.sample_size(if method == ClusterMethod::ParryBvh && xyz.len() > 20_000 { 10 } else { 30 });

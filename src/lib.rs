@@ -41,6 +41,16 @@ pub mod render;
 // --- simulator ---------------------------------------------------------------
 pub mod sim;
 
+// --- raw scans ---------------------------------------------------------------
+pub mod boxes;
+pub mod formats;
+pub mod ground;
+pub mod prepare;
+pub use boxes::{describe, describe_segments, Aabb, BoxMethod, OrientedBox, SegmentGeometry};
+pub use formats::{read_points, write_points, RawCloud, WriteOptions};
+pub use ground::{remove_ground, GroundConfig, GroundModel, GroundSegmentation};
+pub use prepare::{prepare_scan, Crop, PreparedScan, ScanOptions, StageCounts, CROPPED_LABEL, GROUND_LABEL};
+
 #[cfg(feature = "python")]
 mod python;
 

@@ -139,6 +139,11 @@ pub struct SceneConfig {
     pub others: usize,
     /// Add walls, poles and trees (for raw-scan use).
     pub clutter: bool,
+    /// Raise the sidewalks behind the parking lanes by [`CURB_HEIGHT`]:
+    /// curbs, the case a single ground plane gets wrong. Objects standing on
+    /// a sidewalk are raised with it. Off by default, which keeps older
+    /// seeds' scenes unchanged.
+    pub curbs: bool,
 }
 
 impl Default for SceneConfig {
@@ -153,12 +158,19 @@ impl Default for SceneConfig {
             pedestrian_groups: 3,
             others: 4,
             clutter: false,
+            curbs: false,
         }
     }
 }
 
 const HALF_ROAD: f32 = 5.5;
 const PARKING: f32 = 2.4;
+
+/// Height of the raised sidewalks of [`SceneConfig::curbs`] above the road (m).
+pub const CURB_HEIGHT: f32 = 0.15;
+/// Distance of the curb from the road's centre line (m): just behind the
+/// parking lanes, so parked cars stay on the road.
+pub const CURB_Y: f32 = HALF_ROAD + PARKING + 0.3;
 
 /// A random street scene, fully determined by `seed`.
 pub fn generate(cfg: &SceneConfig, seed: u64) -> Scene {
@@ -225,7 +237,12 @@ pub fn generate(cfg: &SceneConfig, seed: u64) -> Scene {
         placer.try_place(class, [x, side * y], size, yaw, &mut rng);
     }
     let objects = placer.objects;
-    let clutter = if cfg.clutter { clutter(cfg, &ground, &placer.footprints, &mut rng) } else { Vec::new() };
+    let mut clutter = if cfg.clutter { clutter(cfg, &ground, &placer.footprints, &mut rng) } else { Vec::new() };
+    if cfg.curbs {
+        // Drawn after everything else so the random stream, hence the rest
+        // of the scene, is the same with and without curbs.
+        clutter.extend(sidewalks(&ground));
+    }
     Scene { ground, objects, clutter }
 }
 
@@ -310,7 +327,11 @@ impl Placer<'_> {
         }
         let half_diag = (size[0] * size[0] + size[1] * size[1]).sqrt() / 2.0;
         let slope = self.ground.slope_x.abs().max(self.ground.slope_y.abs()) * std::f32::consts::SQRT_2;
-        let bottom = ((self.ground.height(xy[0], xy[1]) + 0.04 + slope * half_diag) * 100.0).ceil() / 100.0;
+        // On a sidewalk (any part of the footprint beyond the curb), stand on it.
+        let (sy, cy) = yaw.sin_cos();
+        let y_reach = xy[1].abs() + (size[0] / 2.0 * sy).abs() + (size[1] / 2.0 * cy).abs();
+        let curb = if self.cfg.curbs && y_reach > CURB_Y { CURB_HEIGHT } else { 0.0 };
+        let bottom = ((self.ground.height(xy[0], xy[1]) + curb + 0.04 + slope * half_diag) * 100.0).ceil() / 100.0;
         self.footprints.push(fp);
         self.objects.push(SimObject::new(class, [xy[0], xy[1], bottom], size, yaw, rng));
         true
@@ -427,6 +448,26 @@ fn wheels(l: f32, w: f32, r: f32) -> Vec<Part> {
         }
     }
     out
+}
+
+/// Two slabs whose tops run [`CURB_HEIGHT`] above the (sloped) road plane,
+/// from the curbs outwards, as far as the sensor reaches.
+fn sidewalks(ground: &Ground) -> Vec<Part> {
+    let n = Vector::new(-ground.slope_x, -ground.slope_y, 1.0).normalize();
+    let rot = Rot3::from_rotation_arc(Vector::Z, n);
+    let (hx, hy, hz) = (130.0f32, 30.0f32, 0.4f32);
+    [-1.0f32, 1.0]
+        .iter()
+        .map(|&side| {
+            let cy = side * (CURB_Y + hy);
+            let top = Vector::new(0.0, cy, ground.height(0.0, cy) + CURB_HEIGHT);
+            Part {
+                shape: SharedShape::cuboid(hx, hy, hz),
+                pose: Pose::from_parts(top - n * hz, rot),
+                reflectance: ground.reflectance * 1.3,
+            }
+        })
+        .collect()
 }
 
 /// Walls behind the sidewalks, poles and trees between the objects.

@@ -4,3 +4,8 @@ mod common;
 mod groundtruth;
 mod kitti;
 mod eval;
+
+// --- raw scans
+mod boxes;
+mod formats;
+mod ground;

@@ -1,0 +1,227 @@
+//! PCD (the Point Cloud Library's format), `DATA ascii` and `DATA binary`.
+//! Fields `x y z` are required, an intensity field (see `INTENSITY_NAMES`)
+//! is optional, anything else (rgb, normals, ring, padding `_`) is skipped.
+//! `binary_compressed` is refused with a message saying so.
+
+use std::path::Path;
+
+use super::{push_le, Builder, RawCloud, Scalar, WriteOptions, INTENSITY_NAMES};
+use crate::error::{Error, Result};
+
+struct Field {
+    name: String,
+    scalar: Scalar,
+    count: usize,
+}
+
+/// Parses the bytes of a `.pcd` file; `path` names it in errors.
+pub fn parse_pcd(bytes: &[u8], path: &Path) -> Result<RawCloud> {
+    let mut names: Vec<String> = Vec::new();
+    let mut sizes: Vec<usize> = Vec::new();
+    let mut types: Vec<char> = Vec::new();
+    let mut counts: Vec<usize> = Vec::new();
+    let (mut width, mut height, mut points) = (None::<usize>, 1usize, None::<usize>);
+    let mut pos = 0usize;
+    let mut line_no = 0usize;
+    let data_kind = loop {
+        let Some(end) = bytes[pos..].iter().position(|&b| b == b'\n') else {
+            return Err(Error::parse(path, Some(line_no + 1), "PCD header ends before its DATA line"));
+        };
+        line_no += 1;
+        let line = std::str::from_utf8(&bytes[pos..pos + end])
+            .map_err(|_| Error::parse(path, Some(line_no), "PCD header line is not text"))?
+            .trim();
+        pos += end + 1;
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let mut it = line.split_whitespace();
+        let key = it.next().unwrap_or_default().to_ascii_uppercase();
+        let vals: Vec<&str> = it.collect();
+        let bad = |what: &str| Error::parse(path, Some(line_no), format!("bad PCD {what} line {line:?}"));
+        let nums = |v: &[&str]| v.iter().map(|s| s.parse::<usize>()).collect::<std::result::Result<Vec<_>, _>>();
+        match key.as_str() {
+            "VERSION" | "VIEWPOINT" => {}
+            "FIELDS" | "COLUMNS" => names = vals.iter().map(|s| s.to_ascii_lowercase()).collect(),
+            "SIZE" => sizes = nums(&vals).map_err(|_| bad("SIZE"))?,
+            "TYPE" => {
+                types = vals.iter().map(|s| s.chars().next().unwrap_or('?').to_ascii_uppercase()).collect();
+            }
+            "COUNT" => counts = nums(&vals).map_err(|_| bad("COUNT"))?,
+            "WIDTH" => width = Some(vals.first().and_then(|s| s.parse().ok()).ok_or_else(|| bad("WIDTH"))?),
+            "HEIGHT" => height = vals.first().and_then(|s| s.parse().ok()).ok_or_else(|| bad("HEIGHT"))?,
+            "POINTS" => points = Some(vals.first().and_then(|s| s.parse().ok()).ok_or_else(|| bad("POINTS"))?),
+            "DATA" => break vals.first().map(|s| s.to_ascii_lowercase()).ok_or_else(|| bad("DATA"))?,
+            _ => return Err(Error::parse(path, Some(line_no), format!("unknown PCD header key {key:?}"))),
+        }
+    };
+    let header_err = |m: String| Error::parse(path, None, m);
+    if names.is_empty() {
+        return Err(header_err("PCD header has no FIELDS line".into()));
+    }
+    if counts.is_empty() {
+        counts = vec![1; names.len()];
+    }
+    if sizes.len() != names.len() || types.len() != names.len() || counts.len() != names.len() {
+        return Err(header_err(format!(
+            "PCD header lists {} fields but {} sizes, {} types and {} counts",
+            names.len(),
+            sizes.len(),
+            types.len(),
+            counts.len()
+        )));
+    }
+    let mut fields = Vec::with_capacity(names.len());
+    for k in 0..names.len() {
+        let scalar = match (types[k], sizes[k]) {
+            ('F', 4) => Scalar::F32,
+            ('F', 8) => Scalar::F64,
+            ('I', 1) => Scalar::I8,
+            ('I', 2) => Scalar::I16,
+            ('I', 4) => Scalar::I32,
+            ('I', 8) => Scalar::I64,
+            ('U', 1) => Scalar::U8,
+            ('U', 2) => Scalar::U16,
+            ('U', 4) => Scalar::U32,
+            ('U', 8) => Scalar::U64,
+            (t, s) => return Err(header_err(format!("PCD field {:?} has unsupported TYPE {t} SIZE {s}", names[k]))),
+        };
+        fields.push(Field { name: names[k].clone(), scalar, count: counts[k] });
+    }
+    let find = |name: &str| fields.iter().position(|f| f.name == name);
+    let (Some(fx), Some(fy), Some(fz)) = (find("x"), find("y"), find("z")) else {
+        return Err(header_err(format!("PCD file needs fields x, y and z, has {names:?}")));
+    };
+    let fi = INTENSITY_NAMES.iter().find_map(|n| find(n));
+    let n = match (points, width) {
+        (Some(p), _) => p,
+        (None, Some(w)) => w * height,
+        (None, None) => return Err(header_err("PCD header has neither POINTS nor WIDTH".into())),
+    };
+    // Offset of each field's first value within a row, in values and bytes.
+    let mut value_at = Vec::with_capacity(fields.len());
+    let mut byte_at = Vec::with_capacity(fields.len());
+    let (mut nv, mut nb) = (0usize, 0usize);
+    for f in &fields {
+        value_at.push(nv);
+        byte_at.push(nb);
+        nv += f.count;
+        nb += f.count * f.scalar.size();
+    }
+    let mut b = Builder::new(n, fi.is_some());
+    let body = &bytes[pos..];
+    match data_kind.as_str() {
+        "ascii" => {
+            let text = std::str::from_utf8(body).map_err(|_| header_err("PCD ascii data is not text".into()))?;
+            let mut rows = 0usize;
+            let mut vals: Vec<f64> = Vec::with_capacity(nv);
+            for (k, line) in text.lines().enumerate() {
+                let line = line.trim();
+                if line.is_empty() {
+                    continue;
+                }
+                if rows == n {
+                    break;
+                }
+                vals.clear();
+                for tok in line.split_whitespace() {
+                    // PCL writes missing values as "nan".
+                    let v = tok.parse::<f64>().map_err(|_| {
+                        Error::parse(path, Some(line_no + k + 1), format!("expected a number, got {tok:?}"))
+                    })?;
+                    vals.push(v);
+                }
+                // A float32 field written in ascii means the float32 nearest
+                // the text (what PCL itself reads).
+                for (f, field) in fields.iter().enumerate() {
+                    if field.scalar == Scalar::F32 {
+                        for v in vals.iter_mut().skip(value_at[f]).take(field.count) {
+                            *v = *v as f32 as f64;
+                        }
+                    }
+                }
+                if vals.len() < nv {
+                    return Err(Error::parse(
+                        path,
+                        Some(line_no + k + 1),
+                        format!("expected {nv} values per point, got {}", vals.len()),
+                    ));
+                }
+                let i = fi.map_or(0.0, |f| vals[value_at[f]]);
+                b.push([vals[value_at[fx]], vals[value_at[fy]], vals[value_at[fz]]], i);
+                rows += 1;
+            }
+            if rows < n {
+                return Err(header_err(format!(
+                    "truncated: the header promises {n} points, the ascii data holds {rows}"
+                )));
+            }
+        }
+        "binary" => {
+            let need = n.checked_mul(nb).ok_or_else(|| header_err("PCD point count too large".into()))?;
+            if body.len() < need {
+                return Err(header_err(format!(
+                    "truncated: {n} points of {nb} bytes need {need} data bytes, found {}",
+                    body.len()
+                )));
+            }
+            let get = |row: &[u8], f: usize| fields[f].scalar.read(&row[byte_at[f]..], true);
+            for row in body[..need].chunks_exact(nb.max(1)) {
+                let i = fi.map_or(0.0, |f| get(row, f));
+                b.push([get(row, fx), get(row, fy), get(row, fz)], i);
+            }
+        }
+        "binary_compressed" => {
+            return Err(header_err("PCD DATA binary_compressed is not supported (re-save as binary or ascii)".into()))
+        }
+        other => return Err(header_err(format!("unknown PCD DATA kind {other:?} (expected ascii or binary)"))),
+    }
+    Ok(b.finish())
+}
+
+/// The bytes of a PCD v0.7 file with fields `x y z [intensity]`.
+pub fn pcd_bytes(cloud: &RawCloud, options: WriteOptions) -> Vec<u8> {
+    let with_i = options.intensity && cloud.intensity.is_some();
+    let (size, nfields) = (if options.double { 8 } else { 4 }, if with_i { 4 } else { 3 });
+    let list = |v: &str| vec![v; nfields].join(" ");
+    let header = format!(
+        "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z{}\nSIZE {}\nTYPE {}\nCOUNT {}\nWIDTH {}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {}\nDATA {}\n",
+        if with_i { " intensity" } else { "" },
+        list(&size.to_string()),
+        list("F"),
+        list("1"),
+        cloud.len(),
+        cloud.len(),
+        if options.binary { "binary" } else { "ascii" }
+    );
+    let mut out = header.into_bytes();
+    for (k, p) in cloud.xyz.iter().enumerate() {
+        let i = cloud.intensity.as_ref().map_or(0.0, |v| v[k]);
+        if options.binary {
+            for &v in p {
+                push_le(&mut out, v, options.double);
+            }
+            if with_i {
+                push_le(&mut out, i as f64, options.double);
+            }
+        } else {
+            // Rust's shortest round-trip formatting: reading back is exact.
+            let line = if options.double {
+                format!("{} {} {}", p[0], p[1], p[2])
+            } else {
+                format!("{} {} {}", p[0] as f32, p[1] as f32, p[2] as f32)
+            };
+            out.extend_from_slice(line.as_bytes());
+            if with_i {
+                out.extend_from_slice(format!(" {i}").as_bytes());
+            }
+            out.push(b'\n');
+        }
+    }
+    out
+}
+
+/// Writes `cloud` as PCD (atomically).
+pub fn write_pcd(path: impl AsRef<Path>, cloud: &RawCloud, options: WriteOptions) -> Result<()> {
+    crate::kitti::write_atomic(path.as_ref(), &pcd_bytes(cloud, options))
+}

@@ -1,0 +1,140 @@
+//! Ground removal on simulated streets with slopes and curbs, and on the
+//! real KITTI frames.
+
+use ptseg_rs::ground::{remove_ground, BinStatus, GroundConfig};
+use ptseg_rs::sim::{simulate_frame, SceneConfig, Sensor};
+
+/// Simulator truth: a point is ground when it hit no object (`instance ==
+/// -1`) and lies less than this above the road plane (the sidewalks stand
+/// 0.15 m above it). Clutter points below it (pole and wall feet) are
+/// ambiguous and count for neither side.
+const GROUND_BAND: f32 = 0.3;
+
+/// Recall and precision of the ground mask against the simulator truth,
+/// and the share of object points called ground.
+fn score(cfg: &SceneConfig, seed: u64) -> (f64, f64, f64) {
+    let frame = simulate_frame(cfg, &Sensor::hdl64e(), seed);
+    let xyz = frame.scan.cloud.xyz_vec();
+    let g = remove_ground(&xyz, &GroundConfig::default()).unwrap();
+    let (mut tp, mut fp, mut fneg, mut obj, mut obj_ground) = (0usize, 0usize, 0usize, 0usize, 0usize);
+    for (i, p) in xyz.iter().enumerate() {
+        let above = p[2] - frame.scene.ground.height(p[0], p[1]);
+        let inst = frame.scan.instance[i];
+        let truth = if inst >= 0 {
+            obj += 1;
+            obj_ground += g.mask[i] as usize;
+            Some(false)
+        } else if above < GROUND_BAND {
+            Some(true)
+        } else {
+            // Clutter: walls, poles, trees.
+            (above > 0.5).then_some(false)
+        };
+        match (truth, g.mask[i]) {
+            (Some(true), true) => tp += 1,
+            (Some(true), false) => fneg += 1,
+            (Some(false), true) => fp += 1,
+            _ => {}
+        }
+    }
+    (tp as f64 / (tp + fneg) as f64, tp as f64 / (tp + fp) as f64, obj_ground as f64 / obj as f64)
+}
+
+#[test]
+fn sloped_streets_with_curbs() {
+    // Thresholds: ground recall >= 0.95, precision >= 0.98, at most 3 % of
+    // object points eaten (their lowest few centimetres are ground-like).
+    for seed in 0..3 {
+        for (slope, curbs) in [(0.0, true), (0.05, true), (0.05, false)] {
+            let cfg = SceneConfig { max_slope: slope, curbs, clutter: true, ..SceneConfig::default() };
+            let (recall, precision, eaten) = score(&cfg, seed);
+            eprintln!("seed {seed} slope {slope} curbs {curbs}: recall {recall:.4} precision {precision:.4} object points eaten {eaten:.4}");
+            assert!(recall >= 0.95, "seed {seed} slope {slope} curbs {curbs}: recall {recall}");
+            assert!(precision >= 0.98, "seed {seed} slope {slope} curbs {curbs}: precision {precision}");
+            assert!(eaten <= 0.03, "seed {seed} slope {slope} curbs {curbs}: {eaten} of object points called ground");
+        }
+    }
+}
+
+#[test]
+fn one_plane_is_not_enough_for_curbs() {
+    // The thresholds above can fail: a single bin (one plane for the whole
+    // sweep, what a RANSAC ground removal fits) leaves the raised sidewalks
+    // standing.
+    let one = GroundConfig {
+        zone_edges: vec![2.7, 80.0],
+        rings_per_zone: vec![1],
+        sectors_per_zone: vec![1],
+        elevation: vec![],
+        flatness: vec![],
+        max_step: 0.0,
+        ..GroundConfig::default()
+    };
+    let cfg = SceneConfig { curbs: true, ..SceneConfig::default() };
+    let frame = simulate_frame(&cfg, &Sensor::hdl64e(), 1);
+    let xyz = frame.scan.cloud.xyz_vec();
+    let zoned = remove_ground(&xyz, &GroundConfig::default()).unwrap();
+    let single = remove_ground(&xyz, &one).unwrap();
+    let sidewalk: Vec<usize> = (0..xyz.len())
+        .filter(|&i| {
+            let above = xyz[i][2] - frame.scene.ground.height(xyz[i][0], xyz[i][1]);
+            frame.scan.instance[i] < 0 && (0.1..0.2).contains(&above)
+        })
+        .collect();
+    assert!(sidewalk.len() > 1000, "only {} sidewalk points", sidewalk.len());
+    let share = |m: &[bool]| sidewalk.iter().filter(|&&i| m[i]).count() as f64 / sidewalk.len() as f64;
+    eprintln!("sidewalk points called ground: zones {:.3}, one plane {:.3}", share(&zoned.mask), share(&single.mask));
+    assert!(share(&zoned.mask) >= 0.95);
+    assert!(share(&single.mask) < 0.5);
+}
+
+#[test]
+fn model_reports_every_bin() {
+    let frame = simulate_frame(&SceneConfig { clutter: true, ..SceneConfig::default() }, &Sensor::hdl64e(), 4);
+    let xyz = frame.scan.cloud.xyz_vec();
+    let g = remove_ground(&xyz, &GroundConfig::default()).unwrap();
+    assert_eq!(g.model.bins.len(), GroundConfig::default().num_bins());
+    let in_bins: u32 = g.model.bins.iter().map(|b| b.points).sum();
+    assert!(in_bins as usize <= xyz.len());
+    assert!(g.model.bins.iter().filter(|b| b.status == BinStatus::Ground).count() > 100);
+    for b in &g.model.bins {
+        assert!(b.ground <= b.points);
+        if let Some(p) = b.plane {
+            assert!(p.normal.iter().all(|v| v.is_finite()) && p.offset.is_finite());
+        }
+    }
+    // The ground under the sensor is where the simulator put it.
+    assert!((g.model.height_at(6.0, 0.5) - frame.scene.ground.height(6.0, 0.5)).abs() < 0.05);
+    assert!((g.model.global.z_at(0.0, 0.0).unwrap() + 1.73).abs() < 0.1);
+}
+
+#[test]
+fn real_frames_lose_ground_but_not_objects() {
+    let Some(root) = crate::common::kitti_training() else { return };
+    let ds = ptseg_rs::KittiDataset::open(&root).unwrap();
+    for id in crate::common::KITTI_FRAMES {
+        let frame = ds.frame(id).unwrap();
+        let xyz = frame.points.xyz_vec();
+        let g = remove_ground(&xyz, &GroundConfig::default()).unwrap();
+        let gt = ptseg_rs::GroundTruth::compute(&frame.points, frame.labels.as_deref().unwrap_or(&[]), &frame.calib);
+        // Boxes reach down to the road, so their lowest points are road by
+        // right: count only box points more than 0.3 m above the box's
+        // lowest point, within 40 m (a lone truck roof at 63 m in 000001
+        // is flat and upright, and no elevation limit applies out there).
+        let mut high = Vec::new();
+        for pts in &gt.box_points {
+            let far = pts.iter().any(|&i| xyz[i as usize][0].hypot(xyz[i as usize][1]) > 40.0);
+            if far {
+                continue;
+            }
+            let low = pts.iter().map(|&i| xyz[i as usize][2]).fold(f32::MAX, f32::min);
+            high.extend(pts.iter().copied().filter(|&i| xyz[i as usize][2] > low + 0.3));
+        }
+        let eaten = high.iter().filter(|&&i| g.mask[i as usize]).count() as f64 / high.len().max(1) as f64;
+        let share = g.num_ground() as f64 / xyz.len() as f64;
+        eprintln!("{id}: ground {share:.3} of {} points; box points called ground {eaten:.3}", xyz.len());
+        // KITTI sweeps are roughly half ground.
+        assert!((0.3..0.75).contains(&share), "{id}: ground share {share}");
+        assert!(eaten < 0.01, "{id}: {eaten} of box points called ground");
+    }
+}

@@ -64,6 +64,17 @@ from ._ptseg_rs import (
     write_png,
 )
 
+# --- raw scans ---------------------------------------------------------------
+from ._ptseg_rs import (
+    GroundResult,
+    SegmentGeometry,
+    crop_mask,
+    read_points,
+    remove_ground,
+    segment_geometry,
+    write_points,
+)
+
 __all__ = [
     "InvalidArgumentError",
     "ModelError",
@@ -101,4 +112,12 @@ __all__ = [
     "simulate",
     "simulate_dataset",
     "write_png",
+    # --- raw scans
+    "GroundResult",
+    "SegmentGeometry",
+    "crop_mask",
+    "read_points",
+    "remove_ground",
+    "segment_geometry",
+    "write_points",
 ]

@@ -470,3 +470,198 @@ def render_bev_image(
 def write_png(path: str | os.PathLike[str], image: npt.NDArray[np.uint8]) -> None:
     """Writes an (H, W, 3) uint8 image as PNG, atomically."""
 
+# --- raw scans ---------------------------------------------------------------
+
+def read_points(path: str | os.PathLike[str]) -> npt.NDArray[np.float64]:
+    """A point cloud file as float64, shape (N, 4) (x, y, z, intensity) or
+    (N, 3) when the file has no intensity field.
+
+    The format follows the extension: .bin (KITTI), .npy, .pcd (ascii,
+    binary), .ply (ascii, binary little/big endian); LAS/LAZ is not
+    supported. Rows with NaN or infinite coordinates are skipped with a
+    RuntimeWarning that says how many. Errors name the file: ParseError for
+    malformed content, InvalidArgumentError for an unknown extension,
+    FileNotFoundError for a missing file.
+    """
+
+def write_points(
+    path: str | os.PathLike[str],
+    points: npt.ArrayLike,
+    *,
+    binary: bool = True,
+    double: bool = False,
+    intensity: bool = True,
+) -> None:
+    """Writes an (N, 3) or (N, 4+) array in the format of the extension
+    (.bin is always float32 with intensity); `double` stores float64
+    coordinates, `binary=False` writes ascii PCD/PLY."""
+
+class GroundResult:
+    """The result of `remove_ground`."""
+
+    @property
+    def mask(self) -> npt.NDArray[np.bool_]:
+        """(N,) true for ground points."""
+    @property
+    def height(self) -> npt.NDArray[np.float32]:
+        """(N,) signed height of each point above the plane that judged it (m)."""
+    @property
+    def origin(self) -> tuple[float, float, float]:
+        """The sensor position that was subtracted before fitting."""
+    @property
+    def num_ground(self) -> int:
+        """Number of ground points."""
+    @property
+    def global_plane(self) -> tuple[float, float, float, float]:
+        """(nx, ny, nz, d) of the fallback plane n.p + d = 0 (sensor frame)."""
+    @property
+    def bins(self) -> dict[str, object]:
+        """The per-bin ground model: arrays zone, ring, sector, points, ground
+        (int64, shape (B,)), plane and step ((B, 4) nx, ny, nz, d in the
+        sensor frame, NaN where none), flatness (B,), and status (list of
+        "empty", "too_few", "ground", "not_upright", "too_high")."""
+    def height_at(self, xy: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """Ground height under each (x, y) row (input frame), shape (M,)."""
+
+def remove_ground(
+    points: npt.ArrayLike,
+    *,
+    origin: tuple[float, float, float] | None = None,
+    sensor_height: float | None = None,
+    zone_edges: list[float] | None = None,
+    rings_per_zone: list[int] | None = None,
+    sectors_per_zone: list[int] | None = None,
+    distance: float | None = None,
+    seed_margin: float | None = None,
+    uprightness: float | None = None,
+    max_step: float | None = None,
+    elevation: list[float] | None = None,
+    flatness: list[float] | None = None,
+) -> GroundResult:
+    """Zone-wise ground removal in the spirit of Patchwork++.
+
+    The xy plane around the sensor is cut into concentric zones of rings and
+    sectors; each bin fits a plane (PCA) to seeds drawn from its lowest
+    points, and is accepted when the plane is upright and, near the sensor,
+    low or very flat. A bin straddling a curb may add a second, higher
+    layer (`max_step`, 0 disables it). Points outside the zones or in sparse
+    bins are judged against a global plane. Defaults are Patchwork++'s KITTI
+    parameters with a 1.73 m sensor height: zone_edges [2.7, 12.36, 22.03,
+    41.35, 80], rings [2, 4, 4, 4], sectors [16, 32, 54, 32], distance and
+    seed_margin 0.125 m, uprightness 0.707, max_step 0.25 m.
+
+    `points` is (N, 3) or (N, 4+), float32 or float64, with the sensor at
+    `origin` (default: (0, 0, 0) for clouds within 1 km of the origin, else
+    their bounding-box centre rounded to metres; pass the sensor position
+    for map-frame clouds). Coordinates are re-centred in float64 first.
+    """
+
+def crop_mask(
+    points: npt.ArrayLike,
+    *,
+    min_range: float = 0.0,
+    max_range: float = ...,
+    min_z: float = ...,
+    max_z: float = ...,
+    origin: tuple[float, float, float] | None = None,
+) -> npt.NDArray[np.bool_]:
+    """(N,) true for points kept by the crop: xy range from `origin` in
+    [min_range, max_range] and z - origin_z in [min_z, max_z]."""
+
+class SegmentGeometry:
+    """Per-segment geometry, in the input frame; S segments."""
+
+    @property
+    def num_points(self) -> npt.NDArray[np.int64]:
+        """(S,) points per segment."""
+    @property
+    def centroid(self) -> npt.NDArray[np.float64]:
+        """(S, 3) mean of the points."""
+    @property
+    def range(self) -> npt.NDArray[np.float64]:
+        """(S,) distance of the centroid from the sensor (origin), 3D."""
+    @property
+    def aabb_min(self) -> npt.NDArray[np.float64]:
+        """(S, 3) smallest x, y, z."""
+    @property
+    def aabb_max(self) -> npt.NDArray[np.float64]:
+        """(S, 3) largest x, y, z."""
+    @property
+    def box_center(self) -> npt.NDArray[np.float64]:
+        """(S, 3) centre of the oriented box."""
+    @property
+    def box_size(self) -> npt.NDArray[np.float64]:
+        """(S, 3) length (along yaw) >= width, and height."""
+    @property
+    def box_yaw(self) -> npt.NDArray[np.float64]:
+        """(S,) heading of the length axis about z, in [-pi/2, pi/2)."""
+    @property
+    def footprints(self) -> list[npt.NDArray[np.float64]]:
+        """Per segment, the (K, 2) convex hull of the xy projection,
+        counter-clockwise (K is 1 or 2 for degenerate segments, 0 if empty)."""
+    def __len__(self) -> int:
+        """Number of segments."""
+
+def segment_geometry(
+    points: npt.ArrayLike,
+    labels: npt.ArrayLike,
+    *,
+    method: str = "lshape",
+    origin: tuple[float, float, float] | None = None,
+    offset: tuple[float, float, float] | None = None,
+) -> SegmentGeometry:
+    """Boxes, footprints, centroids and ranges of the segments of `labels`
+    (segment k = the points labelled k; negative labels belong to none).
+
+    `method` "lshape" fits oriented boxes by L-shape fitting (Zhang et al.
+    2017, closeness criterion over headings in 1 degree steps; what a LiDAR
+    sees of a vehicle), "min_area" takes the minimum-area rectangle around
+    the convex hull. Degenerate segments (1-3 points, duplicates, collinear)
+    give zero-size, finite boxes. Geometry is computed after subtracting
+    `origin` (see `remove_ground`) and reported in the input frame, shifted
+    further by `offset` when given.
+    """
+
+GROUND_LABEL: int
+"""Label of ground points in a raw-scan segmentation (-1)."""
+CROPPED_LABEL: int
+"""Label of points removed by the range or height crop (-2)."""
+
+class PreparedScan:
+    """A sweep after re-centring, crops and ground removal."""
+
+    @property
+    def origin(self) -> tuple[float, float, float]:
+        """The subtracted origin (the sensor position in the input frame)."""
+    @property
+    def labels(self) -> npt.NDArray[np.int64]:
+        """(N,) GROUND_LABEL, CROPPED_LABEL, or 0 for kept points."""
+    @property
+    def kept(self) -> npt.NDArray[np.int64]:
+        """(K,) indices of the kept points, ascending."""
+    @property
+    def kept_points(self) -> npt.NDArray[np.float32]:
+        """(K, 3) the kept points, re-centred (origin subtracted)."""
+    @property
+    def counts(self) -> dict[str, int]:
+        """input, skipped, cropped_range, cropped_height, ground, kept."""
+    @property
+    def ground_s(self) -> float:
+        """Seconds spent re-centring, cropping and removing the ground."""
+
+def prepare_scan(
+    points: npt.ArrayLike,
+    *,
+    origin: tuple[float, float, float] | None = None,
+    ground: bool = True,
+    min_range: float = 0.0,
+    max_range: float = ...,
+    min_z: float = ...,
+    max_z: float = ...,
+    sensor_height: float | None = None,
+    distance: float | None = None,
+    max_step: float | None = None,
+) -> PreparedScan:
+    """Re-centres `points` on `origin` in float64, crops them, and removes
+    the ground (zone-wise model with the given overrides; see
+    `remove_ground`). Every point is counted in exactly one stage."""

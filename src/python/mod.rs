@@ -8,6 +8,7 @@ pub mod errors;
 mod eval;
 mod hierarchy;
 mod kitti;
+mod raw;
 mod render;
 mod search;
 mod sim;
@@ -36,5 +37,6 @@ fn _ptseg_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     eval::register(m)?;
     sim::register(m)?;
     render::register(m)?;
+    raw::register(m)?;
     Ok(())
 }

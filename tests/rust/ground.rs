@@ -138,3 +138,43 @@ fn real_frames_lose_ground_but_not_objects() {
         assert!(eaten < 0.01, "{id}: {eaten} of box points called ground");
     }
 }
+
+/// Peak resident set of this process (kB), from /proc (Linux only).
+pub fn peak_rss_kb() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    s.lines().find(|l| l.starts_with("VmHWM:"))?.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// Ten million points through re-centring, crop and ground removal:
+/// `cargo test --release --test rust ten_million -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn ten_million_points_prepare() {
+    use ptseg_rs::formats::RawCloud;
+    use ptseg_rs::prepare::{prepare_scan, ScanOptions};
+    let frame =
+        simulate_frame(&SceneConfig { clutter: true, curbs: true, ..SceneConfig::default() }, &Sensor::hdl64e(), 5);
+    let base = frame.scan.cloud.xyz_vec();
+    let copies = 10_000_000usize.div_ceil(base.len());
+    let mut rng = ptseg_rs::Rng::new(1);
+    let mut xyz = Vec::with_capacity(copies * base.len());
+    for _ in 0..copies {
+        for p in &base {
+            xyz.push([p[0] as f64 + rng.normal() as f64 * 0.01 + 4e5, p[1] as f64 + 3e5, p[2] as f64]);
+        }
+    }
+    xyz.truncate(10_000_000);
+    let raw = RawCloud { xyz, intensity: None, skipped: 0 };
+    let before = peak_rss_kb();
+    let t = std::time::Instant::now();
+    let p = prepare_scan(&raw, &ScanOptions { origin: Some([4e5, 3e5, 0.0]), ..ScanOptions::kitti() }).unwrap();
+    eprintln!(
+        "10M points: prepare {:.2} s, ground {} kept {}, peak RSS {:?} MB before, {:?} MB after",
+        t.elapsed().as_secs_f64(),
+        p.counts.ground,
+        p.counts.kept,
+        before.map(|k| k / 1024),
+        peak_rss_kb().map(|k| k / 1024)
+    );
+    assert_eq!(p.counts.ground + p.counts.kept, 10_000_000);
+}

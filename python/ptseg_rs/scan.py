@@ -1,0 +1,140 @@
+"""`segment_scan`: a raw sweep to segments, ground removal included."""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Sequence
+from typing import Any, Callable, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _ptseg_rs
+
+__all__ = ["CROPPED_LABEL", "GROUND_LABEL", "ScanSegmentation", "segment_scan"]
+
+#: Label of ground points in `ScanSegmentation.labels`.
+GROUND_LABEL: int = _ptseg_rs.GROUND_LABEL
+#: Label of points removed by the range or height crop.
+CROPPED_LABEL: int = _ptseg_rs.CROPPED_LABEL
+
+Model = Union[str, "os.PathLike[str]", Callable[[npt.NDArray[np.float32]], Any], None]
+
+
+class ScanSegmentation:
+    """The result of `segment_scan`: every input point has a label.
+
+    Attributes:
+        labels: ``(N,)`` int64; ``k >= 0`` for segment ``k``,
+            ``GROUND_LABEL`` (-1) for ground, ``CROPPED_LABEL`` (-2) for
+            points outside the range/height crop.
+        segments: per segment, the ``int64`` indices of its points in the
+            input.
+        scores: ``(S,)`` float32 objectness of each segment.
+        origin: the sensor position subtracted before any float32 work.
+        stats: per-stage point counts (``input``, ``skipped``,
+            ``cropped_range``, ``cropped_height``, ``ground``, ``kept``,
+            ``segments``; ``input == cropped_range + cropped_height + ground
+            + kept``) and timings in seconds (``prepare_s`` for re-centring,
+            crop and ground removal, the search's ``hierarchy_s``,
+            ``preprocess_s``, ``scoring_s``, ``search_s``, and ``total_s``
+            for the whole call), plus the search's node counters.
+        segmentation: the search's own `Segmentation` of the kept points.
+    """
+
+    def __init__(self, prepared: Any, seg: Any, total_s: float) -> None:
+        kept = prepared.kept
+        labels = np.array(prepared.labels, dtype=np.int64)
+        labels[kept] = np.asarray(seg.labels, dtype=np.int64)
+        self.labels: npt.NDArray[np.int64] = labels
+        self.segments: list[npt.NDArray[np.int64]] = [kept[np.asarray(s, dtype=np.int64)] for s in seg.segments]
+        self.scores: npt.NDArray[np.float32] = np.asarray(seg.scores, dtype=np.float32)
+        self.origin: tuple[float, float, float] = prepared.origin
+        self.segmentation = seg
+        self._kept_points = prepared.kept_points
+        self._kept_labels = np.asarray(seg.labels, dtype=np.int64)
+        stats: dict[str, float] = dict(prepared.counts)
+        stats["segments"] = len(self.segments)
+        stats["prepare_s"] = prepared.ground_s
+        stats.update(seg.stats)
+        stats["total_s"] = total_s
+        self.stats = stats
+
+    def __len__(self) -> int:
+        return len(self.segments)
+
+    @property
+    def ground_mask(self) -> npt.NDArray[np.bool_]:
+        """``(N,)`` true for ground points."""
+        return self.labels == GROUND_LABEL
+
+    def geometry(self, method: str = "lshape") -> _ptseg_rs.SegmentGeometry:
+        """Boxes, footprints, centroids and ranges of the segments, in the
+        input frame (computed in the re-centred frame, then shifted back)."""
+        return _ptseg_rs.segment_geometry(
+            self._kept_points, self._kept_labels, method=method, origin=(0.0, 0.0, 0.0), offset=self.origin
+        )
+
+    def __repr__(self) -> str:
+        return f"ScanSegmentation(points={len(self.labels)}, segments={len(self)}, ground={self.stats['ground']})"
+
+
+def segment_scan(
+    points: npt.ArrayLike,
+    model: Model = None,
+    *,
+    origin: Sequence[float] | None = None,
+    ground: bool = True,
+    sensor_height: float | None = None,
+    ground_distance: float | None = None,
+    max_step: float | None = None,
+    min_range: float = 0.0,
+    max_range: float = float("inf"),
+    min_z: float = float("-inf"),
+    max_z: float = float("inf"),
+    **segment_options: Any,
+) -> ScanSegmentation:
+    """Segments a raw LiDAR sweep: re-centring, crops, ground removal, then
+    the hierarchy, objectness and search of `segment` on what is left.
+
+    Args:
+        points: ``(N, 3)`` or ``(N, 4+)`` array, float32 or float64 (use
+            float64 for map-frame coordinates: they are re-centred in float64
+            before anything is narrowed to float32).
+        model: as for `segment`: ``None`` (geometric scorer), an ``.onnx``
+            path or a callable.
+        origin: the sensor position in the input frame. Default: ``(0, 0,
+            0)`` for clouds within 1 km of the origin, else the bounding-box
+            centre rounded to metres (pass the sensor position for map-frame
+            clouds: ground removal assumes the sensor at the origin).
+        ground: remove the ground (zone-wise model, see `remove_ground`).
+        sensor_height, ground_distance, max_step: ground-model overrides
+            (defaults 1.73 m, 0.125 m, 0.25 m).
+        min_range, max_range: xy range crop around the origin (m).
+        min_z, max_z: height crop (m, relative to the origin).
+        **segment_options: passed to `segment` (``eps``, ``objective``,
+            ``min_points``, ...).
+
+    Returns:
+        A `ScanSegmentation`; ground points are labelled ``GROUND_LABEL``
+        (-1), cropped points ``CROPPED_LABEL`` (-2), and ``stats`` says how
+        many points each stage removed.
+    """
+    from .segment import segment
+
+    t0 = time.perf_counter()
+    prepared = _ptseg_rs.prepare_scan(
+        points,
+        origin=None if origin is None else tuple(float(v) for v in origin),
+        ground=ground,
+        min_range=min_range,
+        max_range=max_range,
+        min_z=min_z,
+        max_z=max_z,
+        sensor_height=sensor_height,
+        distance=ground_distance,
+        max_step=max_step,
+    )
+    seg = segment(prepared.kept_points, model, **segment_options)
+    return ScanSegmentation(prepared, seg, time.perf_counter() - t0)

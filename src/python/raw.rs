@@ -1,0 +1,460 @@
+//! Python bindings for raw scans: file formats, ground removal, crops and
+//! segment geometry.
+
+use std::path::PathBuf;
+
+use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use super::arrays::{vec_to_array1, vec_to_array2};
+use crate::boxes::{describe_segments, BoxMethod, SegmentGeometry};
+use crate::formats::{self, RawCloud, WriteOptions};
+use crate::ground::{remove_ground as rust_remove_ground, GroundConfig, GroundSegmentation};
+use crate::prepare::{default_origin, prepare_scan as rust_prepare_scan, Crop, ScanOptions, StageCounts};
+use crate::Error;
+
+/// `RawCloud` from an `(N, 3)` or `(N, 4+)` float array, kept in float64 so
+/// far-away coordinates survive until re-centring. Copied, so nothing the
+/// caller does while Rust runs can change it.
+pub fn raw_from_array(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<RawCloud> {
+    let arr: PyReadonlyArray2<'_, f64> = match obj.extract::<PyReadonlyArray2<'_, f64>>() {
+        Ok(a) => a,
+        Err(_) => {
+            let np = obj.py().import("numpy")?;
+            let converted = np.call_method1("asarray", (obj, "float64")).map_err(|e| {
+                Error::invalid(argument, format!("expected a float array of shape (N, 3) or (N, 4), got {e}"))
+            })?;
+            converted.extract::<PyReadonlyArray2<'_, f64>>().map_err(|_| {
+                let ndim = converted.getattr("ndim").map(|v| v.to_string()).unwrap_or_else(|_| "?".into());
+                Error::invalid(argument, format!("expected a 2-d array of shape (N, 3) or (N, 4), got ndim={ndim}"))
+            })?
+        }
+    };
+    let (n, cols) = (arr.shape()[0], arr.shape()[1]);
+    if cols < 3 {
+        return Err(Error::invalid(argument, format!("expected shape (N, 3) or (N, 4), got ({n}, {cols})")).into());
+    }
+    let view = arr.as_array();
+    let mut xyz = Vec::with_capacity(n);
+    let mut intensity = (cols > 3).then(|| Vec::with_capacity(n));
+    for (k, row) in view.rows().into_iter().enumerate() {
+        let p = [row[0], row[1], row[2]];
+        if let Some(v) = p.iter().find(|v| !v.is_finite()) {
+            return Err(Error::NonFinite { what: argument.into(), index: k, value: *v as f32 }.into());
+        }
+        xyz.push(p);
+        if let Some(i) = &mut intensity {
+            i.push(row[3] as f32);
+        }
+    }
+    Ok(RawCloud { xyz, intensity, skipped: 0 })
+}
+
+/// An optional `(x, y, z)` origin; `None` picks [`default_origin`].
+fn origin_of(origin: Option<[f64; 3]>, raw: &RawCloud) -> PyResult<[f64; 3]> {
+    let o = origin.unwrap_or_else(|| default_origin(&raw.xyz));
+    if o.iter().any(|v| !v.is_finite()) {
+        return Err(Error::invalid("origin", format!("expected finite coordinates, got {o:?}")).into());
+    }
+    Ok(o)
+}
+
+/// Reads a point cloud (.bin, .npy, .pcd, .ply) as float64 (N, 3) or (N, 4).
+#[pyfunction]
+fn read_points<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let raw = py.detach(|| formats::read_points(&path))?;
+    if raw.skipped > 0 {
+        let warn = py.get_type::<pyo3::exceptions::PyRuntimeWarning>();
+        let msg = format!("{}: skipped {} points with NaN or infinite coordinates", path.display(), raw.skipped);
+        PyErr::warn(py, &warn, &std::ffi::CString::new(msg).unwrap_or_default(), 1)?;
+    }
+    let cols = if raw.intensity.is_some() { 4 } else { 3 };
+    let mut flat = Vec::with_capacity(raw.len() * cols);
+    for (k, p) in raw.xyz.iter().enumerate() {
+        flat.extend_from_slice(p);
+        if let Some(i) = &raw.intensity {
+            flat.push(i[k] as f64);
+        }
+    }
+    vec_to_array2(py, flat, cols)
+}
+
+/// Writes a point cloud; the format follows the extension.
+#[pyfunction]
+#[pyo3(signature = (path, points, *, binary = true, double = false, intensity = true))]
+fn write_points(
+    py: Python<'_>,
+    path: PathBuf,
+    points: &Bound<'_, PyAny>,
+    binary: bool,
+    double: bool,
+    intensity: bool,
+) -> PyResult<()> {
+    let raw = raw_from_array(points, "points")?;
+    py.detach(|| formats::write_points(&path, &raw, WriteOptions { binary, double, intensity }))?;
+    Ok(())
+}
+
+/// The result of `remove_ground` (see the stub).
+#[pyclass(name = "GroundResult", module = "ptseg_rs", frozen)]
+pub struct PyGroundResult {
+    #[pyo3(get)]
+    mask: Py<PyArray1<bool>>,
+    #[pyo3(get)]
+    height: Py<PyArray1<f32>>,
+    #[pyo3(get)]
+    origin: (f64, f64, f64),
+    #[pyo3(get)]
+    num_ground: usize,
+    #[pyo3(get)]
+    global_plane: (f32, f32, f32, f32),
+    inner: GroundSegmentation,
+}
+
+#[pymethods]
+impl PyGroundResult {
+    /// Per-bin model as a dict of arrays.
+    #[getter]
+    fn bins<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        bins_dict(py, &self.inner)
+    }
+
+    /// Ground height under each `(x, y)` (input frame), shape (M,).
+    fn height_at<'py>(&self, py: Python<'py>, xy: PyReadonlyArray2<'py, f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        if xy.shape()[1] < 2 {
+            return Err(Error::invalid("xy", format!("expected shape (M, 2), got {:?}", xy.shape())).into());
+        }
+        let o = self.origin;
+        let model = &self.inner.model;
+        let out: Vec<f64> = xy
+            .as_array()
+            .rows()
+            .into_iter()
+            .map(|r| model.height_at((r[0] - o.0) as f32, (r[1] - o.1) as f32) as f64 + o.2)
+            .collect();
+        Ok(vec_to_array1(py, out))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("GroundResult(points={}, ground={})", self.inner.mask.len(), self.num_ground)
+    }
+}
+
+fn bins_dict<'py>(py: Python<'py>, g: &GroundSegmentation) -> PyResult<Bound<'py, PyDict>> {
+    let bins = &g.model.bins;
+    let d = PyDict::new(py);
+    d.set_item("zone", vec_to_array1(py, bins.iter().map(|b| b.zone as i64).collect()))?;
+    d.set_item("ring", vec_to_array1(py, bins.iter().map(|b| b.ring as i64).collect()))?;
+    d.set_item("sector", vec_to_array1(py, bins.iter().map(|b| b.sector as i64).collect()))?;
+    d.set_item("points", vec_to_array1(py, bins.iter().map(|b| b.points as i64).collect()))?;
+    d.set_item("ground", vec_to_array1(py, bins.iter().map(|b| b.ground as i64).collect()))?;
+    d.set_item("status", bins.iter().map(|b| b.status.name()).collect::<Vec<_>>())?;
+    let plane = |p: Option<crate::ground::Plane>| {
+        p.map_or([f32::NAN; 4], |p| [p.normal[0], p.normal[1], p.normal[2], p.offset])
+    };
+    d.set_item("plane", vec_to_array2(py, bins.iter().flat_map(|b| plane(b.plane)).collect(), 4)?)?;
+    d.set_item("step", vec_to_array2(py, bins.iter().flat_map(|b| plane(b.step)).collect(), 4)?)?;
+    d.set_item("flatness", vec_to_array1(py, bins.iter().map(|b| b.flatness).collect()))?;
+    Ok(d)
+}
+
+/// `GroundConfig` from keyword arguments; `None` keeps the default.
+#[allow(clippy::too_many_arguments)]
+pub fn ground_config(
+    sensor_height: Option<f32>,
+    zone_edges: Option<Vec<f32>>,
+    rings_per_zone: Option<Vec<u32>>,
+    sectors_per_zone: Option<Vec<u32>>,
+    distance: Option<f32>,
+    seed_margin: Option<f32>,
+    uprightness: Option<f32>,
+    max_step: Option<f32>,
+    elevation: Option<Vec<f32>>,
+    flatness: Option<Vec<f32>>,
+) -> PyResult<GroundConfig> {
+    let d = GroundConfig::default();
+    let cfg = GroundConfig {
+        sensor_height: sensor_height.unwrap_or(d.sensor_height),
+        zone_edges: zone_edges.unwrap_or(d.zone_edges),
+        rings_per_zone: rings_per_zone.unwrap_or(d.rings_per_zone),
+        sectors_per_zone: sectors_per_zone.unwrap_or(d.sectors_per_zone),
+        distance: distance.unwrap_or(d.distance),
+        seed_margin: seed_margin.unwrap_or(d.seed_margin),
+        uprightness: uprightness.unwrap_or(d.uprightness),
+        max_step: max_step.unwrap_or(d.max_step),
+        elevation: elevation.unwrap_or(d.elevation),
+        flatness: flatness.unwrap_or(d.flatness),
+        ..d
+    };
+    cfg.validate()?;
+    Ok(cfg)
+}
+
+/// Zone-wise ground removal (see the stub).
+#[pyfunction]
+#[pyo3(signature = (points, *, origin = None, sensor_height = None, zone_edges = None, rings_per_zone = None,
+    sectors_per_zone = None, distance = None, seed_margin = None, uprightness = None, max_step = None,
+    elevation = None, flatness = None))]
+#[allow(clippy::too_many_arguments)]
+fn remove_ground(
+    py: Python<'_>,
+    points: &Bound<'_, PyAny>,
+    origin: Option<[f64; 3]>,
+    sensor_height: Option<f32>,
+    zone_edges: Option<Vec<f32>>,
+    rings_per_zone: Option<Vec<u32>>,
+    sectors_per_zone: Option<Vec<u32>>,
+    distance: Option<f32>,
+    seed_margin: Option<f32>,
+    uprightness: Option<f32>,
+    max_step: Option<f32>,
+    elevation: Option<Vec<f32>>,
+    flatness: Option<Vec<f32>>,
+) -> PyResult<PyGroundResult> {
+    let raw = raw_from_array(points, "points")?;
+    let cfg = ground_config(
+        sensor_height,
+        zone_edges,
+        rings_per_zone,
+        sectors_per_zone,
+        distance,
+        seed_margin,
+        uprightness,
+        max_step,
+        elevation,
+        flatness,
+    )?;
+    let o = origin_of(origin, &raw)?;
+    let g = py.detach(|| -> crate::Result<GroundSegmentation> {
+        let cloud = raw.recentred(o)?;
+        rust_remove_ground(&cloud.xyz_vec(), &cfg)
+    })?;
+    let gp = g.model.global;
+    Ok(PyGroundResult {
+        mask: vec_to_array1(py, g.mask.clone()).unbind(),
+        height: vec_to_array1(py, g.height.clone()).unbind(),
+        origin: (o[0], o[1], o[2]),
+        num_ground: g.num_ground(),
+        global_plane: (gp.normal[0], gp.normal[1], gp.normal[2], gp.offset),
+        inner: g,
+    })
+}
+
+/// Range and height crop: a keep mask (see the stub).
+#[pyfunction]
+#[pyo3(signature = (points, *, min_range = 0.0, max_range = f32::INFINITY, min_z = f32::NEG_INFINITY, max_z = f32::INFINITY, origin = None))]
+fn crop_mask<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    min_range: f32,
+    max_range: f32,
+    min_z: f32,
+    max_z: f32,
+    origin: Option<[f64; 3]>,
+) -> PyResult<Bound<'py, PyArray1<bool>>> {
+    let raw = raw_from_array(points, "points")?;
+    let crop = Crop { min_range, max_range, min_z, max_z };
+    crop.validate()?;
+    let o = origin_of(origin, &raw)?;
+    let keep = py.detach(|| -> crate::Result<Vec<bool>> {
+        let cloud = raw.recentred(o)?;
+        Ok(crop.classify(&cloud.xyz_vec()).into_iter().map(|c| c == 0).collect())
+    })?;
+    Ok(vec_to_array1(py, keep))
+}
+
+/// Per-segment geometry as arrays (see the stub).
+#[pyclass(name = "SegmentGeometry", module = "ptseg_rs", frozen)]
+pub struct PySegmentGeometry {
+    #[pyo3(get)]
+    num_points: Py<PyArray1<i64>>,
+    #[pyo3(get)]
+    centroid: Py<PyArray2<f64>>,
+    #[pyo3(get)]
+    range: Py<PyArray1<f64>>,
+    #[pyo3(get)]
+    aabb_min: Py<PyArray2<f64>>,
+    #[pyo3(get)]
+    aabb_max: Py<PyArray2<f64>>,
+    #[pyo3(get)]
+    box_center: Py<PyArray2<f64>>,
+    #[pyo3(get)]
+    box_size: Py<PyArray2<f64>>,
+    #[pyo3(get)]
+    box_yaw: Py<PyArray1<f64>>,
+    #[pyo3(get)]
+    footprints: Vec<Py<PyArray2<f64>>>,
+}
+
+#[pymethods]
+impl PySegmentGeometry {
+    fn __len__(&self) -> usize {
+        self.footprints.len()
+    }
+
+    fn __repr__(&self) -> String {
+        format!("SegmentGeometry(segments={})", self.footprints.len())
+    }
+}
+
+/// Builds the Python object from per-segment geometry (input frame).
+pub fn geometry_to_py(py: Python<'_>, geo: Vec<SegmentGeometry>) -> PyResult<PySegmentGeometry> {
+    let flat3 = |f: &dyn Fn(&SegmentGeometry) -> [f64; 3]| geo.iter().flat_map(f).collect::<Vec<f64>>();
+    Ok(PySegmentGeometry {
+        num_points: vec_to_array1(py, geo.iter().map(|g| g.num_points as i64).collect()).unbind(),
+        centroid: vec_to_array2(py, flat3(&|g| g.centroid), 3)?.unbind(),
+        range: vec_to_array1(py, geo.iter().map(|g| g.range).collect()).unbind(),
+        aabb_min: vec_to_array2(py, flat3(&|g| g.aabb.min), 3)?.unbind(),
+        aabb_max: vec_to_array2(py, flat3(&|g| g.aabb.max), 3)?.unbind(),
+        box_center: vec_to_array2(py, flat3(&|g| g.obb.center), 3)?.unbind(),
+        box_size: vec_to_array2(py, flat3(&|g| g.obb.size), 3)?.unbind(),
+        box_yaw: vec_to_array1(py, geo.iter().map(|g| g.obb.yaw).collect()).unbind(),
+        footprints: geo
+            .iter()
+            .map(|g| vec_to_array2(py, g.footprint.iter().flatten().copied().collect(), 2).map(Bound::unbind))
+            .collect::<PyResult<_>>()?,
+    })
+}
+
+/// Segments from per-point labels: segment k holds the points labelled k;
+/// negative labels (ground, cropped) belong to no segment.
+pub fn segments_from_labels(labels: &[i64]) -> Vec<Vec<u32>> {
+    let s = labels.iter().copied().max().map_or(0, |m| (m + 1).max(0) as usize);
+    let mut out = vec![Vec::new(); s];
+    for (i, &l) in labels.iter().enumerate() {
+        if l >= 0 {
+            out[l as usize].push(i as u32);
+        }
+    }
+    out
+}
+
+/// Geometry of every segment of a labelling (see the stub).
+#[pyfunction]
+#[pyo3(signature = (points, labels, *, method = "lshape", origin = None, offset = None))]
+fn segment_geometry(
+    py: Python<'_>,
+    points: &Bound<'_, PyAny>,
+    labels: &Bound<'_, PyAny>,
+    method: &str,
+    origin: Option<[f64; 3]>,
+    offset: Option<[f64; 3]>,
+) -> PyResult<PySegmentGeometry> {
+    let raw = raw_from_array(points, "points")?;
+    let method = BoxMethod::from_name(method)?;
+    let np = py.import("numpy")?;
+    let labels = np.call_method1("asarray", (labels, "int64"))?;
+    let labels: numpy::PyReadonlyArray1<'_, i64> =
+        labels.extract().map_err(|_| Error::invalid("labels", "expected a 1-d integer array"))?;
+    let labels = labels.as_array().to_vec();
+    if labels.len() != raw.len() {
+        return Err(Error::invalid(
+            "labels",
+            format!("expected one label per point ({}), got {}", raw.len(), labels.len()),
+        )
+        .into());
+    }
+    if labels.iter().any(|&l| l > u32::MAX as i64) {
+        return Err(Error::invalid("labels", "labels above 2^32 are not supported").into());
+    }
+    let o = origin_of(origin, &raw)?;
+    let geo = py.detach(|| -> crate::Result<Vec<SegmentGeometry>> {
+        let cloud = raw.recentred(o)?;
+        let segs = segments_from_labels(&labels);
+        let shift = offset.map_or(o, |d| [o[0] + d[0], o[1] + d[1], o[2] + d[2]]);
+        Ok(describe_segments(&cloud.xyz_vec(), &segs, method).into_iter().map(|g| g.translated(shift)).collect())
+    })?;
+    geometry_to_py(py, geo)
+}
+
+/// A sweep after re-centring, crops and ground removal (see the stub).
+#[pyclass(name = "PreparedScan", module = "ptseg_rs", frozen)]
+pub struct PyPreparedScan {
+    #[pyo3(get)]
+    origin: (f64, f64, f64),
+    #[pyo3(get)]
+    labels: Py<PyArray1<i64>>,
+    #[pyo3(get)]
+    kept: Py<PyArray1<i64>>,
+    #[pyo3(get)]
+    kept_points: Py<PyArray2<f32>>,
+    #[pyo3(get)]
+    counts: Py<PyDict>,
+    #[pyo3(get)]
+    ground_s: f64,
+}
+
+#[pymethods]
+impl PyPreparedScan {
+    fn __repr__(&self, py: Python<'_>) -> String {
+        format!("PreparedScan(points={}, kept={})", self.labels.bind(py).len(), self.kept.bind(py).len())
+    }
+}
+
+/// Re-centring, crops and ground removal (see the stub).
+#[pyfunction]
+#[pyo3(signature = (points, *, origin = None, ground = true, min_range = 0.0, max_range = f32::INFINITY,
+    min_z = f32::NEG_INFINITY, max_z = f32::INFINITY, sensor_height = None, distance = None, max_step = None))]
+#[allow(clippy::too_many_arguments)]
+fn prepare_scan<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    origin: Option<[f64; 3]>,
+    ground: bool,
+    min_range: f32,
+    max_range: f32,
+    min_z: f32,
+    max_z: f32,
+    sensor_height: Option<f32>,
+    distance: Option<f32>,
+    max_step: Option<f32>,
+) -> PyResult<PyPreparedScan> {
+    let raw = raw_from_array(points, "points")?;
+    let ground = if ground {
+        Some(ground_config(sensor_height, None, None, None, distance, None, None, max_step, None, None)?)
+    } else {
+        None
+    };
+    let options = ScanOptions { origin, crop: Crop { min_range, max_range, min_z, max_z }, ground };
+    let (p, secs) = py.detach(|| {
+        let t = std::time::Instant::now();
+        rust_prepare_scan(&raw, &options).map(|p| (p, t.elapsed().as_secs_f64()))
+    })?;
+    Ok(PyPreparedScan {
+        origin: (p.origin[0], p.origin[1], p.origin[2]),
+        labels: vec_to_array1(py, p.class.clone()).unbind(),
+        kept: vec_to_array1(py, p.kept.iter().map(|&i| i as i64).collect()).unbind(),
+        kept_points: vec_to_array2(py, p.kept_xyz().into_iter().flatten().collect(), 3)?.unbind(),
+        counts: counts_dict(py, &p.counts)?.unbind(),
+        ground_s: secs,
+    })
+}
+
+/// The per-stage counts as a dict.
+pub fn counts_dict<'py>(py: Python<'py>, c: &StageCounts) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("input", c.input)?;
+    d.set_item("skipped", c.skipped)?;
+    d.set_item("cropped_range", c.cropped_range)?;
+    d.set_item("cropped_height", c.cropped_height)?;
+    d.set_item("ground", c.ground)?;
+    d.set_item("kept", c.kept)?;
+    Ok(d)
+}
+
+/// Adds the raw-scan functions and classes to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyGroundResult>()?;
+    m.add_class::<PySegmentGeometry>()?;
+    m.add_class::<PyPreparedScan>()?;
+    m.add_function(wrap_pyfunction!(prepare_scan, m)?)?;
+    m.add("GROUND_LABEL", crate::prepare::GROUND_LABEL)?;
+    m.add("CROPPED_LABEL", crate::prepare::CROPPED_LABEL)?;
+    m.add_function(wrap_pyfunction!(read_points, m)?)?;
+    m.add_function(wrap_pyfunction!(write_points, m)?)?;
+    m.add_function(wrap_pyfunction!(remove_ground, m)?)?;
+    m.add_function(wrap_pyfunction!(crop_mask, m)?)?;
+    m.add_function(wrap_pyfunction!(segment_geometry, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,90 @@
+"""Point-cloud files: round trips of every format, and errors that name the file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import ptseg_rs
+import pytest
+
+
+def _cloud(intensity: bool) -> np.ndarray:
+    rng = np.random.default_rng(4)
+    xyz = rng.uniform(-50, 50, (300, 3)) + np.array([4e5, -2e5, 0.0])
+    if not intensity:
+        return xyz
+    return np.column_stack([xyz, rng.uniform(0, 1, 300)])
+
+
+@pytest.mark.parametrize("ext", ["npy", "pcd", "ply"])
+@pytest.mark.parametrize("binary", [True, False])
+@pytest.mark.parametrize("double", [True, False])
+@pytest.mark.parametrize("intensity", [True, False])
+def test_round_trip(tmp_path: Path, ext: str, binary: bool, double: bool, intensity: bool) -> None:
+    pts = _cloud(intensity)
+    path = tmp_path / f"c.{ext}"
+    ptseg_rs.write_points(path, pts, binary=binary, double=double)
+    back = ptseg_rs.read_points(path)
+    assert back.dtype == np.float64 and back.shape == pts.shape
+    want = pts.copy()
+    if not double:
+        want[:, :3] = want[:, :3].astype(np.float32)
+    if intensity:
+        want[:, 3] = want[:, 3].astype(np.float32)
+    np.testing.assert_array_equal(back, want)
+
+
+def test_numpy_files_written_by_numpy(tmp_path: Path) -> None:
+    pts = _cloud(True)
+    for dtype in (np.float32, np.float64):
+        path = tmp_path / f"n-{np.dtype(dtype).name}.npy"
+        np.save(path, pts.astype(dtype))
+        want = pts.astype(dtype).astype(np.float64)
+        want[:, 3] = want[:, 3].astype(np.float32)  # intensity is float32
+        np.testing.assert_array_equal(ptseg_rs.read_points(path), want)
+    # Fortran order, extra columns past intensity are ignored.
+    wide = np.asfortranarray(np.column_stack([pts, np.ones(len(pts))]))
+    np.save(tmp_path / "f.npy", wide)
+    back = ptseg_rs.read_points(tmp_path / "f.npy")
+    np.testing.assert_array_equal(back[:, :3], pts[:, :3])
+    np.testing.assert_array_equal(back[:, 3], pts[:, 3].astype(np.float32))
+    # Our writer's file is one numpy reads.
+    ptseg_rs.write_points(tmp_path / "w.npy", pts, double=True)
+    np.testing.assert_array_equal(np.load(tmp_path / "w.npy")[:, :3], pts[:, :3])
+
+
+def test_kitti_bin(tmp_path: Path) -> None:
+    pts = _cloud(True).astype(np.float32) - np.array([4e5, -2e5, 0, 0], np.float32)
+    ptseg_rs.write_bin(tmp_path / "k.bin", pts)
+    np.testing.assert_array_equal(ptseg_rs.read_points(tmp_path / "k.bin"), pts.astype(np.float64))
+
+
+def test_nan_rows_are_skipped_with_a_warning(tmp_path: Path) -> None:
+    path = tmp_path / "organised.pcd"
+    path.write_text(
+        "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 3\nHEIGHT 1\nPOINTS 3\nDATA ascii\n"
+        "1 2 3\nnan nan nan\n4 5 6\n"
+    )
+    with pytest.warns(RuntimeWarning, match="skipped 1 points"):
+        pts = ptseg_rs.read_points(path)
+    np.testing.assert_array_equal(pts, [[1, 2, 3], [4, 5, 6]])
+
+
+def test_errors_name_the_file(tmp_path: Path) -> None:
+    bad = tmp_path / "bad_header.pcd"
+    bad.write_text("FIELDS x y z\nSIZE 4 4\nTYPE F F F\nPOINTS 1\nDATA ascii\n1 2 3\n")
+    with pytest.raises(ptseg_rs.ParseError, match="bad_header.pcd"):
+        ptseg_rs.read_points(bad)
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match=r"scan\.las.*unsupported"):
+        ptseg_rs.read_points(tmp_path / "scan.las")
+    with pytest.raises(FileNotFoundError, match="missing.ply"):
+        ptseg_rs.read_points(tmp_path / "missing.ply")
+    for ext in ("npy", "pcd", "ply"):
+        path = tmp_path / f"truncated.{ext}"
+        ptseg_rs.write_points(path, _cloud(True))
+        path.write_bytes(path.read_bytes()[:-5])
+        with pytest.raises(ptseg_rs.ParseError, match=rf"truncated\.{ext}.*truncated"):
+            ptseg_rs.read_points(path)
+    with pytest.raises(ptseg_rs.InvalidArgumentError):
+        ptseg_rs.write_points(tmp_path / "x.npy", np.zeros((3, 2)))

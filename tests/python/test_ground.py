@@ -1,0 +1,89 @@
+"""Ground removal: simulated sloped streets, the model's shape, precision far from the origin."""
+
+from __future__ import annotations
+
+import numpy as np
+import ptseg_rs
+import pytest
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("slope", [0.0, 0.04])
+def test_recall_and_precision_on_sloped_streets(seed: int, slope: float) -> None:
+    # Thresholds: recall >= 0.95 of low background, <= 1 % of object points.
+    frame = ptseg_rs.simulate(seed, clutter=True, max_slope=slope)
+    g = ptseg_rs.remove_ground(frame.points)
+    # Truth without the simulator's plane (not exposed to Python): low
+    # background = instance -1 and within 0.3 m of the lowest background
+    # return of its 5 m cell (the road, or the raised sidewalk's edge).
+    pts, inst = frame.points, frame.instance
+    cell = np.floor(pts[:, :2] / 5.0).astype(np.int64)
+    key = cell[:, 0] * 100_000 + cell[:, 1]
+    bg = inst < 0
+    order = np.argsort(key[bg], kind="stable")
+    keys_bg, z_bg = key[bg][order], pts[bg, 2][order]
+    uniq, first = np.unique(keys_bg, return_index=True)
+    low = np.minimum.reduceat(z_bg, first)
+    low_of = dict(zip(uniq.tolist(), low.tolist()))
+    base = np.array([low_of.get(k, np.inf) for k in key.tolist()])
+    truth = bg & (pts[:, 2] < base + 0.3)
+    recall = (g.mask & truth).sum() / truth.sum()
+    eaten = g.mask[inst >= 0].mean()
+    assert recall >= 0.95, recall
+    assert eaten <= 0.01, eaten
+    assert g.mask.dtype == np.bool_ and g.mask.shape == (len(pts),)
+    assert g.height.shape == (len(pts),)
+    assert np.all(g.height[g.mask] < 0.31)
+
+
+def test_model_and_height_at() -> None:
+    frame = ptseg_rs.simulate(2, clutter=True)
+    g = ptseg_rs.remove_ground(frame.points)
+    bins = g.bins
+    n = 2 * 16 + 4 * 32 + 4 * 54 + 4 * 32
+    assert bins["plane"].shape == (n, 4) and len(bins["status"]) == n
+    assert set(bins["status"]) <= {"empty", "too_few", "ground", "not_upright", "too_high"}
+    assert (bins["ground"] <= bins["points"]).all()
+    ok = np.array(bins["status"]) == "ground"
+    assert ok.sum() > 100 and np.isfinite(bins["plane"][ok]).all()
+    h = g.height_at(np.array([[8.0, 0.0], [-10.0, 3.0]]))
+    assert np.all(np.abs(h + 1.73) < 0.2), h
+    nx, ny, nz, d = g.global_plane
+    assert nz > 0.99 and abs(d - 1.73) < 0.1
+
+
+def test_far_from_origin_is_the_same_mask() -> None:
+    frame = ptseg_rs.simulate(3, clutter=True)
+    near = ptseg_rs.remove_ground(frame.points)
+    shift = np.array([4e5, -2.5e5, 120.0])
+    far_pts = frame.points[:, :3].astype(np.float64) + shift
+    far = ptseg_rs.remove_ground(far_pts, origin=tuple(shift))
+    np.testing.assert_array_equal(near.mask, far.mask)
+    assert far.origin == tuple(shift)
+
+
+def test_bad_arguments() -> None:
+    pts = np.zeros((10, 3), np.float32)
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match="zone_edges"):
+        ptseg_rs.remove_ground(pts, zone_edges=[5.0, 1.0])
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match="points"):
+        ptseg_rs.remove_ground(np.zeros((4, 2)))
+    with pytest.raises(ptseg_rs.NonFiniteError):
+        ptseg_rs.remove_ground(np.array([[0.0, np.nan, 0.0]]))
+    assert ptseg_rs.remove_ground(np.zeros((0, 3))).num_ground == 0
+
+
+def test_crop_mask() -> None:
+    pts = np.array([[1.0, 0, 0], [10, 0, 0], [5, 0, 9], [5, 0, 0]])
+    keep = ptseg_rs.crop_mask(pts, min_range=2, max_range=8, min_z=-3, max_z=3)
+    np.testing.assert_array_equal(keep, [False, False, False, True])
+    with pytest.raises(ptseg_rs.InvalidArgumentError):
+        ptseg_rs.crop_mask(pts, min_range=5, max_range=1)
+
+
+def test_real_frames(kitti_dir) -> None:
+    for fid in ["000001", "000021"]:
+        pts = ptseg_rs.read_bin(kitti_dir / "velodyne" / f"{fid}.bin")
+        g = ptseg_rs.remove_ground(pts)
+        share = g.num_ground / len(pts)
+        assert 0.3 < share < 0.75, (fid, share)

@@ -81,8 +81,8 @@ fn degenerate_segments_give_finite_boxes() {
             assert!((-std::f64::consts::FRAC_PI_2..std::f64::consts::FRAC_PI_2).contains(&g.obb.yaw));
             if !pts.is_empty() {
                 for p in pts {
-                    for a in 0..3 {
-                        assert!(g.aabb.min[a] <= p[a] as f64 && p[a] as f64 <= g.aabb.max[a]);
+                    for (a, &v) in p.iter().enumerate() {
+                        assert!(g.aabb.min[a] <= v as f64 && v as f64 <= g.aabb.max[a]);
                     }
                 }
             }

@@ -8,14 +8,18 @@
 //! coordinate (organised PCD files mark missing returns that way) are
 //! skipped and counted in [`RawCloud::skipped`], never dropped silently.
 //!
-//! LAS/LAZ is not supported: see the crate README.
+//! LAS/LAZ (feature `las`, on by default) goes through the `las` crate.
 
+#[cfg(feature = "las")]
+mod las;
 mod npy;
 mod pcd;
 mod ply;
 
 use std::path::Path;
 
+#[cfg(feature = "las")]
+pub use las::{read_las, write_las};
 pub use npy::{npy_bytes, parse_npy, write_npy};
 pub use pcd::{parse_pcd, pcd_bytes, write_pcd};
 pub use ply::{parse_ply, ply_bytes, write_ply};
@@ -178,31 +182,42 @@ impl Default for WriteOptions {
 }
 
 /// The formats [`read_points`] knows, by extension.
-pub const EXTENSIONS: [&str; 4] = ["bin", "npy", "pcd", "ply"];
+#[cfg(feature = "las")]
+pub const EXTENSIONS: &[&str] = &["bin", "npy", "pcd", "ply", "las", "laz"];
+/// The formats [`read_points`] knows, by extension.
+#[cfg(not(feature = "las"))]
+pub const EXTENSIONS: &[&str] = &["bin", "npy", "pcd", "ply"];
 
 fn extension(path: &Path) -> Result<String> {
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
     if EXTENSIONS.contains(&ext.as_str()) {
         Ok(ext)
     } else {
+        let known: Vec<String> = EXTENSIONS.iter().map(|e| format!(".{e}")).collect();
         Err(Error::invalid(
             "path",
             format!(
-                "{}: unsupported point-cloud extension {:?} (expected one of .bin, .npy, .pcd, .ply; LAS/LAZ is not supported)",
+                "{}: unsupported point-cloud extension {:?} (expected one of {})",
                 path.display(),
-                ext
+                ext,
+                known.join(", ")
             ),
         ))
     }
 }
 
 /// Reads a point cloud, the format chosen by the file's extension (`.bin`,
-/// `.npy`, `.pcd`, `.ply`, case-insensitive). Errors name the file.
+/// `.npy`, `.pcd`, `.ply`, and `.las`/`.laz` with the `las` feature;
+/// case-insensitive). Errors name the file.
 pub fn read_points(path: impl AsRef<Path>) -> Result<RawCloud> {
     let path = path.as_ref();
     let ext = extension(path)?;
     if ext == "bin" {
         return Ok(RawCloud::from_cloud(&crate::kitti::read_bin(path)?));
+    }
+    #[cfg(feature = "las")]
+    if ext == "las" || ext == "laz" {
+        return read_las(path);
     }
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     match ext.as_str() {
@@ -213,10 +228,15 @@ pub fn read_points(path: impl AsRef<Path>) -> Result<RawCloud> {
 }
 
 /// Writes `cloud` in the format of `path`'s extension, atomically (a
-/// temporary file renamed into place).
+/// temporary file renamed into place; LAS/LAZ are written in place).
 pub fn write_points(path: impl AsRef<Path>, cloud: &RawCloud, options: WriteOptions) -> Result<()> {
     let path = path.as_ref();
-    let bytes = match extension(path)?.as_str() {
+    let ext = extension(path)?;
+    #[cfg(feature = "las")]
+    if ext == "las" || ext == "laz" {
+        return write_las(path, cloud, options);
+    }
+    let bytes = match ext.as_str() {
         "bin" => crate::kitti::bin_bytes(&cloud.recentred([0.0; 3])?),
         "npy" => npy_bytes(cloud, options),
         "pcd" => pcd_bytes(cloud, options),

@@ -54,6 +54,16 @@ def test_numpy_files_written_by_numpy(tmp_path: Path) -> None:
     np.testing.assert_array_equal(np.load(tmp_path / "w.npy")[:, :3], pts[:, :3])
 
 
+@pytest.mark.parametrize("ext", ["las", "laz"])
+def test_las_round_trip(tmp_path: Path, ext: str) -> None:
+    pts = _cloud(True)
+    pts[:, 3] = np.arange(len(pts)) * 7.0  # LAS intensity: raw 16-bit counts
+    ptseg_rs.write_points(tmp_path / f"c.{ext}", pts)
+    back = ptseg_rs.read_points(tmp_path / f"c.{ext}")
+    np.testing.assert_allclose(back[:, :3], pts[:, :3], rtol=0, atol=5e-4 + 1e-9)
+    np.testing.assert_array_equal(back[:, 3], pts[:, 3])
+
+
 def test_kitti_bin(tmp_path: Path) -> None:
     pts = _cloud(True).astype(np.float32) - np.array([4e5, -2e5, 0, 0], np.float32)
     ptseg_rs.write_bin(tmp_path / "k.bin", pts)
@@ -76,8 +86,8 @@ def test_errors_name_the_file(tmp_path: Path) -> None:
     bad.write_text("FIELDS x y z\nSIZE 4 4\nTYPE F F F\nPOINTS 1\nDATA ascii\n1 2 3\n")
     with pytest.raises(ptseg_rs.ParseError, match="bad_header.pcd"):
         ptseg_rs.read_points(bad)
-    with pytest.raises(ptseg_rs.InvalidArgumentError, match=r"scan\.las.*unsupported"):
-        ptseg_rs.read_points(tmp_path / "scan.las")
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match=r"scan\.e57.*unsupported"):
+        ptseg_rs.read_points(tmp_path / "scan.e57")
     with pytest.raises(FileNotFoundError, match="missing.ply"):
         ptseg_rs.read_points(tmp_path / "missing.ply")
     for ext in ("npy", "pcd", "ply"):

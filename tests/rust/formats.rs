@@ -54,6 +54,28 @@ fn every_format_round_trips() {
 }
 
 #[test]
+fn las_and_laz_round_trip_to_the_millimetre() {
+    let mut cloud = sample(true);
+    // LAS intensity is a raw 16-bit count.
+    cloud.intensity = Some((0..cloud.len()).map(|k| (k * 100) as f32).collect());
+    for ext in ["las", "laz"] {
+        let path = tmp(&format!("rt.{ext}"));
+        write_points(&path, &cloud, WriteOptions::default()).unwrap();
+        let back = read_points(&path).unwrap();
+        assert_eq!(back.len(), cloud.len(), "{ext}");
+        assert_eq!(back.intensity, cloud.intensity, "{ext}");
+        for (a, b) in back.xyz.iter().zip(&cloud.xyz) {
+            for k in 0..3 {
+                assert!((a[k] - b[k]).abs() <= 0.0005 + 1e-9, "{ext}: {} vs {}", a[k], b[k]);
+            }
+        }
+    }
+    let path = tmp("bad.las");
+    std::fs::write(&path, b"LASF but not really").unwrap();
+    names(read_points(&path).unwrap_err(), "bad.las");
+}
+
+#[test]
 fn kitti_bin_dispatches_and_upper_case_extensions_work() {
     let cloud = ptseg_rs::PointCloud::from_xyz(&[[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]], "c").unwrap();
     let path = tmp("a.bin");
@@ -133,7 +155,7 @@ fn bad_input_gives_clear_errors_naming_the_file() {
     // Unknown extension.
     let msg = names(read_points(tmp("scan.xyz")).unwrap_err(), "scan.xyz");
     assert!(msg.contains("unsupported point-cloud extension"), "{msg}");
-    assert!(write_points(tmp("scan.las"), &cloud, WriteOptions::default()).is_err());
+    assert!(write_points(tmp("scan.e57"), &cloud, WriteOptions::default()).is_err());
     // Missing file.
     let err = read_points(tmp("missing.pcd")).unwrap_err();
     assert!(matches!(err, Error::Io { .. }));

@@ -8,3 +8,8 @@ mod features;
 mod search;
 mod segment;
 mod hierarchy;
+
+// --- raw scans
+mod boxes;
+mod formats;
+mod ground;

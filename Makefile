@@ -46,9 +46,14 @@ format:
 bench:
 	cargo bench
 
-bench-python: $(VPY)
-	$(VPY) -m pip install --quiet ".[bench]"
-	$(VPY) benches/python/bench_hierarchy.py
+# The peers live in their own environment: open3d brings packages (dash)
+# whose pytest plugin breaks the test suite's warning policy.
+BENCH_VENV ?= .venv-bench
+bench-python:
+	test -x $(BENCH_VENV)/bin/python || $(PYTHON) -m venv $(BENCH_VENV)
+	$(BENCH_VENV)/bin/python -m pip install --quiet ".[bench]"
+	@ldconfig -p | grep -q libusb-1.0 || echo "note: open3d needs libusb-1.0 (apt-get install libusb-1.0-0); it is skipped without it"
+	$(BENCH_VENV)/bin/python benches/python/bench_hierarchy.py
 
 clean:
 	cargo clean

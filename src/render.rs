@@ -137,15 +137,27 @@ pub fn label_color(label: u32) -> [u8; 3] {
     [((r + m) * 255.0) as u8, ((g + m) * 255.0) as u8, ((b + m) * 255.0) as u8]
 }
 
+/// An outline to draw: a closed polygon (velodyne x, y in metres) and the
+/// segment label whose colour it takes (`None`: white, as for boxes).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outline {
+    /// The corners, in order.
+    pub corners: Vec<[f32; 2]>,
+    /// Segment label for the colour.
+    pub label: Option<u32>,
+}
+
+impl Outline {
+    /// A white outline (a ground-truth box).
+    pub fn white(corners: &[[f32; 2]]) -> Outline {
+        Outline { corners: corners.to_vec(), label: None }
+    }
+}
+
 /// Top-down view (x up, y left, as seen from above the sensor) of `xyz`,
-/// coloured by `labels` (negative = unlabelled, grey), with box footprints
-/// (four corners in the velodyne frame, metres) outlined in white.
-pub fn render_bev(
-    xyz: &[[f32; 3]],
-    labels: Option<&[i64]>,
-    footprints: &[[[f32; 2]; 4]],
-    view: &BevView,
-) -> Result<Image> {
+/// coloured by `labels` (negative = unlabelled, grey), with `outlines`
+/// (box footprints, segment hulls) drawn over the points.
+pub fn render_bev(xyz: &[[f32; 3]], labels: Option<&[i64]>, outlines: &[Outline], view: &BevView) -> Result<Image> {
     if let Some(l) = labels {
         if l.len() != xyz.len() {
             return Err(Error::invalid(
@@ -177,10 +189,11 @@ pub fn render_bev(
             }
         }
     }
-    for fp in footprints {
-        for k in 0..4 {
-            let (a, b) = (fp[k], fp[(k + 1) % 4]);
-            img.line(px(a[0], a[1]), px(b[0], b[1]), BOX);
+    for o in outlines {
+        let color = o.label.map_or(BOX, label_color);
+        for (k, a) in o.corners.iter().enumerate() {
+            let b = o.corners[(k + 1) % o.corners.len()];
+            img.line(px(a[0], a[1]), px(b[0], b[1]), color);
         }
     }
     // The sensor.
@@ -198,7 +211,7 @@ mod tests {
     fn draws_points_boxes_and_png() {
         let xyz = [[10.0, 0.0, 0.0], [0.0, 10.0, 0.0]];
         let view = BevView { size_px: 100, half_extent_m: 20.0 };
-        let fp = [[[5.0, -1.0], [5.0, 1.0], [7.0, 1.0], [7.0, -1.0]]];
+        let fp = [Outline::white(&[[5.0, -1.0], [5.0, 1.0], [7.0, 1.0], [7.0, -1.0]])];
         let img = render_bev(&xyz, Some(&[0, -1]), &fp, &view).unwrap();
         // x = 10 m ahead is up: row 50 - 25 = 25, column 50.
         let at = |x: u32, y: u32| &img.rgb[((y * 100 + x) * 3) as usize..][..3];

@@ -627,12 +627,15 @@ def render_bev_image(
     *,
     boxes: list[Label] | None = None,
     calib: Calib | None = None,
+    outlines: Sequence[npt.NDArray[np.float64]] | None = None,
     size: int = 800,
     extent: float = 40.0,
 ) -> npt.NDArray[np.uint8]:
     """A top-down picture (x up, y left; `extent` metres each side of the
     sensor) as an (size, size, 3) uint8 array. Points are coloured by label
-    (negative labels grey); `boxes` (with `calib`) are outlined in white."""
+    (negative labels grey); `boxes` (with `calib`) are outlined in white;
+    `outlines[k]`, a (K, 2) polygon in velodyne x, y (e.g. segment k's
+    footprint from `segment_geometry`), is drawn in segment k's colour."""
 
 def write_png(path: str | os.PathLike[str], image: npt.NDArray[np.uint8]) -> None:
     """Writes an (H, W, 3) uint8 image as PNG, atomically."""

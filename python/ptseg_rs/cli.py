@@ -32,17 +32,45 @@ def _load_points(path: Path) -> np.ndarray:
     return core.read_bin(path)
 
 
+def _picture(
+    points: np.ndarray, labels: np.ndarray | None, boxes: object, calib: object, size: int, extent: float
+) -> np.ndarray:
+    """A bird's-eye view; with labels, each segment's footprint (convex hull) in its colour."""
+    outlines = None
+    if labels is not None:
+        outlines = core.segment_geometry(points, np.asarray(labels, np.int64)).footprints
+    return core.render_bev_image(points, labels, boxes=boxes, calib=calib, outlines=outlines, size=size, extent=extent)
+
+
+def _side_by_side(left: np.ndarray, right: np.ndarray) -> np.ndarray:
+    gap = np.full((left.shape[0], 6, 3), 255, np.uint8)
+    return np.ascontiguousarray(np.concatenate([left, gap, right], axis=1))
+
+
 def _cmd_show(args: argparse.Namespace) -> int:
     path = Path(args.input)
     points = _load_points(path)
+    if args.labels and args.segment:
+        raise ValueError("give --labels or --segment, not both")
     labels = np.load(args.labels) if args.labels else None
+    if args.segment:
+        from .segment import segment
+
+        labels = segment(points, args.model).labels
+    if labels is not None and len(labels) != len(points):
+        raise ValueError(f"{args.labels}: {len(labels)} labels for {len(points)} points")
     boxes = calib = None
     # A KITTI-layout frame: draw its boxes when label_2/ and calib/ sit beside velodyne/.
     root = path.parent.parent
     label_file, calib_file = root / "label_2" / f"{path.stem}.txt", root / "calib" / f"{path.stem}.txt"
     if label_file.is_file() and calib_file.is_file():
         boxes, calib = core.read_label(label_file), core.read_calib(calib_file)
-    image = core.render_bev_image(points, labels, boxes=boxes, calib=calib, size=args.size, extent=args.extent)
+    image = _picture(points, labels, boxes, calib, args.size, args.extent)
+    if args.truth:
+        if boxes is None:
+            raise ValueError(f"--truth needs {label_file} and {calib_file}")
+        truth = core.ground_truth(points, boxes, calib)
+        image = _side_by_side(_picture(points, truth.point_instance, boxes, calib, args.size, args.extent), image)
     out = Path(args.out) if args.out else path.with_suffix(".png")
     core.write_png(out, image)
     print(f"wrote {out}")
@@ -75,12 +103,11 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print(format_tables(tables, "md"))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    gt_img = core.render_bev_image(points, fg_truth.point_instance, boxes=frame.labels, calib=frame.calib)
-    ours = core.render_bev_image(points, result.labels, boxes=frame.labels, calib=frame.calib)
-    gap = np.full((gt_img.shape[0], 6, 3), 255, np.uint8)
+    gt_img = _picture(points, fg_truth.point_instance, frame.labels, frame.calib, 800, 40.0)
+    ours = _picture(points, result.labels, frame.labels, frame.calib, 800, 40.0)
     picture = out / f"demo_{args.seed:06d}.png"
-    core.write_png(picture, np.ascontiguousarray(np.concatenate([gt_img, gap, ours], axis=1)))
-    print(f"\nwrote {picture} (left: ground truth, right: ptseg; boxes in white)")
+    core.write_png(picture, _side_by_side(gt_img, ours))
+    print(f"\nwrote {picture} (left: ground truth, right: ptseg with segment footprints; boxes in white)")
     return 0
 
 
@@ -179,22 +206,24 @@ def _cmd_segment(args: argparse.Namespace) -> int:
         stem = out / path.stem
         labels.tofile(stem.with_suffix(".label"))
         np.save(stem.with_suffix(".npy"), labels)
-        xyz = np.asarray(points, np.float64)[:, :3]
-        segments = []
-        for k, (idx, score) in enumerate(zip(seg.segments, seg.scores)):
-            pts = xyz[idx]
-            lo, hi = pts.min(axis=0), pts.max(axis=0)
-            c = pts.mean(axis=0)
-            segments.append(
-                {
-                    "label": k,
-                    "score": float(score),
-                    "num_points": len(idx),
-                    "centroid": c.tolist(),
-                    "range": float(np.hypot(c[0], c[1])),
-                    "aabb": {"min": lo.tolist(), "max": hi.tolist()},
-                }
-            )
+        geo = core.segment_geometry(points, labels.astype(np.int64))
+        segments = [
+            {
+                "label": k,
+                "score": float(seg.scores[k]),
+                "num_points": int(geo.num_points[k]),
+                "centroid": geo.centroid[k].tolist(),
+                "range": float(geo.range[k]),
+                "aabb": {"min": geo.aabb_min[k].tolist(), "max": geo.aabb_max[k].tolist()},
+                "box": {
+                    "center": geo.box_center[k].tolist(),
+                    "size": geo.box_size[k].tolist(),
+                    "yaw": float(geo.box_yaw[k]),
+                },
+                "footprint": geo.footprints[k].tolist(),
+            }
+            for k in range(len(geo))
+        ]
         doc = {"input": str(path), "objective": seg.objective, "objective_value": seg.objective_value}
         doc["segments"] = segments
         stem.with_suffix(".json").write_text(json.dumps(doc, indent=1))
@@ -246,6 +275,9 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("show", help="write a bird's-eye picture of a cloud")
     s.add_argument("input", help=".bin or .npy cloud")
     s.add_argument("--labels", help=".npy of per-point labels to colour by")
+    s.add_argument("--segment", action="store_true", help="segment the cloud and colour by segment")
+    s.add_argument("--model", default=None, help="with --segment: ONNX objectness model (default: built-in)")
+    s.add_argument("--truth", action="store_true", help="ground truth beside it (KITTI layout: label_2/, calib/)")
     s.add_argument("--out", help="PNG path (default: beside the input)")
     s.add_argument("--size", type=int, default=800, help="image side in pixels")
     s.add_argument("--extent", type=float, default=40.0, help="metres shown on each side of the sensor")

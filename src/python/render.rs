@@ -2,23 +2,25 @@
 
 use std::path::PathBuf;
 
-use numpy::{PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray3, PyUntypedArrayMethods};
+use numpy::{PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use super::arrays::{cloud_from_array, vec_to_array2};
 use super::kitti::{PyCalib, PyLabel};
-use crate::render::{footprint, render_bev, BevView, Image};
+use crate::render::{footprint, render_bev, BevView, Image, Outline};
 use crate::Error;
 
 /// A bird's-eye picture as an `(H, W, 3)` uint8 array.
 #[pyfunction]
-#[pyo3(signature = (points, labels = None, *, boxes = None, calib = None, size = 800, extent = 40.0))]
+#[pyo3(signature = (points, labels = None, *, boxes = None, calib = None, outlines = None, size = 800, extent = 40.0))]
+#[allow(clippy::too_many_arguments)]
 fn render_bev_image<'py>(
     py: Python<'py>,
     points: &Bound<'py, PyAny>,
     labels: Option<&Bound<'py, PyAny>>,
     boxes: Option<Vec<PyLabel>>,
     calib: Option<PyCalib>,
+    outlines: Option<Vec<PyReadonlyArray2<'py, f64>>>,
     size: u32,
     extent: f32,
 ) -> PyResult<Bound<'py, PyArray3<u8>>> {
@@ -33,7 +35,7 @@ fn render_bev_image<'py>(
             Some(arr.as_array().to_vec())
         }
     };
-    let footprints = match (boxes, calib) {
+    let mut drawn: Vec<Outline> = match (boxes, calib) {
         (None, _) => Vec::new(),
         (Some(_), None) => return Err(Error::invalid("calib", "boxes need the frame's calib").into()),
         (Some(b), Some(c)) => b
@@ -41,12 +43,24 @@ fn render_bev_image<'py>(
             .filter(|l| !l.rust().is_dontcare())
             .map(|l| {
                 footprint(l.rust(), c.rust())
+                    .map(|fp| Outline::white(&fp))
                     .ok_or_else(|| Error::invalid("calib", "singular velodyne-to-camera transform"))
             })
             .collect::<Result<Vec<_>, _>>()?,
     };
+    for (k, poly) in outlines.iter().flatten().enumerate() {
+        let shape = poly.shape();
+        if shape[1] != 2 {
+            let msg = format!("expected (K, 2) polygons, got {shape:?} for outline {k}");
+            return Err(Error::invalid("outlines", msg).into());
+        }
+        let corners: Vec<[f32; 2]> = poly.as_array().rows().into_iter().map(|r| [r[0] as f32, r[1] as f32]).collect();
+        if !corners.is_empty() {
+            drawn.push(Outline { corners, label: Some(k as u32) });
+        }
+    }
     let view = BevView { size_px: size, half_extent_m: extent };
-    let img = py.detach(|| render_bev(&cloud.xyz_vec(), labels.as_deref(), &footprints, &view))?;
+    let img = py.detach(|| render_bev(&cloud.xyz_vec(), labels.as_deref(), &drawn, &view))?;
     let (w, h) = (img.width as usize, img.height as usize);
     vec_to_array2(py, img.rgb, w * 3)?.reshape([h, w, 3])
 }

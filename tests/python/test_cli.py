@@ -78,3 +78,27 @@ def test_eval_with_detections(tmp_path: Path, capsys) -> None:  # type: ignore[n
     detector = next(line for line in out.splitlines() if line.startswith("| Detector |"))
     assert detector.split("|")[4].strip() == "0.0"  # total error of perfect detections
     assert "| Detector++ |" in out
+
+
+def test_show_segmented_beside_truth(tmp_path: Path) -> None:
+    ptseg_rs.simulate_dataset(tmp_path / "sim", 1, seed=5)
+    frame = tmp_path / "sim" / "velodyne" / "000000.bin"
+    out = tmp_path / "both.png"
+    assert main(["show", str(frame), "--segment", "--truth", "--out", str(out), "--size", "200"]) == 0
+    assert out.read_bytes()[:4] == b"\x89PNG"
+    assert main(["show", str(frame), "--labels", "x.npy", "--segment"]) == 1
+
+
+def test_cli_on_the_shared_frames(kitti_dir: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    assert main(["eval", str(kitti_dir), "--methods", "ec", "oracle", "gt-min", "gt-avg"]) == 0
+    out = capsys.readouterr().out
+    rows = {line.split("|")[1].strip(): line.split("|")[2:5] for line in out.splitlines() if line.startswith("| ")}
+    # DESIGN.md's reference table: under, over, total (all objects).
+    assert [c.strip() for c in rows["EC(2)"]] == ["25.9", "3.4", "29.3"]
+    assert [c.strip() for c in rows["EC(all)*"]] == ["8.6", "3.4", "12.1"]
+    assert [c.strip() for c in rows["avg (GT objectness)"]] == ["0.0", "12.1", "12.1"]
+    frame = kitti_dir / "velodyne" / "000021.bin"
+    assert main(["segment", str(frame), "--out", str(tmp_path)]) == 0
+    doc = json.loads((tmp_path / "000021.json").read_text())
+    assert all(len(s["box"]["size"]) == 3 and len(s["footprint"]) >= 1 for s in doc["segments"])
+    assert main(["show", str(frame), "--segment", "--truth", "--out", str(tmp_path / "f.png")]) == 0

@@ -13,7 +13,7 @@ import numpy as np
 
 from . import _ptseg_rs as core
 from ._progress import Progress
-from .report import format_tables
+from .report import format_ap, format_tables
 
 DEFAULT_EPS = (2.0, 1.0, 0.5, 0.25)
 
@@ -171,9 +171,19 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         "worst IoU": {name: 100.0 * float(np.mean(v)) for name, v in worst.items()},
     }
     model = "built-in geometric scorer" if args.model is None else args.model
+    ap_results = {name: acc.result() for name, acc in ap.items()}
+    if args.format == "json":
+        doc = json.loads(format_tables(tables, "json", extra))
+        doc["ap"] = json.loads(format_ap(ap_results, "json"))
+        print(json.dumps(doc, indent=2))
+        return 0
     if args.format == "md":
-        print(f"{len(ds)} frames of {args.kitti_dir}; model: {model}. Errors in %, AP and worst IoU in %.")
+        print(f"{len(ds)} frames of {args.kitti_dir}; model: {model}. Errors, AP and worst IoU in %.\n")
     print(format_tables(tables, args.format, extra))
+    print()
+    if args.format == "md":
+        print("Instance-segmentation AP (%), IoU 0.5:0.05:0.95, segments ranked by objectness:\n")
+    print(format_ap(ap_results, args.format))
     return 0
 
 

@@ -92,3 +92,31 @@ def format_tables(tables: Mapping[str, ErrorTable], fmt: str = "md", extra: Extr
     for r in rows:
         lines.append("| " + " | ".join(_cell(r[k]) for k in keys) + " |")
     return "\n".join(lines)
+
+
+def format_ap(results: Mapping[str, Mapping[str, object]], fmt: str = "md") -> str:
+    """The instance-segmentation AP table: AP over IoU 0.5:0.95 overall, at
+    0.5 and 0.75, and per class, one row per method (`APAccumulator.result()`)."""
+    classes = [c for c in KITTI_CLASSES if any(c in r["per_class"] for r in results.values())]  # type: ignore[operator]
+    rows = []
+    for name, r in results.items():
+        per_thr: Mapping[float, float] = r["per_threshold"]  # type: ignore[assignment]
+        per_class: Mapping[str, float] = r["per_class"]  # type: ignore[assignment]
+        row: dict[str, object] = {"method": name, "AP": r["ap"], "AP50": per_thr.get(0.5), "AP75": per_thr.get(0.75)}
+        row.update({c: per_class.get(c) for c in classes})
+        rows.append(row)
+    if fmt == "json":
+        return json.dumps(rows, indent=2)
+    if fmt == "csv":
+        buf = io.StringIO()
+        if rows:
+            w = csv.DictWriter(buf, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+        return buf.getvalue()
+    if not rows:
+        return "(no method with scores)"
+    keys = list(rows[0])
+    lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    lines += ["| " + " | ".join(_cell(r[k]) for k in keys) + " |" for r in rows]
+    return "\n".join(lines)

@@ -42,6 +42,10 @@ def test_eval_and_segment_on_simulated_frames(tmp_path: Path, capsys) -> None:  
     assert main(["eval", str(tmp_path / "sim"), "--methods", "ec", "--format", "json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert [m["method"] for m in doc["methods"]] == ["EC(2)", "EC(1)", "EC(0.5)", "EC(0.25)"]
+    assert doc["ap"] == []
+    assert main(["eval", str(tmp_path / "sim"), "--methods", "gt-avg", "--format", "json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["ap"][0]["method"] == "avg (GT objectness)" and 0 < doc["ap"][0]["AP"] <= 100
     assert main(["eval", str(tmp_path / "sim"), "--methods", "bogus"]) == 1
 
     velodyne = tmp_path / "sim" / "velodyne"
@@ -91,8 +95,8 @@ def test_show_segmented_beside_truth(tmp_path: Path) -> None:
 
 def test_cli_on_the_shared_frames(kitti_dir: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     assert main(["eval", str(kitti_dir), "--methods", "ec", "oracle", "gt-min", "gt-avg"]) == 0
-    out = capsys.readouterr().out
-    rows = {line.split("|")[1].strip(): line.split("|")[2:5] for line in out.splitlines() if line.startswith("| ")}
+    table_i = capsys.readouterr().out.split("Instance-segmentation AP")[0]
+    rows = {line.split("|")[1].strip(): line.split("|")[2:5] for line in table_i.splitlines() if line.startswith("| ")}
     # DESIGN.md's reference table: under, over, total (all objects).
     assert [c.strip() for c in rows["EC(2)"]] == ["25.9", "3.4", "29.3"]
     assert [c.strip() for c in rows["EC(all)*"]] == ["8.6", "3.4", "12.1"]

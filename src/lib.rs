@@ -29,11 +29,13 @@ pub use hierarchy::{Hierarchy, HierarchyBuilder, DEFAULT_EPS};
 
 // --- scoring and search ---------------------------------------------------
 pub mod features;
+pub mod sampling;
 pub mod score;
 pub mod search;
 pub mod segmentation;
 pub mod segment;
 pub use features::{FeatureConfig, Features};
+pub use sampling::{SaLevel, SamplingConfig};
 pub use score::{GeometricScorer, Objectness};
 pub use search::{Cut, Objective};
 pub use segment::{segment, segment_tree, SegmentOptions};

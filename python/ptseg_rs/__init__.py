@@ -52,7 +52,7 @@ from ._ptseg_rs import (
 from ._ptseg_rs import Hierarchy, build_hierarchy, euclidean_clusters  # noqa: E402
 
 # --- scoring and search ------------------------------------------------------
-from ._ptseg_rs import Segmentation, preprocess  # noqa: E402
+from ._ptseg_rs import Segmentation, preprocess, sampling_indices  # noqa: E402
 from .onnx import OnnxScorer  # noqa: E402
 from .segment import OBJECTIVES, segment  # noqa: E402
 
@@ -122,5 +122,6 @@ __all__ = [
     "OnnxScorer",
     "Segmentation",
     "preprocess",
+    "sampling_indices",
     "segment",
 ]

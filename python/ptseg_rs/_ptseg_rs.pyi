@@ -675,6 +675,18 @@ def preprocess(
     depends only on (seed, key, points), never on the thread count.
     """
 
+def sampling_indices(
+    points: npt.ArrayLike, levels: Sequence[tuple[int, Sequence[float], Sequence[int]]]
+) -> dict[str, npt.NDArray[np.int64]]:
+    """PointNet++ farthest-point-sampling and ball-query indices of a
+    preprocessed batch `points` (B, P, 3), for the set-abstraction `levels`
+    `(centres, radii, samples)`: `fps{l}` (B, centres) and `group{l}_{k}`
+    (B, centres, samples[k]), l from 1, indices into the level's input points
+    (level 1: the P points; level l + 1: the centres of level l). FPS starts at
+    index 0; a ball holds the first points in index order strictly within the
+    radius, padded with the first. Deterministic, in parallel over items.
+    """
+
 def segment(
     points: npt.ArrayLike,
     scorer: Callable[[npt.NDArray[np.float32]], object] | None = None,

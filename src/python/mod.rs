@@ -9,6 +9,7 @@ mod eval;
 mod hierarchy;
 mod kitti;
 mod render;
+mod sampling;
 mod search;
 mod sim;
 
@@ -36,5 +37,6 @@ fn _ptseg_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     eval::register(m)?;
     sim::register(m)?;
     render::register(m)?;
+    sampling::register(m)?;
     Ok(())
 }

@@ -1,0 +1,66 @@
+"""`sampling_indices` (src/sampling.rs) against a plain numpy PointNet++
+reference: farthest-point sampling from index 0, ball query in index order."""
+
+from __future__ import annotations
+
+import numpy as np
+import ptseg_rs
+import pytest
+
+
+def fps_ref(x: np.ndarray, n: int) -> np.ndarray:
+    dist = np.full(len(x), np.inf, np.float32)
+    out, last = [], 0
+    for _ in range(n):
+        out.append(last)
+        d = ((x - x[last]) ** 2).sum(axis=1, dtype=np.float32)
+        dist = np.minimum(dist, d)
+        last = int(np.argmax(dist))
+    return np.array(out)
+
+
+def ball_ref(x: np.ndarray, centres: np.ndarray, r: float, k: int) -> np.ndarray:
+    rows = []
+    for c in centres:
+        d = ((x - x[c]) ** 2).sum(axis=1, dtype=np.float32)
+        hit = np.flatnonzero(d < np.float32(r) * np.float32(r))[:k]
+        rows.append(np.r_[hit, np.full(k - len(hit), hit[0])])
+    return np.array(rows)
+
+
+LEVELS = [(32, [0.3, 0.8], [8, 16]), (8, [1.0], [8])]
+
+
+def test_matches_numpy_reference():
+    rng = np.random.default_rng(0)
+    x = (rng.standard_normal((5, 128, 3)) * [2.0, 1.0, 0.5]).astype(np.float32)
+    out = ptseg_rs.sampling_indices(x, LEVELS)
+    assert sorted(out) == ["fps1", "fps2", "group1_0", "group1_1", "group2_0"]
+    assert out["fps1"].shape == (5, 32) and out["group1_1"].shape == (5, 32, 16) and out["group2_0"].shape == (5, 8, 8)
+    for b in range(5):
+        f1 = fps_ref(x[b], 32)
+        np.testing.assert_array_equal(out["fps1"][b], f1)
+        np.testing.assert_array_equal(out["group1_0"][b], ball_ref(x[b], f1, 0.3, 8))
+        np.testing.assert_array_equal(out["group1_1"][b], ball_ref(x[b], f1, 0.8, 16))
+        c = x[b][f1]
+        f2 = fps_ref(c, 8)
+        np.testing.assert_array_equal(out["fps2"][b], f2)
+        np.testing.assert_array_equal(out["group2_0"][b], ball_ref(c, f2, 1.0, 8))
+    assert all(v.dtype == np.int64 for v in out.values())
+
+
+def test_deterministic_and_thread_independent():
+    x = np.random.default_rng(1).uniform(-2, 2, (40, 64, 3)).astype(np.float32)
+    a = ptseg_rs.sampling_indices(x, LEVELS)
+    b = ptseg_rs.sampling_indices(x[::-1].copy(), LEVELS)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k][::-1])
+
+
+def test_bad_input():
+    with pytest.raises(ptseg_rs.InvalidArgumentError):
+        ptseg_rs.sampling_indices(np.zeros((2, 8, 2), np.float32), LEVELS)
+    with pytest.raises(ptseg_rs.InvalidArgumentError):
+        ptseg_rs.sampling_indices(np.zeros((2, 8, 3), np.float32), [(4, [0.1, 0.2], [2])])
+    with pytest.raises(ptseg_rs.NonFiniteError):
+        ptseg_rs.sampling_indices(np.full((1, 8, 3), np.nan, np.float32), LEVELS)

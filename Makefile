@@ -4,7 +4,7 @@ VENV ?= .venv
 VPY := $(VENV)/bin/python
 SHARED ?= ../shared
 
-.PHONY: all install install-test demo test test-rust test-python lint format bench bench-python clean
+.PHONY: all install install-test install-training demo test test-rust test-python test-training lint format bench bench-python bench-model clean
 
 all: format lint test
 
@@ -22,13 +22,21 @@ install-test: $(VPY)
 demo: install
 	$(VENV)/bin/ptseg demo
 
-test: test-rust test-python
+test: test-rust test-python test-training
 
 test-rust:
 	cargo test --all-targets
 
 test-python: install-test
 	$(VPY) -m pytest -q
+
+# The training package (torch from PyPI, ~3.5 min and ~5 GB the first time)
+# into the same venv; its tests train, export and segment with a tiny model.
+install-training: install-test
+	$(VPY) -m pip install --quiet -e "training/[test]"
+
+test-training: install-training
+	cd training && ../$(VPY) -m pytest -q tests
 
 lint: install-test
 	cargo fmt --check
@@ -43,6 +51,10 @@ format:
 
 bench:
 	cargo bench
+
+# Default model: end-to-end time per real frame, split by stage.
+bench-model: install-test
+	$(VPY) benches/python/bench_model.py
 
 bench-python: $(VPY)
 	$(VPY) -m pip install --quiet ".[bench]"

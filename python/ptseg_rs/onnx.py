@@ -26,6 +26,15 @@ class OnnxScorer:
     ``(batch, 1)`` holding scores in ``[0, 1]``. Loading checks this and raises
     :class:`ModelError` saying what was expected and what was found.
 
+    A PointNet++ model may also declare the farthest-point-sampling and
+    ball-query indices it needs as int64 inputs (``fps{l}`` of shape
+    ``(batch, S_l)``, ``group{l}_{k}`` of shape ``(batch, S_l, K_k)``; see
+    :func:`ptseg_rs.sampling_indices`), with its sampling configuration in the
+    model's metadata ``ptseg.sampling`` (JSON ``[[centres, radii, samples],
+    ...]``); the float input is then the one named ``points``. The scorer
+    computes those indices in Rust for each batch, so the graph itself needs
+    only gathers, matrix products and max-pooling.
+
     A model with a fixed batch size ``b`` is fed in chunks of ``b`` segments,
     the last one padded by repeating its first item.
 
@@ -36,6 +45,10 @@ class OnnxScorer:
     Attributes:
         num_points: ``P``, the points per segment the model takes.
         batch_size: the fixed batch size, or ``None`` when dynamic.
+        sampling: the model's sampling configuration (``levels`` of
+            :func:`ptseg_rs.sampling_indices`), or ``None`` for a model with
+            one input.
+        metadata: the model's metadata properties.
     """
 
     def __init__(self, path: str | os.PathLike[str], providers: list[str] | None = None) -> None:
@@ -54,9 +67,21 @@ class OnnxScorer:
             f"found inputs {[(i.name, i.type, i.shape) for i in inputs]} "
             f"and outputs {[(o.name, o.type, o.shape) for o in outputs]}"
         )
-        if len(inputs) != 1 or len(outputs) != 1:
+        self.metadata: dict[str, str] = dict(self._session.get_modelmeta().custom_metadata_map)
+        self.sampling: list[tuple[int, list[float], list[int]]] | None = None
+        self._index_inputs: list[str] = []
+        if len(outputs) != 1 or not inputs:
             raise ModelError(f"{self.path}: {expected}; {found}")
-        inp, out = inputs[0], outputs[0]
+        if len(inputs) == 1:
+            inp = inputs[0]
+        else:
+            if "ptseg.sampling" not in self.metadata:
+                raise ModelError(
+                    f"{self.path}: {expected}; {found} (a model with several inputs must list its "
+                    "sampling-index inputs in the metadata 'ptseg.sampling')"
+                )
+            inp = self._sampling_inputs(inputs, found)
+        out = outputs[0]
         shape = [_dim(d) for d in inp.shape]
         if inp.type not in ("tensor(float)", "tensor(float16)", "tensor(double)"):
             raise ModelError(f"{self.path}: {expected}; the input is {inp.type}")
@@ -72,6 +97,38 @@ class OnnxScorer:
         self.batch_size: int | None = batch if isinstance(batch, int) else None
         self._input, self._output = inp.name, out.name
         self._dtype = {"tensor(float16)": np.float16, "tensor(double)": np.float64}.get(inp.type, np.float32)
+
+    def _sampling_inputs(self, inputs: list[Any], found: str) -> Any:
+        """Checks a multi-input model against its ``ptseg.sampling`` metadata;
+        returns its ``points`` input."""
+        import json
+
+        expected = (
+            "expected a float input 'points' of shape (batch, P, 3) plus the int64 sampling inputs "
+            "(fps1, group1_0, ...) that the metadata 'ptseg.sampling' describes"
+        )
+        raw = self.metadata["ptseg.sampling"]
+        try:
+            levels = [(int(c), [float(r) for r in radii], [int(k) for k in ks]) for c, radii, ks in json.loads(raw)]
+        except (ValueError, TypeError) as e:
+            raise ModelError(f"{self.path}: cannot read 'ptseg.sampling' = {raw!r}: {e}") from e
+        want: dict[str, list[int]] = {}
+        for li, (c, _, ks) in enumerate(levels, 1):
+            want[f"fps{li}"] = [c]
+            for k, n in enumerate(ks):
+                want[f"group{li}_{k}"] = [c, n]
+        by_name = {i.name: i for i in inputs}
+        if "points" not in by_name or set(by_name) - {"points"} != set(want):
+            raise ModelError(f"{self.path}: {expected}, i.e. points + {sorted(want)}; {found}")
+        for name, shape in want.items():
+            i = by_name[name]
+            dims = [_dim(d) for d in i.shape]
+            if i.type != "tensor(int64)" or len(dims) != len(shape) + 1 or dims[1:] != shape:
+                detail = f"input {name} is {i.type} {i.shape}, expected (batch, {shape})"
+                raise ModelError(f"{self.path}: {expected}; {detail}")
+        self.sampling = levels
+        self._index_inputs = list(want)
+        return by_name["points"]
 
     def __call__(self, batch: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
         """Scores a ``(B, P, 3)`` batch; returns ``B`` float32 scores."""
@@ -91,7 +148,13 @@ class OnnxScorer:
         return np.concatenate(parts) if parts else np.zeros(0, np.float32)
 
     def _run(self, x: npt.NDArray[Any]) -> npt.NDArray[np.float32]:
-        (y,) = self._session.run([self._output], {self._input: x})
+        feeds: dict[str, npt.NDArray[Any]] = {self._input: x}
+        if self.sampling is not None:
+            from ._ptseg_rs import sampling_indices
+
+            idx = sampling_indices(x, self.sampling)
+            feeds.update((name, idx[name]) for name in self._index_inputs)
+        (y,) = self._session.run([self._output], feeds)
         return np.asarray(y, dtype=np.float32).reshape(-1)
 
     def __repr__(self) -> str:

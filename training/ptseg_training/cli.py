@@ -1,0 +1,196 @@
+"""``ptseg-train``: build datasets, train, export, and rebuild the default
+model in one command (``reproduce``)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+__all__ = ["main", "DEFAULT_TRAIN_IDS", "DEFAULT_HELDOUT_IDS"]
+
+# The 8 shared KITTI object frames: three for training, five held out.
+DEFAULT_TRAIN_IDS = ("000000", "000001", "000002")
+DEFAULT_HELDOUT_IDS = ("000007", "000010", "000021", "000114", "004139")
+# Simulated sets: seeds of the training, validation and held-out test scenes.
+SIM_TRAIN_SEED, SIM_VAL_SEED, SIM_TEST_SEED = 0, 1_000, 2_000
+
+
+def _sources(args: argparse.Namespace):
+    from .dataset import FrameSource
+
+    out = []
+    for spec in args.kitti or []:
+        root, _, ids = spec.partition(":")
+        name = args.name or f"kitti_{Path(root).parent.name or 'object'}"
+        out.append(FrameSource(name, "object", root, ids.split(",") if ids else None))
+    for spec in args.tracking or []:
+        root, _, seq = spec.partition(":")
+        out.append(FrameSource(f"tracking_{seq or '0000'}", "tracking", root, sequence=seq or "0000"))
+    return out
+
+
+def _simulate(folder: Path, frames: int, seed: int, progress: bool = True) -> Path:
+    import ptseg_rs
+    from tqdm import tqdm
+
+    have = folder / "velodyne"
+    if have.is_dir() and len(list(have.glob("*.bin"))) >= frames:
+        return folder
+    bar = tqdm(total=frames, desc=f"simulate seed {seed}", disable=not progress, leave=False)
+    ptseg_rs.simulate_dataset(folder, frames, seed, progress=lambda d, t: bar.update(d - bar.n), clutter=False)
+    bar.close()
+    return folder
+
+
+def _cmd_dataset(args: argparse.Namespace) -> int:
+    from .dataset import FrameSource, build_cache
+
+    sources = _sources(args)
+    if args.sim_frames:
+        folder = Path(args.sim_dir or Path(args.out) / "scenes" / f"sim_{args.sim_seed}")
+        sim = _simulate(folder, args.sim_frames, args.sim_seed)
+        sources.append(FrameSource(args.name or f"sim_{args.sim_seed}", "object", str(sim)))
+    if not sources:
+        raise SystemExit("nothing to build: give --kitti, --tracking or --sim-frames")
+    build_cache(sources, args.out, weighted=not args.vanilla_iou)
+    print(f"cached {', '.join(s.name for s in sources)} in {args.out}")
+    return 0
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from .dataset import load_cache
+    from .train import TrainConfig, train
+
+    tr = load_cache(args.data, args.train_sources)
+    va = load_cache(args.data, args.val_sources) if args.val_sources else []
+    n_tr, n_va = sum(len(f) for f in tr), sum(len(f) for f in va)
+    print(f"training on {n_tr} segments of {len(tr)} frames, validating on {n_va}")
+    cfg = TrainConfig(
+        preset=args.preset,
+        epochs=args.epochs,
+        batch_size=args.batch_size,
+        lr=args.lr,
+        seed=args.seed,
+        max_steps=args.max_steps,
+        device=args.device,
+        threads=args.threads,
+    )
+    train(tr, va, args.out, cfg)
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from .export import export_onnx
+    from .train import load_checkpoint
+
+    model = load_checkpoint(args.checkpoint)
+    meta = {"ptseg.training": args.note} if args.note else None
+    diff = export_onnx(model, args.out, metadata=meta)
+    size = Path(args.out).stat().st_size / 1e6
+    print(f"wrote {args.out} ({size:.2f} MB); onnxruntime vs torch max |diff| {diff:.2e}")
+    return 0
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    """Simulated scenes + the shared real frames -> cache -> train -> export."""
+    from .dataset import FrameSource, build_cache, load_cache
+    from .export import export_onnx
+    from .train import TrainConfig, load_checkpoint, train
+
+    t0 = time.perf_counter()
+    work = Path(args.work)
+    shared = Path(args.shared)
+    scenes = work / "scenes"
+    sources = [
+        FrameSource("sim_train", "object", str(_simulate(scenes / "sim_train", args.sim_frames, SIM_TRAIN_SEED))),
+        FrameSource("sim_val", "object", str(_simulate(scenes / "sim_val", args.val_frames, SIM_VAL_SEED))),
+    ]
+    _simulate(scenes / "sim_test", args.val_frames, SIM_TEST_SEED)  # held out, for `ptseg eval` only
+    kitti = shared / "data" / "kitti" / "training"
+    tracking = shared / "data" / "kitti_tracking" / "training"
+    if tracking.is_dir():
+        sources.append(FrameSource("tracking_0001", "tracking", str(tracking), sequence="0001"))
+    if kitti.is_dir():
+        sources.append(FrameSource("kitti", "object", str(kitti), ids=list(DEFAULT_TRAIN_IDS)))
+        (work / "heldout.txt").write_text("\n".join(DEFAULT_HELDOUT_IDS) + "\n")
+    cache = build_cache(sources, work / "cache")
+    train_names = [s.name for s in sources if s.name != "sim_val"]
+    tr, va = load_cache(cache, train_names), load_cache(cache, ["sim_val"])
+    n_tr, n_va = sum(len(f) for f in tr), sum(len(f) for f in va)
+    print(f"training on {n_tr} segments ({', '.join(train_names)}); validating on {n_va}")
+    cfg = TrainConfig(preset=args.preset, epochs=args.epochs, seed=args.seed, device=args.device, threads=args.threads)
+    train(tr, va, work / "run", cfg)
+    model = load_checkpoint(work / "run" / "best.pt")
+    history = json.loads((work / "run" / "history.json").read_text())
+    best = min(history["epochs"], key=lambda e: e["val_loss"])
+    note = json.dumps({"sources": train_names, "epochs": args.epochs, "best_epoch": best["epoch"], "seed": args.seed})
+    diff = export_onnx(model, args.out, metadata={"ptseg.training": note})
+    print(f"wrote {args.out}; parity {diff:.2e}; best epoch {best['epoch']} val mse {best['val_loss']:.4f}")
+    print(f"evaluate: ptseg eval {kitti} --split {work / 'heldout.txt'} --model {args.out}")
+    print(f"          ptseg eval {scenes / 'sim_test'} --model {args.out}")
+    print(f"done in {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="ptseg-train", description="Train and export ptseg-rs objectness models.")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    s = sub.add_parser("dataset", help="build a cached training set (npz per frame)")
+    s.add_argument("--out", required=True, help="cache folder (outside the repository)")
+    s.add_argument("--kitti", action="append", help="KITTI object folder, optionally ROOT:id,id,...")
+    s.add_argument("--tracking", action="append", help="KITTI tracking folder as ROOT:SEQUENCE")
+    s.add_argument("--sim-frames", type=int, default=0, help="simulate this many frames (clutter off)")
+    s.add_argument("--sim-seed", type=int, default=SIM_TRAIN_SEED)
+    s.add_argument("--sim-dir", default=None, help="where the simulated frames go (default: OUT/scenes/sim_SEED)")
+    s.add_argument("--name", default=None, help="source name in the cache")
+    s.add_argument("--vanilla-iou", action="store_true", help="target: plain IoU instead of the weighted one (Eq. 9)")
+    s.set_defaults(func=_cmd_dataset)
+
+    s = sub.add_parser("train", help="train a model on a cache")
+    s.add_argument("--data", required=True)
+    s.add_argument("--out", required=True, help="run folder: checkpoints, history.json")
+    s.add_argument("--train-sources", nargs="+", default=None, help="cache sources to train on (default: all)")
+    s.add_argument("--val-sources", nargs="+", default=None)
+    s.add_argument("--preset", default="fast", choices=["fast", "faithful", "tiny"])
+    s.add_argument("--epochs", type=int, default=20)
+    s.add_argument("--batch-size", type=int, default=64)
+    s.add_argument("--lr", type=float, default=2e-3)
+    s.add_argument("--max-steps", type=int, default=None)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--device", default=None, help="cpu, cuda, ... (default: cuda when present)")
+    s.add_argument("--threads", type=int, default=None, help="torch CPU threads (1 is fastest on a busy machine)")
+    s.set_defaults(func=_cmd_train)
+
+    s = sub.add_parser("export", help="export a checkpoint to ONNX (with the parity check)")
+    s.add_argument("checkpoint")
+    s.add_argument("--out", required=True)
+    s.add_argument("--note", default=None, help="stored as metadata 'ptseg.training'")
+    s.set_defaults(func=_cmd_export)
+
+    s = sub.add_parser("reproduce", help="rebuild the default model from scratch")
+    s.add_argument("--work", required=True, help="work folder: scenes, cache, checkpoints")
+    s.add_argument("--out", default="python/ptseg_rs/models/default.onnx")
+    s.add_argument("--shared", default="../shared", help="folder holding data/kitti and data/kitti_tracking")
+    s.add_argument("--preset", default="fast", choices=["fast", "faithful", "tiny"])
+    s.add_argument("--sim-frames", type=int, default=200)
+    s.add_argument("--val-frames", type=int, default=20)
+    s.add_argument("--epochs", type=int, default=20)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--device", default=None)
+    s.add_argument("--threads", type=int, default=None, help="torch CPU threads (1 is fastest on a busy machine)")
+    s.set_defaults(func=_cmd_reproduce)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

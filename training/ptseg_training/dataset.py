@@ -1,0 +1,174 @@
+"""Training sets of hierarchy nodes and their ground-truth objectness.
+
+For each frame (paper protocol: the foreground, i.e. the points inside the
+ground-truth boxes) the Euclidean-clustering hierarchy is built and every
+node of at least ``min_points`` points becomes a sample whose target is its
+best weighted IoU with a ground-truth object (Eq. 9; vanilla IoU with
+``weighted=False``), all through ``ptseg_rs`` itself. A frame is cached as
+one ``.npz`` (foreground points, the hierarchy's order and node ranges, the
+targets); the network input is made from it at training time by
+``ptseg_rs.preprocess`` and ``ptseg_rs.sampling_indices``, the code the
+segmentation pipeline runs, so training and inference cannot drift (and each
+epoch draws a fresh resampling).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import ptseg_rs
+
+__all__ = ["CachedFrame", "FrameSource", "build_cache", "load_cache", "make_batch_inputs"]
+
+DEFAULT_EPS = (2.0, 1.0, 0.5, 0.25)
+
+
+@dataclass
+class FrameSource:
+    """Where frames come from: a KITTI object folder (``kind="object"``,
+    optionally restricted to ``ids``) or a tracking sequence
+    (``kind="tracking"``)."""
+
+    name: str
+    kind: str
+    root: str
+    ids: Sequence[str] | None = None
+    sequence: str | None = None
+
+    def frames(self) -> Iterator[ptseg_rs.Frame]:
+        if self.kind == "tracking":
+            ds = ptseg_rs.KittiTrackingDataset(self.root, self.sequence or "0000")
+            for f in ds.frames:
+                yield ds[f]
+        else:
+            yield from ptseg_rs.KittiDataset(self.root, split=list(self.ids) if self.ids is not None else None)
+
+
+@dataclass
+class CachedFrame:
+    """One frame's samples: ``points`` (N, 3) foreground, node ``segments``
+    (point indices), ``targets`` and ``keys`` (node ids, seeding the
+    resampling)."""
+
+    name: str
+    points: np.ndarray
+    order: np.ndarray
+    starts: np.ndarray
+    ends: np.ndarray
+    targets: np.ndarray
+    keys: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.targets)
+
+    def segments(self) -> list[np.ndarray]:
+        return [self.order[s:e] for s, e in zip(self.starts, self.ends)]
+
+
+def frame_samples(
+    frame: ptseg_rs.Frame, *, eps: Sequence[float] = DEFAULT_EPS, min_points: int = 10, weighted: bool = True
+) -> dict[str, np.ndarray]:
+    """The arrays cached for one frame."""
+    points, truth, _ = frame.ground_truth().foreground()
+    xyz = np.ascontiguousarray(points[:, :3], dtype=np.float32)
+    if len(xyz) == 0:
+        empty = np.zeros(0, np.uint32)
+        return dict(points=xyz, order=empty, starts=empty, ends=empty, targets=np.zeros(0, np.float32), keys=empty)
+    h = ptseg_rs.build_hierarchy(points, list(eps))
+    target = ptseg_rs.node_objectness(h, truth, weighted=weighted)
+    sizes = np.asarray(h.sizes)
+    keep = np.flatnonzero(sizes >= min_points).astype(np.uint32)
+    return dict(
+        points=xyz,
+        order=np.asarray(h.order, np.uint32),
+        starts=np.asarray(h.starts, np.uint32)[keep],
+        ends=np.asarray(h.ends, np.uint32)[keep],
+        targets=np.asarray(target, np.float32)[keep],
+        keys=keep,
+    )
+
+
+def build_cache(
+    sources: Iterable[FrameSource],
+    out: str | os.PathLike[str],
+    *,
+    eps: Sequence[float] = DEFAULT_EPS,
+    min_points: int = 10,
+    weighted: bool = True,
+    progress: bool = True,
+) -> Path:
+    """Writes ``out/<source>/<frame>.npz`` and ``out/index.json``; frames
+    already cached with the same settings are kept. Returns ``out``."""
+    from tqdm import tqdm
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    settings = {"eps": [float(e) for e in eps], "min_points": min_points, "weighted": weighted}
+    index_path = out / "index.json"
+    index = json.loads(index_path.read_text()) if index_path.exists() else {"settings": settings, "sources": {}}
+    if index.get("settings") != settings:
+        index = {"settings": settings, "sources": {}}
+    for src in sources:
+        folder = out / src.name
+        folder.mkdir(exist_ok=True)
+        names = []
+        frames = list(src.frames())
+        for frame in tqdm(frames, desc=f"dataset {src.name}", disable=not progress, leave=False):
+            name = f"{frame.id}"
+            path = folder / f"{name}.npz"
+            if not (path.exists() and src.name in index["sources"] and name in index["sources"][src.name]):
+                arrays = frame_samples(frame, eps=eps, min_points=min_points, weighted=weighted)
+                tmp = folder / f".{name}.tmp.npz"
+                np.savez(tmp, **arrays)
+                os.replace(tmp, path)
+            names.append(name)
+        index["sources"][src.name] = names
+        index_path.write_text(json.dumps(index, indent=1))
+    return out
+
+
+def load_cache(root: str | os.PathLike[str], sources: Sequence[str] | None = None) -> list[CachedFrame]:
+    """The cached frames of the named sources (all when ``None``)."""
+    root = Path(root)
+    index = json.loads((root / "index.json").read_text())
+    frames = []
+    for src, names in index["sources"].items():
+        if sources is not None and src not in sources:
+            continue
+        for name in names:
+            with np.load(root / src / f"{name}.npz") as z:
+                frames.append(
+                    CachedFrame(
+                        f"{src}/{name}",
+                        z["points"],
+                        z["order"],
+                        z["starts"],
+                        z["ends"],
+                        z["targets"],
+                        z["keys"].astype(np.uint64),
+                    )
+                )
+    return frames
+
+
+def make_batch_inputs(
+    frames: Sequence[CachedFrame], num_points: int, sampling: list, seed: int
+) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+    """Network inputs for every sample of ``frames``: the preprocessed points
+    ``(M, P, 3)``, the sampling-index arrays, and the targets ``(M,)``."""
+    xs, ts = [], []
+    for f in frames:
+        if len(f) == 0:
+            continue
+        xs.append(ptseg_rs.preprocess(f.points, f.segments(), num_points=num_points, seed=seed, keys=list(f.keys)))
+        ts.append(f.targets)
+    if not xs:
+        return np.zeros((0, num_points, 3), np.float32), {}, np.zeros(0, np.float32)
+    x = np.concatenate(xs)
+    idx = ptseg_rs.sampling_indices(x, sampling)
+    return x, idx, np.concatenate(ts).astype(np.float32)

@@ -1,0 +1,175 @@
+"""Training loop: MSE on the sigmoid output, Adam, cosine learning rate,
+seeded, a checkpoint per epoch, the best validation epoch kept."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import random
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .dataset import CachedFrame, make_batch_inputs
+from .model import PointNet2, Preset, build_model
+
+__all__ = ["TrainConfig", "train", "load_checkpoint", "predict"]
+
+
+@dataclass
+class TrainConfig:
+    preset: str = "fast"
+    epochs: int = 20
+    batch_size: int = 64
+    lr: float = 2e-3
+    weight_decay: float = 1e-4
+    warmup_epochs: float = 0.5
+    seed: int = 0
+    max_steps: int | None = None
+    device: str | None = None
+    threads: int | None = None
+    progress: bool = True
+    extra: dict = field(default_factory=dict)
+
+
+def _seed_all(seed: int) -> None:
+    random.seed(seed)
+    torch.manual_seed(seed)
+
+
+def _device(name: str | None) -> torch.device:
+    if name:
+        return torch.device(name)
+    return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+
+
+def _tensors(x: np.ndarray, idx: dict[str, np.ndarray], names: Sequence[str], sel: np.ndarray, dev: torch.device):
+    out = [torch.from_numpy(x[sel]).to(dev)]
+    out += [torch.from_numpy(idx[n][sel]).to(dev) for n in names[1:]]
+    return out
+
+
+@torch.no_grad()
+def predict(
+    model: PointNet2, x: np.ndarray, idx: dict[str, np.ndarray], batch_size: int = 256, device: str | None = None
+) -> np.ndarray:
+    """Scores of preprocessed inputs (eval mode)."""
+    dev = _device(device)
+    model = model.to(dev).eval()
+    names = model.preset.input_names()
+    outs = []
+    for s in range(0, len(x), batch_size):
+        sel = np.arange(s, min(s + batch_size, len(x)))
+        outs.append(model(*_tensors(x, idx, names, sel, dev)).cpu().numpy())
+    return np.concatenate(outs) if outs else np.zeros(0, np.float32)
+
+
+def _lr_at(step: int, total: int, warmup: int, base: float) -> float:
+    if step < warmup:
+        return base * (step + 1) / warmup
+    t = (step - warmup) / max(1, total - warmup)
+    return base * (0.02 + 0.98 * 0.5 * (1 + math.cos(math.pi * min(1.0, t))))
+
+
+def train(
+    train_frames: Sequence[CachedFrame],
+    val_frames: Sequence[CachedFrame],
+    out: str | os.PathLike[str],
+    config: TrainConfig,
+    preset: Preset | None = None,
+) -> dict:
+    """Trains and writes ``out/last.pt`` (each epoch), ``out/best.pt`` (lowest
+    validation loss) and ``out/history.json``. Returns the history."""
+    from tqdm import tqdm
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    _seed_all(config.seed)
+    if config.threads:
+        torch.set_num_threads(config.threads)
+    # Tiny gradients late in training turn denormal, which is very slow on CPUs.
+    torch.set_flush_denormal(True)
+    dev = _device(config.device)
+    model = build_model(preset or config.preset).to(dev)
+    p = model.preset
+    names = p.input_names()
+    sampling = p.sampling()
+    opt = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    # Validation inputs are drawn once with a fixed seed, so epochs compare.
+    vx, vidx, vt = make_batch_inputs(val_frames, p.num_points, sampling, seed=config.seed + 999_983)
+    n_train = sum(len(f) for f in train_frames)
+    steps_per_epoch = max(1, n_train // config.batch_size)
+    total = steps_per_epoch * config.epochs
+    if config.max_steps is not None:
+        total = min(total, config.max_steps)
+    warmup = max(1, int(config.warmup_epochs * steps_per_epoch))
+    history: dict = {"config": config.__dict__, "preset": p.to_dict(), "epochs": []}
+    best = math.inf
+    step = 0
+    rng = np.random.default_rng(config.seed)
+    for epoch in range(config.epochs):
+        if step >= total:
+            break
+        t0 = time.perf_counter()
+        # A fresh resampling of every segment each epoch (seeded by epoch).
+        x, idx, t = make_batch_inputs(train_frames, p.num_points, sampling, seed=config.seed * 1000 + epoch)
+        perm = rng.permutation(len(t))
+        model.train()
+        losses = []
+        bar = tqdm(range(steps_per_epoch), desc=f"epoch {epoch + 1}/{config.epochs}", disable=not config.progress)
+        for b in bar:
+            if step >= total:
+                break
+            sel = perm[b * config.batch_size : (b + 1) * config.batch_size]
+            if len(sel) < 2:
+                continue
+            for g in opt.param_groups:
+                g["lr"] = _lr_at(step, total, warmup, config.lr)
+            inputs = _tensors(x, idx, names, sel, dev)
+            target = torch.from_numpy(t[sel]).to(dev)
+            loss = torch.nn.functional.mse_loss(model(*inputs), target)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            losses.append(loss.item())
+            step += 1
+            if b % 20 == 0:
+                bar.set_postfix(loss=f"{np.mean(losses[-50:]):.4f}", lr=f"{opt.param_groups[0]['lr']:.2e}")
+        bar.close()
+        train_loss = float(np.mean(losses)) if losses else float("nan")
+        val_loss = float("nan")
+        if len(vt):
+            pred = predict(model, vx, vidx, device=str(dev))
+            val_loss = float(np.mean((pred - vt) ** 2))
+        rec = {
+            "epoch": epoch + 1,
+            "steps": step,
+            "train_loss": train_loss,
+            "val_loss": val_loss,
+            "seconds": time.perf_counter() - t0,
+        }
+        history["epochs"].append(rec)
+        if config.progress:
+            print(
+                f"epoch {epoch + 1}: train mse {train_loss:.4f}, val mse {val_loss:.4f}, {rec['seconds']:.0f} s",
+                flush=True,
+            )
+        ckpt = {"preset": p.to_dict(), "state_dict": model.state_dict(), "optimizer": opt.state_dict(), **rec}
+        torch.save(ckpt, out / "last.pt")
+        if not (val_loss >= best):  # NaN (no validation set) keeps the last
+            best = val_loss
+            torch.save(ckpt, out / "best.pt")
+        (out / "history.json").write_text(json.dumps(history, indent=1))
+    return history
+
+
+def load_checkpoint(path: str | os.PathLike[str], device: str = "cpu") -> PointNet2:
+    ckpt = torch.load(path, map_location=device, weights_only=False)
+    model = build_model(Preset.from_dict(ckpt["preset"]))
+    model.load_state_dict(ckpt["state_dict"])
+    return model.eval()

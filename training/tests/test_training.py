@@ -1,0 +1,109 @@
+"""CI for the training package: a tiny model trained for a few steps on a
+small simulated set, exported, checked against torch, loaded through the
+wheel's ONNX scorer and used to segment a frame."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import ptseg_rs
+import pytest
+import torch
+from ptseg_training.cli import main
+from ptseg_training.dataset import FrameSource, build_cache, load_cache, make_batch_inputs
+from ptseg_training.export import export_onnx, parity_check
+from ptseg_training.model import PRESETS, build_model, count_macs, fuse_batchnorm
+from ptseg_training.train import TrainConfig, load_checkpoint, train
+
+
+@pytest.fixture(scope="module")
+def sim_cache(tmp_path_factory):
+    root = tmp_path_factory.mktemp("sim")
+    ptseg_rs.simulate_dataset(root / "scenes", 4, 7)
+    cache = build_cache([FrameSource("sim", "object", str(root / "scenes"))], root / "cache", progress=False)
+    return cache
+
+
+def test_dataset_targets_and_inputs(sim_cache):
+    frames = load_cache(sim_cache)
+    assert len(frames) == 4 and all(len(f) > 0 for f in frames)
+    f = frames[0]
+    assert all(len(s) >= 10 for s in f.segments())
+    assert ((f.targets >= 0) & (f.targets <= 1)).all() and f.targets.max() > 0.5
+    p = PRESETS["tiny"]
+    x, idx, t = make_batch_inputs(frames[:2], p.num_points, p.sampling(), seed=3)
+    assert x.shape == (len(t), p.num_points, 3) and idx["group1_0"].shape == (len(t), 8, 4)
+    # Training inputs are exactly what the pipeline feeds a model.
+    again = ptseg_rs.preprocess(f.points, f.segments(), num_points=p.num_points, seed=3, keys=list(f.keys))
+    np.testing.assert_array_equal(x[: len(f)], again)
+
+
+def test_faithful_preset_is_the_paper_network():
+    p = PRESETS["faithful"]
+    assert p.num_points == 1024
+    assert [(lv.centres, lv.radii, lv.samples) for lv in p.levels] == [
+        (512, (0.1, 0.2, 0.4), (16, 32, 128)),
+        (128, (0.2, 0.4, 0.8), (32, 64, 128)),
+    ]
+    assert p.levels[0].mlps == ((32, 32, 64), (64, 64, 128), (64, 96, 128))
+    assert p.levels[1].mlps == ((64, 64, 128), (128, 128, 256), (128, 128, 256))
+    assert p.global_mlp == (256, 512, 1024) and p.fc == (512, 256) and p.dropout == 0.4
+    assert 3.5e9 < count_macs(p) < 4.5e9  # ~8 GFLOP a segment
+    assert count_macs(PRESETS["fast"]) < count_macs(p) / 500
+
+
+def test_fused_batchnorm_matches():
+    torch.manual_seed(0)
+    m = build_model("tiny")
+    x = torch.randn(8, 32, 3)
+    idx = ptseg_rs.sampling_indices(x.numpy(), m.preset.sampling())
+    args = [x] + [torch.from_numpy(idx[n]) for n in m.preset.input_names()[1:]]
+    m.train()
+    for _ in range(3):
+        m(*args)  # move the running statistics off their initial values
+    m.eval()
+    with torch.no_grad():
+        np.testing.assert_allclose(fuse_batchnorm(m)(*args).numpy(), m(*args).numpy(), atol=1e-5)
+
+
+def test_train_export_and_segment(sim_cache, tmp_path):
+    frames = load_cache(sim_cache)
+    cfg = TrainConfig(preset="tiny", epochs=2, batch_size=32, seed=0, max_steps=12, progress=False, device="cpu")
+    hist = train(frames[:3], frames[3:], tmp_path / "run", cfg)
+    assert [e["epoch"] for e in hist["epochs"]] and np.isfinite(hist["epochs"][-1]["val_loss"])
+    assert (tmp_path / "run" / "best.pt").exists() and (tmp_path / "run" / "last.pt").exists()
+    # Same seed, same run.
+    hist2 = train(frames[:3], frames[3:], tmp_path / "run2", cfg)
+    assert hist2["epochs"][-1]["val_loss"] == pytest.approx(hist["epochs"][-1]["val_loss"], abs=1e-6)
+
+    model = load_checkpoint(tmp_path / "run" / "best.pt")
+    onnx_path = tmp_path / "tiny.onnx"
+    diff = export_onnx(model, onnx_path)
+    assert diff <= 1e-4
+    assert parity_check(model, onnx_path, batch=33) <= 1e-4
+
+    scorer = ptseg_rs.OnnxScorer(onnx_path)
+    assert scorer.num_points == 32 and scorer.sampling == [tuple(lv) for lv in model.preset.sampling()]
+    assert json.loads(scorer.metadata["ptseg.preset"])["name"] == "tiny"
+    frame = ptseg_rs.simulate(11)
+    points, truth, _ = ptseg_rs.ground_truth(frame.points, frame.labels, frame.calib).foreground()
+    for objective in ("min", "avg"):
+        seg = segment_with(points, onnx_path, objective)
+        assert len(seg.labels) == len(points) and ((seg.scores >= 0) & (seg.scores <= 1)).all()
+    # The dynamic batch: any number of segments in one call.
+    x = ptseg_rs.preprocess(points, [np.arange(50), np.arange(50, 200), np.arange(7)], num_points=32)
+    s = scorer(x)
+    assert s.shape == (3,) and ((s >= 0) & (s <= 1)).all()
+
+
+def segment_with(points, model, objective):
+    return ptseg_rs.segment(points, model, objective=objective)
+
+
+def test_cli_end_to_end(tmp_path):
+    cache, run, out = tmp_path / "cache", tmp_path / "run", tmp_path / "m.onnx"
+    assert main(["dataset", "--out", str(cache), "--sim-frames", "2", "--sim-seed", "3"]) == 0
+    assert main(["train", "--data", str(cache), "--out", str(run), "--preset", "tiny", "--epochs", "1"]) == 0
+    assert main(["export", str(run / "best.pt"), "--out", str(out)]) == 0
+    assert ptseg_rs.OnnxScorer(out).num_points == 32

@@ -98,6 +98,7 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--objective", default="avg")
     ap.add_argument("--faithful", action="store_true", help="also time the paper's network (random weights)")
+    ap.add_argument("--faithful-frames", default="000010,000021,000114", help="frames for the faithful preset")
     args = ap.parse_args()
     kitti = Path(args.kitti)
     if not kitti.is_dir():
@@ -123,7 +124,8 @@ def main() -> int:
             path = Path(tmp) / "faithful.onnx"
             export_onnx(build_model("faithful"), path, check=False)
             faithful = OnnxScorer(path)
-            rows = bench(faithful, clouds, 1, args.objective)
+            chosen = [c for c in clouds if c[0] in args.faithful_frames.split(",")] or clouds[:3]
+            rows = bench(faithful, chosen, 1, args.objective)
             show("faithful PointNet++ MSG preset (P=1024, untrained weights)", rows)
     return 0
 

@@ -48,9 +48,11 @@ def segment(
         model: the objectness scorer. A path to an ``.onnx`` file (loaded as
             :class:`~ptseg_rs.onnx.OnnxScorer`), any callable taking a float32
             array ``(B, P, 3)`` of preprocessed segments and returning ``B``
-            scores in ``[0, 1]`` (shape ``(B,)`` or ``(B, 1)``), or ``None``
-            for the built-in geometric scorer (a size-prior fit, no learned
-            model; the embedded learned model comes in a later release).
+            scores in ``[0, 1]`` (shape ``(B,)`` or ``(B, 1)``), ``None``
+            for the learned PointNet++ model embedded in the wheel
+            (``ptseg_rs/models/default.onnx``, see its MODEL_CARD.md), or
+            ``"geometric"`` for the built-in geometric scorer (a size-prior
+            fit, no learned model).
         eps: hierarchy thresholds in metres, strictly descending.
         objective: ``"min"`` (worst case, exact, with early exit: scores
             only what it needs), ``"avg"`` (the paper's greedy), ``"avg-exact"``
@@ -82,7 +84,13 @@ def segment(
         Exception: whatever the model itself raised, unchanged.
     """
     scorer_np: int | None = None
-    if isinstance(model, (str, os.PathLike)):
+    if model is None:
+        from .models import default_scorer
+
+        model = default_scorer()
+    elif isinstance(model, str) and model == "geometric":
+        model = None
+    elif isinstance(model, (str, os.PathLike)):
         from .onnx import OnnxScorer
 
         model = OnnxScorer(model)

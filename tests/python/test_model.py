@@ -1,0 +1,77 @@
+"""The embedded default objectness model (python/ptseg_rs/models/)."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import ptseg_rs
+import pytest
+from ptseg_rs.models import default_model_path, default_scorer
+
+sys.path.insert(0, str(Path(__file__).parent))
+from kitti_fg import foreground  # noqa: E402
+
+
+def test_shipped_model_loads():
+    path = default_model_path()
+    assert path.is_file(), f"the wheel must ship {path}"
+    assert path.stat().st_size < 10_000_000
+    scorer = default_scorer()
+    assert scorer is default_scorer()  # loaded once
+    assert scorer.sampling is not None and scorer.batch_size is None
+    preset = json.loads(scorer.metadata["ptseg.preset"])
+    assert preset["num_points"] == scorer.num_points
+    assert (path.parent / "MODEL_CARD.md").is_file()
+
+
+def test_scores_real_segments_in_unit_interval(kitti_dir):
+    scorer = default_scorer()
+    scored = 0
+    for frame in ("000007", "000021", "000114"):
+        pts, _ = foreground(kitti_dir, frame)
+        h = ptseg_rs.build_hierarchy(pts, [2.0, 1.0, 0.5, 0.25])
+        nodes = [n for n in range(h.num_nodes) if h.sizes[n] >= 10]
+        x = ptseg_rs.preprocess(pts, [h.points(n) for n in nodes], num_points=scorer.num_points, keys=nodes)
+        s = scorer(x)
+        assert s.shape == (len(nodes),) and s.dtype == np.float32
+        assert ((s >= 0) & (s <= 1)).all() and np.isfinite(s).all()
+        assert s.std() > 0.01  # not a constant
+        scored += len(s)
+    assert scored > 50
+
+
+def test_segment_uses_the_default_model():
+    frame = ptseg_rs.simulate(3)
+    pts, _, _ = ptseg_rs.ground_truth(frame.points, frame.labels, frame.calib).foreground()
+    default = ptseg_rs.segment(pts, objective="avg")
+    explicit = ptseg_rs.segment(pts, default_scorer(), objective="avg")
+    np.testing.assert_array_equal(default.labels, explicit.labels)
+    np.testing.assert_array_equal(default.scores, explicit.scores)
+    by_path = ptseg_rs.segment(pts, str(default_model_path()), objective="avg")
+    np.testing.assert_array_equal(default.labels, by_path.labels)
+    geo = ptseg_rs.segment(pts, "geometric", objective="avg")
+    assert len(geo.labels) == len(pts)
+    assert not np.array_equal(geo.scores, default.scores) or len(geo) != len(default)
+
+
+def test_multi_input_model_needs_its_sampling_metadata(tmp_path):
+    onnx = pytest.importorskip("onnx")
+    m = onnx.load(str(default_model_path()))
+    del m.metadata_props[:]
+    bad = tmp_path / "no_meta.onnx"
+    onnx.save(m, str(bad))
+    with pytest.raises(ptseg_rs.ModelError, match="ptseg.sampling"):
+        ptseg_rs.OnnxScorer(bad)
+    m = onnx.load(str(default_model_path()))
+    for p in m.metadata_props:
+        if p.key == "ptseg.sampling":
+            levels = json.loads(p.value)
+            levels[0][2][0] += 1
+            p.value = json.dumps(levels)
+    wrong = tmp_path / "wrong_meta.onnx"
+    onnx.save(m, str(wrong))
+    with pytest.raises(ptseg_rs.ModelError, match="group1_0"):
+        ptseg_rs.OnnxScorer(wrong)

@@ -177,12 +177,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="python/ptseg_rs/models/default.onnx")
     s.add_argument("--shared", default="../shared", help="folder holding data/kitti and data/kitti_tracking")
     s.add_argument("--preset", default="fast", choices=["fast", "faithful", "tiny"])
-    s.add_argument("--sim-frames", type=int, default=200)
+    # Defaults: the shipped default.onnx (see MODEL_CARD.md).
+    s.add_argument("--sim-frames", type=int, default=120)
     s.add_argument("--val-frames", type=int, default=20)
-    s.add_argument("--epochs", type=int, default=20)
+    s.add_argument("--epochs", type=int, default=12)
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--device", default=None)
-    s.add_argument("--threads", type=int, default=None, help="torch CPU threads (1 is fastest on a busy machine)")
+    s.add_argument(
+        "--threads", type=int, default=1, help="torch CPU threads (1: reproducible, and fastest on a busy machine)"
+    )
     s.set_defaults(func=_cmd_reproduce)
     return p
 

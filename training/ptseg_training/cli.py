@@ -120,6 +120,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     cache = build_cache(sources, work / "cache")
     train_names = [s.name for s in sources if s.name != "sim_val"]
     tr, va = load_cache(cache, train_names), load_cache(cache, ["sim_val"])
+    # Real frames are few next to the simulated ones: optionally repeat them.
+    tr += [f for f in tr if not f.name.startswith("sim_")] * (args.real_weight - 1)
     n_tr, n_va = sum(len(f) for f in tr), sum(len(f) for f in va)
     print(f"training on {n_tr} segments ({', '.join(train_names)}); validating on {n_va}")
     cfg = TrainConfig(preset=args.preset, epochs=args.epochs, seed=args.seed, device=args.device, threads=args.threads)
@@ -127,7 +129,16 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     model = load_checkpoint(work / "run" / "best.pt")
     history = json.loads((work / "run" / "history.json").read_text())
     best = min(history["epochs"], key=lambda e: e["val_loss"])
-    note = json.dumps({"sources": train_names, "epochs": args.epochs, "best_epoch": best["epoch"], "seed": args.seed})
+    note = json.dumps(
+        {
+            "sources": train_names,
+            "sim_frames": args.sim_frames,
+            "real_weight": args.real_weight,
+            "epochs": args.epochs,
+            "best_epoch": best["epoch"],
+            "seed": args.seed,
+        }
+    )
     diff = export_onnx(model, args.out, metadata={"ptseg.training": note})
     print(f"wrote {args.out}; parity {diff:.2e}; best epoch {best['epoch']} val mse {best['val_loss']:.4f}")
     print(f"evaluate: ptseg eval {kitti} --split {work / 'heldout.txt'} --model {args.out}")
@@ -180,6 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
     # Defaults: the shipped default.onnx (see MODEL_CARD.md).
     s.add_argument("--sim-frames", type=int, default=120)
     s.add_argument("--val-frames", type=int, default=20)
+    s.add_argument("--real-weight", type=int, default=1, help="repeat the real training frames this many times")
     s.add_argument("--epochs", type=int, default=12)
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--device", default=None)

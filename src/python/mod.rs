@@ -10,6 +10,7 @@ mod hierarchy;
 mod kitti;
 mod raw;
 mod render;
+mod sampling;
 mod search;
 mod sim;
 
@@ -38,5 +39,6 @@ fn _ptseg_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     sim::register(m)?;
     render::register(m)?;
     raw::register(m)?;
+    sampling::register(m)?;
     Ok(())
 }

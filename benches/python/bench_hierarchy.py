@@ -21,6 +21,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+
 import ptseg_rs
 
 EPS = (2.0, 1.0, 0.5, 0.25)

@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+
 import ptseg_rs
 from ptseg_rs.models import default_scorer
 from ptseg_rs.onnx import OnnxScorer

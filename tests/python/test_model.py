@@ -7,8 +7,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import ptseg_rs
 import pytest
+
+import ptseg_rs
 from ptseg_rs.models import default_model_path, default_scorer
 
 sys.path.insert(0, str(Path(__file__).parent))

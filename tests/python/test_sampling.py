@@ -4,8 +4,9 @@ reference: farthest-point sampling from index 0, ball query in index order."""
 from __future__ import annotations
 
 import numpy as np
-import ptseg_rs
 import pytest
+
+import ptseg_rs
 
 
 def fps_ref(x: np.ndarray, n: int) -> np.ndarray:

@@ -34,8 +34,9 @@ def _sources(args: argparse.Namespace):
 
 
 def _simulate(folder: Path, frames: int, seed: int, progress: bool = True) -> Path:
-    import ptseg_rs
     from tqdm import tqdm
+
+    import ptseg_rs
 
     have = folder / "velodyne"
     if have.is_dir() and len(list(have.glob("*.bin"))) >= frames:

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
 import ptseg_rs
 
 __all__ = ["CachedFrame", "FrameSource", "build_cache", "load_cache", "make_batch_inputs"]

@@ -86,6 +86,7 @@ def parity_check(model: PointNet2, path: str | os.PathLike[str], *, batch: int =
     through ``ptseg_rs.OnnxScorer``; raises when they differ by more than
     ``tol``. Returns the max abs difference."""
     import onnxruntime as ort
+
     import ptseg_rs
 
     model = model.cpu().eval()

@@ -7,9 +7,10 @@ from __future__ import annotations
 import json
 
 import numpy as np
-import ptseg_rs
 import pytest
 import torch
+
+import ptseg_rs
 from ptseg_training.cli import main
 from ptseg_training.dataset import FrameSource, build_cache, load_cache, make_batch_inputs
 from ptseg_training.export import export_onnx, parity_check

@@ -250,7 +250,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("segment", help="segment .bin/.npy clouds")
     s.add_argument("inputs", nargs="+", help=".bin or .npy files, or folders of them")
-    s.add_argument("--model", default=None, help="ONNX objectness model (default: the embedded model; "geometric" for the size-prior scorer)")
+    s.add_argument(
+        "--model",
+        default=None,
+        help="ONNX objectness model (default: embedded; 'geometric': size priors)",
+    )
     s.add_argument("--objective", default="avg", choices=list(OURS))
     s.add_argument("--out", default="ptseg-out", help="output folder")
     s.add_argument("--seed", type=int, default=0)
@@ -265,7 +269,11 @@ def build_parser() -> argparse.ArgumentParser:
         default=["ec", "oracle", "gt-min", "gt-avg", "min", "avg"],
         help=f"any of {', '.join(BASELINES + OURS)}",
     )
-    s.add_argument("--model", default=None, help="ONNX objectness model for min/avg/... (default: the embedded model; "geometric" for the size-prior scorer)")
+    s.add_argument(
+        "--model",
+        default=None,
+        help="ONNX objectness model for min/avg/... (default: embedded; 'geometric': size priors)",
+    )
     s.add_argument("--eps", type=float, nargs="+", default=list(DEFAULT_EPS), help="hierarchy thresholds (m)")
     s.add_argument(
         "--detections", default=None, help="folder of KITTI result files (NNNNNN.txt, 16 fields): Detector baselines"
@@ -286,7 +294,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("input", help=".bin or .npy cloud")
     s.add_argument("--labels", help=".npy of per-point labels to colour by")
     s.add_argument("--segment", action="store_true", help="segment the cloud and colour by segment")
-    s.add_argument("--model", default=None, help="with --segment: ONNX objectness model (default: the embedded model; "geometric" for the size-prior scorer)")
+    s.add_argument(
+        "--model",
+        default=None,
+        help="with --segment: ONNX objectness model (default: embedded; 'geometric': size priors)",
+    )
     s.add_argument("--truth", action="store_true", help="ground truth beside it (KITTI layout: label_2/, calib/)")
     s.add_argument("--out", help="PNG path (default: beside the input)")
     s.add_argument("--size", type=int, default=800, help="image side in pixels")
@@ -295,7 +307,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("demo", help="simulate a scene, segment it, print the error table, draw it")
     s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--model", default=None, help="ONNX objectness model (default: the embedded model; "geometric" for the size-prior scorer)")
+    s.add_argument(
+        "--model",
+        default=None,
+        help="ONNX objectness model (default: embedded; 'geometric': size priors)",
+    )
     s.add_argument("--objective", default="avg", choices=["avg", "min", "avg-exact", "sum"])
     s.add_argument("--out", default="ptseg-demo", help="folder for the picture")
     s.set_defaults(func=_cmd_demo)

@@ -186,28 +186,9 @@ def read_scan(kitti_dir: Path, frame: str) -> np.ndarray:
 
 
 def foreground(kitti_dir: Path, frame: str) -> np.ndarray:
-    """The points inside any ground-truth 3D box (DontCare excluded)."""
-    scan = read_scan(kitti_dir, frame)
-    calib = {}
-    for line in (kitti_dir / "calib" / f"{frame}.txt").read_text().splitlines():
-        if ":" in line:
-            key, values = line.split(":", 1)
-            calib[key] = np.array(values.split(), np.float64)
-    r0 = calib["R0_rect"].reshape(3, 3)
-    tr = calib["Tr_velo_to_cam"].reshape(3, 4)
-    xyz = scan[:, :3].astype(np.float64)
-    cam = (r0 @ (xyz @ tr[:, :3].T + tr[:, 3]).T).T
-    inside = np.zeros(len(scan), bool)
-    for line in (kitti_dir / "label_2" / f"{frame}.txt").read_text().splitlines():
-        f = line.split()
-        if not f or f[0] == "DontCare":
-            continue
-        h, w, length, x, y, z, ry = map(float, f[8:15])
-        d = cam - np.array([x, y, z])
-        c, s = np.cos(ry), np.sin(ry)
-        bx, bz = c * d[:, 0] - s * d[:, 2], s * d[:, 0] + c * d[:, 2]
-        inside |= (np.abs(bx) <= length / 2) & (np.abs(bz) <= w / 2) & (d[:, 1] >= -h) & (d[:, 1] <= 0)
-    return scan[inside]
+    """The points inside the frame's GT boxes (the library's ground truth,
+    itself checked against numpy in test_groundtruth.py)."""
+    return ptseg_rs.KittiDataset(kitti_dir)[frame].ground_truth().foreground()[0]
 
 
 def test_real_foreground_clouds(kitti_dir: Path) -> None:

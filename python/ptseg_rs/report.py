@@ -50,6 +50,22 @@ def table_rows(tables: Mapping[str, ErrorTable], extra: Extra | None = None) -> 
     return rows
 
 
+def _csv(rows: list[dict[str, object]]) -> str:
+    buf = io.StringIO()
+    if rows:
+        w = csv.DictWriter(buf, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    return buf.getvalue()
+
+
+def _markdown(rows: list[dict[str, object]], head: list[str]) -> str:
+    keys = list(rows[0])
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(keys)]
+    lines += ["| " + " | ".join(_cell(r[k]) for k in keys) + " |" for r in rows]
+    return "\n".join(lines)
+
+
 def _cell(v: object) -> str:
     if v is None:
         return "-"
@@ -65,12 +81,7 @@ def format_tables(tables: Mapping[str, ErrorTable], fmt: str = "md", extra: Extr
         per_class = {name: t.per_class for name, t in tables.items()}
         return json.dumps({"methods": rows, "per_class": per_class}, indent=2)
     if fmt == "csv":
-        buf = io.StringIO()
-        if rows:
-            w = csv.DictWriter(buf, fieldnames=list(rows[0]))
-            w.writeheader()
-            w.writerows(rows)
-        return buf.getvalue()
+        return _csv(rows)
     if fmt != "md":
         raise ValueError(f"unknown format {fmt!r}: expected 'md', 'csv' or 'json'")
     if not rows:
@@ -86,12 +97,8 @@ def format_tables(tables: Mapping[str, ErrorTable], fmt: str = "md", extra: Extr
         "class_mean_15m": "class mean 15m",
         "objects_15m": "objects 15m",
     }
-    keys = list(rows[0])
-    head = [names.get(k, k.removeprefix("total_") if k.startswith("total_") else k) for k in keys]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(keys)]
-    for r in rows:
-        lines.append("| " + " | ".join(_cell(r[k]) for k in keys) + " |")
-    return "\n".join(lines)
+    head = [names.get(k, k.removeprefix("total_") if k.startswith("total_") else k) for k in rows[0]]
+    return _markdown(rows, head)
 
 
 def format_ap(results: Mapping[str, Mapping[str, object]], fmt: str = "md") -> str:
@@ -108,15 +115,7 @@ def format_ap(results: Mapping[str, Mapping[str, object]], fmt: str = "md") -> s
     if fmt == "json":
         return json.dumps(rows, indent=2)
     if fmt == "csv":
-        buf = io.StringIO()
-        if rows:
-            w = csv.DictWriter(buf, fieldnames=list(rows[0]))
-            w.writeheader()
-            w.writerows(rows)
-        return buf.getvalue()
+        return _csv(rows)
     if not rows:
         return "(no method with scores)"
-    keys = list(rows[0])
-    lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
-    lines += ["| " + " | ".join(_cell(r[k]) for k in keys) + " |" for r in rows]
-    return "\n".join(lines)
+    return _markdown(rows, list(rows[0]))

@@ -79,6 +79,17 @@ pub struct GroundConfig {
     /// Distance to the fallback plane under which points outside any fitted
     /// bin are ground (m).
     pub fallback_distance: f32,
+    /// Beyond the rings of `elevation`, an accepted bin whose plane stands
+    /// more than this (m) above its inner neighbour's plane (extrapolated to
+    /// the bin's centre) is rejected unless it is as flat as the last
+    /// `flatness` limit: far away, where no elevation limit applies, a
+    /// truck's rear or a bus roof can pass for ground. `f32::INFINITY`
+    /// disables the check.
+    pub max_jump: f32,
+    /// Smallest middle eigenvalue (m²) of a bin's seeds: below it the seeds
+    /// lie on a line (one scan ring, the bottom edge of a truck's rear) and
+    /// fix no plane, so the fallback plane judges the bin's points.
+    pub min_spread: f32,
 }
 
 impl Default for GroundConfig {
@@ -103,6 +114,8 @@ impl Default for GroundConfig {
             noise_factor: -1.2,
             max_step: 0.25,
             fallback_distance: 0.3,
+            max_jump: 0.3,
+            min_spread: 0.01,
         }
     }
 }
@@ -122,6 +135,10 @@ impl GroundConfig {
         fin("distance", self.distance, 0.0)?;
         fin("max_step", self.max_step, 0.0)?;
         fin("fallback_distance", self.fallback_distance, 0.0)?;
+        fin("min_spread", self.min_spread, 0.0)?;
+        if self.max_jump.is_nan() || self.max_jump < 0.0 {
+            return Err(Error::invalid("max_jump", format!("expected a value >= 0, got {}", self.max_jump)));
+        }
         if !(self.uprightness.is_finite() && (0.0..=1.0).contains(&self.uprightness)) {
             return Err(Error::invalid("uprightness", format!("expected a value in [0, 1], got {}", self.uprightness)));
         }
@@ -214,8 +231,11 @@ pub enum BinStatus {
     Ground,
     /// The fitted plane is too steep (a wall, a vehicle side).
     NotUpright,
-    /// The fitted plane is too high above the nominal ground and not flat.
+    /// The fitted plane is too high above the nominal ground (or above its
+    /// inner neighbour) and not flat.
     TooHigh,
+    /// The seeds lie on a line and fix no plane: the fallback plane decides.
+    Degenerate,
 }
 
 impl BinStatus {
@@ -227,6 +247,7 @@ impl BinStatus {
             BinStatus::Ground => "ground",
             BinStatus::NotUpright => "not_upright",
             BinStatus::TooHigh => "too_high",
+            BinStatus::Degenerate => "degenerate",
         }
     }
 }
@@ -252,6 +273,8 @@ pub struct GroundBin {
     pub step: Option<Plane>,
     /// Smallest eigenvalue of the seeds' covariance (m²).
     pub flatness: f32,
+    /// Centroid of the plane's inliers (where the plane is supported).
+    pub mean: [f32; 3],
 }
 
 /// The fitted ground: one entry per bin, plus the global fallback plane.
@@ -433,13 +456,14 @@ pub fn remove_ground(xyz: &[[f32; 3]], cfg: &GroundConfig) -> Result<GroundSegme
             (0..cfg.rings_per_zone[z] * s).map(move |k| (z as u16, (l.first_ring + k / s) as u16, (k % s) as u16))
         })
         .collect();
-    let results: Vec<BinFit> = crate::parallel::map_range(nbins, |b| {
+    let mut results: Vec<BinFit> = crate::parallel::map_range(nbins, |b| {
         let idx = &order[start[b] as usize..start[b + 1] as usize];
         // A contiguous copy: the bin's points are scattered over the sweep,
         // and every step below walks them several times.
         let pts: Vec<[f32; 3]> = idx.iter().map(|&i| xyz[i as usize]).collect();
         fit_bin(&pts, cfg, zone_ring[b])
     });
+    reject_jumps(&mut results, cfg, &layout);
 
     let mut mask = vec![false; xyz.len()];
     let mut height = vec![0.0f32; xyz.len()];
@@ -461,7 +485,7 @@ pub fn remove_ground(xyz: &[[f32; 3]], cfg: &GroundConfig) -> Result<GroundSegme
     // Points outside the zones or in unfitted bins: the global plane decides.
     for (i, p) in xyz.iter().enumerate() {
         let b = bin_ids[i];
-        let unfitted = b == u32::MAX || matches!(bins[b as usize].status, BinStatus::TooFew);
+        let unfitted = b == u32::MAX || matches!(bins[b as usize].status, BinStatus::TooFew | BinStatus::Degenerate);
         if unfitted {
             let h = global.distance(p);
             height[i] = h;
@@ -472,6 +496,54 @@ pub fn remove_ground(xyz: &[[f32; 3]], cfg: &GroundConfig) -> Result<GroundSegme
         }
     }
     Ok(GroundSegmentation { mask, height, model: GroundModel { bins, global, config: cfg.clone() } })
+}
+
+/// The continuity check of [`GroundConfig::max_jump`], ring by ring outwards
+/// (so a rejected bin never vouches for the next one).
+fn reject_jumps(fits: &mut [BinFit], cfg: &GroundConfig, layout: &[ZoneLayout]) {
+    if !cfg.max_jump.is_finite() {
+        return;
+    }
+    let first = cfg.elevation.len();
+    // (zone, ring within zone) of every global ring index.
+    let rings: Vec<(usize, u32)> =
+        (0..cfg.rings_per_zone.len()).flat_map(|z| (0..cfg.rings_per_zone[z]).map(move |r| (z, r))).collect();
+    let bin_at = |ring: usize, theta: f32| {
+        let (z, r) = rings[ring];
+        let sector = ((theta / layout[z].sector_width) as u32).min(cfg.sectors_per_zone[z] - 1);
+        (layout[z].first_bin + r * cfg.sectors_per_zone[z] + sector) as usize
+    };
+    for ring in first.max(1)..rings.len() {
+        let (z, r) = rings[ring];
+        for sector in 0..cfg.sectors_per_zone[z] {
+            let b = (layout[z].first_bin + r * cfg.sectors_per_zone[z] + sector) as usize;
+            if fits[b].bin.status != BinStatus::Ground {
+                continue;
+            }
+            let theta = (sector as f32 + 0.5) * layout[z].sector_width;
+            // Compare where this plane is supported: a tilted plane says
+            // little about the bin's far corner.
+            let [x, y, here] = fits[b].bin.mean;
+            // The nearest accepted bin inwards along the same azimuth.
+            let reference = (0..ring).rev().map(|inner| bin_at(inner, theta)).find_map(|k| {
+                let f = &fits[k].bin;
+                if f.status == BinStatus::Ground {
+                    f.plane
+                } else {
+                    None
+                }
+            });
+            let Some(there) = reference.and_then(|p| p.z_at(x, y)) else { continue };
+            let flat_limit = cfg.flatness.last().copied().unwrap_or(0.0);
+            if here - there > cfg.max_jump && fits[b].bin.flatness > flat_limit {
+                let fit = &mut fits[b];
+                fit.bin.status = BinStatus::TooHigh;
+                fit.bin.step = None;
+                fit.bin.ground = 0;
+                fit.ground.iter_mut().for_each(|g| *g = false);
+            }
+        }
+    }
 }
 
 struct BinFit {
@@ -502,6 +574,12 @@ impl Moments {
 
     /// The PCA plane and its smallest eigenvalue, `None` under 3 points.
     fn fit(&self) -> Option<(Plane, f32)> {
+        self.fit_spread().map(|(p, f, _)| (p, f))
+    }
+
+    /// [`Moments::fit`] plus the middle eigenvalue (the seeds' spread
+    /// across their main direction).
+    fn fit_spread(&self) -> Option<(Plane, f32, f32)> {
         if self.n < 3.0 {
             return None;
         }
@@ -527,7 +605,9 @@ impl Moments {
         nrm /= len;
         let offset = -(nrm[0] * m[0] + nrm[1] * m[1] + nrm[2] * m[2]);
         let plane = Plane { normal: [nrm[0] as f32, nrm[1] as f32, nrm[2] as f32], offset: offset as f32 };
-        Some((plane, eig.eigenvalues[k].max(0.0) as f32))
+        let mut ev = [eig.eigenvalues[0], eig.eigenvalues[1], eig.eigenvalues[2]];
+        ev.sort_unstable_by(f64::total_cmp);
+        Some((plane, ev[0].max(0.0) as f32, ev[1].max(0.0) as f32))
     }
 
     fn plane(&self) -> Option<Plane> {
@@ -548,6 +628,7 @@ fn fit_bin(pts: &[[f32; 3]], cfg: &GroundConfig, (zone, ring, sector): (u16, u16
         plane: None,
         step: None,
         flatness: 0.0,
+        mean: [0.0; 3],
     };
     let mut ground = vec![false; n];
     let mut height = vec![0.0f32; n];
@@ -575,8 +656,8 @@ fn fit_bin(pts: &[[f32; 3]], cfg: &GroundConfig, (zone, ring, sector): (u16, u16
     }
     let mut fitted = None;
     for _ in 0..cfg.iterations {
-        let Some((plane, flat)) = m.fit() else { break };
-        fitted = Some((plane, flat));
+        let Some((plane, flat, spread)) = m.fit_spread() else { break };
+        fitted = Some((plane, flat, spread));
         m = Moments::default();
         for (k, p) in pts.iter().enumerate() {
             height[k] = plane.distance(p);
@@ -585,14 +666,20 @@ fn fit_bin(pts: &[[f32; 3]], cfg: &GroundConfig, (zone, ring, sector): (u16, u16
             }
         }
     }
-    let Some((plane, flatness)) = fitted else {
+    let Some((plane, flatness, spread)) = fitted else {
         bin.status = BinStatus::TooFew;
         return BinFit { bin, ground, height };
     };
     bin.plane = Some(plane);
     bin.flatness = flatness;
-    // The plane's mean height: the seeds' centroid lies on it.
-    let mean_z = if m.n > 0.0 { (m.s[2] / m.n) as f32 } else { lpr as f32 };
+    if spread < cfg.min_spread {
+        bin.status = BinStatus::Degenerate;
+        return BinFit { bin, ground, height };
+    }
+    // The inliers' centroid: on the plane, and where it is supported.
+    let mean = if m.n > 0.0 { m.s.map(|v| (v / m.n) as f32) } else { [0.0, 0.0, lpr as f32] };
+    bin.mean = mean;
+    let mean_z = mean[2];
     let elevation = mean_z + cfg.sensor_height;
     let r = ring as usize;
     bin.status = if plane.normal[2] < cfg.uprightness {
@@ -723,6 +810,18 @@ mod tests {
         assert!(inner.clone().all(|i| g.mask[i]));
         let wall_ground = (n_ground..pts.len()).filter(|&i| g.mask[i]).count();
         assert!(wall_ground <= 20, "{wall_ground} wall points called ground");
+    }
+
+    #[test]
+    fn seeds_on_a_line_fix_no_plane() {
+        // One horizontal row of returns (the bottom edge of a truck's rear)
+        // 1 m above the ground, alone in its bin: degenerate, and the
+        // fallback (nominal) plane calls it not ground.
+        let pts: Vec<[f32; 3]> = (0..40).map(|k| [30.0, -1.0 + 0.05 * k as f32, -0.73]).collect();
+        let g = remove_ground(&pts, &GroundConfig::default()).unwrap();
+        let b = g.model.bin_index(30.0, 0.0).unwrap();
+        assert_eq!(g.model.bins[b].status, BinStatus::Degenerate);
+        assert!(g.mask.iter().all(|&m| !m));
     }
 
     #[test]

@@ -519,8 +519,9 @@ class GroundResult:
     def bins(self) -> dict[str, object]:
         """The per-bin ground model: arrays zone, ring, sector, points, ground
         (int64, shape (B,)), plane and step ((B, 4) nx, ny, nz, d in the
-        sensor frame, NaN where none), flatness (B,), and status (list of
-        "empty", "too_few", "ground", "not_upright", "too_high")."""
+        sensor frame, NaN where none), flatness (B,), mean ((B, 3) centroid
+        of the plane's inliers) and status (list of "empty", "too_few",
+        "ground", "not_upright", "too_high", "degenerate")."""
     def height_at(self, xy: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """Ground height under each (x, y) row (input frame), shape (M,)."""
 
@@ -544,9 +545,11 @@ def remove_ground(
     The xy plane around the sensor is cut into concentric zones of rings and
     sectors; each bin fits a plane (PCA) to seeds drawn from its lowest
     points, and is accepted when the plane is upright and, near the sensor,
-    low or very flat. A bin straddling a curb may add a second, higher
-    layer (`max_step`, 0 disables it). Points outside the zones or in sparse
-    bins are judged against a global plane. Defaults are Patchwork++'s KITTI
+    low or very flat; far away, a bin must not stand more than 0.3 m above
+    its inner neighbour unless very flat. A bin straddling a curb may add a
+    second, higher layer (`max_step`, 0 disables it). Points outside the
+    zones, in sparse bins, or in bins whose seeds lie on a line are judged
+    against a global plane. Defaults are Patchwork++'s KITTI
     parameters with a 1.73 m sensor height: zone_edges [2.7, 12.36, 22.03,
     41.35, 80], rings [2, 4, 4, 4], sectors [16, 32, 54, 32], distance and
     seed_margin 0.125 m, uprightness 0.707, max_step 0.25 m.

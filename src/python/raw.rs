@@ -156,6 +156,7 @@ fn bins_dict<'py>(py: Python<'py>, g: &GroundSegmentation) -> PyResult<Bound<'py
     d.set_item("plane", vec_to_array2(py, bins.iter().flat_map(|b| plane(b.plane)).collect(), 4)?)?;
     d.set_item("step", vec_to_array2(py, bins.iter().flat_map(|b| plane(b.step)).collect(), 4)?)?;
     d.set_item("flatness", vec_to_array1(py, bins.iter().map(|b| b.flatness).collect()))?;
+    d.set_item("mean", vec_to_array2(py, bins.iter().flat_map(|b| b.mean).collect(), 3)?)?;
     Ok(d)
 }
 

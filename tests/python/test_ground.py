@@ -42,7 +42,7 @@ def test_model_and_height_at() -> None:
     bins = g.bins
     n = 2 * 16 + 4 * 32 + 4 * 54 + 4 * 32
     assert bins["plane"].shape == (n, 4) and len(bins["status"]) == n
-    assert set(bins["status"]) <= {"empty", "too_few", "ground", "not_upright", "too_high"}
+    assert set(bins["status"]) <= {"empty", "too_few", "ground", "not_upright", "too_high", "degenerate"}
     assert (bins["ground"] <= bins["points"]).all()
     ok = np.array(bins["status"]) == "ground"
     assert ok.sum() > 100 and np.isfinite(bins["plane"][ok]).all()

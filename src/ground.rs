@@ -513,8 +513,7 @@ fn reject_jumps(fits: &mut [BinFit], cfg: &GroundConfig, layout: &[ZoneLayout]) 
         let sector = ((theta / layout[z].sector_width) as u32).min(cfg.sectors_per_zone[z] - 1);
         (layout[z].first_bin + r * cfg.sectors_per_zone[z] + sector) as usize
     };
-    for ring in first.max(1)..rings.len() {
-        let (z, r) = rings[ring];
+    for (ring, &(z, r)) in rings.iter().enumerate().skip(first.max(1)) {
         for sector in 0..cfg.sectors_per_zone[z] {
             let b = (layout[z].first_bin + r * cfg.sectors_per_zone[z] + sector) as usize;
             if fits[b].bin.status != BinStatus::Ground {

@@ -66,14 +66,19 @@ from ._ptseg_rs import (
 
 # --- raw scans ---------------------------------------------------------------
 from ._ptseg_rs import (
+    CROPPED_LABEL,
+    GROUND_LABEL,
     GroundResult,
+    PreparedScan,
     SegmentGeometry,
     crop_mask,
+    prepare_scan,
     read_points,
     remove_ground,
     segment_geometry,
     write_points,
 )
+from .scan import ScanSegmentation, segment_scan  # noqa: E402
 
 __all__ = [
     "InvalidArgumentError",
@@ -113,11 +118,17 @@ __all__ = [
     "simulate_dataset",
     "write_png",
     # --- raw scans
+    "CROPPED_LABEL",
+    "GROUND_LABEL",
     "GroundResult",
+    "PreparedScan",
+    "ScanSegmentation",
     "SegmentGeometry",
     "crop_mask",
+    "prepare_scan",
     "read_points",
     "remove_ground",
     "segment_geometry",
+    "segment_scan",
     "write_points",
 ]

@@ -87,3 +87,20 @@ def test_real_frames(kitti_dir) -> None:
         g = ptseg_rs.remove_ground(pts)
         share = g.num_ground / len(pts)
         assert 0.3 < share < 0.75, (fid, share)
+
+
+def test_prepare_scan_counts_every_point() -> None:
+    frame = ptseg_rs.simulate(4, clutter=True)
+    shift = np.array([4e5, -3e5, 7.0])
+    pts = frame.points[:, :3].astype(np.float64) + shift
+    p = ptseg_rs.prepare_scan(pts, origin=tuple(shift), max_range=50.0, max_z=2.0)
+    c = p.counts
+    assert c["input"] == len(pts) and c["skipped"] == 0
+    assert c["cropped_range"] + c["cropped_height"] + c["ground"] + c["kept"] == len(pts)
+    assert min(c["cropped_range"], c["cropped_height"], c["ground"], c["kept"]) > 0
+    assert (p.labels == ptseg_rs.GROUND_LABEL).sum() == c["ground"]
+    assert (p.labels == ptseg_rs.CROPPED_LABEL).sum() == c["cropped_range"] + c["cropped_height"]
+    np.testing.assert_array_equal(p.kept, np.flatnonzero(p.labels == 0))
+    # Re-centred in float64, then narrowed: the sensor-frame float32 values.
+    np.testing.assert_array_equal(p.kept_points, frame.points[p.kept, :3])
+    assert p.origin == tuple(shift) and p.ground_s > 0

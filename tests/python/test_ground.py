@@ -93,7 +93,7 @@ def test_prepare_scan_counts_every_point() -> None:
     frame = ptseg_rs.simulate(4, clutter=True)
     shift = np.array([4e5, -3e5, 7.0])
     pts = frame.points[:, :3].astype(np.float64) + shift
-    p = ptseg_rs.prepare_scan(pts, origin=tuple(shift), max_range=50.0, max_z=2.0)
+    p = ptseg_rs.prepare_scan(pts, origin=tuple(shift), max_range=50.0, max_z=0.5)
     c = p.counts
     assert c["input"] == len(pts) and c["skipped"] == 0
     assert c["cropped_range"] + c["cropped_height"] + c["ground"] + c["kept"] == len(pts)

@@ -101,6 +101,7 @@ def test_prepare_scan_counts_every_point() -> None:
     assert (p.labels == ptseg_rs.GROUND_LABEL).sum() == c["ground"]
     assert (p.labels == ptseg_rs.CROPPED_LABEL).sum() == c["cropped_range"] + c["cropped_height"]
     np.testing.assert_array_equal(p.kept, np.flatnonzero(p.labels == 0))
-    # Re-centred in float64, then narrowed: the sensor-frame float32 values.
-    np.testing.assert_array_equal(p.kept_points, frame.points[p.kept, :3])
+    # Re-centred in float64, then narrowed: the sensor-frame float32 values
+    # (to float64's resolution at 4e5 m, 6e-11 m, for coordinates near 0).
+    np.testing.assert_allclose(p.kept_points, frame.points[p.kept, :3], rtol=0, atol=1e-9)
     assert p.origin == tuple(shift) and p.ground_s > 0

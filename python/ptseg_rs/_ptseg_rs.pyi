@@ -477,7 +477,7 @@ def read_points(path: str | os.PathLike[str]) -> npt.NDArray[np.float64]:
     (N, 3) when the file has no intensity field.
 
     The format follows the extension: .bin (KITTI), .npy, .pcd (ascii,
-    binary; not binary_compressed), .ply (ascii, binary little/big endian),
+    binary, binary_compressed), .ply (ascii, binary little/big endian),
     .las/.laz (through the `las` crate; intensity is the raw 16-bit count,
     coordinates are stored to the millimetre). Rows with NaN or infinite coordinates are skipped with a
     RuntimeWarning that says how many. Errors name the file: ParseError for

@@ -1,7 +1,9 @@
-//! PCD (the Point Cloud Library's format), `DATA ascii` and `DATA binary`.
+//! PCD (the Point Cloud Library's format), `DATA ascii`, `binary` and
+//! `binary_compressed`.
 //! Fields `x y z` are required, an intensity field (see `INTENSITY_NAMES`)
 //! is optional, anything else (rgb, normals, ring, padding `_`) is skipped.
-//! `binary_compressed` is refused with a message saying so.
+//! `DATA binary_compressed` (LZF, column-major) is read too; the writer
+//! writes ascii and binary.
 
 use std::path::Path;
 
@@ -172,11 +174,84 @@ pub fn parse_pcd(bytes: &[u8], path: &Path) -> Result<RawCloud> {
             }
         }
         "binary_compressed" => {
-            return Err(header_err("PCD DATA binary_compressed is not supported (re-save as binary or ascii)".into()))
+            // Two u32 sizes, then LZF data that expands to the fields one
+            // after the other (all x, then all y, ...), not row by row.
+            let size = |k: usize| body.get(k..k + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize);
+            let (Some(packed), Some(unpacked)) = (size(0), size(4)) else {
+                return Err(header_err("truncated: binary_compressed data ends before its sizes".into()));
+            };
+            let need = n.checked_mul(nb).ok_or_else(|| header_err("PCD point count too large".into()))?;
+            if unpacked != need {
+                return Err(header_err(format!(
+                    "binary_compressed: {n} points of {nb} bytes need {need} bytes, the header says {unpacked}"
+                )));
+            }
+            let data = body.get(8..8 + packed).ok_or_else(|| {
+                header_err(format!(
+                    "truncated: binary_compressed data of {packed} bytes, found {}",
+                    body.len().saturating_sub(8)
+                ))
+            })?;
+            let raw = lzf_decompress(data, unpacked).map_err(|m| header_err(format!("binary_compressed: {m}")))?;
+            // Start of each field's column.
+            let mut col = Vec::with_capacity(fields.len());
+            let mut at = 0usize;
+            for f in &fields {
+                col.push(at);
+                at += n * f.count * f.scalar.size();
+            }
+            let get = |row: usize, f: usize| {
+                let sz = fields[f].scalar.size();
+                fields[f].scalar.read(&raw[col[f] + row * fields[f].count * sz..], true)
+            };
+            for row in 0..n {
+                let i = fi.map_or(0.0, |f| get(row, f));
+                b.push([get(row, fx), get(row, fy), get(row, fz)], i);
+            }
         }
         other => return Err(header_err(format!("unknown PCD DATA kind {other:?} (expected ascii or binary)"))),
     }
     Ok(b.finish())
+}
+
+/// Expands LZF data (liblzf's format, what PCL uses) to exactly `expected`
+/// bytes.
+pub(crate) fn lzf_decompress(input: &[u8], expected: usize) -> std::result::Result<Vec<u8>, String> {
+    let mut out: Vec<u8> = Vec::with_capacity(expected);
+    let mut ip = 0usize;
+    while ip < input.len() {
+        let ctrl = input[ip] as usize;
+        ip += 1;
+        if ctrl < 32 {
+            // A literal run of ctrl + 1 bytes.
+            let run = input.get(ip..ip + ctrl + 1).ok_or("literal run past the end of the data")?;
+            out.extend_from_slice(run);
+            ip += ctrl + 1;
+        } else {
+            // A back reference: length in the top 3 bits (7 = extended).
+            let mut len = ctrl >> 5;
+            if len == 7 {
+                len += *input.get(ip).ok_or("back reference past the end of the data")? as usize;
+                ip += 1;
+            }
+            let low = *input.get(ip).ok_or("back reference past the end of the data")? as usize;
+            ip += 1;
+            let back = ((ctrl & 0x1f) << 8) + low + 1;
+            let start = out.len().checked_sub(back).ok_or("back reference before the start of the data")?;
+            // Byte by byte: the source may overlap what is being written.
+            for k in 0..len + 2 {
+                let v = out[start + k];
+                out.push(v);
+            }
+        }
+        if out.len() > expected {
+            return Err(format!("expands past the {expected} bytes the header promises"));
+        }
+    }
+    if out.len() != expected {
+        return Err(format!("expands to {} bytes, the header promises {expected}", out.len()));
+    }
+    Ok(out)
 }
 
 /// The bytes of a PCD v0.7 file with fields `x y z [intensity]`.

@@ -109,6 +109,35 @@ fn pcl_style_files_with_extra_fields_and_nan_rows() {
 }
 
 #[test]
+fn pcd_binary_compressed() {
+    // Two points x y z intensity as float32 columns, LZF-coded by hand: a
+    // literal run for x and y, a back reference that repeats y's 8 bytes as
+    // z, and a literal run for the intensities.
+    let (x, y, i) = ([1.0f32, 2.0], [3.0f32, -4.0], [0.25f32, 0.5]);
+    let col = |v: [f32; 2]| v.iter().flat_map(|f| f.to_le_bytes()).collect::<Vec<u8>>();
+    let mut lzf = vec![15u8];
+    lzf.extend(col(x));
+    lzf.extend(col(y));
+    // Length 8 = (6 << 5) + 2, distance 8 = ((0 << 8) | 7) + 1.
+    lzf.extend([6u8 << 5, 7]);
+    lzf.push(7);
+    lzf.extend(col(i));
+    let mut bytes =
+        b"VERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA binary_compressed\n".to_vec();
+    bytes.extend((lzf.len() as u32).to_le_bytes());
+    bytes.extend(32u32.to_le_bytes());
+    bytes.extend(&lzf);
+    let c = parse_pcd(&bytes, Path::new("z.pcd")).unwrap();
+    assert_eq!(c.xyz, vec![[1.0, 3.0, 3.0], [2.0, -4.0, -4.0]]);
+    assert_eq!(c.intensity, Some(vec![0.25, 0.5]));
+    // A reference before the start of the data is an error, not a panic.
+    let n = bytes.len();
+    bytes[n - lzf.len()] = 1 << 5;
+    let msg = parse_pcd(&bytes, Path::new("z.pcd")).unwrap_err().to_string();
+    assert!(msg.contains("z.pcd") && msg.contains("binary_compressed"), "{msg}");
+}
+
+#[test]
 fn ply_with_faces_and_big_endian() {
     let text = "ply\nformat ascii 1.0\ncomment made by hand\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n1 2 3 255\n4 5 6 0\n3 0 1 1\n";
     let c = parse_ply(text.as_bytes(), Path::new("m.ply")).unwrap();
@@ -177,7 +206,7 @@ fn bad_input_gives_clear_errors_naming_the_file() {
         (
             "lzf.pcd",
             "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 1\nDATA binary_compressed\n",
-            "binary_compressed is not supported",
+            "truncated: binary_compressed",
         ),
     ] {
         let path = tmp(name);

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import ptseg_rs
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 
 def _car_l(cx: float, cy: float, yaw: float) -> np.ndarray:
@@ -77,3 +79,26 @@ def test_bad_arguments() -> None:
         ptseg_rs.segment_geometry(pts, np.zeros(2))
     with pytest.raises(ptseg_rs.InvalidArgumentError, match="box_method"):
         ptseg_rs.segment_geometry(pts, np.zeros(3), method="obb")
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(
+        st.tuples(*[st.sampled_from([-1.0, 0.0, 0.5, 1.0, 1e-7, 3.0]) for _ in range(3)]),
+        min_size=1,
+        max_size=8,
+    )
+)
+def test_small_segments_never_give_nan(rows: list[tuple[float, float, float]]) -> None:
+    # Few points on a tiny lattice: duplicates, collinear and coplanar sets.
+    pts = np.array(rows)
+    for method in ("lshape", "min_area"):
+        geo = ptseg_rs.segment_geometry(pts, np.zeros(len(pts)), method=method)
+        for arr in (geo.box_center, geo.box_size, geo.box_yaw, geo.aabb_min, geo.aabb_max, geo.footprints[0]):
+            assert np.isfinite(arr).all()
+        assert geo.box_size[0, 0] >= geo.box_size[0, 1] >= 0
+        # The oriented box holds every point (footprint within the rectangle).
+        c, s = np.cos(geo.box_yaw[0]), np.sin(geo.box_yaw[0])
+        d = pts[:, :2] - geo.box_center[0, :2]
+        assert (np.abs(d @ [c, s]) <= geo.box_size[0, 0] / 2 + 1e-9).all()
+        assert (np.abs(d @ [-s, c]) <= geo.box_size[0, 1] / 2 + 1e-9).all()

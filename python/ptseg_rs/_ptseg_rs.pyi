@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
-from typing import TypedDict
+from collections.abc import Callable, Iterator, Sequence
+from os import PathLike
+from pathlib import Path
+from typing import Literal, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
+from typing_extensions import Unpack
 
 __version__: str
 
@@ -37,10 +40,6 @@ def _after_fork_in_child() -> None: ...
 # --- KITTI I/O and ground truth ---------------------------------------------
 
 # Imported here rather than at the top so that each section merges on its own.
-from collections.abc import Iterator, Sequence  # noqa: E402
-from os import PathLike  # noqa: E402
-from pathlib import Path  # noqa: E402
-from typing import Literal  # noqa: E402
 
 _Path = str | PathLike[str]
 
@@ -75,6 +74,7 @@ def write_bin(path: _Path, points: npt.ArrayLike) -> None:
         OSError: the file cannot be written.
     """
 
+@final
 class Label:
     """One object of a KITTI label file.
 
@@ -109,8 +109,8 @@ class Label:
     def is_dontcare(self) -> bool:
         """True for DontCare regions: no 3D box, not an object; ground truth skips them."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         type: str,
         truncated: float = 0.0,
         occluded: int = 0,
@@ -121,7 +121,7 @@ class Label:
         rotation_y: float = 0.0,
         score: float | None = None,
         track_id: int | None = None,
-    ) -> None: ...
+    ) -> Label: ...
     def to_line(self) -> str:
         """The label as one line of a `label_2` file (no newline), in KITTI's formatting."""
 
@@ -147,6 +147,7 @@ def read_tracking_label(path: _Path) -> list[tuple[int, Label]]:
 def write_tracking_label(path: _Path, labels: Sequence[tuple[int, Label]]) -> None:
     """Write a tracking label file atomically, in KITTI's formatting (``%f``)."""
 
+@final
 class Calib:
     """A frame's (or tracking sequence's) calibration; matrices are float64 copies."""
 
@@ -195,6 +196,7 @@ def read_calib(path: _Path) -> Calib:
 def write_calib(path: _Path, calib: Calib) -> None:
     """Write a calib file atomically in its layout (``%.12e``, as KITTI does)."""
 
+@final
 class GroundTruth:
     """Points inside each 3D box, as the paper evaluates.
 
@@ -259,6 +261,7 @@ def ground_truth(points: npt.ArrayLike, labels: Sequence[Label], calib: Calib) -
         NonFiniteError: `points` holds a NaN or infinity.
     """
 
+@final
 class Frame:
     """One frame of a `KittiDataset` or `KittiTrackingDataset`."""
 
@@ -277,6 +280,7 @@ class Frame:
     def ground_truth(self) -> GroundTruth:
         """`ground_truth` of this frame; `InvalidArgumentError` without labels."""
 
+@final
 class KittiDataset:
     """An object-detection folder (``training/`` or ``testing/``):
     ``velodyne/NNNNNN.bin``, ``calib/NNNNNN.txt`` and, when labelled,
@@ -289,7 +293,7 @@ class KittiDataset:
     or a position (int, negative from the end).
     """
 
-    def __init__(self, root: _Path, split: _Path | Sequence[str] | None = None) -> None: ...
+    def __new__(cls, root: _Path, split: _Path | Sequence[str] | None = None) -> KittiDataset: ...
     @property
     def root(self) -> Path:
         """The folder."""
@@ -304,6 +308,7 @@ class KittiDataset:
     def __getitem__(self, key: str | int) -> Frame: ...
     def __iter__(self) -> Iterator[Frame]: ...
 
+@final
 class KittiTrackingDataset:
     """One sequence of a tracking folder: ``velodyne/SSSS/NNNNNN.bin``,
     ``label_02/SSSS.txt`` (optional) and ``calib/SSSS.txt`` (tracking key
@@ -311,7 +316,7 @@ class KittiTrackingDataset:
     Indexing takes a frame number; a frame without objects has ``[]`` labels.
     """
 
-    def __init__(self, root: _Path, sequence: str | int) -> None: ...
+    def __new__(cls, root: _Path, sequence: str | int) -> KittiTrackingDataset: ...
     @property
     def root(self) -> Path:
         """The folder."""
@@ -333,6 +338,104 @@ class KittiTrackingDataset:
 
 # --- Euclidean-clustering hierarchy -----------------------------------------
 
+@final
+class Hierarchy:
+    """A Euclidean-clustering hierarchy over a point cloud: a forest of nested
+    segments, one level per threshold in ``eps``.
+
+    Node ``k`` covers the points ``order[starts[k]:ends[k]]``; its children
+    split that range into consecutive sub-ranges, so every vertex cut of the
+    forest is a partition of the cloud. A node whose point set does not change
+    over several levels is one node spanning ``first_levels[k]`` to
+    ``last_levels[k]``. Parents come before their children. Built by
+    :func:`build_hierarchy`; immutable.
+    """
+
+    @property
+    def num_nodes(self) -> int:
+        """Number of nodes (segment candidates)."""
+    @property
+    def num_points(self) -> int:
+        """Number of points of the cloud."""
+    @property
+    def eps(self) -> tuple[float, ...]:
+        """The thresholds, one per level, in metres (descending)."""
+    @property
+    def order(self) -> npt.NDArray[np.uint32]:
+        """The permutation of point indices (read-only, shape (N,)) in which
+        every node is the contiguous range ``starts[k]:ends[k]``."""
+    @property
+    def starts(self) -> npt.NDArray[np.uint32]:
+        """First position of each node's points in ``order``, shape (num_nodes,)."""
+    @property
+    def ends(self) -> npt.NDArray[np.uint32]:
+        """One past the last position of each node's points."""
+    @property
+    def sizes(self) -> npt.NDArray[np.uint32]:
+        """Number of points of each node, ``ends - starts``."""
+    @property
+    def parents(self) -> npt.NDArray[np.int64]:
+        """Parent of each node, -1 for a root."""
+    @property
+    def first_levels(self) -> npt.NDArray[np.uint8]:
+        """First level (index into ``eps``) at which each node is a component."""
+    @property
+    def last_levels(self) -> npt.NDArray[np.uint8]:
+        """Last level at which each node's point set is still a component."""
+    @property
+    def roots(self) -> npt.NDArray[np.uint32]:
+        """The root nodes, in order of position."""
+    def children(self, node: int) -> npt.NDArray[np.uint32]:
+        """The children of ``node``, in order of position (empty for a leaf).
+
+        Raises IndexError for a node out of range."""
+    def points(self, node: int) -> npt.NDArray[np.uint32]:
+        """The point indices of ``node``: a read-only view into ``order`` (no copy).
+
+        Raises IndexError for a node out of range."""
+    def labels(self, level: int) -> npt.NDArray[np.uint32]:
+        """Per-point labels at ``level``, shape (N,): each point gets the id of
+        the node that is its component at that level. Points of a leaf that
+        ends above ``level`` keep that leaf.
+
+        Raises IndexError for a level outside ``0..len(eps)``."""
+    def __len__(self) -> int:
+        """Number of nodes."""
+
+def build_hierarchy(
+    points: npt.ArrayLike,
+    eps: Sequence[float] = (2.0, 1.0, 0.5, 0.25),
+    *,
+    method: Literal["grid", "parry-bvh"] = "grid",
+) -> Hierarchy:
+    """Builds the Euclidean-clustering hierarchy of a point cloud.
+
+    ``points`` is an (N, 3) or (N, 4+) float array (float32 or float64; only
+    x, y, z are used; float64 is rounded to float32). ``eps`` is the list of
+    thresholds in metres, positive, finite and strictly descending; level
+    ``k`` holds the connected components of the graph "distance <= eps[k]",
+    nested inside level ``k - 1``. ``method`` is ``"grid"`` (default, fastest)
+    or ``"parry-bvh"``; both give the same hierarchy. Runs without the GIL.
+
+    Raises InvalidArgumentError for a bad ``eps``, ``method`` or array shape,
+    NonFiniteError for a NaN or infinite coordinate. An empty cloud gives an
+    empty hierarchy.
+    """
+
+def euclidean_clusters(
+    points: npt.ArrayLike,
+    eps: float,
+    *,
+    method: Literal["grid", "parry-bvh"] = "grid",
+) -> npt.NDArray[np.uint32]:
+    """Euclidean clustering at one threshold: the connected components of the
+    graph "distance <= eps", as labels of shape (N,), numbered in order of
+    each component's first point.
+
+    ``points`` as for :func:`build_hierarchy`; ``eps`` must be positive and
+    finite. Runs without the GIL.
+    """
+
 # --- scoring and search ------------------------------------------------------
 
 # --- evaluation, simulator, pictures ----------------------------------------
@@ -347,6 +450,7 @@ class _ClassRow(TypedDict):
     all: _Counts
     near: _Counts
 
+@final
 class ErrorTable:
     """Under/over-segmentation counts (the paper's Table I) of one or more frames.
 
@@ -357,7 +461,7 @@ class ErrorTable:
     centroid lies within 15 m of the sensor.
     """
 
-    def __init__(self) -> None:
+    def __new__(cls) -> ErrorTable:
         """An empty table, to merge frames into."""
     @property
     def all(self) -> _Counts:
@@ -383,10 +487,13 @@ def error_table(truth: GroundTruth, labels: npt.ArrayLike, *, ignore_shared: boo
     are left out (of the objects and of the segments).
     """
 
-def evaluate_objects(truth: GroundTruth, labels: npt.ArrayLike, *, ignore_shared: bool = False) -> list[dict[str, object]]:
+def evaluate_objects(
+    truth: GroundTruth, labels: npt.ArrayLike, *, ignore_shared: bool = False
+) -> list[dict[str, object]]:
     """Per-object verdicts: dicts with keys object, class, range, segment,
     intersection, segment_size, object_size, under, over."""
 
+@final
 class SimulatedFrame:
     """One simulated sweep of a street scene.
 
@@ -412,25 +519,93 @@ class SimulatedFrame:
     def seed(self) -> int:
         """The seed the frame was simulated with."""
 
-def simulate(
-    seed: int = 0,
-    *,
-    clutter: bool = False,
-    max_slope: float = 0.01,
-    min_range: float = 5.0,
-    max_range: float = 60.0,
-    parked_per_side: int = 8,
-    moving_vehicles: int = 4,
-    pedestrian_groups: int = 3,
-    others: int = 4,
-    range_noise: float = 0.02,
-    dropout: float = 0.05,
-) -> SimulatedFrame:
+def node_objectness(hierarchy: Hierarchy, truth: GroundTruth, *, weighted: bool = True) -> npt.NDArray[np.float32]:
+    """Ground-truth objectness of every node of `hierarchy` (built on the cloud
+    `truth` describes): the node's best IoU with an object, each point weighted
+    by its squared range x^T x when `weighted` (the paper's Eq. 9), else counted
+    (Eq. 8). The training target of objectness models; as scores, the ceiling
+    of any model ("GT objectness")."""
+
+def oracle_table(hierarchy: Hierarchy, truth: GroundTruth, *, ignore_shared: bool = False) -> ErrorTable:
+    """The EC(all)* oracle: the protocol's matching against the pool of every
+    hierarchy node, so each object takes the smallest node holding most of it.
+    The chosen nodes may overlap: an unreachable bound, not a segmentation."""
+
+def worst_case_iou(truth: GroundTruth, labels: npt.ArrayLike) -> float | None:
+    """The worst-case IoU of one frame (Eq. 11 before the mean over frames):
+    the smallest, over segments, of the segment's best IoU with an object.
+    None when there is no segment."""
+
+def detection_labels(
+    points: npt.ArrayLike, detections: Sequence[Label], calib: Calib, *, plus: bool = False, eps: float = 1.0
+) -> npt.NDArray[np.int64]:
+    """Per-point segment labels from 3D detections (KITTI result labels; the
+    16th field is the score; DontCare is ignored), the paper's "Detector"
+    baseline: boxes claim their points in descending score order, and every
+    leftover point goes to one more segment. With `plus` ("Detector++"), the
+    leftovers are clustered by Euclidean clustering at `eps` and each cluster
+    within `eps` of detected points joins the nearest detection; the others
+    stay segments of their own. Labels are dense, detections first."""
+
+def search_scores(hierarchy: Hierarchy, scores: npt.NDArray[np.float32], objective: str = "avg") -> Segmentation:
+    """Searches `hierarchy` with given per-node scores in [0, 1] (one per node,
+    e.g. from `node_objectness`) as `segment` does with a model's."""
+
+class _APResult(TypedDict):
+    ap: float
+    per_threshold: dict[float, float]
+    per_class: dict[str, float]
+
+@final
+class APAccumulator:
+    """Instance-segmentation AP over IoU 0.5:0.05:0.95, frame by frame.
+
+    Predictions of all frames are ranked by score. At each threshold a
+    prediction is a true positive when it matches a still unmatched object
+    with IoU >= the threshold, ignored when it instead matches an object the
+    protocol skips (empty, or sharing points with another box), a false
+    positive otherwise. AP is the 101-point interpolated area under the
+    precision-recall curve (COCO), averaged over thresholds, in percent. Per
+    class, a prediction belongs to the class of the object it shares most
+    points with.
+    """
+
+    def __new__(cls, *, ignore_shared: bool = False) -> APAccumulator: ...
+    def add_frame(self, truth: GroundTruth, segments: Sequence[npt.NDArray[np.int64]], scores: Sequence[float]) -> None:
+        """Adds one frame: its segments (point-index arrays) and their scores."""
+    def result(self) -> _APResult:
+        """AP overall, per threshold and per class, in percent."""
+
+class _SimOptions(TypedDict, total=False):
+    """Keyword options of `simulate` and `simulate_dataset` (defaults in brackets)."""
+
+    clutter: bool
+    """Add walls, poles and trees, for raw-scan use [False]."""
+    max_slope: float
+    """Largest ground slope dz/dx and dz/dy, in [0, 0.1] [0.01]."""
+    min_range: float
+    """Objects are placed from this range (m) [5.0] ..."""
+    max_range: float
+    """... to this range (m), at most 200 [60.0]."""
+    parked_per_side: int
+    """Parked cars, vans and trucks per side of the road, at most [8]."""
+    moving_vehicles: int
+    """Vehicles on the road, trams among them [4]."""
+    pedestrian_groups: int
+    """Groups of one to three pedestrians walking side by side [3]."""
+    others: int
+    """Cyclists, seated persons and misc objects [4]."""
+    range_noise: float
+    """Standard deviation of the range error (m), clamped at 3 sigma [0.02]."""
+    dropout: float
+    """Probability that a return is lost [0.05]."""
+
+def simulate(seed: int = 0, **options: Unpack[_SimOptions]) -> SimulatedFrame:
     """Simulates one sweep of a KITTI-like 64-beam LiDAR (HDL-64E layout, 1.73 m
     high) over a random street: parked rows with small gaps, moving vehicles,
     groups of pedestrians, cyclists, seated persons and misc objects between
-    `min_range` and `max_range`; `clutter` adds walls, poles and trees.
-    Deterministic for a seed.
+    `min_range` and `max_range`. Deterministic for a seed. Unknown or
+    out-of-range options raise InvalidArgumentError naming the option.
     """
 
 def simulate_dataset(
@@ -439,20 +614,12 @@ def simulate_dataset(
     seed: int = 0,
     *,
     progress: Callable[[int, int], object] | None = None,
-    clutter: bool = False,
-    max_slope: float = 0.01,
-    min_range: float = 5.0,
-    max_range: float = 60.0,
-    parked_per_side: int = 8,
-    moving_vehicles: int = 4,
-    pedestrian_groups: int = 3,
-    others: int = 4,
-    range_noise: float = 0.02,
-    dropout: float = 0.05,
+    **options: Unpack[_SimOptions],
 ) -> list[str]:
     """Simulates `frames` frames into `out` (velodyne/, label_2/, calib/; ids
     000000, 000001, ...), calling `progress(done, total)` after each frame.
-    Files are written atomically. Returns the ids."""
+    Frame i uses a seed derived from (`seed`, i). Files are written atomically.
+    Returns the ids."""
 
 def render_bev_image(
     points: npt.ArrayLike,
@@ -469,6 +636,85 @@ def render_bev_image(
 
 def write_png(path: str | os.PathLike[str], image: npt.NDArray[np.uint8]) -> None:
     """Writes an (H, W, 3) uint8 image as PNG, atomically."""
+
+OBJECTIVES: list[str]
+"""Names of the search objectives: "min", "avg", "avg-exact", "sum"."""
+
+@final
+class Segmentation:
+    """The result of `segment`: every point in exactly one segment."""
+
+    @property
+    def labels(self) -> npt.NDArray[np.int64]:
+        """Per-point segment index, shape (N,); segment k is `segments[k]`."""
+    @property
+    def segments(self) -> list[npt.NDArray[np.int64]]:
+        """The point indices of each segment, in label order."""
+    @property
+    def node_ids(self) -> npt.NDArray[np.int64]:
+        """The hierarchy node id of each segment, shape (S,)."""
+    @property
+    def scores(self) -> npt.NDArray[np.float32]:
+        """The objectness of each segment, shape (S,)."""
+    @property
+    def objective(self) -> str:
+        """The objective that was optimised."""
+    @property
+    def objective_value(self) -> float:
+        """Its value on this segmentation (0.0 for an empty cloud)."""
+    @property
+    def exact_value(self) -> float | None:
+        """For avg/avg-exact with compare_exact: the exact optimum of the mean."""
+    @property
+    def greedy_optimal(self) -> bool | None:
+        """For avg/avg-exact with compare_exact: whether the greedy reached the optimum."""
+    @property
+    def stats(self) -> dict[str, int | float]:
+        """Counters (nodes, nodes_searched, nodes_scored, nodes_pruned, nodes_small,
+        scorer_calls, scorer_items) and timings in seconds (hierarchy_s,
+        preprocess_s, scoring_s, search_s, total_s)."""
+    def __len__(self) -> int:
+        """Number of segments."""
+
+def preprocess(
+    points: npt.ArrayLike,
+    segments: Sequence[npt.ArrayLike],
+    *,
+    num_points: int = 1024,
+    votes: int = 1,
+    seed: int = 0,
+    keys: Sequence[int] | None = None,
+) -> npt.NDArray[np.float32]:
+    """Preprocesses segments exactly as the pipeline does before scoring.
+
+    Each segment (a 1-d array of point indices) is centred on its mean,
+    rotated about z by -atan2(mean_y, mean_x) and resampled with replacement
+    to `num_points` points, `votes` times. Returns float32 of shape
+    (len(segments) * votes, num_points, 3), item i * votes + v being vote v
+    of segment i. Segment i is sampled with the stream keyed by `keys[i]`
+    (default: i; the pipeline uses the hierarchy node id), so the output
+    depends only on (seed, key, points), never on the thread count.
+    """
+
+def segment(
+    points: npt.ArrayLike,
+    scorer: Callable[[npt.NDArray[np.float32]], object] | None = None,
+    *,
+    eps: Sequence[float] | None = None,
+    objective: str = "avg",
+    min_points: int = 10,
+    small_score: float = 0.0,
+    num_points: int = 1024,
+    votes: int = 1,
+    seed: int = 0,
+    clip_scores: bool = False,
+    compare_exact: bool = True,
+    batch_size: int | None = None,
+    prune: bool = True,
+    scorer_num_points: int | None = None,
+) -> Segmentation:
+    """The pipeline behind `ptseg_rs.segment` (which documents the options);
+    `scorer` must be a callable or None (geometric scorer)."""
 
 # --- raw scans ---------------------------------------------------------------
 

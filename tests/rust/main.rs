@@ -4,6 +4,10 @@ mod common;
 mod groundtruth;
 mod kitti;
 mod eval;
+mod features;
+mod search;
+mod segment;
+mod hierarchy;
 
 // --- raw scans
 mod boxes;

@@ -7,6 +7,21 @@
 //! was split). Objects with no point, and objects whose box shares points
 //! with another box, are skipped; [`OverlapPolicy::IgnoreSharedPoints`]
 //! instead keeps them and ignores only the shared points.
+//!
+//! Beside the error table: the EC(all)* oracle and ground-truth objectness
+//! ([`oracle_outcomes`], [`node_objectness`]), instance-segmentation AP
+//! ([`ApAccumulator`]), the worst-case IoU ([`worst_case_iou`]) and the
+//! detector baselines ([`detection_labels`]).
+
+mod ap;
+mod detections;
+mod nodes;
+mod worst;
+
+pub use ap::{ap_thresholds, ApAccumulator, ApResult};
+pub use detections::{detection_labels, Leftovers};
+pub use nodes::{node_objectness, oracle_outcomes};
+pub use worst::worst_case_iou;
 
 use std::collections::{BTreeMap, HashMap};
 
@@ -31,7 +46,11 @@ pub struct GtObject {
 impl GtObject {
     /// The objects of a frame's ground truth, one per box, in box order.
     pub fn from_truth(gt: &crate::groundtruth::GroundTruth) -> Vec<GtObject> {
-        gt.boxes.iter().zip(&gt.box_points).map(|(b, p)| GtObject { class: b.class.clone(), points: p.clone() }).collect()
+        gt.boxes
+            .iter()
+            .zip(&gt.box_points)
+            .map(|(b, p)| GtObject { class: b.class.clone(), points: p.clone() })
+            .collect()
     }
 }
 
@@ -72,7 +91,10 @@ pub struct Outcome {
 /// point) and judges it. Skipped objects yield no outcome.
 pub fn evaluate(labels: &[u32], xyz: &[[f32; 3]], gt: &[GtObject], policy: OverlapPolicy) -> Result<Vec<Outcome>> {
     if labels.len() != xyz.len() {
-        return Err(Error::invalid("labels", format!("expected one label per point ({}), got {}", xyz.len(), labels.len())));
+        return Err(Error::invalid(
+            "labels",
+            format!("expected one label per point ({}), got {}", xyz.len(), labels.len()),
+        ));
     }
     let n = labels.len();
     let mut owners = vec![0u8; n];
@@ -224,7 +246,8 @@ impl ErrorTable {
     /// Mean total error over the classes that have objects (all, near).
     pub fn class_mean_total(&self) -> (f64, f64) {
         let mean = |pick: fn(&(Counts, Counts)) -> Counts| {
-            let v: Vec<f64> = self.per_class.values().map(pick).filter(|c| c.objects > 0).map(|c| c.total_pct()).collect();
+            let v: Vec<f64> =
+                self.per_class.values().map(pick).filter(|c| c.objects > 0).map(|c| c.total_pct()).collect();
             if v.is_empty() {
                 0.0
             } else {
@@ -235,11 +258,30 @@ impl ErrorTable {
     }
 }
 
+/// Marks a point inside several ground-truth boxes.
+pub(crate) const SHARED: i32 = -2;
+
+/// Per-point object index for node and segment statistics: the object when
+/// the point belongs to exactly one, [`SHARED`] when to several, -1 when to
+/// none.
+pub(crate) fn instance_of(gt: &[GtObject], n: usize) -> Result<Vec<i32>> {
+    let mut inst = vec![-1i32; n];
+    for (k, g) in gt.iter().enumerate() {
+        for &p in &g.points {
+            let slot = inst
+                .get_mut(p as usize)
+                .ok_or_else(|| Error::invalid("ground truth", format!("object {k} has point {p} outside 0..{n}")))?;
+            *slot = if *slot == -1 { k as i32 } else { SHARED };
+        }
+    }
+    Ok(inst)
+}
+
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn gt(class: &str, pts: &[u32]) -> GtObject {
+    pub(crate) fn gt(class: &str, pts: &[u32]) -> GtObject {
         GtObject { class: class.into(), points: pts.to_vec() }
     }
 

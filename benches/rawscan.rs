@@ -1,6 +1,7 @@
 //! Raw-scan stages on a full KITTI sweep (000001 from ../shared when
 //! present, else a simulated HDL-64E sweep of the same size): ground
-//! removal, crops and re-centring, segment boxes.
+//! removal, crops and re-centring, segment boxes, and `segment_scan` end
+//! to end (raw sweep to labels, geometric scorer) with its stage split.
 //!
 //! `cargo bench --bench rawscan`; `PTSEG_NUM_THREADS` caps the threads.
 
@@ -11,7 +12,9 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use ptseg_rs::boxes::{describe_segments, BoxMethod};
 use ptseg_rs::formats::RawCloud;
 use ptseg_rs::ground::{remove_ground, GroundConfig};
-use ptseg_rs::prepare::{prepare_scan, ScanOptions};
+use ptseg_rs::prepare::{prepare_scan, segment_scan, ScanOptions};
+use ptseg_rs::score::GeometricScorer;
+use ptseg_rs::segment::SegmentOptions;
 use ptseg_rs::PointCloud;
 
 /// The sweep to measure, and where it came from.
@@ -45,7 +48,7 @@ fn bench(c: &mut Criterion) {
     // non-ground points.
     let prepared = prepare_scan(&raw, &opts).expect("prepare");
     let kept = prepared.kept_xyz();
-    let labels = ptseg_rs::cluster::euclidean_clusters(&kept, 0.5);
+    let labels = ptseg_rs::cluster::euclidean_clusters(&kept, 0.5).expect("clusters");
     let mut segs: Vec<Vec<u32>> = vec![Vec::new(); labels.iter().copied().max().map_or(0, |m| m as usize + 1)];
     for (i, &l) in labels.iter().enumerate() {
         segs[l as usize].push(i as u32);
@@ -53,6 +56,37 @@ fn bench(c: &mut Criterion) {
     eprintln!("rawscan: {} segments for the box benchmark", segs.len());
     c.bench_function("segment boxes (lshape)", |b| {
         b.iter(|| describe_segments(black_box(&kept), &segs, BoxMethod::LShape).len())
+    });
+
+    // The whole raw-scan pipeline with the default (geometric) scorer, and
+    // the median stage split over 15 runs.
+    let seg_opts = SegmentOptions::default();
+    let mut scorer = GeometricScorer::default();
+    let mut split: Vec<[f64; 6]> = Vec::new();
+    for _ in 0..15 {
+        let t = std::time::Instant::now();
+        let s = segment_scan(&raw, &mut scorer, &opts, &seg_opts).expect("segment_scan");
+        let st = &s.segmentation.stats;
+        split.push([
+            s.prepare_s,
+            st.hierarchy_s,
+            st.preprocess_s,
+            st.scoring_s,
+            st.search_s,
+            t.elapsed().as_secs_f64(),
+        ]);
+    }
+    let median = |k: usize| {
+        let mut v: Vec<f64> = split.iter().map(|r| r[k]).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2] * 1e3
+    };
+    eprintln!(
+        "rawscan: segment_scan stage split (median ms): prepare+ground {:.1}, hierarchy {:.1}, preprocess {:.1}, scoring {:.1}, search {:.1}, total {:.1}",
+        median(0), median(1), median(2), median(3), median(4), median(5)
+    );
+    c.bench_function("segment_scan (geometric, avg)", |b| {
+        b.iter(|| segment_scan(black_box(&raw), &mut scorer, &opts, &seg_opts).map(|s| s.len()))
     });
 }
 

@@ -75,7 +75,10 @@ pub mod prepare;
 pub use boxes::{describe, describe_segments, Aabb, BoxMethod, OrientedBox, SegmentGeometry};
 pub use formats::{read_points, write_points, RawCloud, WriteOptions};
 pub use ground::{remove_ground, GroundConfig, GroundModel, GroundSegmentation};
-pub use prepare::{prepare_scan, Crop, PreparedScan, ScanOptions, StageCounts, CROPPED_LABEL, GROUND_LABEL};
+pub use prepare::{
+    prepare_scan, segment_scan, Crop, PreparedScan, ScanOptions, ScanSegmentation, StageCounts, CROPPED_LABEL,
+    GROUND_LABEL,
+};
 
 #[cfg(feature = "python")]
 mod python;

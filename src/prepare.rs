@@ -1,14 +1,19 @@
-//! Getting a raw sweep ready for segmentation: re-centring (precision far
-//! from the origin), range and height crops, ground removal.
+//! Raw sweeps: re-centring (precision far from the origin), range and
+//! height crops, ground removal, and [`segment_scan`], the whole pipeline
+//! from a sensor's sweep to labelled segments.
 //!
 //! Every point ends in exactly one bucket, counted in [`StageCounts`]:
 //! skipped by the reader (non-finite), cropped by range, cropped by height,
 //! ground, or kept for segmentation. Nothing disappears without a number.
 
+use crate::boxes::{describe_segments, BoxMethod, SegmentGeometry};
 use crate::cloud::PointCloud;
 use crate::error::{Error, Result};
 use crate::formats::RawCloud;
 use crate::ground::{remove_ground, GroundConfig, GroundSegmentation};
+use crate::score::Objectness;
+use crate::segment::{segment, SegmentOptions};
+use crate::segmentation::Segmentation;
 
 /// Label of ground points in a raw-scan segmentation.
 pub const GROUND_LABEL: i64 = -1;
@@ -212,6 +217,70 @@ pub fn prepare_scan(raw: &RawCloud, options: &ScanOptions) -> Result<PreparedSca
     }
     counts.kept = kept.len();
     Ok(PreparedScan { origin, cloud, class, kept, ground, cropped_kept, counts })
+}
+
+/// A raw sweep segmented by [`segment_scan`]: every input point labelled.
+#[derive(Debug, Clone)]
+pub struct ScanSegmentation {
+    /// Per input point: the segment index, [`GROUND_LABEL`] or [`CROPPED_LABEL`].
+    pub labels: Vec<i64>,
+    /// Per segment, the indices of its points in the input, ascending.
+    pub segments: Vec<Vec<u32>>,
+    /// The search's result on the kept points (indices into `prepared.kept`).
+    pub segmentation: Segmentation,
+    /// Re-centring, crops and ground removal.
+    pub prepared: PreparedScan,
+    /// Seconds spent in [`prepare_scan`].
+    pub prepare_s: f64,
+}
+
+impl ScanSegmentation {
+    /// Number of segments.
+    pub fn len(&self) -> usize {
+        self.segments.len()
+    }
+
+    /// True when no segment was found.
+    pub fn is_empty(&self) -> bool {
+        self.segments.is_empty()
+    }
+
+    /// Boxes, footprints, centroids and ranges of every segment, in the
+    /// input frame (computed re-centred, then shifted back in `f64`).
+    pub fn geometry(&self, method: BoxMethod) -> Vec<SegmentGeometry> {
+        let xyz = self.prepared.cloud.xyz_vec();
+        let o = self.prepared.origin;
+        describe_segments(&xyz, &self.segments, method).into_iter().map(|g| g.translated(o)).collect()
+    }
+}
+
+/// A raw sweep to segments: [`prepare_scan`] (re-centring, crops, ground
+/// removal), then [`crate::segment::segment`] (hierarchy, objectness,
+/// search) on the kept points. Ground points are labelled [`GROUND_LABEL`],
+/// cropped points [`CROPPED_LABEL`]; the counts say how many each stage took.
+pub fn segment_scan(
+    raw: &RawCloud,
+    scorer: &mut dyn Objectness,
+    scan: &ScanOptions,
+    options: &SegmentOptions,
+) -> Result<ScanSegmentation> {
+    let t0 = std::time::Instant::now();
+    let prepared = prepare_scan(raw, scan)?;
+    let prepare_s = t0.elapsed().as_secs_f64();
+    let kept_xyz = prepared.kept_xyz();
+    let segmentation = segment(&kept_xyz, scorer, options)?;
+    let mut labels = prepared.class.clone();
+    for (k, &i) in prepared.kept.iter().enumerate() {
+        labels[i as usize] = segmentation.labels[k] as i64;
+    }
+    let segments: Vec<Vec<u32>> = (0..segmentation.len())
+        .map(|s| {
+            let mut v: Vec<u32> = segmentation.segment(s).iter().map(|&k| prepared.kept[k as usize]).collect();
+            v.sort_unstable();
+            v
+        })
+        .collect();
+    Ok(ScanSegmentation { labels, segments, segmentation, prepared, prepare_s })
 }
 
 #[cfg(test)]

@@ -150,12 +150,16 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
-def _segment_paths(inputs: Sequence[str]) -> list[Path]:
+RAW_SUFFIXES = (".bin", ".npy", ".pcd", ".ply", ".las", ".laz")
+
+
+def _segment_paths(inputs: Sequence[str], raw: bool = False) -> list[Path]:
+    suffixes = RAW_SUFFIXES if raw else (".bin", ".npy")
     paths: list[Path] = []
     for item in inputs:
         p = Path(item)
         if p.is_dir():
-            paths += sorted(q for q in p.iterdir() if q.suffix in (".bin", ".npy"))
+            paths += sorted(q for q in p.iterdir() if q.suffix.lower() in suffixes)
         elif p.exists():
             paths.append(p)
         else:
@@ -165,18 +169,74 @@ def _segment_paths(inputs: Sequence[str]) -> list[Path]:
     return paths
 
 
+def _segment_raw(path: Path, stem: Path, args: argparse.Namespace) -> dict[str, object]:
+    """`segment --raw`: ground removal and crops first (segment_scan); boxes
+    from L-shape fitting. Returns the JSON document."""
+    from .scan import segment_scan
+
+    points = core.read_points(path)
+    res = segment_scan(
+        points,
+        args.model,
+        objective=args.objective,
+        seed=args.seed,
+        origin=args.origin,
+        min_range=args.min_range,
+        max_range=args.max_range,
+    )
+    # uint32 .label: ground and cropped points get the two largest values.
+    res.labels.astype(np.int64).astype(np.uint32).tofile(stem.with_suffix(".label"))
+    np.save(stem.with_suffix(".npy"), res.labels)
+    geo = res.geometry()
+    segments = []
+    for k, score in enumerate(res.scores):
+        segments.append(
+            {
+                "label": k,
+                "score": float(score),
+                "num_points": int(geo.num_points[k]),
+                "centroid": geo.centroid[k].tolist(),
+                "range": float(geo.range[k]),
+                "aabb": {"min": geo.aabb_min[k].tolist(), "max": geo.aabb_max[k].tolist()},
+                "box": {
+                    "center": geo.box_center[k].tolist(),
+                    "size": geo.box_size[k].tolist(),
+                    "yaw": float(geo.box_yaw[k]),
+                },
+                "footprint": geo.footprints[k].tolist(),
+            }
+        )
+    stats = {k: v for k, v in res.stats.items() if not isinstance(v, float) or k.endswith("_s")}
+    doc: dict[str, object] = {"input": str(path), "objective": res.segmentation.objective, "raw": True}
+    doc.update(
+        {
+            "ground_label": core.GROUND_LABEL,
+            "cropped_label": core.CROPPED_LABEL,
+            "origin": list(res.origin),
+            "stages": stats,
+            "segments": segments,
+        }
+    )
+    return doc
+
+
 def _cmd_segment(args: argparse.Namespace) -> int:
     from .segment import segment
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    paths = _segment_paths(args.inputs)
+    paths = _segment_paths(args.inputs, raw=args.raw)
     bar = Progress(len(paths), "segment")
     for done, path in enumerate(paths, 1):
+        stem = out / path.stem
+        if args.raw:
+            doc = _segment_raw(path, stem, args)
+            stem.with_suffix(".json").write_text(json.dumps(doc, indent=1))
+            bar.update(done)
+            continue
         points = _load_points(path)
         seg = segment(points, args.model, objective=args.objective, seed=args.seed)
         labels = seg.labels.astype(np.uint32)
-        stem = out / path.stem
         labels.tofile(stem.with_suffix(".label"))
         np.save(stem.with_suffix(".npy"), labels)
         xyz = np.asarray(points, np.float64)[:, :3]
@@ -209,8 +269,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"ptseg {core.__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
-    s = sub.add_parser("segment", help="segment .bin/.npy clouds")
-    s.add_argument("inputs", nargs="+", help=".bin or .npy files, or folders of them")
+    s = sub.add_parser("segment", help="segment .bin/.npy clouds (with --raw: any sweep, ground removed first)")
+    s.add_argument("inputs", nargs="+", help=".bin or .npy files (--raw: also .pcd .ply .las .laz), or folders of them")
+    s.add_argument(
+        "--raw",
+        action="store_true",
+        help="a raw sweep: crop and remove the ground first (segment_scan); ground is labelled -1, "
+        "cropped points -2 (.label: 4294967295 and 4294967294); the JSON gains oriented boxes and footprints",
+    )
+    s.add_argument("--origin", type=float, nargs=3, default=None, help="--raw: sensor position in the file's frame")
+    s.add_argument("--min-range", type=float, default=0.0, help="--raw: crop points closer than this (m)")
+    s.add_argument("--max-range", type=float, default=float("inf"), help="--raw: crop points farther than this (m)")
     s.add_argument("--model", default=None, help="ONNX objectness model (default: built-in)")
     s.add_argument("--objective", default="avg", choices=list(OURS))
     s.add_argument("--out", default="ptseg-out", help="output folder")

@@ -13,3 +13,4 @@ mod hierarchy;
 mod boxes;
 mod formats;
 mod ground;
+mod segment_scan;

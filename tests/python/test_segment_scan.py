@@ -1,0 +1,87 @@
+"""`segment_scan`: raw sweep to labels, stage counts, far-from-origin precision, real frames."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import ptseg_rs
+
+
+@pytest.fixture(scope="module")
+def frame() -> ptseg_rs.SimulatedFrame:
+    return ptseg_rs.simulate(5, clutter=True, max_slope=0.03)
+
+
+def test_every_point_is_labelled(frame: ptseg_rs.SimulatedFrame) -> None:
+    res = ptseg_rs.segment_scan(frame.points, max_range=60.0, max_z=0.5)
+    s = res.stats
+    n = len(frame.points)
+    assert s["input"] == n
+    assert s["cropped_range"] + s["cropped_height"] + s["ground"] + s["kept"] == n
+    assert s["cropped_range"] > 0 and s["cropped_height"] > 0 and s["ground"] > n / 3
+    assert res.labels.shape == (n,) and res.labels.dtype == np.int64
+    assert (res.labels == ptseg_rs.GROUND_LABEL).sum() == s["ground"]
+    assert (res.labels == ptseg_rs.CROPPED_LABEL).sum() == s["cropped_range"] + s["cropped_height"]
+    assert sum(len(seg) for seg in res.segments) == s["kept"]
+    for k, seg in enumerate(res.segments):
+        assert (res.labels[seg] == k).all()
+    assert len(res.scores) == len(res) == s["segments"]
+    assert res.ground_mask.sum() == s["ground"]
+    assert s["total_s"] >= s["prepare_s"] > 0
+    geo = res.geometry()
+    assert len(geo) == len(res) and np.isfinite(geo.box_size).all()
+    # Objects are mostly not ground.
+    assert (res.labels[frame.instance >= 0] == ptseg_rs.GROUND_LABEL).mean() < 0.02
+
+
+def test_far_from_origin_is_the_same_segmentation(frame: ptseg_rs.SimulatedFrame) -> None:
+    near = ptseg_rs.segment_scan(frame.points)
+    shift = np.array([4e5, 4e5, -20.0])
+    far_pts = frame.points.astype(np.float64)
+    far_pts[:, :3] += shift
+    far = ptseg_rs.segment_scan(far_pts, origin=shift)
+    np.testing.assert_array_equal(near.labels, far.labels)
+    np.testing.assert_array_equal(near.scores, far.scores)
+    np.testing.assert_allclose(far.geometry().box_center - shift, near.geometry().box_center, atol=1e-6)
+    # Without the origin, the cloud is re-centred on its rounded box centre:
+    # still float64-exact, but ground removal needs the sensor at the origin.
+    assert far.origin == tuple(shift)
+
+
+def test_no_ground_removal_and_options(frame: ptseg_rs.SimulatedFrame) -> None:
+    res = ptseg_rs.segment_scan(frame.points[:20000], ground=False, objective="min", eps=[1.0, 0.5])
+    assert res.stats["ground"] == 0 and res.stats["kept"] == 20000
+    assert (res.labels >= 0).all()
+    with pytest.raises(ptseg_rs.InvalidArgumentError):
+        ptseg_rs.segment_scan(frame.points, max_range=-1.0)
+    with pytest.raises(ptseg_rs.InvalidArgumentError):
+        ptseg_rs.segment_scan(frame.points, objective="nope")
+
+
+def test_real_frame(kitti_dir) -> None:
+    pts = ptseg_rs.read_bin(kitti_dir / "velodyne" / "000001.bin")
+    res = ptseg_rs.segment_scan(pts)
+    assert res.stats["ground"] > 0.3 * len(pts)
+    assert 20 < len(res) < 5000
+
+
+def test_cli_segment_raw(tmp_path, frame: ptseg_rs.SimulatedFrame) -> None:
+    import json
+
+    from ptseg_rs.cli import main
+
+    src = tmp_path / "sweep.pcd"
+    ptseg_rs.write_points(src, frame.points)
+    assert main(["segment", "--raw", str(src), "--out", str(tmp_path / "out"), "--max-range", "50"]) == 0
+    labels = np.load(tmp_path / "out" / "sweep.npy")
+    doc = json.loads((tmp_path / "out" / "sweep.json").read_text())
+    assert labels.shape == (len(frame.points),)
+    st = doc["stages"]
+    assert st["cropped_range"] + st["cropped_height"] + st["ground"] + st["kept"] == len(frame.points)
+    assert (labels == -1).sum() == st["ground"] and (labels == -2).sum() == st["cropped_range"]
+    assert len(doc["segments"]) == st["segments"] == labels.max() + 1
+    seg = doc["segments"][0]
+    assert set(seg["box"]) == {"center", "size", "yaw"} and len(seg["footprint"]) >= 1
+    raw = np.fromfile(tmp_path / "out" / "sweep.label", dtype=np.uint32)
+    assert (raw[labels == -1] == 2**32 - 1).all()

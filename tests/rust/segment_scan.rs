@@ -1,0 +1,133 @@
+//! The raw-scan pipeline: labels for every point, stage counts, precision
+//! far from the origin.
+
+use ptseg_rs::formats::RawCloud;
+use ptseg_rs::prepare::{segment_scan, Crop, ScanOptions, CROPPED_LABEL, GROUND_LABEL};
+use ptseg_rs::score::GeometricScorer;
+use ptseg_rs::segment::SegmentOptions;
+use ptseg_rs::sim::{simulate_frame, SceneConfig, Sensor};
+
+fn sim_raw(seed: u64) -> RawCloud {
+    let frame = simulate_frame(
+        &SceneConfig { clutter: true, curbs: true, max_slope: 0.03, ..SceneConfig::default() },
+        &Sensor::hdl64e(),
+        seed,
+    );
+    RawCloud::from_cloud(&frame.scan.cloud)
+}
+
+#[test]
+fn every_point_is_labelled_and_counted() {
+    let raw = sim_raw(2);
+    let scan = ScanOptions { crop: Crop { max_range: 60.0, max_z: 0.5, ..Crop::default() }, ..ScanOptions::kitti() };
+    let s = segment_scan(&raw, &mut GeometricScorer::default(), &scan, &SegmentOptions::default()).unwrap();
+    let c = s.prepared.counts;
+    assert_eq!(c.input, raw.len());
+    assert_eq!(c.cropped_range + c.cropped_height + c.ground + c.kept, c.input);
+    assert!(c.cropped_range > 0 && c.cropped_height > 0 && c.ground > c.input / 3);
+    assert_eq!(s.labels.iter().filter(|&&l| l == GROUND_LABEL).count(), c.ground);
+    assert_eq!(s.labels.iter().filter(|&&l| l == CROPPED_LABEL).count(), c.cropped_range + c.cropped_height);
+    let in_segments: usize = s.segments.iter().map(Vec::len).sum();
+    assert_eq!(in_segments, c.kept);
+    for (k, seg) in s.segments.iter().enumerate() {
+        assert!(seg.iter().all(|&i| s.labels[i as usize] == k as i64));
+    }
+    let geo = s.geometry(ptseg_rs::BoxMethod::LShape);
+    assert_eq!(geo.len(), s.len());
+    assert!(geo.iter().all(|g| g.obb.size.iter().all(|v| v.is_finite())));
+}
+
+#[test]
+fn far_from_origin_gives_the_same_segmentation() {
+    let raw = sim_raw(3);
+    let opts = SegmentOptions::default();
+    let near = segment_scan(&raw, &mut GeometricScorer::default(), &ScanOptions::kitti(), &opts).unwrap();
+    let shift = [4e5, -4e5, 35.0];
+    let far_raw = RawCloud {
+        xyz: raw.xyz.iter().map(|p| [p[0] + shift[0], p[1] + shift[1], p[2] + shift[2]]).collect(),
+        ..raw.clone()
+    };
+    let far = segment_scan(
+        &far_raw,
+        &mut GeometricScorer::default(),
+        &ScanOptions { origin: Some(shift), ..ScanOptions::kitti() },
+        &opts,
+    )
+    .unwrap();
+    assert_eq!(near.labels, far.labels);
+    assert_eq!(near.segmentation.scores, far.segmentation.scores);
+    let (gn, gf) = (near.geometry(Default::default()), far.geometry(Default::default()));
+    for (a, b) in gn.iter().zip(&gf) {
+        for (k, d) in shift.iter().enumerate() {
+            assert!((b.obb.center[k] - d - a.obb.center[k]).abs() < 1e-6);
+        }
+    }
+    // The same cloud narrowed to f32 in the map frame first is not the same:
+    // 4e5 m in f32 has a 3 cm step, which is why re-centring comes first.
+    let narrowed: Vec<[f64; 3]> = far_raw.xyz.iter().map(|p| p.map(|v| v as f32 as f64)).collect();
+    let lossy = RawCloud { xyz: narrowed, ..raw.clone() };
+    let bad = segment_scan(
+        &lossy,
+        &mut GeometricScorer::default(),
+        &ScanOptions { origin: Some(shift), ..ScanOptions::kitti() },
+        &opts,
+    )
+    .unwrap();
+    assert_ne!(bad.labels, near.labels);
+}
+
+/// Peak resident set of this process (MB), from /proc (Linux only).
+fn peak_rss_mb() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    s.lines().find(|l| l.starts_with("VmHWM:"))?.split_whitespace().nth(1)?.parse::<u64>().ok().map(|kb| kb / 1024)
+}
+
+/// One real sweep through segment_scan: peak RSS of the process.
+/// `cargo test --release --test rust one_frame_peak_rss -- --ignored --nocapture`
+#[test]
+#[ignore]
+fn one_frame_peak_rss() {
+    let Some(root) = crate::common::kitti_training() else { return };
+    let cloud = ptseg_rs::kitti::read_bin(root.join("velodyne/000001.bin")).unwrap();
+    let raw = RawCloud::from_cloud(&cloud);
+    let before = peak_rss_mb();
+    let s =
+        segment_scan(&raw, &mut GeometricScorer::default(), &ScanOptions::kitti(), &SegmentOptions::default()).unwrap();
+    eprintln!(
+        "000001: {} segments; peak RSS {:?} MB before, {:?} MB after segment_scan",
+        s.len(),
+        before,
+        peak_rss_mb()
+    );
+}
+
+/// Ten million non-ground points (one sweep's objects and clutter tiled
+/// over a 250 m grid) through segment_scan without ground removal.
+/// `cargo test --release --test rust ten_million_segment_scan -- --ignored --nocapture`
+#[test]
+#[ignore]
+fn ten_million_segment_scan() {
+    let frame = simulate_frame(&SceneConfig { clutter: true, ..SceneConfig::default() }, &Sensor::hdl64e(), 6);
+    let xyz = frame.scan.cloud.xyz_vec();
+    let g = ptseg_rs::remove_ground(&xyz, &ptseg_rs::GroundConfig::default()).unwrap();
+    let objects: Vec<[f32; 3]> = g.non_ground().iter().map(|&i| xyz[i as usize]).collect();
+    let tiles = 10_000_000usize.div_ceil(objects.len());
+    let side = (tiles as f64).sqrt().ceil() as usize;
+    let mut pts = Vec::with_capacity(tiles * objects.len());
+    for t in 0..tiles {
+        let (ox, oy) = ((t % side) as f64 * 250.0, (t / side) as f64 * 250.0);
+        pts.extend(objects.iter().map(|p| [p[0] as f64 + ox, p[1] as f64 + oy, p[2] as f64]));
+    }
+    pts.truncate(10_000_000);
+    let raw = RawCloud { xyz: pts, intensity: None, skipped: 0 };
+    let scan = ScanOptions { origin: Some([0.0; 3]), ground: None, ..ScanOptions::default() };
+    let t = std::time::Instant::now();
+    let s = segment_scan(&raw, &mut GeometricScorer::default(), &scan, &SegmentOptions::default()).unwrap();
+    eprintln!(
+        "10M points: {} segments in {:.1} s, peak RSS {:?} MB",
+        s.len(),
+        t.elapsed().as_secs_f64(),
+        peak_rss_mb()
+    );
+    assert_eq!(s.segments.iter().map(Vec::len).sum::<usize>(), 10_000_000);
+}

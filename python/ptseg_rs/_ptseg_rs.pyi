@@ -743,6 +743,7 @@ def write_points(
     (.bin is always float32 with intensity); `double` stores float64
     coordinates, `binary=False` writes ascii PCD/PLY."""
 
+@final
 class GroundResult:
     """The result of `remove_ground`."""
 
@@ -818,6 +819,7 @@ def crop_mask(
     """(N,) true for points kept by the crop: xy range from `origin` in
     [min_range, max_range] and z - origin_z in [min_z, max_z]."""
 
+@final
 class SegmentGeometry:
     """Per-segment geometry, in the input frame; S segments."""
 
@@ -877,6 +879,7 @@ GROUND_LABEL: int
 CROPPED_LABEL: int
 """Label of points removed by the range or height crop (-2)."""
 
+@final
 class PreparedScan:
     """A sweep after re-centring, crops and ground removal."""
 

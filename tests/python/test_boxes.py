@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
-import ptseg_rs
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+import ptseg_rs
 
 
 def _car_l(cx: float, cy: float, yaw: float) -> np.ndarray:

@@ -5,8 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import ptseg_rs
 import pytest
+
+import ptseg_rs
 
 
 def _cloud(intensity: bool) -> np.ndarray:

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-import ptseg_rs
 import pytest
+
+import ptseg_rs
 
 
 @pytest.mark.parametrize("seed", [0, 1])

@@ -53,6 +53,7 @@ fn every_format_round_trips() {
     }
 }
 
+#[cfg(feature = "las")]
 #[test]
 fn las_and_laz_round_trip_to_the_millimetre() {
     let mut cloud = sample(true);

@@ -18,6 +18,7 @@ Foreground rows segment only the points inside boxes (the paper's protocol).
 
 from __future__ import annotations
 
+import resource
 import statistics
 import sys
 import time
@@ -122,6 +123,10 @@ def main() -> None:
     print()
     for obj, ts in times.items():
         print(f"segment_scan {obj}: median over frames of per-frame medians {statistics.median(ts) * 1e3:.1f} ms")
+    # Linux reports kilobytes. The whole evaluation process: Python, numpy,
+    # every frame and every method above.
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"peak RSS of this process: {peak:.0f} MB")
 
 
 if __name__ == "__main__":

@@ -319,7 +319,8 @@ impl GroundModel {
 pub struct GroundSegmentation {
     /// Per point: true for ground.
     pub mask: Vec<bool>,
-    /// Per point: signed height above the ground that judged it (m).
+    /// Per point: signed height (m) above the ground that judged it: its
+    /// bin's plane (or curb layer) where accepted, else the global plane.
     pub height: Vec<f32>,
     /// The fitted ground.
     pub model: GroundModel,
@@ -493,6 +494,10 @@ pub fn remove_ground(xyz: &[[f32; 3]], cfg: &GroundConfig) -> Result<GroundSegme
             if mask[i] && b != u32::MAX {
                 bins[b as usize].ground += 1;
             }
+        } else if matches!(bins[b as usize].status, BinStatus::NotUpright | BinStatus::TooHigh) {
+            // A rejected plane (a wall, a roof) is no ground to measure
+            // from: report the height above the global plane instead.
+            height[i] = global.distance(p);
         }
     }
     Ok(GroundSegmentation { mask, height, model: GroundModel { bins, global, config: cfg.clone() } })

@@ -752,7 +752,8 @@ class GroundResult:
         """(N,) true for ground points."""
     @property
     def height(self) -> npt.NDArray[np.float32]:
-        """(N,) signed height of each point above the plane that judged it (m)."""
+        """(N,) signed height of each point (m) above its bin's accepted plane (or
+        curb layer), else above the global plane."""
     @property
     def origin(self) -> tuple[float, float, float]:
         """The sensor position that was subtracted before fitting."""

@@ -144,6 +144,10 @@ pub struct SceneConfig {
     /// a sidewalk are raised with it. Off by default, which keeps older
     /// seeds' scenes unchanged.
     pub curbs: bool,
+    /// Gentle road bumps (unevenness): this many spherical caps 8-15 cm
+    /// high and about 6 m across, on the road away from every object. 0 (the
+    /// default) keeps older seeds' scenes unchanged.
+    pub bumps: usize,
 }
 
 impl Default for SceneConfig {
@@ -159,6 +163,7 @@ impl Default for SceneConfig {
             others: 4,
             clutter: false,
             curbs: false,
+            bumps: 0,
         }
     }
 }
@@ -263,6 +268,10 @@ pub fn generate(cfg: &SceneConfig, seed: u64) -> Scene {
         // Drawn after everything else so the random stream, hence the rest
         // of the scene, is the same with and without curbs.
         clutter.extend(sidewalks(&ground));
+    }
+    if cfg.bumps > 0 {
+        // Last again, for the same reason.
+        clutter.extend(bumps(cfg, &ground, &placer.footprints, &mut rng));
     }
     Scene { ground, objects, clutter }
 }
@@ -507,6 +516,31 @@ fn sidewalks(ground: &Ground) -> Vec<Part> {
             }
         })
         .collect()
+}
+
+/// Road bumps: caps of large balls just breaking through the road plane
+/// (a cap of height h on a ball of radius R is sqrt(2 R h) wide), placed on
+/// the road where no object stands.
+fn bumps(cfg: &SceneConfig, ground: &Ground, taken: &[Footprint], rng: &mut Rng) -> Vec<Part> {
+    let mut out = Vec::new();
+    let mut tries = 0;
+    while out.len() < cfg.bumps && tries < 50 * cfg.bumps {
+        tries += 1;
+        let (h, radius) = (rng.uniform(0.08, 0.15), 40.0f32);
+        let half = (2.0 * radius * h).sqrt();
+        let xy = [rng.uniform(-cfg.max_range, cfg.max_range), rng.uniform(-HALF_ROAD + half, HALF_ROAD - half)];
+        let fp = Footprint { c: xy, half: [half + 0.3, half + 0.3], yaw: 0.0 };
+        if taken.iter().any(|f| f.overlaps(&fp)) || (xy[0] * xy[0] + xy[1] * xy[1]).sqrt() < 4.0 {
+            continue;
+        }
+        let z = ground.height(xy[0], xy[1]) + h - radius;
+        out.push(Part {
+            shape: SharedShape::ball(radius),
+            pose: Pose::translation(xy[0], xy[1], z),
+            reflectance: ground.reflectance,
+        });
+    }
+    out
 }
 
 /// Walls behind the sidewalks, poles and trees between the objects.

@@ -1,12 +1,12 @@
-//! Ground removal on simulated streets with slopes and curbs, and on the
-//! real KITTI frames.
+//! Ground removal on simulated streets with slopes, curbs and bumps, and on
+//! the real KITTI frames.
 
 use ptseg_rs::ground::{remove_ground, BinStatus, GroundConfig};
 use ptseg_rs::sim::{simulate_frame, SceneConfig, Sensor};
 
 /// Simulator truth: a point is ground when it hit no object (`instance ==
 /// -1`) and lies less than this above the road plane (the sidewalks stand
-/// 0.15 m above it). Clutter points below it (pole and wall feet) are
+/// 0.15 m above it, bumps at most 0.15 m). Clutter points below it (pole and wall feet) are
 /// ambiguous and count for neither side.
 const GROUND_BAND: f32 = 0.3;
 
@@ -46,7 +46,9 @@ fn sloped_streets_with_curbs() {
     // object points eaten (their lowest few centimetres are ground-like).
     for seed in 0..3 {
         for (slope, curbs) in [(0.0, true), (0.05, true), (0.05, false)] {
-            let cfg = SceneConfig { max_slope: slope, curbs, clutter: true, ..SceneConfig::default() };
+            // Curbed streets also get gentle bumps (8-15 cm caps, ~6 m wide).
+            let bumps = if curbs { 8 } else { 0 };
+            let cfg = SceneConfig { max_slope: slope, curbs, bumps, clutter: true, ..SceneConfig::default() };
             let (recall, precision, eaten) = score(&cfg, seed);
             eprintln!("seed {seed} slope {slope} curbs {curbs}: recall {recall:.4} precision {precision:.4} object points eaten {eaten:.4}");
             assert!(recall >= 0.95, "seed {seed} slope {slope} curbs {curbs}: recall {recall}");
@@ -177,4 +179,25 @@ fn ten_million_points_prepare() {
         peak_rss_kb().map(|k| k / 1024)
     );
     assert_eq!(p.counts.ground + p.counts.kept, 10_000_000);
+}
+
+#[test]
+fn bumps_raise_the_road_and_stay_ground() {
+    let cfg = SceneConfig { bumps: 8, ..SceneConfig::default() };
+    let frame = simulate_frame(&cfg, &Sensor::hdl64e(), 7);
+    let flat = simulate_frame(&SceneConfig::default(), &Sensor::hdl64e(), 7);
+    // Bumps are drawn last: the objects are the same as without them.
+    assert_eq!(frame.labels, flat.labels);
+    let xyz = frame.scan.cloud.xyz_vec();
+    let raised: Vec<usize> = (0..xyz.len())
+        .filter(|&i| {
+            let above = xyz[i][2] - frame.scene.ground.height(xyz[i][0], xyz[i][1]);
+            frame.scan.instance[i] < 0 && xyz[i][1].abs() < 5.5 && (0.04..0.16).contains(&above)
+        })
+        .collect();
+    assert!(raised.len() > 200, "only {} points on bumps", raised.len());
+    let g = remove_ground(&xyz, &GroundConfig::default()).unwrap();
+    let kept = raised.iter().filter(|&&i| g.mask[i]).count() as f64 / raised.len() as f64;
+    eprintln!("bump points called ground: {kept:.3} of {}", raised.len());
+    assert!(kept >= 0.95, "{kept}");
 }

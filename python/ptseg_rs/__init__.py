@@ -13,6 +13,8 @@ import os as _os
 
 from . import _ptseg_rs
 from ._ptseg_rs import (
+    CROPPED_LABEL,
+    GROUND_LABEL,
     APAccumulator,
     Calib,
     ErrorTable,
@@ -27,6 +29,7 @@ from ._ptseg_rs import (
     ModelError,
     NonFiniteError,
     ParseError,
+    PreparedScan,
     PtsegError,
     ScorerError,
     Segmentation,
@@ -42,6 +45,7 @@ from ._ptseg_rs import (
     node_objectness,
     num_threads,
     oracle_table,
+    prepare_scan,
     preprocess,
     read_bin,
     read_bin_bytes,
@@ -65,6 +69,7 @@ from ._ptseg_rs import (
     write_tracking_label,
 )
 from .onnx import OnnxScorer
+from .scan import ScanSegmentation, segment_scan
 from .segment import OBJECTIVES, segment
 
 __version__: str = _ptseg_rs.__version__
@@ -74,6 +79,8 @@ if hasattr(_os, "register_at_fork"):
     _os.register_at_fork(after_in_child=_ptseg_rs._after_fork_in_child)
 
 __all__ = [
+    "CROPPED_LABEL",
+    "GROUND_LABEL",
     "APAccumulator",
     "Calib",
     "ErrorTable",
@@ -90,7 +97,9 @@ __all__ = [
     "OBJECTIVES",
     "OnnxScorer",
     "ParseError",
+    "PreparedScan",
     "PtsegError",
+    "ScanSegmentation",
     "ScorerError",
     "SegmentGeometry",
     "Segmentation",
@@ -106,6 +115,7 @@ __all__ = [
     "node_objectness",
     "num_threads",
     "oracle_table",
+    "prepare_scan",
     "preprocess",
     "read_bin",
     "read_bin_bytes",
@@ -119,6 +129,7 @@ __all__ = [
     "search_scores",
     "segment",
     "segment_geometry",
+    "segment_scan",
     "simulate",
     "simulate_dataset",
     "worst_case_iou",

@@ -738,7 +738,7 @@ def read_points(path: str | os.PathLike[str]) -> npt.NDArray[np.float64]:
     (N, 3) when the file has no intensity field.
 
     The format follows the extension: .bin (KITTI), .npy, .pcd (ascii,
-    binary; not binary_compressed), .ply (ascii, binary little/big endian),
+    binary, binary_compressed), .ply (ascii, binary little/big endian),
     .las/.laz (through the `las` crate; intensity is the raw 16-bit count,
     coordinates are stored to the millimetre). Rows with NaN or infinite coordinates are skipped with a
     RuntimeWarning that says how many. Errors name the file: ParseError for
@@ -758,6 +758,7 @@ def write_points(
     (.bin is always float32 with intensity); `double` stores float64
     coordinates, `binary=False` writes ascii PCD/PLY."""
 
+@final
 class GroundResult:
     """The result of `remove_ground`."""
 
@@ -766,7 +767,8 @@ class GroundResult:
         """(N,) true for ground points."""
     @property
     def height(self) -> npt.NDArray[np.float32]:
-        """(N,) signed height of each point above the plane that judged it (m)."""
+        """(N,) signed height of each point (m) above its bin's accepted plane (or
+        curb layer), else above the global plane."""
     @property
     def origin(self) -> tuple[float, float, float]:
         """The sensor position that was subtracted before fitting."""
@@ -780,8 +782,9 @@ class GroundResult:
     def bins(self) -> dict[str, object]:
         """The per-bin ground model: arrays zone, ring, sector, points, ground
         (int64, shape (B,)), plane and step ((B, 4) nx, ny, nz, d in the
-        sensor frame, NaN where none), flatness (B,), and status (list of
-        "empty", "too_few", "ground", "not_upright", "too_high")."""
+        sensor frame, NaN where none), flatness (B,), mean ((B, 3) centroid
+        of the plane's inliers) and status (list of "empty", "too_few",
+        "ground", "not_upright", "too_high", "degenerate")."""
     def height_at(self, xy: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """Ground height under each (x, y) row (input frame), shape (M,)."""
 
@@ -805,9 +808,11 @@ def remove_ground(
     The xy plane around the sensor is cut into concentric zones of rings and
     sectors; each bin fits a plane (PCA) to seeds drawn from its lowest
     points, and is accepted when the plane is upright and, near the sensor,
-    low or very flat. A bin straddling a curb may add a second, higher
-    layer (`max_step`, 0 disables it). Points outside the zones or in sparse
-    bins are judged against a global plane. Defaults are Patchwork++'s KITTI
+    low or very flat; far away, a bin must not stand more than 0.3 m above
+    its inner neighbour unless very flat. A bin straddling a curb may add a
+    second, higher layer (`max_step`, 0 disables it). Points outside the
+    zones, in sparse bins, or in bins whose seeds lie on a line are judged
+    against a global plane. Defaults are Patchwork++'s KITTI
     parameters with a 1.73 m sensor height: zone_edges [2.7, 12.36, 22.03,
     41.35, 80], rings [2, 4, 4, 4], sectors [16, 32, 54, 32], distance and
     seed_margin 0.125 m, uprightness 0.707, max_step 0.25 m.
@@ -830,6 +835,7 @@ def crop_mask(
     """(N,) true for points kept by the crop: xy range from `origin` in
     [min_range, max_range] and z - origin_z in [min_z, max_z]."""
 
+@final
 class SegmentGeometry:
     """Per-segment geometry, in the input frame; S segments."""
 
@@ -889,6 +895,7 @@ GROUND_LABEL: int
 CROPPED_LABEL: int
 """Label of points removed by the range or height crop (-2)."""
 
+@final
 class PreparedScan:
     """A sweep after re-centring, crops and ground removal."""
 

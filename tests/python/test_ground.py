@@ -43,7 +43,7 @@ def test_model_and_height_at() -> None:
     bins = g.bins
     n = 2 * 16 + 4 * 32 + 4 * 54 + 4 * 32
     assert bins["plane"].shape == (n, 4) and len(bins["status"]) == n
-    assert set(bins["status"]) <= {"empty", "too_few", "ground", "not_upright", "too_high"}
+    assert set(bins["status"]) <= {"empty", "too_few", "ground", "not_upright", "too_high", "degenerate"}
     assert (bins["ground"] <= bins["points"]).all()
     ok = np.array(bins["status"]) == "ground"
     assert ok.sum() > 100 and np.isfinite(bins["plane"][ok]).all()
@@ -88,3 +88,21 @@ def test_real_frames(kitti_dir) -> None:
         g = ptseg_rs.remove_ground(pts)
         share = g.num_ground / len(pts)
         assert 0.3 < share < 0.75, (fid, share)
+
+
+def test_prepare_scan_counts_every_point() -> None:
+    frame = ptseg_rs.simulate(4, clutter=True)
+    shift = np.array([4e5, -3e5, 7.0])
+    pts = frame.points[:, :3].astype(np.float64) + shift
+    p = ptseg_rs.prepare_scan(pts, origin=tuple(shift), max_range=50.0, max_z=0.5)
+    c = p.counts
+    assert c["input"] == len(pts) and c["skipped"] == 0
+    assert c["cropped_range"] + c["cropped_height"] + c["ground"] + c["kept"] == len(pts)
+    assert min(c["cropped_range"], c["cropped_height"], c["ground"], c["kept"]) > 0
+    assert (p.labels == ptseg_rs.GROUND_LABEL).sum() == c["ground"]
+    assert (p.labels == ptseg_rs.CROPPED_LABEL).sum() == c["cropped_range"] + c["cropped_height"]
+    np.testing.assert_array_equal(p.kept, np.flatnonzero(p.labels == 0))
+    # Re-centred in float64, then narrowed: the sensor-frame float32 values
+    # (to float64's resolution at 4e5 m, 6e-11 m, for coordinates near 0).
+    np.testing.assert_allclose(p.kept_points, frame.points[p.kept, :3], rtol=0, atol=1e-9)
+    assert p.origin == tuple(shift) and p.ground_s > 0

@@ -9,8 +9,6 @@ from hypothesis import strategies as st
 
 import ptseg_rs
 
-import ptseg_rs
-
 
 def _car_l(cx: float, cy: float, yaw: float) -> np.ndarray:
     """Two visible sides of a 4.5 x 1.8 m car at heading `yaw`."""

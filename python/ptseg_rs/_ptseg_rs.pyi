@@ -788,20 +788,25 @@ class GroundResult:
     def height_at(self, xy: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """Ground height under each (x, y) row (input frame), shape (M,)."""
 
+class _GroundOptions(TypedDict, total=False):
+    """Ground-model options of `remove_ground` and `prepare_scan` (None keeps the default)."""
+
+    sensor_height: float | None
+    zone_edges: list[float] | None
+    rings_per_zone: list[int] | None
+    sectors_per_zone: list[int] | None
+    distance: float | None
+    seed_margin: float | None
+    uprightness: float | None
+    max_step: float | None
+    elevation: list[float] | None
+    flatness: list[float] | None
+
 def remove_ground(
     points: npt.ArrayLike,
     *,
     origin: tuple[float, float, float] | None = None,
-    sensor_height: float | None = None,
-    zone_edges: list[float] | None = None,
-    rings_per_zone: list[int] | None = None,
-    sectors_per_zone: list[int] | None = None,
-    distance: float | None = None,
-    seed_margin: float | None = None,
-    uprightness: float | None = None,
-    max_step: float | None = None,
-    elevation: list[float] | None = None,
-    flatness: list[float] | None = None,
+    **ground: Unpack[_GroundOptions],
 ) -> GroundResult:
     """Zone-wise ground removal in the spirit of Patchwork++.
 
@@ -927,10 +932,9 @@ def prepare_scan(
     max_range: float = ...,
     min_z: float = ...,
     max_z: float = ...,
-    sensor_height: float | None = None,
-    distance: float | None = None,
-    max_step: float | None = None,
+    **ground_options: Unpack[_GroundOptions],
 ) -> PreparedScan:
     """Re-centres `points` on `origin` in float64, crops them, and removes
     the ground (zone-wise model with the given overrides; see
-    `remove_ground`). Every point is counted in exactly one stage."""
+    `remove_ground`). Every point is counted in exactly one stage. Unknown
+    options raise InvalidArgumentError naming them."""

@@ -8,6 +8,7 @@ pub mod errors;
 mod eval;
 mod hierarchy;
 mod kitti;
+mod options;
 mod raw;
 mod render;
 mod sampling;

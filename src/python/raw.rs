@@ -8,6 +8,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use super::arrays::{vec_to_array1, vec_to_array2};
+use super::options;
 use crate::boxes::{describe_segments, BoxMethod, SegmentGeometry};
 use crate::formats::{self, RawCloud, WriteOptions};
 use crate::ground::{remove_ground as rust_remove_ground, GroundConfig, GroundSegmentation};
@@ -160,72 +161,57 @@ fn bins_dict<'py>(py: Python<'py>, g: &GroundSegmentation) -> PyResult<Bound<'py
     Ok(d)
 }
 
-/// `GroundConfig` from keyword arguments; `None` keeps the default.
-#[allow(clippy::too_many_arguments)]
-pub fn ground_config(
-    sensor_height: Option<f32>,
-    zone_edges: Option<Vec<f32>>,
-    rings_per_zone: Option<Vec<u32>>,
-    sectors_per_zone: Option<Vec<u32>>,
-    distance: Option<f32>,
-    seed_margin: Option<f32>,
-    uprightness: Option<f32>,
-    max_step: Option<f32>,
-    elevation: Option<Vec<f32>>,
-    flatness: Option<Vec<f32>>,
-) -> PyResult<GroundConfig> {
-    let d = GroundConfig::default();
-    let cfg = GroundConfig {
-        sensor_height: sensor_height.unwrap_or(d.sensor_height),
-        zone_edges: zone_edges.unwrap_or(d.zone_edges),
-        rings_per_zone: rings_per_zone.unwrap_or(d.rings_per_zone),
-        sectors_per_zone: sectors_per_zone.unwrap_or(d.sectors_per_zone),
-        distance: distance.unwrap_or(d.distance),
-        seed_margin: seed_margin.unwrap_or(d.seed_margin),
-        uprightness: uprightness.unwrap_or(d.uprightness),
-        max_step: max_step.unwrap_or(d.max_step),
-        elevation: elevation.unwrap_or(d.elevation),
-        flatness: flatness.unwrap_or(d.flatness),
-        ..d
-    };
+/// The ground-model options `remove_ground` and `prepare_scan` take.
+const GROUND_OPTIONS: [&str; 10] = [
+    "sensor_height",
+    "zone_edges",
+    "rings_per_zone",
+    "sectors_per_zone",
+    "distance",
+    "seed_margin",
+    "uprightness",
+    "max_step",
+    "elevation",
+    "flatness",
+];
+
+/// `GroundConfig` from keyword options (`None` values keep the default).
+pub fn ground_config(options: Option<&Bound<'_, PyDict>>) -> PyResult<GroundConfig> {
+    let mut cfg = GroundConfig::default();
+    for (k, v) in options.into_iter().flat_map(|d| d.iter()) {
+        let key: String = k.extract()?;
+        if v.is_none() && GROUND_OPTIONS.contains(&key.as_str()) {
+            continue;
+        }
+        match key.as_str() {
+            "sensor_height" => cfg.sensor_height = options::extract(&key, &v)?,
+            "zone_edges" => cfg.zone_edges = options::extract(&key, &v)?,
+            "rings_per_zone" => cfg.rings_per_zone = options::extract(&key, &v)?,
+            "sectors_per_zone" => cfg.sectors_per_zone = options::extract(&key, &v)?,
+            "distance" => cfg.distance = options::extract(&key, &v)?,
+            "seed_margin" => cfg.seed_margin = options::extract(&key, &v)?,
+            "uprightness" => cfg.uprightness = options::extract(&key, &v)?,
+            "max_step" => cfg.max_step = options::extract(&key, &v)?,
+            "elevation" => cfg.elevation = options::extract(&key, &v)?,
+            "flatness" => cfg.flatness = options::extract(&key, &v)?,
+            _ => return Err(options::unknown(&key, "ground", &GROUND_OPTIONS)),
+        }
+    }
     cfg.validate()?;
     Ok(cfg)
 }
 
 /// Zone-wise ground removal (see the stub).
 #[pyfunction]
-#[pyo3(signature = (points, *, origin = None, sensor_height = None, zone_edges = None, rings_per_zone = None,
-    sectors_per_zone = None, distance = None, seed_margin = None, uprightness = None, max_step = None,
-    elevation = None, flatness = None))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (points, *, origin = None, **ground))]
 fn remove_ground(
     py: Python<'_>,
     points: &Bound<'_, PyAny>,
     origin: Option<[f64; 3]>,
-    sensor_height: Option<f32>,
-    zone_edges: Option<Vec<f32>>,
-    rings_per_zone: Option<Vec<u32>>,
-    sectors_per_zone: Option<Vec<u32>>,
-    distance: Option<f32>,
-    seed_margin: Option<f32>,
-    uprightness: Option<f32>,
-    max_step: Option<f32>,
-    elevation: Option<Vec<f32>>,
-    flatness: Option<Vec<f32>>,
+    ground: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<PyGroundResult> {
     let raw = raw_from_array(points, "points")?;
-    let cfg = ground_config(
-        sensor_height,
-        zone_edges,
-        rings_per_zone,
-        sectors_per_zone,
-        distance,
-        seed_margin,
-        uprightness,
-        max_step,
-        elevation,
-        flatness,
-    )?;
+    let cfg = ground_config(ground)?;
     let o = origin_of(origin, &raw)?;
     let g = py.detach(|| -> crate::Result<GroundSegmentation> {
         let cloud = raw.recentred(o)?;
@@ -396,7 +382,7 @@ impl PyPreparedScan {
 /// Re-centring, crops and ground removal (see the stub).
 #[pyfunction]
 #[pyo3(signature = (points, *, origin = None, ground = true, min_range = 0.0, max_range = f32::INFINITY,
-    min_z = f32::NEG_INFINITY, max_z = f32::INFINITY, sensor_height = None, distance = None, max_step = None))]
+    min_z = f32::NEG_INFINITY, max_z = f32::INFINITY, **ground_options))]
 #[allow(clippy::too_many_arguments)]
 fn prepare_scan<'py>(
     py: Python<'py>,
@@ -407,16 +393,10 @@ fn prepare_scan<'py>(
     max_range: f32,
     min_z: f32,
     max_z: f32,
-    sensor_height: Option<f32>,
-    distance: Option<f32>,
-    max_step: Option<f32>,
+    ground_options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<PyPreparedScan> {
     let raw = raw_from_array(points, "points")?;
-    let ground = if ground {
-        Some(ground_config(sensor_height, None, None, None, distance, None, None, max_step, None, None)?)
-    } else {
-        None
-    };
+    let ground = if ground { Some(ground_config(ground_options)?) } else { None };
     let options = ScanOptions { origin, crop: Crop { min_range, max_range, min_z, max_z }, ground };
     let (p, secs) = py.detach(|| {
         let t = std::time::Instant::now();

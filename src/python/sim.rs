@@ -8,6 +8,7 @@ use pyo3::types::PyDict;
 
 use super::arrays::{cloud_to_array, vec_to_array1};
 use super::kitti::{PyCalib, PyLabel};
+use super::options;
 use crate::sim::{self, SceneConfig, Sensor};
 use crate::Error;
 
@@ -60,32 +61,22 @@ const OPTIONS: [&str; 10] = [
     "dropout",
 ];
 
-fn option<'py, T: for<'a> FromPyObject<'a, 'py>>(key: &str, value: &Bound<'py, PyAny>) -> PyResult<T> {
-    value.extract().map_err(|_| {
-        let t = value.get_type().name().map(|n| n.to_string()).unwrap_or_default();
-        Error::invalid(key, format!("unexpected value of type {t}")).into()
-    })
-}
-
 fn settings(options: Option<&Bound<'_, PyDict>>) -> PyResult<Settings> {
     let (mut scene, mut sensor) = (SceneConfig::default(), Sensor::hdl64e());
     for (k, v) in options.into_iter().flat_map(|d| d.iter()) {
         let key: String = k.extract()?;
         match key.as_str() {
-            "clutter" => scene.clutter = option(&key, &v)?,
-            "max_slope" => scene.max_slope = option(&key, &v)?,
-            "min_range" => scene.min_range = option(&key, &v)?,
-            "max_range" => scene.max_range = option(&key, &v)?,
-            "parked_per_side" => scene.parked_per_side = option(&key, &v)?,
-            "moving_vehicles" => scene.moving_vehicles = option(&key, &v)?,
-            "pedestrian_groups" => scene.pedestrian_groups = option(&key, &v)?,
-            "others" => scene.others = option(&key, &v)?,
-            "range_noise" => sensor.range_noise = option(&key, &v)?,
-            "dropout" => sensor.dropout = option(&key, &v)?,
-            _ => {
-                let msg = format!("unknown simulator option; expected one of {}", OPTIONS.join(", "));
-                return Err(Error::invalid(key, msg).into());
-            }
+            "clutter" => scene.clutter = options::extract(&key, &v)?,
+            "max_slope" => scene.max_slope = options::extract(&key, &v)?,
+            "min_range" => scene.min_range = options::extract(&key, &v)?,
+            "max_range" => scene.max_range = options::extract(&key, &v)?,
+            "parked_per_side" => scene.parked_per_side = options::extract(&key, &v)?,
+            "moving_vehicles" => scene.moving_vehicles = options::extract(&key, &v)?,
+            "pedestrian_groups" => scene.pedestrian_groups = options::extract(&key, &v)?,
+            "others" => scene.others = options::extract(&key, &v)?,
+            "range_noise" => sensor.range_noise = options::extract(&key, &v)?,
+            "dropout" => sensor.dropout = options::extract(&key, &v)?,
+            _ => return Err(options::unknown(&key, "simulator", &OPTIONS)),
         }
     }
     let check = |name: &str, v: f32, lo: f32, hi: f32| {

@@ -106,3 +106,11 @@ def test_prepare_scan_counts_every_point() -> None:
     # (to float64's resolution at 4e5 m, 6e-11 m, for coordinates near 0).
     np.testing.assert_allclose(p.kept_points, frame.points[p.kept, :3], rtol=0, atol=1e-9)
     assert p.origin == tuple(shift) and p.ground_s > 0
+
+
+def test_unknown_ground_option_is_named() -> None:
+    pts = np.zeros((10, 3), np.float32)
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match="sensor_heigth"):
+        ptseg_rs.remove_ground(pts, sensor_heigth=1.7)  # type: ignore[call-arg]
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match="distance"):
+        ptseg_rs.prepare_scan(pts, distance="far")  # type: ignore[typeddict-item]

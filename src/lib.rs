@@ -28,10 +28,10 @@
 //! # Ok::<(), ptseg_rs::Error>(())
 //! ```
 
-pub mod error;
 pub mod cloud;
-pub mod rng;
+pub mod error;
 pub mod parallel;
+pub mod rng;
 pub mod tree;
 
 // --- KITTI I/O and ground truth -------------------------------------------

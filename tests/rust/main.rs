@@ -1,13 +1,13 @@
 //! The one integration-test binary: a module per library part.
 
 mod common;
-mod groundtruth;
-mod kitti;
 mod eval;
 mod features;
+mod groundtruth;
+mod hierarchy;
+mod kitti;
 mod search;
 mod segment;
-mod hierarchy;
 
 // --- raw scans
 mod boxes;

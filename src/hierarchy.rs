@@ -17,15 +17,28 @@
 //!
 //! # How it is built, and what it costs
 //!
-//! Each level is an independent Euclidean clustering of the whole cloud
-//! ([`crate::cluster`]); the levels run side by side on the thread pool, and
-//! large grids split their scan over the threads too. Refining each level
-//! only inside the previous level's components would not save work on LiDAR
-//! scans: one ground component holds 70-99 % of a raw KITTI scan's points at
-//! every level (000001: 119,051 of 120,268 points at 2 m, 84,146 at 0.25 m),
-//! and the pairs it would skip, between components, are the ones the grid
-//! already rejects in O(1) by bounding box. [`assemble`] then builds the tree
-//! in O(n * levels) with counting sorts; no comparison sort.
+//! Every level is a Euclidean clustering of the whole cloud
+//! ([`crate::cluster`]), but the levels share work, finest first:
+//!
+//! * Points connected at a smaller radius are connected at a larger one, so
+//!   each coarser level starts its union-find with the finest level's
+//!   components already united and skips every cell pair inside one of
+//!   them. The other direction, refining each level only inside the
+//!   previous level's components, would not save work on LiDAR scans: one
+//!   ground component holds 70-99 % of a raw KITTI scan's points at every
+//!   level (000001: 119,051 of 120,268 points at 2 m, 84,146 at 0.25 m),
+//!   and the pairs it would skip, between components, are the ones the grid
+//!   already rejects in O(1) by bounding box.
+//! * When the thresholds are the finest one times powers of two (the
+//!   default is), the coarser grids are blocks of the finest grid's cells:
+//!   the points are sorted once, and each coarser level sorts cells, not
+//!   points.
+//!
+//! The coarser levels then run side by side on the thread pool, and large
+//! grids split their scan over the threads too. On 000001 this cut the
+//! single-thread cost from ~316 to ~215 million instructions per build
+//! (seeding alone: ~263). [`assemble`] then builds the tree in
+//! O(n * levels) with counting sorts; no comparison sort.
 //!
 //! Measured on the project's 2-core machine, shared with other builds (see
 //! `benches/hierarchy.rs` and `benches/python/bench_hierarchy.py`; the
@@ -41,7 +54,7 @@
 //! cloud itself; `ten_million_points_build_in_linear_memory` in
 //! `tests/rust/hierarchy.rs` measures it).
 
-use crate::cluster::{check_points, clusters_unchecked, ClusterMethod};
+use crate::cluster::{check_points, hierarchy_levels, ClusterMethod};
 use crate::error::{Error, Result};
 use crate::tree::{Node, NodeId, Tree};
 
@@ -85,9 +98,7 @@ impl HierarchyBuilder {
     pub fn build(&self, xyz: &[[f32; 3]]) -> Result<Hierarchy> {
         validate_eps(&self.eps)?;
         check_points(xyz, "points")?;
-        // Independent passes, side by side (the module docs say why not
-        // top-down refinement).
-        let levels: Vec<Vec<u32>> = crate::parallel::map(&self.eps, |&e| clusters_unchecked(xyz, e, self.method));
+        let levels = hierarchy_levels(xyz, &self.eps, self.method);
         // A smaller radius only removes edges, so the levels nest and the
         // refinement check of `assemble` is not needed.
         let tree = assemble_nested(xyz.len(), &levels)?;

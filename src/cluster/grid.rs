@@ -7,6 +7,18 @@
 //! at the 62 "forward" cells of its 5x5x5 neighbourhood. Cells are found in
 //! the key-sorted cell list with one monotone pointer per (dx, dy) column,
 //! since the wanted keys grow with the current cell's key.
+//!
+//! For a hierarchy, [`grid_levels`] sorts the points once on the finest
+//! grid and builds each coarser grid (a power of two coarser) from the
+//! finest cells; coarser levels are seeded with the finest components.
+//! Per build of the default hierarchy on the raw scan 000001, single
+//! thread, about 215 million instructions remain (callgrind): ~75 M walking
+//! the 13 forward columns and finding roots (about 1.2 M column visits and
+//! 1 M candidate cells over the four levels), ~30 M in the pair tests,
+//! ~30 M sorting the finest grid, ~45 M building the three coarser ones.
+//! Unchecked float-to-int casts in the key and a plain copy loop instead
+//! of `extend_from_slice` in [`Cells::coarsen`] were tried and saved
+//! nothing worth their cost.
 
 // Axis loops `for a in 0..3` index several arrays in step; clearer than zips.
 #![allow(clippy::needless_range_loop)]
@@ -27,110 +39,274 @@ const RADIX_MIN: usize = 1024;
 const PARALLEL_MIN_CELLS: usize = 8192;
 
 /// Canonical labels, or `None` when the packed cell key would not fit in
-/// 64 bits (the caller then falls back to the BVH).
-pub(super) fn grid_clusters(xyz: &[[f32; 3]], eps: f32) -> Option<Vec<u32>> {
-    let n = xyz.len();
-    if n == 0 {
+/// 64 bits (the caller then falls back to the BVH). `seed`, when given, is
+/// a partition the result coarsens (see `clusters_seeded`).
+pub(super) fn grid_clusters(xyz: &[[f32; 3]], eps: f32, seed: Option<&[u32]>) -> Option<Vec<u32>> {
+    if xyz.is_empty() {
         return Some(Vec::new());
     }
-    let grid = Grid::new(xyz, eps)?;
-    let mut keys: Vec<u64> = xyz.iter().map(|p| grid.key(p)).collect();
-    let mut idx: Vec<u32> = (0..n as u32).collect();
-    sort_by_key(&mut keys, &mut idx, grid.max_key);
+    let grid = Grid::new(xyz, eps, 0)?;
+    Some(Cells::sort(xyz, &grid).components(&grid, eps, seed))
+}
 
-    // One sentinel past the last cell (key u64::MAX) ends every column scan
-    // without a bounds test.
-    let mut cell_key: Vec<u64> = Vec::new();
-    let mut cell_start: Vec<u32> = Vec::new();
-    for (pos, &k) in keys.iter().enumerate() {
-        if pos == 0 || k != keys[pos - 1] {
-            cell_start.push(pos as u32);
-            cell_key.push(k);
-        }
+/// All levels of a hierarchy (`eps` strictly descending) when every
+/// threshold is the finest one times a power of two, as the default
+/// [2, 1, 0.5, 0.25] is; `None` otherwise or when the key would overflow
+/// (the caller then clusters level by level).
+///
+/// The finest grid is sorted once. A coarser grid whose side is `2^j`
+/// finest sides, on the same origin, is exactly a grid of `2^j x 2^j x 2^j`
+/// blocks of finest cells, so its cells come from sorting the finest
+/// *cells* (tens of thousands) by their shifted coordinates instead of
+/// sorting and gathering every point again, and its boxes and
+/// representatives from those of the finest cells. Each coarser level is
+/// then seeded with the finest level's components.
+pub(super) fn grid_levels(xyz: &[[f32; 3]], eps: &[f32]) -> Option<Vec<Vec<u32>>> {
+    let finest = *eps.last()?;
+    let shifts: Vec<u32> =
+        eps.iter().map(|&e| (0..16).find(|&j| finest * (1u32 << j) as f32 == e)).collect::<Option<_>>()?;
+    if xyz.is_empty() {
+        return Some(vec![Vec::new(); eps.len()]);
     }
-    let m = cell_key.len();
-    cell_start.push(n as u32);
-    cell_key.push(u64::MAX);
-    drop(keys);
+    let grid = Grid::new(xyz, finest, shifts[0])?;
+    let cells = Cells::sort(xyz, &grid);
+    let fine = cells.components(&grid, finest, None);
+    let k = eps.len() - 1;
+    let mut levels = crate::parallel::map(&shifts[..k], |&j| {
+        let coarse = grid.coarsened(j);
+        cells.coarsen(&coarse, j).components(&coarse, finest * (1u32 << j) as f32, Some(&fine))
+    });
+    levels.push(fine);
+    Some(levels)
+}
 
-    let pts: Vec<[f32; 3]> = idx.iter().map(|&i| xyz[i as usize]).collect();
-    let cell_pts = |c: usize| &pts[cell_start[c] as usize..cell_start[c + 1] as usize];
-    let boxes: Vec<Bbox> = (0..m).map(|c| Bbox::of(cell_pts(c))).collect();
-    let reps: Vec<[f32; 3]> = (0..m).map(|c| boxes[c].nearest_to_center(cell_pts(c))).collect();
+/// The points sorted by cell, and per cell its key, integer coordinates,
+/// bounding box and representative point. `key` and `start` end with a
+/// sentinel (key `u64::MAX`, start `n`).
+struct Cells {
+    key: Vec<u64>,
+    coord: Vec<[u32; 3]>,
+    start: Vec<u32>,
+    /// Point indices in cell order.
+    idx: Vec<u32>,
+    /// Their coordinates, in the same order.
+    pts: Vec<[f32; 3]>,
+    boxes: Vec<Bbox>,
+    reps: Vec<[f32; 3]>,
+}
 
-    let eps2 = (eps as f64) * (eps as f64);
-    let cols = grid.forward_columns();
-    let scan = |range: std::ops::Range<usize>| {
-        let mut uf = UnionFind::new(m);
-        let mut scratch = Scratch::default();
-        // Each column's first candidate only moves forward with the key.
-        let mut ptr = [range.start; 13];
-        for c in range {
-            let k = cell_key[c];
-            let mut rc = uf.find(c as u32);
-            for (p, &(off, width)) in ptr.iter_mut().zip(cols.iter()) {
-                let lo = k + off;
-                let hi = lo + width;
-                while cell_key[*p] < lo {
-                    *p += 1;
+impl Cells {
+    /// Radix-sorts the points by cell key (points of a cell in index order).
+    fn sort(xyz: &[[f32; 3]], grid: &Grid) -> Cells {
+        let n = xyz.len();
+        let mut keys: Vec<u64> = xyz.iter().map(|p| grid.key(p)).collect();
+        let mut idx: Vec<u32> = (0..n as u32).collect();
+        sort_by_key(&mut keys, &mut idx, grid.max_key);
+
+        // One sentinel past the last cell (key u64::MAX) ends every column
+        // scan without a bounds test.
+        let mut key: Vec<u64> = Vec::with_capacity(n + 1);
+        let mut start: Vec<u32> = Vec::with_capacity(n + 1);
+        for (pos, &k) in keys.iter().enumerate() {
+            if pos == 0 || k != keys[pos - 1] {
+                start.push(pos as u32);
+                key.push(k);
+            }
+        }
+        let m = key.len();
+        start.push(n as u32);
+        key.push(u64::MAX);
+        drop(keys);
+
+        let pts: Vec<[f32; 3]> = idx.iter().map(|&i| xyz[i as usize]).collect();
+        let cell_pts = |c: usize| &pts[start[c] as usize..start[c + 1] as usize];
+        let boxes: Vec<Bbox> = (0..m).map(|c| Bbox::of(cell_pts(c))).collect();
+        let reps: Vec<[f32; 3]> = (0..m).map(|c| boxes[c].nearest_to_center(cell_pts(c))).collect();
+        let coord: Vec<[u32; 3]> = (0..m).map(|c| grid.coord(&pts[start[c] as usize])).collect();
+        Cells { key, coord, start, idx, pts, boxes, reps }
+    }
+
+    fn len(&self) -> usize {
+        self.key.len() - 1
+    }
+
+    /// The cells of `coarse`, a grid of blocks of `2^j` of these cells per
+    /// axis ([`Grid::coarsened`]): these cells sorted by block key (stable,
+    /// so in key order within a block), their points gathered in that
+    /// order, boxes merged, and as representative the finer one nearest
+    /// the block box's centre.
+    fn coarsen(&self, coarse: &Grid, j: u32) -> Cells {
+        let m = self.len();
+        let coord: Vec<[u32; 3]> = self.coord[..m].iter().map(|c| c.map(|v| v >> j)).collect();
+        let mut keys: Vec<u64> = coord.iter().map(|c| coarse.pack(c)).collect();
+        let mut order: Vec<u32> = (0..m as u32).collect();
+        sort_by_key(&mut keys, &mut order, coarse.max_key);
+
+        let n = self.idx.len();
+        // At most one block per finer cell, plus the sentinel.
+        let mut out = Cells {
+            key: Vec::with_capacity(m + 1),
+            coord: Vec::with_capacity(m),
+            start: Vec::with_capacity(m + 1),
+            idx: Vec::with_capacity(n),
+            pts: Vec::with_capacity(n),
+            boxes: Vec::with_capacity(m),
+            reps: Vec::with_capacity(m),
+        };
+        let mut first = 0; // first finer cell (position in `order`) of the block
+        for pos in 0..=m {
+            if pos == m || (pos > 0 && keys[pos] != keys[pos - 1]) {
+                let b = out.boxes.len();
+                let bx = out.boxes[b - 1];
+                let mid = bx.mid();
+                let rep = order[first..pos]
+                    .iter()
+                    .map(|&f| self.reps[f as usize])
+                    .min_by(|p, q| mid_dist2(p, &mid).total_cmp(&mid_dist2(q, &mid)))
+                    .expect("a block has cells");
+                out.reps.push(rep);
+                first = pos;
+                if pos == m {
+                    break;
                 }
-                let mut j = *p;
-                while cell_key[j] < hi {
-                    let rj = uf.find(j as u32);
-                    if rc != rj
-                        && touches(
-                            [cell_pts(c), cell_pts(j)],
-                            [&boxes[c], &boxes[j]],
-                            [&reps[c], &reps[j]],
-                            eps2,
-                            &mut scratch,
-                        )
-                    {
-                        uf.union_roots(rc, rj);
-                        rc = uf.find(rc);
+            }
+            let f = order[pos] as usize;
+            if pos == first {
+                out.key.push(keys[pos]);
+                out.coord.push(coord[f]);
+                out.start.push(out.idx.len() as u32);
+                out.boxes.push(self.boxes[f]);
+            } else {
+                let b = out.boxes.last_mut().expect("a block was opened");
+                *b = b.union(&self.boxes[f]);
+            }
+            let range = self.start[f] as usize..self.start[f + 1] as usize;
+            out.idx.extend_from_slice(&self.idx[range.clone()]);
+            out.pts.extend_from_slice(&self.pts[range]);
+        }
+        out.key.push(u64::MAX);
+        out.start.push(n as u32);
+        out
+    }
+
+    /// Canonical point labels of the connected components at `eps`
+    /// (`grid` being the grid these cells are of).
+    fn components(&self, grid: &Grid, eps: f32, seed: Option<&[u32]>) -> Vec<u32> {
+        let n = self.idx.len();
+        let m = self.len();
+        let (cell_key, cell_start, idx, pts, boxes, reps) =
+            (&self.key, &self.start, &self.idx, &self.pts, &self.boxes, &self.reps);
+        let cell_pts = |c: usize| &pts[cell_start[c] as usize..cell_start[c + 1] as usize];
+
+        // Cells sharing a seed component are connected: unite them before
+        // the scan, which then skips their pairs by the same-set check. On
+        // LiDAR scans most neighbouring cells lie in one finer component
+        // (the ground), so most pair tests go.
+        let mut seeded = UnionFind::new(m);
+        if let Some(seed) = seed {
+            let mut first_cell = vec![u32::MAX; n];
+            for c in 0..m {
+                let mut last = u32::MAX;
+                for &i in &idx[cell_start[c] as usize..cell_start[c + 1] as usize] {
+                    let l = seed[i as usize];
+                    if l == last {
+                        continue; // runs of one label within a cell are common
                     }
-                    j += 1;
+                    last = l;
+                    let f = &mut first_cell[l as usize];
+                    if *f == u32::MAX {
+                        *f = c as u32;
+                    } else {
+                        seeded.union(*f, c as u32);
+                    }
                 }
             }
+            // Point every cell at its root: most finds in the scan are then
+            // one step.
+            seeded.flatten();
         }
-        uf
-    };
-    // Large grids scan in chunks of cells, one union-find each (a chunk
-    // skips only the pairs it joined itself), merged afterwards: the same
-    // partition for any chunking, so labels never depend on threads.
-    let chunks =
-        if m < PARALLEL_MIN_CELLS { 1 } else { crate::parallel::num_threads().min(m / (PARALLEL_MIN_CELLS / 2)) };
-    let mut uf = if chunks <= 1 {
-        scan(0..m)
-    } else {
-        let per = m.div_ceil(chunks);
-        let mut forests = crate::parallel::map_range(chunks, |t| scan(t * per..((t + 1) * per).min(m))).into_iter();
-        let mut uf = forests.next().expect("one chunk");
-        for mut other in forests {
-            for c in 0..m as u32 {
-                let r = other.find(c);
-                if r != c {
-                    uf.union(c, r);
-                }
-            }
-        }
-        uf
-    };
 
-    let mut cell_of_point = vec![0u32; n];
-    for c in 0..m {
-        for &i in &idx[cell_start[c] as usize..cell_start[c + 1] as usize] {
-            cell_of_point[i as usize] = c as u32;
+        let eps2 = (eps as f64) * (eps as f64);
+        let cols = grid.forward_columns();
+        let scan = |range: std::ops::Range<usize>| {
+            let mut uf = seeded.clone();
+            let mut scratch = Scratch::default();
+            // Each column's first candidate only moves forward with the key.
+            let mut ptr = [range.start; 13];
+            for c in range {
+                let k = cell_key[c];
+                let mut rc = uf.find(c as u32);
+                for (p, &(off, width)) in ptr.iter_mut().zip(cols.iter()) {
+                    let lo = k + off;
+                    let hi = lo + width;
+                    // SAFETY: `lo` and `hi` are below the sentinel key
+                    // `u64::MAX` (keys are below 2^62, offsets small), so
+                    // both walks stop at index `m` at the latest, and
+                    // `cell_key` has `m + 1` entries.
+                    while unsafe { *cell_key.get_unchecked(*p) } < lo {
+                        *p += 1;
+                    }
+                    let mut j = *p;
+                    while unsafe { *cell_key.get_unchecked(j) } < hi {
+                        // SAFETY: `j < m` here, as the sentinel is not below `hi`.
+                        let rj = unsafe { uf.find_unchecked(j as u32) };
+                        if rc != rj
+                            && touches(
+                                [cell_pts(c), cell_pts(j)],
+                                [&boxes[c], &boxes[j]],
+                                [&reps[c], &reps[j]],
+                                eps2,
+                                &mut scratch,
+                            )
+                        {
+                            uf.union_roots(rc, rj);
+                            rc = uf.find(rc);
+                        }
+                        j += 1;
+                    }
+                }
+            }
+            uf
+        };
+        // Large grids scan in chunks of cells, one union-find each (a chunk
+        // skips only the pairs it joined itself), merged afterwards: the
+        // same partition for any chunking, so labels never depend on threads.
+        let chunks =
+            if m < PARALLEL_MIN_CELLS { 1 } else { crate::parallel::num_threads().min(m / (PARALLEL_MIN_CELLS / 2)) };
+        let mut uf = if chunks <= 1 {
+            scan(0..m)
+        } else {
+            let per = m.div_ceil(chunks);
+            let mut forests = crate::parallel::map_range(chunks, |t| scan(t * per..((t + 1) * per).min(m))).into_iter();
+            let mut uf = forests.next().expect("one chunk");
+            for mut other in forests {
+                for c in 0..m as u32 {
+                    let r = other.find(c);
+                    if r != c {
+                        uf.union(c, r);
+                    }
+                }
+            }
+            uf
+        };
+
+        let mut cell_of_point = vec![0u32; n];
+        for c in 0..m {
+            for &i in &idx[cell_start[c] as usize..cell_start[c + 1] as usize] {
+                cell_of_point[i as usize] = c as u32;
+            }
         }
+        let root_of_cell: Vec<u32> = (0..m as u32).map(|c| uf.find(c)).collect();
+        canonical_from_sets(cell_of_point.iter().map(|&c| root_of_cell[c as usize]), m, n)
     }
-    let root_of_cell: Vec<u32> = (0..m as u32).map(|c| uf.find(c)).collect();
-    Some(canonical_from_sets(cell_of_point.iter().map(|&c| root_of_cell[c as usize]), m, n))
 }
 
 /// The grid geometry: origin, inverse side and the key strides.
 struct Grid {
     lo: [f64; 3],
     inv: f64,
+    /// Cells per axis, two padding cells included on each side.
+    dims: [u64; 3],
     /// Key stride of y and of x (z has stride 1).
     sy: u64,
     sx: u64,
@@ -138,7 +314,10 @@ struct Grid {
 }
 
 impl Grid {
-    fn new(xyz: &[[f32; 3]], eps: f32) -> Option<Grid> {
+    /// The grid of side `eps / sqrt(3)` (shrunk) over `xyz`, its origin
+    /// 2.5 * 2^`pad_shift` cells below the data, so that
+    /// [`Grid::coarsened`] grids up to that shift keep two padding cells.
+    fn new(xyz: &[[f32; 3]], eps: f32, pad_shift: u32) -> Option<Grid> {
         let mut lo = [f32::INFINITY; 3];
         let mut hi = [f32::NEG_INFINITY; 3];
         for p in xyz {
@@ -150,7 +329,7 @@ impl Grid {
         let side = eps as f64 / 3f64.sqrt() * SHRINK;
         let inv = 1.0 / side;
         // 2.5 cells, so rounding cannot lose a padding cell below.
-        let lo = lo.map(|v| v as f64 - 2.5 * side);
+        let lo = lo.map(|v| v as f64 - 2.5 * (1u64 << pad_shift) as f64 * side);
         // Two empty cells of padding on each side: neighbour keys never
         // wrap into another row, so no bounds checks in the scan.
         let mut dims = [0u64; 3];
@@ -162,13 +341,40 @@ impl Grid {
             }
             dims[a] = cells as u64 + 3;
         }
+        Grid::with_dims(lo, inv, dims)
+    }
+
+    fn with_dims(lo: [f64; 3], inv: f64, dims: [u64; 3]) -> Option<Grid> {
         let sy = dims[2];
         let sx = dims[1].checked_mul(sy)?;
         let total = dims[0].checked_mul(sx)?;
         if total > 1 << 62 {
             return None;
         }
-        Some(Grid { lo, inv, sy, sx, max_key: total - 1 })
+        Some(Grid { lo, inv, dims, sy, sx, max_key: total - 1 })
+    }
+
+    /// The grid whose cells are blocks of `2^j` of these cells per axis,
+    /// on the same origin: a cell of side `2^j` times this side, so the grid
+    /// of eps * 2^j (the factor is exact in floating point). Cell `c` of
+    /// this grid lies in block `c >> j`; the highest data block is the
+    /// highest data cell shifted, and two padding blocks stay above it (and
+    /// below it, by the origin that [`Grid::new`] set).
+    fn coarsened(&self, j: u32) -> Grid {
+        let dims = self.dims.map(|d| ((d - 3) >> j) + 3);
+        Grid::with_dims(self.lo, self.inv / (1u64 << j) as f64, dims).expect("fewer cells than the finer grid")
+    }
+
+    /// Integer cell coordinates of `p` (positive: the origin sits below the
+    /// data).
+    #[inline]
+    fn coord(&self, p: &[f32; 3]) -> [u32; 3] {
+        [0, 1, 2].map(|a| ((p[a] as f64 - self.lo[a]) * self.inv) as i64 as u32)
+    }
+
+    #[inline]
+    fn pack(&self, c: &[u32; 3]) -> u64 {
+        c[0] as u64 * self.sx + c[1] as u64 * self.sy + c[2] as u64
     }
 
     #[inline]
@@ -183,18 +389,23 @@ impl Grid {
     /// `(key offset of the lowest cell, number of consecutive keys)` for
     /// each forward column: cells later in key order, so each pair is seen
     /// once. All offsets are positive because `dims >= 5`.
-    fn forward_columns(&self) -> Vec<(u64, u64)> {
-        let mut cols = Vec::with_capacity(13);
+    fn forward_columns(&self) -> [(u64, u64); 13] {
+        let mut cols = [(0, 0); 13];
+        let mut next = 0;
+        let mut push = |c| {
+            cols[next] = c;
+            next += 1;
+        };
         for dx in 0i64..=2 {
             for dy in -2i64..=2 {
                 if dx == 0 && dy < 0 {
                     continue;
                 }
                 if dx == 0 && dy == 0 {
-                    cols.push((1, 2));
+                    push((1, 2));
                 } else {
                     let off = dx * self.sx as i64 + dy * self.sy as i64 - 2;
-                    cols.push((off as u64, 5));
+                    push((off as u64, 5));
                 }
             }
         }
@@ -221,15 +432,22 @@ impl Bbox {
         b
     }
 
+    fn union(&self, o: &Bbox) -> Bbox {
+        Bbox { lo: [0, 1, 2].map(|a| self.lo[a].min(o.lo[a])), hi: [0, 1, 2].map(|a| self.hi[a].max(o.hi[a])) }
+    }
+
+    fn mid(&self) -> [f32; 3] {
+        [0, 1, 2].map(|a| 0.5 * (self.lo[a] + self.hi[a]))
+    }
+
     /// The point of `pts` nearest the box centre (in f32: any point is a
     /// valid representative, this one is just the most useful).
     fn nearest_to_center(&self, pts: &[[f32; 3]]) -> [f32; 3] {
         if pts.len() == 1 {
             return pts[0];
         }
-        let mid = [0, 1, 2].map(|a| 0.5 * (self.lo[a] + self.hi[a]));
-        let d = |p: &[f32; 3]| (0..3).map(|a| (p[a] - mid[a]) * (p[a] - mid[a])).sum::<f32>();
-        *pts.iter().min_by(|p, q| d(p).total_cmp(&d(q))).expect("a cell has points")
+        let mid = self.mid();
+        *pts.iter().min_by(|p, q| mid_dist2(p, &mid).total_cmp(&mid_dist2(q, &mid))).expect("a cell has points")
     }
 
     /// Squared distance from `p` to the box, in f32: never more than 1e-5
@@ -258,6 +476,12 @@ impl Bbox {
         }
         d
     }
+}
+
+/// Squared distance in f32, only for choosing representatives.
+#[inline]
+fn mid_dist2(p: &[f32; 3], mid: &[f32; 3]) -> f32 {
+    (0..3).map(|a| (p[a] - mid[a]) * (p[a] - mid[a])).sum::<f32>()
 }
 
 #[derive(Default)]
@@ -379,7 +603,7 @@ mod tests {
         let eps = 0.25f32;
         let mut rng = crate::Rng::new(5);
         let pts: Vec<[f32; 3]> = (0..4000).map(|_| [0.0; 3].map(|_: f32| rng.uniform(-0.3, 0.3))).collect();
-        let g = Grid::new(&pts, eps).unwrap();
+        let g = Grid::new(&pts, eps, 0).unwrap();
         let mut by_key: std::collections::HashMap<u64, Vec<[f32; 3]>> = Default::default();
         for p in &pts {
             by_key.entry(g.key(p)).or_default().push(*p);
@@ -392,7 +616,7 @@ mod tests {
 
     #[test]
     fn falls_back_when_the_key_overflows() {
-        assert!(grid_clusters(&[[0.0; 3], [1e30, 1e30, 1e30]], 0.01).is_none());
+        assert!(grid_clusters(&[[0.0; 3], [1e30, 1e30, 1e30]], 0.01, None).is_none());
         assert_eq!(super::super::euclidean_clusters(&[[0.0; 3], [1e30, 1e30, 1e30]], 0.01).unwrap(), vec![0, 1]);
     }
 }

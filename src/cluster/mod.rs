@@ -60,12 +60,39 @@ pub fn euclidean_clusters_with(xyz: &[[f32; 3]], eps: f32, method: ClusterMethod
 
 /// The partition, for validated input (positive finite eps, finite points).
 pub(crate) fn clusters_unchecked(xyz: &[[f32; 3]], eps: f32, method: ClusterMethod) -> Vec<u32> {
+    clusters_seeded(xyz, eps, method, None)
+}
+
+/// [`clusters_unchecked`], optionally told a partition that the result
+/// must coarsen: `seed[i]` (below `xyz.len()`) labels point `i`'s component
+/// at a smaller threshold. Points connected at a smaller radius are
+/// connected at `eps` too, so the grid unites their cells up front and
+/// skips every cell pair already in one set; the result is the same
+/// partition as without the seed. The BVH ignores it.
+pub(crate) fn clusters_seeded(xyz: &[[f32; 3]], eps: f32, method: ClusterMethod, seed: Option<&[u32]>) -> Vec<u32> {
     match method {
         // Clouds so spread out that the packed cell key would overflow
         // (kilometres at sub-millimetre eps) fall back to the BVH.
-        ClusterMethod::Grid => grid::grid_clusters(xyz, eps).unwrap_or_else(|| bvh::bvh_clusters(xyz, eps)),
+        ClusterMethod::Grid => grid::grid_clusters(xyz, eps, seed).unwrap_or_else(|| bvh::bvh_clusters(xyz, eps)),
         ClusterMethod::ParryBvh => bvh::bvh_clusters(xyz, eps),
     }
+}
+
+/// The component labels of every level of a hierarchy over `eps` (validated
+/// strictly descending; finite points), finest last as in `eps`.
+pub(crate) fn hierarchy_levels(xyz: &[[f32; 3]], eps: &[f32], method: ClusterMethod) -> Vec<Vec<u32>> {
+    if method == ClusterMethod::Grid {
+        if let Some(levels) = grid::grid_levels(xyz, eps) {
+            return levels;
+        }
+    }
+    // Level by level: the finest first, then every coarser one side by
+    // side, seeded with it.
+    let (finest, coarser) = eps.split_last().expect("validated: non-empty");
+    let fine = clusters_unchecked(xyz, *finest, method);
+    let mut levels: Vec<Vec<u32>> = crate::parallel::map(coarser, |&e| clusters_seeded(xyz, e, method, Some(&fine)));
+    levels.push(fine);
+    levels
 }
 
 pub(crate) fn check_eps(eps: f32, argument: &str) -> Result<()> {
@@ -144,6 +171,25 @@ impl UnionFind {
         x
     }
 
+    /// [`UnionFind::find`] without bounds checks, for the grid's hot scan.
+    ///
+    /// # Safety
+    ///
+    /// `x` must be below [`UnionFind::len`].
+    #[inline]
+    pub(crate) unsafe fn find_unchecked(&mut self, mut x: u32) -> u32 {
+        debug_assert!((x as usize) < self.parent.len());
+        // SAFETY: every parent is an element, so below `len` like `x`.
+        unsafe {
+            while *self.parent.get_unchecked(x as usize) != x {
+                let gp = *self.parent.get_unchecked(*self.parent.get_unchecked(x as usize) as usize);
+                *self.parent.get_unchecked_mut(x as usize) = gp;
+                x = gp;
+            }
+        }
+        x
+    }
+
     /// Joins the sets of `a` and `b`; true when they were apart.
     #[inline]
     pub fn union(&mut self, a: u32, b: u32) -> bool {
@@ -164,6 +210,14 @@ impl UnionFind {
         self.parent[rb as usize] = ra;
         self.size[ra as usize] += self.size[rb as usize];
         true
+    }
+
+    /// Links every element straight to its representative.
+    pub fn flatten(&mut self) {
+        for x in 0..self.parent.len() as u32 {
+            let r = self.find(x);
+            self.parent[x as usize] = r;
+        }
     }
 
     /// Canonical labels: sets numbered in order of their smallest element.

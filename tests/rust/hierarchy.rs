@@ -161,6 +161,22 @@ fn hierarchy_levels_are_the_clusterings_and_nest() {
 }
 
 #[test]
+fn nested_grid_levels_match_brute_force() {
+    // Thresholds a power of two apart share the finest level's sorted grid
+    // (coarser cells are blocks of its cells, seeded with its components):
+    // lattice points put many pairs exactly eps apart at every level,
+    // random ones straddle the block boundaries.
+    let mut lattice = random_cloud(600, 3.0, 31);
+    lattice.iter_mut().for_each(|p| p.iter_mut().for_each(|v| *v = (*v * 8.0).round() / 8.0));
+    let random = random_cloud(800, 8.0, 32);
+    for xyz in [&lattice, &random] {
+        for eps in [&[1.0, 0.25][..], &[2.0, 0.5, 0.25, 0.125], &[0.5, 0.25, 0.0625], &[4.0, 2.0], &[1.0, 0.5, 0.3]] {
+            check_hierarchy(xyz, eps, brute_force_clusters);
+        }
+    }
+}
+
+#[test]
 fn methods_build_the_same_tree() {
     let xyz = data::synthetic(5000, 12, 5);
     let grid = HierarchyBuilder::new().method(ClusterMethod::Grid).build(&xyz).unwrap();
@@ -249,6 +265,23 @@ fn many_random_clouds_match_brute_force() {
         }
         let eps = [0.25, 0.5, 0.05 + 2.0 * rng.unit_f64() as f32][round as usize % 3];
         check_against_brute_force(&xyz, eps, &format!("round {round} n {n} extent {extent}"));
+    }
+}
+
+#[test]
+#[ignore = "slow randomised oracle check; run with --release -- --ignored"]
+fn many_random_hierarchies_match_brute_force() {
+    // The hierarchy path (finest grid shared, coarser levels seeded) on the
+    // default thresholds, half the clouds snapped to a 0.125 lattice.
+    let mut rng = Rng::new(4321);
+    for round in 0..1000 {
+        let n = 1 + rng.below(1200) as usize;
+        let extent = 0.1 + 8.0 * rng.unit_f64() as f32;
+        let mut xyz = random_cloud(n, extent, 10_000 + round);
+        if round % 2 == 0 {
+            xyz.iter_mut().for_each(|p| p.iter_mut().for_each(|v| *v = (*v * 8.0).round() / 8.0));
+        }
+        check_hierarchy(&xyz, &DEFAULT_EPS, brute_force_clusters);
     }
 }
 

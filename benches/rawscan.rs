@@ -45,7 +45,7 @@ fn bench(c: &mut Criterion) {
     // non-ground points.
     let prepared = prepare_scan(&raw, &opts).expect("prepare");
     let kept = prepared.kept_xyz();
-    let labels = ptseg_rs::cluster::euclidean_clusters(&kept, 0.5);
+    let labels = ptseg_rs::cluster::euclidean_clusters(&kept, 0.5).expect("finite points");
     let mut segs: Vec<Vec<u32>> = vec![Vec::new(); labels.iter().copied().max().map_or(0, |m| m as usize + 1)];
     for (i, &l) in labels.iter().enumerate() {
         segs[l as usize].push(i as u32);

@@ -5,17 +5,19 @@
 //! cell is a clique, so union-find runs over cells. Two points within eps
 //! are at most `ceil(sqrt(3)) = 2` cells apart per axis, so each cell looks
 //! at the 62 "forward" cells of its 5x5x5 neighbourhood. Cells are found in
-//! the key-sorted cell list with one monotone pointer per (dx, dy) column,
-//! since the wanted keys grow with the current cell's key.
+//! the key-sorted cell list with one monotone pointer per x slab (dx = 0,
+//! 1, 2; each slab a key range, filtered by z), since the wanted keys grow
+//! with the current cell's key.
 //!
 //! For a hierarchy, [`grid_levels`] sorts the points once on the finest
 //! grid and builds each coarser grid (a power of two coarser) from the
 //! finest cells; coarser levels are seeded with the finest components.
 //! Per build of the default hierarchy on the raw scan 000001, single
-//! thread, about 215 million instructions remain (callgrind): ~75 M walking
-//! the 13 forward columns and finding roots (about 1.2 M column visits and
-//! 1 M candidate cells over the four levels), ~30 M in the pair tests,
-//! ~30 M sorting the finest grid, ~45 M building the three coarser ones.
+//! thread, about 203 million instructions remain (callgrind): ~40 M walking
+//! the forward slabs and finding roots (one walk per slab instead of one per
+//! (dx, dy) column cut 1.2 M walks to 0.27 M, -11 M), ~30 M in the pair
+//! tests, ~30 M sorting the finest grid, ~45 M building the three coarser
+//! ones.
 //! Unchecked float-to-int casts in the key and a plain copy loop instead
 //! of `extend_from_slice` in [`Cells::coarsen`] were tried and saved
 //! nothing worth their cost.
@@ -227,14 +229,16 @@ impl Cells {
         }
 
         let eps2 = (eps as f64) * (eps as f64);
-        let cols = grid.forward_columns();
+        let cols = grid.forward_slabs();
+        let z: Vec<u32> = self.coord.iter().map(|c| c[2]).collect();
         let scan = |range: std::ops::Range<usize>| {
             let mut uf = seeded.clone();
             let mut scratch = Scratch::default();
-            // Each column's first candidate only moves forward with the key.
-            let mut ptr = [range.start; 13];
+            // Each slab's first candidate only moves forward with the key.
+            let mut ptr = [range.start; 3];
             for c in range {
                 let k = cell_key[c];
+                let zc = z[c];
                 let mut rc = uf.find(c as u32);
                 for (p, &(off, width)) in ptr.iter_mut().zip(cols.iter()) {
                     let lo = k + off;
@@ -248,19 +252,25 @@ impl Cells {
                     }
                     let mut j = *p;
                     while unsafe { *cell_key.get_unchecked(j) } < hi {
-                        // SAFETY: `j < m` here, as the sentinel is not below `hi`.
-                        let rj = unsafe { uf.find_unchecked(j as u32) };
-                        if rc != rj
-                            && touches(
-                                [cell_pts(c), cell_pts(j)],
-                                [&boxes[c], &boxes[j]],
-                                [&reps[c], &reps[j]],
-                                eps2,
-                                &mut scratch,
-                            )
-                        {
-                            uf.union_roots(rc, rj);
-                            rc = uf.find(rc);
+                        // SAFETY: `j < m` here, as the sentinel is not below
+                        // `hi`, and `z` has `m` entries.
+                        let zj = unsafe { *z.get_unchecked(j) };
+                        // Within two cells in z (see `forward_slabs`).
+                        if zj.wrapping_sub(zc).wrapping_add(2) <= 4 {
+                            // SAFETY: `j < m`, as above.
+                            let rj = unsafe { uf.find_unchecked(j as u32) };
+                            if rc != rj
+                                && touches(
+                                    [cell_pts(c), cell_pts(j)],
+                                    [&boxes[c], &boxes[j]],
+                                    [&reps[c], &reps[j]],
+                                    eps2,
+                                    &mut scratch,
+                                )
+                            {
+                                uf.union_roots(rc, rj);
+                                rc = uf.find(rc);
+                            }
                         }
                         j += 1;
                     }
@@ -386,30 +396,19 @@ impl Grid {
         c(0) * self.sx + c(1) * self.sy + c(2)
     }
 
-    /// `(key offset of the lowest cell, number of consecutive keys)` for
-    /// each forward column: cells later in key order, so each pair is seen
-    /// once. All offsets are positive because `dims >= 5`.
-    fn forward_columns(&self) -> [(u64, u64); 13] {
-        let mut cols = [(0, 0); 13];
-        let mut next = 0;
-        let mut push = |c| {
-            cols[next] = c;
-            next += 1;
-        };
-        for dx in 0i64..=2 {
-            for dy in -2i64..=2 {
-                if dx == 0 && dy < 0 {
-                    continue;
-                }
-                if dx == 0 && dy == 0 {
-                    push((1, 2));
-                } else {
-                    let off = dx * self.sx as i64 + dy * self.sy as i64 - 2;
-                    push((off as u64, 5));
-                }
-            }
-        }
-        cols
+    /// `(key offset, number of consecutive keys)` of the three forward
+    /// slabs: for dx = 1, 2 every key with dy in -2..=2 (five columns of
+    /// five cells and the cells between them), for dx = 0 the keys after
+    /// the cell up to dy = 2. A key in a slab whose z is within two of the
+    /// cell's is exactly one of the 62 forward neighbours: data cells have
+    /// two padding cells on every side, so a key offset `dx * sx + dy * sy
+    /// + dz` with `|dy|, |dz| <= 2` never aliases another (x, y) row
+    /// (`sx >= 5 sy`, `sy >= 5`). All offsets are positive. One
+    /// walk per slab instead of one per column: LiDAR cells are sparse in
+    /// z, so the few extra candidates cost less than ten more walks.
+    fn forward_slabs(&self) -> [(u64, u64); 3] {
+        let slab = 4 * self.sy + 5;
+        [(1, 2 * self.sy + 2), (self.sx - 2 * self.sy - 2, slab), (2 * self.sx - 2 * self.sy - 2, slab)]
     }
 }
 

@@ -401,9 +401,9 @@ impl Grid {
     /// five cells and the cells between them), for dx = 0 the keys after
     /// the cell up to dy = 2. A key in a slab whose z is within two of the
     /// cell's is exactly one of the 62 forward neighbours: data cells have
-    /// two padding cells on every side, so a key offset `dx * sx + dy * sy
-    /// + dz` with `|dy|, |dz| <= 2` never aliases another (x, y) row
-    /// (`sx >= 5 sy`, `sy >= 5`). All offsets are positive. One
+    /// two padding cells on every side, so a key offset
+    /// `dx * sx + dy * sy + dz` with `|dy|, |dz| <= 2` never aliases another
+    /// (x, y) row (`sx >= 5 sy`, `sy >= 5`). All offsets are positive. One
     /// walk per slab instead of one per column: LiDAR cells are sparse in
     /// z, so the few extra candidates cost less than ten more walks.
     fn forward_slabs(&self) -> [(u64, u64); 3] {

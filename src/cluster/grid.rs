@@ -72,11 +72,30 @@ pub(super) fn grid_levels(xyz: &[[f32; 3]], eps: &[f32]) -> Option<Vec<Vec<u32>>
     }
     let grid = Grid::new(xyz, finest, shifts[0])?;
     let cells = Cells::sort(xyz, &grid);
-    let fine = cells.components(&grid, finest, None);
+    let m = cells.len();
+    let n = xyz.len();
+    let fine_roots = cells.roots(&grid, finest, UnionFind::new(m));
+    let cell_of_point = cells.cell_of_point();
+    let fine = canonical_from_sets(cell_of_point.iter().map(|&c| fine_roots[c as usize]), m, n);
     let k = eps.len() - 1;
     let mut levels = crate::parallel::map(&shifts[..k], |&j| {
-        let coarse = grid.coarsened(j);
-        cells.coarsen(&coarse, j).components(&coarse, finest * (1u32 << j) as f32, Some(&fine))
+        let grid_j = grid.coarsened(j);
+        let (blocks, block_of) = cells.coarsen(&grid_j, j);
+        // Seeded per finest cell (its points share one component), and
+        // labelled through it: no per-point pass but the last.
+        let mb = blocks.len();
+        let mut seeded = UnionFind::new(mb);
+        let mut first_block = vec![u32::MAX; m];
+        for (f, &b) in block_of.iter().enumerate() {
+            let first = &mut first_block[fine_roots[f] as usize];
+            if *first == u32::MAX {
+                *first = b;
+            } else {
+                seeded.union(*first, b);
+            }
+        }
+        let roots = blocks.roots(&grid_j, finest * (1u32 << j) as f32, seeded);
+        canonical_from_sets(cell_of_point.iter().map(|&c| roots[block_of[c as usize] as usize]), mb, n)
     });
     levels.push(fine);
     Some(levels)
@@ -136,8 +155,10 @@ impl Cells {
     /// axis ([`Grid::coarsened`]): these cells sorted by block key (stable,
     /// so in key order within a block), their points gathered in that
     /// order, boxes merged, and as representative the finer one nearest
-    /// the block box's centre.
-    fn coarsen(&self, coarse: &Grid, j: u32) -> Cells {
+    /// the block box's centre; and the block of each of these cells. The
+    /// blocks hold no point indices (`idx` stays empty): labels go through
+    /// the finer cells.
+    fn coarsen(&self, coarse: &Grid, j: u32) -> (Cells, Vec<u32>) {
         let m = self.len();
         let coord: Vec<[u32; 3]> = self.coord[..m].iter().map(|c| c.map(|v| v >> j)).collect();
         let mut keys: Vec<u64> = coord.iter().map(|c| coarse.pack(c)).collect();
@@ -150,11 +171,12 @@ impl Cells {
             key: Vec::with_capacity(m + 1),
             coord: Vec::with_capacity(m),
             start: Vec::with_capacity(m + 1),
-            idx: Vec::with_capacity(n),
+            idx: Vec::new(),
             pts: Vec::with_capacity(n),
             boxes: Vec::with_capacity(m),
             reps: Vec::with_capacity(m),
         };
+        let mut block_of = vec![0u32; m];
         let mut first = 0; // first finer cell (position in `order`) of the block
         for pos in 0..=m {
             if pos == m || (pos > 0 && keys[pos] != keys[pos - 1]) {
@@ -176,19 +198,18 @@ impl Cells {
             if pos == first {
                 out.key.push(keys[pos]);
                 out.coord.push(coord[f]);
-                out.start.push(out.idx.len() as u32);
+                out.start.push(out.pts.len() as u32);
                 out.boxes.push(self.boxes[f]);
             } else {
                 let b = out.boxes.last_mut().expect("a block was opened");
                 *b = b.union(&self.boxes[f]);
             }
-            let range = self.start[f] as usize..self.start[f + 1] as usize;
-            out.idx.extend_from_slice(&self.idx[range.clone()]);
-            out.pts.extend_from_slice(&self.pts[range]);
+            block_of[f] = (out.key.len() - 1) as u32;
+            out.pts.extend_from_slice(&self.pts[self.start[f] as usize..self.start[f + 1] as usize]);
         }
         out.key.push(u64::MAX);
         out.start.push(n as u32);
-        out
+        (out, block_of)
     }
 
     /// Canonical point labels of the connected components at `eps`
@@ -196,10 +217,6 @@ impl Cells {
     fn components(&self, grid: &Grid, eps: f32, seed: Option<&[u32]>) -> Vec<u32> {
         let n = self.idx.len();
         let m = self.len();
-        let (cell_key, cell_start, idx, pts, boxes, reps) =
-            (&self.key, &self.start, &self.idx, &self.pts, &self.boxes, &self.reps);
-        let cell_pts = |c: usize| &pts[cell_start[c] as usize..cell_start[c + 1] as usize];
-
         // Cells sharing a seed component are connected: unite them before
         // the scan, which then skips their pairs by the same-set check. On
         // LiDAR scans most neighbouring cells lie in one finer component
@@ -209,7 +226,7 @@ impl Cells {
             let mut first_cell = vec![u32::MAX; n];
             for c in 0..m {
                 let mut last = u32::MAX;
-                for &i in &idx[cell_start[c] as usize..cell_start[c + 1] as usize] {
+                for &i in &self.idx[self.start[c] as usize..self.start[c + 1] as usize] {
                     let l = seed[i as usize];
                     if l == last {
                         continue; // runs of one label within a cell are common
@@ -223,10 +240,31 @@ impl Cells {
                     }
                 }
             }
-            // Point every cell at its root: most finds in the scan are then
-            // one step.
-            seeded.flatten();
         }
+        let roots = self.roots(grid, eps, seeded);
+        canonical_from_sets(self.cell_of_point().iter().map(|&c| roots[c as usize]), m, n)
+    }
+
+    /// The cell of every point (these cells must hold the point indices).
+    fn cell_of_point(&self) -> Vec<u32> {
+        let mut out = vec![0u32; self.idx.len()];
+        for c in 0..self.len() {
+            for &i in &self.idx[self.start[c] as usize..self.start[c + 1] as usize] {
+                out[i as usize] = c as u32;
+            }
+        }
+        out
+    }
+
+    /// The union-find root of every cell once the cells within eps are
+    /// joined, starting from `seeded` (cells already known connected).
+    fn roots(&self, grid: &Grid, eps: f32, mut seeded: UnionFind) -> Vec<u32> {
+        let m = self.len();
+        let (cell_key, cell_start, pts, boxes, reps) = (&self.key, &self.start, &self.pts, &self.boxes, &self.reps);
+        let cell_pts = |c: usize| &pts[cell_start[c] as usize..cell_start[c + 1] as usize];
+        // Point every cell at its root: most finds in the scan are then
+        // one step.
+        seeded.flatten();
 
         let eps2 = (eps as f64) * (eps as f64);
         let cols = grid.forward_slabs();
@@ -300,14 +338,7 @@ impl Cells {
             uf
         };
 
-        let mut cell_of_point = vec![0u32; n];
-        for c in 0..m {
-            for &i in &idx[cell_start[c] as usize..cell_start[c + 1] as usize] {
-                cell_of_point[i as usize] = c as u32;
-            }
-        }
-        let root_of_cell: Vec<u32> = (0..m as u32).map(|c| uf.find(c)).collect();
-        canonical_from_sets(cell_of_point.iter().map(|&c| root_of_cell[c as usize]), m, n)
+        (0..m as u32).map(|c| uf.find(c)).collect()
     }
 }
 

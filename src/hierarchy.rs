@@ -49,10 +49,13 @@
 //!   Open3D ~14 s;
 //! * foreground of 000021 (3,903 points): ~1 ms, over 100x faster than both.
 //!
-//! Memory is linear in N: about 60 bytes per point at peak beyond the input
-//! (a 10-million-point cloud peaks at ~700 MiB resident, 114 MiB of it the
+//! Memory is linear in N: about 95 bytes per point at peak beyond the input
+//! (a 10-million-point cloud peaks at ~1.05 GiB resident, 114 MiB of it the
 //! cloud itself; `ten_million_points_build_in_linear_memory` in
-//! `tests/rust/hierarchy.rs` measures it).
+//! `tests/rust/hierarchy.rs` measures it). Sharing the finest grid costs
+//! this: its sorted points and per-cell arrays live until the coarser
+//! levels are done, where independent levels peaked at ~60 bytes per point
+//! (~730 MiB).
 
 use crate::cluster::{check_points, hierarchy_levels, ClusterMethod};
 use crate::error::{Error, Result};

@@ -74,21 +74,13 @@ pub(super) fn grid_levels(xyz: &[[f32; 3]], eps: &[f32]) -> Option<Vec<Vec<u32>>
     let cells = Cells::sort(xyz, &grid);
     let m = cells.len();
     let n = xyz.len();
-    let k = eps.len() - 1;
-    // The coarser grids need only the finest cells, not its components:
-    // build them while the finest level scans.
-    let ((fine_roots, cell_of_point), coarser) = crate::parallel::join(
-        || (cells.roots(&grid, finest, UnionFind::new(m)), cells.cell_of_point()),
-        || {
-            crate::parallel::map(&shifts[..k], |&j| {
-                let grid_j = grid.coarsened(j);
-                let (blocks, block_of) = cells.coarsen(&grid_j, j);
-                (j, grid_j, blocks, block_of)
-            })
-        },
-    );
+    let fine_roots = cells.roots(&grid, finest, UnionFind::new(m));
+    let cell_of_point = cells.cell_of_point();
     let fine = canonical_from_sets(cell_of_point.iter().map(|&c| fine_roots[c as usize]), m, n);
-    let mut levels = crate::parallel::map(&coarser, |(j, grid_j, blocks, block_of)| {
+    let k = eps.len() - 1;
+    let mut levels = crate::parallel::map(&shifts[..k], |&j| {
+        let grid_j = grid.coarsened(j);
+        let (blocks, block_of) = cells.coarsen(&grid_j, j);
         // Seeded per finest cell (its points share one component), and
         // labelled through it: no per-point pass but the last.
         let mb = blocks.len();
@@ -102,7 +94,7 @@ pub(super) fn grid_levels(xyz: &[[f32; 3]], eps: &[f32]) -> Option<Vec<Vec<u32>>
                 seeded.union(*first, b);
             }
         }
-        let roots = blocks.roots(grid_j, finest * (1u32 << j) as f32, seeded);
+        let roots = blocks.roots(&grid_j, finest * (1u32 << j) as f32, seeded);
         canonical_from_sets(cell_of_point.iter().map(|&c| roots[block_of[c as usize] as usize]), mb, n)
     });
     levels.push(fine);

@@ -245,6 +245,38 @@ pub fn write_points(path: impl AsRef<Path>, cloud: &RawCloud, options: WriteOpti
     crate::kitti::write_atomic(path, &bytes)
 }
 
+/// Appends one point (and its intensity when given) as a binary or ascii row
+/// of a PCD or PLY body; `double_intensity` says how a binary intensity is
+/// stored.
+pub(crate) fn push_row(
+    out: &mut Vec<u8>,
+    p: &[f64; 3],
+    intensity: Option<f32>,
+    options: WriteOptions,
+    double_intensity: bool,
+) {
+    if options.binary {
+        for &v in p {
+            push_le(out, v, options.double);
+        }
+        if let Some(i) = intensity {
+            push_le(out, i as f64, double_intensity);
+        }
+        return;
+    }
+    // Rust's shortest round-trip formatting: reading back is exact.
+    let line = if options.double {
+        format!("{} {} {}", p[0], p[1], p[2])
+    } else {
+        format!("{} {} {}", p[0] as f32, p[1] as f32, p[2] as f32)
+    };
+    out.extend_from_slice(line.as_bytes());
+    if let Some(i) = intensity {
+        out.extend_from_slice(format!(" {i}").as_bytes());
+    }
+    out.push(b'\n');
+}
+
 /// Appends the value as `f32` or `f64` little-endian bytes.
 pub(crate) fn push_le(out: &mut Vec<u8>, v: f64, double: bool) {
     if double {

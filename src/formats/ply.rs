@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use super::{push_le, Builder, RawCloud, Scalar, WriteOptions, INTENSITY_NAMES};
+use super::{push_row, Builder, RawCloud, Scalar, WriteOptions, INTENSITY_NAMES};
 use crate::error::{Error, Result};
 
 enum Prop {
@@ -208,25 +208,7 @@ pub fn ply_bytes(cloud: &RawCloud, options: WriteOptions) -> Vec<u8> {
     let mut out = header.into_bytes();
     for (k, p) in cloud.xyz.iter().enumerate() {
         let i = cloud.intensity.as_ref().map_or(0.0, |v| v[k]);
-        if options.binary {
-            for &v in p {
-                push_le(&mut out, v, options.double);
-            }
-            if with_i {
-                push_le(&mut out, i as f64, false);
-            }
-        } else {
-            let line = if options.double {
-                format!("{} {} {}", p[0], p[1], p[2])
-            } else {
-                format!("{} {} {}", p[0] as f32, p[1] as f32, p[2] as f32)
-            };
-            out.extend_from_slice(line.as_bytes());
-            if with_i {
-                out.extend_from_slice(format!(" {i}").as_bytes());
-            }
-            out.push(b'\n');
-        }
+        push_row(&mut out, p, with_i.then_some(i), options, false);
     }
     out
 }

@@ -76,14 +76,14 @@ def main() -> None:
         for e in EPS:
             add(f"foreground EC({e})", fg_truth, np.asarray(ptseg_rs.segment(fg, eps=[e]).labels))
         for obj in ("min", "avg"):
-            add(f"foreground {obj} (geometric)", fg_truth, np.asarray(ptseg_rs.segment(fg, objective=obj).labels))
+            add(f"foreground {obj} (default model)", fg_truth, np.asarray(ptseg_rs.segment(fg, objective=obj).labels))
         # Raw sweep: ground removal, then EC alone ...
         prep = ptseg_rs.prepare_scan(pts)
         not_ground = prep.labels != ptseg_rs.GROUND_LABEL
         excused = ptseg_rs.ground_truth(pts[not_ground], labels, calib)
         for e in EPS:
             lab = prep.labels.copy()
-            lab[prep.kept] = np.asarray(ptseg_rs.segment(prep.kept_points, eps=[e]).labels)
+            lab[prep.kept] = ptseg_rs.euclidean_clusters(prep.kept_points, e).astype(np.int64)
             lab = nonneg(lab)
             add(f"raw EC({e})", truth, lab)
             add(f"raw EC({e}) floor-trimmed", trimmed, lab[~floor])
@@ -98,9 +98,9 @@ def main() -> None:
                 runs.append(time.perf_counter() - t0)
             times.setdefault(obj, []).append(statistics.median(runs))
             lab = nonneg(res.labels)
-            add(f"raw segment_scan {obj} (geometric)", truth, lab)
-            add(f"raw segment_scan {obj} (geometric) floor-trimmed", trimmed, lab[~floor])
-            add(f"raw segment_scan {obj} (geometric) ground excused", excused, lab[not_ground])
+            add(f"raw segment_scan {obj} (default model)", truth, lab)
+            add(f"raw segment_scan {obj} (default model) floor-trimmed", trimmed, lab[~floor])
+            add(f"raw segment_scan {obj} (default model) ground excused", excused, lab[not_ground])
             if obj == "avg":
                 s = res.stats
                 print(

@@ -581,6 +581,10 @@ class _SimOptions(TypedDict, total=False):
 
     clutter: bool
     """Add walls, poles and trees, for raw-scan use [False]."""
+    curbs: bool
+    """Raise the sidewalks 0.15 m behind a curb; objects on them rise too [False]."""
+    bumps: int
+    """Gentle road bumps (8-15 cm high, about 6 m across) away from the objects [0]."""
     max_slope: float
     """Largest ground slope dz/dx and dz/dy, in [0, 0.1] [0.01]."""
     min_range: float

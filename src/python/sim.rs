@@ -48,8 +48,10 @@ struct Settings {
 }
 
 /// The keyword options both functions take, as the stub lists them.
-const OPTIONS: [&str; 10] = [
+const OPTIONS: [&str; 12] = [
     "clutter",
+    "curbs",
+    "bumps",
     "max_slope",
     "min_range",
     "max_range",
@@ -67,6 +69,8 @@ fn settings(options: Option<&Bound<'_, PyDict>>) -> PyResult<Settings> {
         let key: String = k.extract()?;
         match key.as_str() {
             "clutter" => scene.clutter = options::extract(&key, &v)?,
+            "curbs" => scene.curbs = options::extract(&key, &v)?,
+            "bumps" => scene.bumps = options::extract(&key, &v)?,
             "max_slope" => scene.max_slope = options::extract(&key, &v)?,
             "min_range" => scene.min_range = options::extract(&key, &v)?,
             "max_range" => scene.max_range = options::extract(&key, &v)?,

@@ -70,3 +70,14 @@ def test_unknown_option_is_named() -> None:
         ptseg_rs.simulate(0, clutterr=True)  # type: ignore[call-arg]
     with pytest.raises(ptseg_rs.InvalidArgumentError, match="others"):
         ptseg_rs.simulate(0, others="many")  # type: ignore[typeddict-item]
+
+
+def test_curbs_raise_the_sidewalk_and_keep_ids() -> None:
+    flat = ptseg_rs.simulate(8)
+    curbs = ptseg_rs.simulate(8, curbs=True, bumps=2)
+    truth = ptseg_rs.ground_truth(curbs.points, curbs.labels, curbs.calib)
+    np.testing.assert_array_equal(truth.point_instance, curbs.instance)
+    # The same street with raised sidewalks: its highest ground returns sit
+    # about a curb (0.15 m) higher.
+    high = [np.percentile(f.points[f.instance == -1, 2], 99) for f in (flat, curbs)]
+    assert high[1] > high[0] + 0.08

@@ -6,18 +6,22 @@ use pyo3::prelude::*;
 use crate::cloud::{PointCloud, FIELDS};
 use crate::Error;
 
-/// A point cloud from an `(N, 3)` or `(N, 4+)` float array (float32 or
-/// float64; extra columns past reflectance are ignored). The data is copied,
-/// so nothing the caller does while Rust runs without the GIL can change it.
-pub fn cloud_from_array(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<PointCloud> {
-    let arr: PyReadonlyArray2<'_, f32> = match obj.extract::<PyReadonlyArray2<'_, f32>>() {
+/// `obj` as a read-only `(N, C)` array of `T` with `C >= 3` (x, y, z first),
+/// converted through `numpy.asarray(obj, dtype)` when it is not one already.
+/// Errors name `argument` and say what shape was expected.
+pub fn points_array<'py, T: numpy::Element>(
+    obj: &Bound<'py, PyAny>,
+    argument: &str,
+    dtype: &str,
+) -> PyResult<PyReadonlyArray2<'py, T>> {
+    let arr: PyReadonlyArray2<'py, T> = match obj.extract::<PyReadonlyArray2<'py, T>>() {
         Ok(a) => a,
         Err(_) => {
             let np = obj.py().import("numpy")?;
-            let converted = np.call_method1("asarray", (obj, "float32")).map_err(|e| {
+            let converted = np.call_method1("asarray", (obj, dtype)).map_err(|e| {
                 Error::invalid(argument, format!("expected a float array of shape (N, 3) or (N, 4), got {e}"))
             })?;
-            converted.extract::<PyReadonlyArray2<'_, f32>>().map_err(|_| {
+            converted.extract::<PyReadonlyArray2<'py, T>>().map_err(|_| {
                 Error::invalid(
                     argument,
                     format!("expected a 2-d array of shape (N, 3) or (N, 4), got ndim={}", ndim(&converted)),
@@ -26,10 +30,19 @@ pub fn cloud_from_array(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<Poin
         }
     };
     let shape = arr.shape();
-    let (n, cols) = (shape[0], shape[1]);
-    if cols < 3 {
-        return Err(Error::invalid(argument, format!("expected shape (N, 3) or (N, 4), got ({n}, {cols})")).into());
+    if shape[1] < 3 {
+        let msg = format!("expected shape (N, 3) or (N, 4), got ({}, {})", shape[0], shape[1]);
+        return Err(Error::invalid(argument, msg).into());
     }
+    Ok(arr)
+}
+
+/// A point cloud from an `(N, 3)` or `(N, 4+)` float array (float32 or
+/// float64; extra columns past reflectance are ignored). The data is copied,
+/// so nothing the caller does while Rust runs without the GIL can change it.
+pub fn cloud_from_array(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<PointCloud> {
+    let arr = points_array::<f32>(obj, argument, "float32")?;
+    let (n, cols) = (arr.shape()[0], arr.shape()[1]);
     let mut data = Vec::with_capacity(n * FIELDS);
     match arr.as_slice() {
         Ok(flat) if cols == FIELDS => data.extend_from_slice(flat),

@@ -7,11 +7,11 @@
 use std::path::PathBuf;
 
 use nalgebra::{Matrix, RawStorage};
-use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyList, PyTuple};
 
-use super::arrays::{cloud_from_array, cloud_to_array, vec_to_array1, vec_to_array2};
+use super::arrays::{cloud_from_array, cloud_to_array, points_array, vec_to_array1, vec_to_array2};
 use crate::groundtruth::GroundTruth;
 use crate::kitti::{self, Calib, CalibLayout, KittiDataset, KittiTrackingDataset, Label};
 use crate::{Error, PointCloud};
@@ -254,20 +254,7 @@ fn matrix_array<'py, R: nalgebra::Dim, C: nalgebra::Dim, S: RawStorage<f64, R, C
 
 /// `(N, >=3)` float64 coordinates, copied out of any float array.
 fn xyz_from_array(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<Vec<[f64; 3]>> {
-    let np = obj.py().import("numpy")?;
-    let arr = np
-        .call_method1("asarray", (obj, "float64"))
-        .map_err(|e| Error::invalid(argument, format!("expected a float array of shape (N, 3) or (N, 4), got {e}")))?;
-    let arr: PyReadonlyArray2<'_, f64> =
-        arr.extract().map_err(|_| Error::invalid(argument, "expected a 2-d array of shape (N, 3) or (N, 4)"))?;
-    let shape = arr.shape();
-    if shape[1] < 3 {
-        return Err(Error::invalid(
-            argument,
-            format!("expected shape (N, 3) or (N, 4), got ({}, {})", shape[0], shape[1]),
-        )
-        .into());
-    }
+    let arr = points_array::<f64>(obj, argument, "float64")?;
     Ok(arr.as_array().rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
 }
 

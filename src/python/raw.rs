@@ -7,7 +7,7 @@ use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::arrays::{vec_to_array1, vec_to_array2};
+use super::arrays::{points_array, vec_to_array1, vec_to_array2};
 use super::options;
 use crate::boxes::{describe_segments, BoxMethod, SegmentGeometry};
 use crate::formats::{self, RawCloud, WriteOptions};
@@ -19,23 +19,8 @@ use crate::Error;
 /// far-away coordinates survive until re-centring. Copied, so nothing the
 /// caller does while Rust runs can change it.
 pub fn raw_from_array(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<RawCloud> {
-    let arr: PyReadonlyArray2<'_, f64> = match obj.extract::<PyReadonlyArray2<'_, f64>>() {
-        Ok(a) => a,
-        Err(_) => {
-            let np = obj.py().import("numpy")?;
-            let converted = np.call_method1("asarray", (obj, "float64")).map_err(|e| {
-                Error::invalid(argument, format!("expected a float array of shape (N, 3) or (N, 4), got {e}"))
-            })?;
-            converted.extract::<PyReadonlyArray2<'_, f64>>().map_err(|_| {
-                let ndim = converted.getattr("ndim").map(|v| v.to_string()).unwrap_or_else(|_| "?".into());
-                Error::invalid(argument, format!("expected a 2-d array of shape (N, 3) or (N, 4), got ndim={ndim}"))
-            })?
-        }
-    };
+    let arr = points_array::<f64>(obj, argument, "float64")?;
     let (n, cols) = (arr.shape()[0], arr.shape()[1]);
-    if cols < 3 {
-        return Err(Error::invalid(argument, format!("expected shape (N, 3) or (N, 4), got ({n}, {cols})")).into());
-    }
     let view = arr.as_array();
     let mut xyz = Vec::with_capacity(n);
     let mut intensity = (cols > 3).then(|| Vec::with_capacity(n));

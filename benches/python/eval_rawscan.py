@@ -2,6 +2,11 @@
 sweep versus the paper's foreground protocol and EC-only baselines.
 
     .venv/bin/python benches/python/eval_rawscan.py [KITTI_TRAINING_DIR]
+        [--split IDS_OR_FILE] [--model PATH] [--repeats N]
+
+``--split`` takes a split file or comma-separated ids (the default model's
+held-out frames: ``--split 000007,000010,000021,000114,004139``); ``--model``
+an ``.onnx`` file in place of the embedded model.
 
 Every GT object is scored with the under/over-segmentation metric
 (`error_table`). Raw rows use the full cloud: points outside all boxes are
@@ -18,9 +23,9 @@ Foreground rows segment only the points inside boxes (the paper's protocol).
 
 from __future__ import annotations
 
+import argparse
 import resource
 import statistics
-import sys
 import time
 from pathlib import Path
 
@@ -53,12 +58,29 @@ def floor_points(points: np.ndarray, truth: ptseg_rs.GroundTruth, calib: ptseg_r
     return mask
 
 
+def _split(value: str | None) -> list[str] | None:
+    if value is None:
+        return None
+    path = Path(value)
+    if path.is_file():
+        return [line.strip() for line in path.read_text().splitlines() if line.strip()]
+    return [v for v in value.split(",") if v]
+
+
 def main() -> None:
-    kitti = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT.parent / "shared" / "data" / "kitti" / "training"
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("kitti", nargs="?", default=str(ROOT.parent / "shared" / "data" / "kitti" / "training"))
+    ap.add_argument("--split", default=None, help="split file or comma-separated frame ids")
+    ap.add_argument("--model", default=None, help="an .onnx model (default: the embedded one)")
+    ap.add_argument("--repeats", type=int, default=3, help="timed runs per frame and objective")
+    args = ap.parse_args()
+    kitti = Path(args.kitti)
     if not kitti.is_dir():
         print(f"SKIPPED: {kitti} not found")
         return
-    ds = ptseg_rs.KittiDataset(kitti)
+    ds = ptseg_rs.KittiDataset(kitti, split=_split(args.split))
+    model = ptseg_rs.OnnxScorer(args.model) if args.model else None
+    label = "given model" if args.model else "default model"
     tables: dict[str, ptseg_rs.ErrorTable] = {}
     times: dict[str, list[float]] = {}
 
@@ -76,7 +98,8 @@ def main() -> None:
         for e in EPS:
             add(f"foreground EC({e})", fg_truth, np.asarray(ptseg_rs.segment(fg, eps=[e]).labels))
         for obj in ("min", "avg"):
-            add(f"foreground {obj} (default model)", fg_truth, np.asarray(ptseg_rs.segment(fg, objective=obj).labels))
+            seg = ptseg_rs.segment(fg, model, objective=obj)
+            add(f"foreground {obj} ({label})", fg_truth, np.asarray(seg.labels))
         # Raw sweep: ground removal, then EC alone ...
         prep = ptseg_rs.prepare_scan(pts)
         not_ground = prep.labels != ptseg_rs.GROUND_LABEL
@@ -90,17 +113,17 @@ def main() -> None:
             add(f"raw EC({e}) ground excused", excused, lab[not_ground])
         # ... and the whole pipeline.
         for obj in ("min", "avg"):
-            ptseg_rs.segment_scan(pts, objective=obj)  # warm-up: thread pool, caches
+            res = ptseg_rs.segment_scan(pts, model, objective=obj)  # warm-up: thread pool, caches
             runs = []
-            for _ in range(3):
+            for _ in range(args.repeats):
                 t0 = time.perf_counter()
-                res = ptseg_rs.segment_scan(pts, objective=obj)
+                res = ptseg_rs.segment_scan(pts, model, objective=obj)
                 runs.append(time.perf_counter() - t0)
             times.setdefault(obj, []).append(statistics.median(runs))
             lab = nonneg(res.labels)
-            add(f"raw segment_scan {obj} (default model)", truth, lab)
-            add(f"raw segment_scan {obj} (default model) floor-trimmed", trimmed, lab[~floor])
-            add(f"raw segment_scan {obj} (default model) ground excused", excused, lab[not_ground])
+            add(f"raw segment_scan {obj} ({label})", truth, lab)
+            add(f"raw segment_scan {obj} ({label}) floor-trimmed", trimmed, lab[~floor])
+            add(f"raw segment_scan {obj} ({label}) ground excused", excused, lab[not_ground])
             if obj == "avg":
                 s = res.stats
                 print(

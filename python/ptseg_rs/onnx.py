@@ -18,6 +18,17 @@ def _dim(d: Any) -> int | str | None:
     return d if isinstance(d, (int, str)) or d is None else None
 
 
+def _threads(threads: int | None) -> int | None:
+    if threads is not None:
+        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+            raise ValueError(f"threads: expected a positive int or None, got {threads!r}")
+        return threads
+    # Read as the Rust core reads it: a value that isn't a positive integer
+    # is ignored there too.
+    env = os.environ.get("PTSEG_NUM_THREADS", "").strip()
+    return int(env) if env.isdigit() and int(env) > 0 else None
+
+
 class OnnxScorer:
     """An objectness model in an ONNX file, callable on preprocessed batches.
 
@@ -41,6 +52,13 @@ class OnnxScorer:
     Args:
         path: the ``.onnx`` file.
         providers: onnxruntime execution providers; ``None`` uses the CPU.
+        threads: onnxruntime's intra-op threads; ``None`` takes
+            ``PTSEG_NUM_THREADS`` when set (the Rust core's thread count),
+            else onnxruntime's own default (one per physical core).
+        spin: let idle intra-op threads busy-wait for work. Off by default:
+            spinning threads compete with the Rust work and with other
+            processes for the cores, and on a loaded 2-core machine a batch
+            took about 1.2-1.4x as long with spinning on.
 
     Attributes:
         num_points: ``P``, the points per segment the model takes.
@@ -51,14 +69,26 @@ class OnnxScorer:
         metadata: the model's metadata properties.
     """
 
-    def __init__(self, path: str | os.PathLike[str], providers: list[str] | None = None) -> None:
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        providers: list[str] | None = None,
+        *,
+        threads: int | None = None,
+        spin: bool = False,
+    ) -> None:
         import onnxruntime as ort
 
         self.path = os.fspath(path)
         if not os.path.exists(self.path):
             raise FileNotFoundError(f"ONNX model not found: {self.path}")
+        options = ort.SessionOptions()
+        threads = _threads(threads)
+        if threads is not None:
+            options.intra_op_num_threads = threads
+        options.add_session_config_entry("session.intra_op.allow_spinning", "1" if spin else "0")
         try:
-            self._session = ort.InferenceSession(self.path, providers=providers or ["CPUExecutionProvider"])
+            self._session = ort.InferenceSession(self.path, options, providers=providers or ["CPUExecutionProvider"])
         except Exception as e:
             raise ModelError(f"cannot load ONNX model {self.path}: {e}") from e
         inputs, outputs = self._session.get_inputs(), self._session.get_outputs()

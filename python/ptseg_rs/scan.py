@@ -102,8 +102,8 @@ def segment_scan(
         points: ``(N, 3)`` or ``(N, 4+)`` array, float32 or float64 (use
             float64 for map-frame coordinates: they are re-centred in float64
             before anything is narrowed to float32).
-        model: as for `segment`: ``None`` (geometric scorer), an ``.onnx``
-            path or a callable.
+        model: as for `segment`: ``None`` (the embedded learned model),
+            ``"geometric"``, an ``.onnx`` path or a callable.
         origin: the sensor position in the input frame. Default: ``(0, 0,
             0)`` for clouds within 1 km of the origin, else the bounding-box
             centre rounded to metres (pass the sensor position for map-frame

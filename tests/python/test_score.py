@@ -123,6 +123,19 @@ def test_onnx_scorer_runs_and_drives_segment(tmp_path):
         segment(pts, s, num_points=128)
 
 
+def test_onnx_threads_option_gives_the_same_scores(tmp_path, monkeypatch):
+    path = make_model(tmp_path / "ok.onnx", ["batch", 64, 3])
+    x = np.random.default_rng(0).normal(size=(9, 64, 3)).astype(np.float32)
+    base = OnnxScorer(path)(x)
+    for kw in ({"threads": 1}, {"threads": 2, "spin": True}):
+        assert np.array_equal(OnnxScorer(path, **kw)(x), base)
+    monkeypatch.setenv("PTSEG_NUM_THREADS", "1")
+    assert np.array_equal(OnnxScorer(path)(x), base)
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="threads"):
+            OnnxScorer(path, threads=bad)
+
+
 def test_onnx_fixed_batch_and_column_output(tmp_path):
     s = OnnxScorer(make_model(tmp_path / "fixed.onnx", [2, 32, 3], "col"))
     assert s.batch_size == 2

@@ -15,8 +15,11 @@ __all__ = ["main", "DEFAULT_TRAIN_IDS", "DEFAULT_HELDOUT_IDS"]
 # The 8 shared KITTI object frames: three for training, five held out.
 DEFAULT_TRAIN_IDS = ("000000", "000001", "000002")
 DEFAULT_HELDOUT_IDS = ("000007", "000010", "000021", "000114", "004139")
-# Simulated sets: seeds of the training, validation and held-out test scenes.
+# Simulated sets: seeds of the training, validation and held-out test scenes;
+# foreground scenes have no clutter, sweep scenes have walls, poles, trees
+# and curbs (the raw-scan case).
 SIM_TRAIN_SEED, SIM_VAL_SEED, SIM_TEST_SEED = 0, 1_000, 2_000
+SWEEP_TRAIN_SEED, SWEEP_VAL_SEED, SWEEP_TEST_SEED = 3_000, 4_000, 5_000
 
 
 def _sources(args: argparse.Namespace):
@@ -33,7 +36,7 @@ def _sources(args: argparse.Namespace):
     return out
 
 
-def _simulate(folder: Path, frames: int, seed: int, progress: bool = True) -> Path:
+def _simulate(folder: Path, frames: int, seed: int, progress: bool = True, sweep: bool = False) -> Path:
     from tqdm import tqdm
 
     import ptseg_rs
@@ -42,7 +45,9 @@ def _simulate(folder: Path, frames: int, seed: int, progress: bool = True) -> Pa
     if have.is_dir() and len(list(have.glob("*.bin"))) >= frames:
         return folder
     bar = tqdm(total=frames, desc=f"simulate seed {seed}", disable=not progress, leave=False)
-    ptseg_rs.simulate_dataset(folder, frames, seed, progress=lambda d, t: bar.update(d - bar.n), clutter=False)
+    ptseg_rs.simulate_dataset(
+        folder, frames, seed, progress=lambda d, t: bar.update(d - bar.n), clutter=sweep, curbs=sweep
+    )
     bar.close()
     return folder
 
@@ -96,35 +101,60 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reproduce_sources(args: argparse.Namespace, work: Path, shared: Path) -> tuple[list, list[str], list[str]]:
+    """The sources of the default model: every set twice, as foreground
+    (the paper's protocol) and as ground-removed sweeps (what
+    `segment_scan` meets). Returns (sources, training names, validation
+    names)."""
+    from .dataset import FrameSource
+
+    scenes = work / "scenes"
+    sim = [
+        ("sim_train", SIM_TRAIN_SEED, args.sim_frames, False),
+        ("sim_val", SIM_VAL_SEED, args.val_frames, False),
+        ("sweep_train", SWEEP_TRAIN_SEED, args.sweep_frames, True),
+        ("sweep_val", SWEEP_VAL_SEED, args.val_frames, True),
+    ]
+    sources = [
+        FrameSource(name, "object", str(_simulate(scenes / name, n, seed, sweep=sweep)), scan=sweep)
+        for name, seed, n, sweep in sim
+        if n > 0
+    ]
+    # Held out, for `ptseg eval` and benches/python/eval_rawscan.py only.
+    _simulate(scenes / "sim_test", args.val_frames, SIM_TEST_SEED)
+    if args.sweep_frames:
+        _simulate(scenes / "sweep_test", args.val_frames, SWEEP_TEST_SEED, sweep=True)
+    kitti = shared / "data" / "kitti" / "training"
+    tracking = shared / "data" / "kitti_tracking" / "training"
+    for scan in (False, True) if args.sweep_frames else (False,):
+        tag = "_sweep" if scan else ""
+        if tracking.is_dir():
+            sources.append(FrameSource(f"tracking_0001{tag}", "tracking", str(tracking), None, "0001", scan, scan))
+        if kitti.is_dir():
+            sources.append(FrameSource(f"kitti{tag}", "object", str(kitti), list(DEFAULT_TRAIN_IDS), None, scan, scan))
+    if kitti.is_dir():
+        (work / "heldout.txt").write_text("\n".join(DEFAULT_HELDOUT_IDS) + "\n")
+    val = [s.name for s in sources if s.name.endswith("_val")]
+    return sources, [s.name for s in sources if s.name not in val], val
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    """Simulated scenes + the shared real frames -> cache -> train -> export."""
-    from .dataset import FrameSource, build_cache, load_cache
+    """Simulated scenes + the shared real frames -> cache -> train -> export.
+    The checkpoint is the epoch with the lowest validation loss on the
+    simulated validation scenes; no held-out frame takes part in any choice."""
+    from .dataset import build_cache, load_cache
     from .export import export_onnx
     from .train import TrainConfig, load_checkpoint, train
 
     t0 = time.perf_counter()
     work = Path(args.work)
-    shared = Path(args.shared)
-    scenes = work / "scenes"
-    sources = [
-        FrameSource("sim_train", "object", str(_simulate(scenes / "sim_train", args.sim_frames, SIM_TRAIN_SEED))),
-        FrameSource("sim_val", "object", str(_simulate(scenes / "sim_val", args.val_frames, SIM_VAL_SEED))),
-    ]
-    _simulate(scenes / "sim_test", args.val_frames, SIM_TEST_SEED)  # held out, for `ptseg eval` only
-    kitti = shared / "data" / "kitti" / "training"
-    tracking = shared / "data" / "kitti_tracking" / "training"
-    if tracking.is_dir():
-        sources.append(FrameSource("tracking_0001", "tracking", str(tracking), sequence="0001"))
-    if kitti.is_dir():
-        sources.append(FrameSource("kitti", "object", str(kitti), ids=list(DEFAULT_TRAIN_IDS)))
-        (work / "heldout.txt").write_text("\n".join(DEFAULT_HELDOUT_IDS) + "\n")
+    sources, train_names, val_names = _reproduce_sources(args, work, Path(args.shared))
     cache = build_cache(sources, work / "cache")
-    train_names = [s.name for s in sources if s.name != "sim_val"]
-    tr, va = load_cache(cache, train_names), load_cache(cache, ["sim_val"])
+    tr, va = load_cache(cache, train_names), load_cache(cache, val_names)
     # Real frames are few next to the simulated ones: optionally repeat them.
-    tr += [f for f in tr if not f.name.startswith("sim_")] * (args.real_weight - 1)
+    tr += [f for f in tr if not f.name.startswith(("sim_", "sweep_"))] * (args.real_weight - 1)
     n_tr, n_va = sum(len(f) for f in tr), sum(len(f) for f in va)
-    print(f"training on {n_tr} segments ({', '.join(train_names)}); validating on {n_va}")
+    print(f"training on {n_tr} segments ({', '.join(train_names)}); validating on {n_va} ({', '.join(val_names)})")
     cfg = TrainConfig(preset=args.preset, epochs=args.epochs, seed=args.seed, device=args.device, threads=args.threads)
     train(tr, va, work / "run", cfg)
     model = load_checkpoint(work / "run" / "best.pt")
@@ -133,7 +163,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     note = json.dumps(
         {
             "sources": train_names,
+            "validation": val_names,
             "sim_frames": args.sim_frames,
+            "sweep_frames": args.sweep_frames,
             "real_weight": args.real_weight,
             "epochs": args.epochs,
             "best_epoch": best["epoch"],
@@ -142,8 +174,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     )
     diff = export_onnx(model, args.out, metadata={"ptseg.training": note})
     print(f"wrote {args.out}; parity {diff:.2e}; best epoch {best['epoch']} val mse {best['val_loss']:.4f}")
+    kitti = Path(args.shared) / "data" / "kitti" / "training"
     print(f"evaluate: ptseg eval {kitti} --split {work / 'heldout.txt'} --model {args.out}")
-    print(f"          ptseg eval {scenes / 'sim_test'} --model {args.out}")
+    print(f"          ptseg eval {work / 'scenes' / 'sim_test'} --model {args.out}")
     print(f"done in {time.perf_counter() - t0:.0f} s")
     return 0
 
@@ -191,8 +224,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--preset", default="fast", choices=["fast", "faithful", "tiny"])
     # Defaults: the shipped default.onnx (see MODEL_CARD.md).
     s.add_argument("--sim-frames", type=int, default=120)
-    s.add_argument("--val-frames", type=int, default=20)
-    s.add_argument("--real-weight", type=int, default=1, help="repeat the real training frames this many times")
+    s.add_argument("--sweep-frames", type=int, default=120, help="simulated sweeps with clutter (0: foreground only)")
+    s.add_argument("--val-frames", type=int, default=20, help="simulated validation and test scenes, of each kind")
+    s.add_argument("--real-weight", type=int, default=2, help="repeat the real training frames this many times")
     s.add_argument("--epochs", type=int, default=12)
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--device", default=None)

@@ -1,10 +1,14 @@
 """Training sets of hierarchy nodes and their ground-truth objectness.
 
-For each frame (paper protocol: the foreground, i.e. the points inside the
-ground-truth boxes) the Euclidean-clustering hierarchy is built and every
-node of at least ``min_points`` points becomes a sample whose target is its
-best weighted IoU with a ground-truth object (Eq. 9; vanilla IoU with
-``weighted=False``), all through ``ptseg_rs`` itself. A frame is cached as
+For each frame the Euclidean-clustering hierarchy is built and every node of
+at least ``min_points`` points becomes a sample whose target is its best
+weighted IoU with a ground-truth object (Eq. 9; vanilla IoU with
+``weighted=False``), all through ``ptseg_rs`` itself. A source is read
+either as the paper's protocol has it (the foreground: the points inside
+the ground-truth boxes) or as ``segment_scan`` sees a sweep (``scan``: the
+whole cloud after ``prepare_scan``'s ground removal, where points outside
+every box are background, so a node that joins an object to a wall or a
+hedge scores low: the segments a model meets on raw sweeps). A frame is cached as
 one ``.npz`` (foreground points, the hierarchy's order and node ranges, the
 targets); the network input is made from it at training time by
 ``ptseg_rs.preprocess`` and ``ptseg_rs.sampling_indices``, the code the
@@ -29,17 +33,33 @@ __all__ = ["CachedFrame", "FrameSource", "build_cache", "load_cache", "make_batc
 DEFAULT_EPS = (2.0, 1.0, 0.5, 0.25)
 
 
+# KITTI labels cover the front camera's view only: a sweep's nodes outside
+# it may be unlabelled objects, so `camera_fov` sources keep only nodes
+# inside it. Half the horizontal field of view of KITTI's colour cameras
+# (1242 px at fx ~ 721 px) is atan(621 / 721) ~ 40.7 degrees.
+CAMERA_HALF_FOV_TAN = 0.84
+
+
 @dataclass
 class FrameSource:
     """Where frames come from: a KITTI object folder (``kind="object"``,
     optionally restricted to ``ids``) or a tracking sequence
-    (``kind="tracking"``)."""
+    (``kind="tracking"``). ``scan``: sample the ground-removed whole sweep
+    instead of the foreground; ``camera_fov``: with ``scan``, keep only
+    nodes whose points all lie in the camera's view (real KITTI frames,
+    whose objects are labelled there only)."""
 
     name: str
     kind: str
     root: str
     ids: Sequence[str] | None = None
     sequence: str | None = None
+    scan: bool = False
+    camera_fov: bool = False
+
+    def mode(self) -> dict[str, bool]:
+        """What decides the cached arrays besides the global settings."""
+        return {"scan": self.scan, "camera_fov": self.camera_fov}
 
     def frames(self) -> Iterator[ptseg_rs.Frame]:
         if self.kind == "tracking":
@@ -71,11 +91,27 @@ class CachedFrame:
         return [self.order[s:e] for s, e in zip(self.starts, self.ends)]
 
 
+def _in_camera_view(points: np.ndarray, calib: ptseg_rs.Calib) -> np.ndarray:
+    rect = calib.velo_to_rect(points[:, :3])
+    return (rect[:, 2] > 0) & (np.abs(rect[:, 0]) < CAMERA_HALF_FOV_TAN * rect[:, 2])
+
+
 def frame_samples(
-    frame: ptseg_rs.Frame, *, eps: Sequence[float] = DEFAULT_EPS, min_points: int = 10, weighted: bool = True
+    frame: ptseg_rs.Frame,
+    *,
+    eps: Sequence[float] = DEFAULT_EPS,
+    min_points: int = 10,
+    weighted: bool = True,
+    scan: bool = False,
+    camera_fov: bool = False,
 ) -> dict[str, np.ndarray]:
-    """The arrays cached for one frame."""
-    points, truth, _ = frame.ground_truth().foreground()
+    """The arrays cached for one frame (see `FrameSource` for ``scan`` and
+    ``camera_fov``)."""
+    if scan:
+        points = ptseg_rs.prepare_scan(frame.points).kept_points
+        truth = ptseg_rs.ground_truth(points, frame.labels or [], frame.calib)
+    else:
+        points, truth, _ = frame.ground_truth().foreground()
     xyz = np.ascontiguousarray(points[:, :3], dtype=np.float32)
     if len(xyz) == 0:
         empty = np.zeros(0, np.uint32)
@@ -83,7 +119,14 @@ def frame_samples(
     h = ptseg_rs.build_hierarchy(points, list(eps))
     target = ptseg_rs.node_objectness(h, truth, weighted=weighted)
     sizes = np.asarray(h.sizes)
-    keep = np.flatnonzero(sizes >= min_points).astype(np.uint32)
+    big = sizes >= min_points
+    if scan and camera_fov:
+        # A node is in view when all its points are: count the out-of-view
+        # points of each node range with a prefix sum over the order.
+        outside = ~_in_camera_view(xyz, frame.calib)[np.asarray(h.order)]
+        prefix = np.concatenate([[0], np.cumsum(outside)])
+        big &= prefix[np.asarray(h.ends)] == prefix[np.asarray(h.starts)]
+    keep = np.flatnonzero(big).astype(np.uint32)
     return dict(
         points=xyz,
         order=np.asarray(h.order, np.uint32),
@@ -114,16 +157,22 @@ def build_cache(
     index = json.loads(index_path.read_text()) if index_path.exists() else {"settings": settings, "sources": {}}
     if index.get("settings") != settings:
         index = {"settings": settings, "sources": {}}
+    modes = index.setdefault("modes", {})
     for src in sources:
         folder = out / src.name
         folder.mkdir(exist_ok=True)
+        if modes.get(src.name, {"scan": False, "camera_fov": False}) != src.mode():
+            index["sources"].pop(src.name, None)  # cached under another mode: rebuild
+        modes[src.name] = src.mode()
         names = []
         frames = list(src.frames())
         for frame in tqdm(frames, desc=f"dataset {src.name}", disable=not progress, leave=False):
             name = f"{frame.id}"
             path = folder / f"{name}.npz"
             if not (path.exists() and src.name in index["sources"] and name in index["sources"][src.name]):
-                arrays = frame_samples(frame, eps=eps, min_points=min_points, weighted=weighted)
+                arrays = frame_samples(
+                    frame, eps=eps, min_points=min_points, weighted=weighted, scan=src.scan, camera_fov=src.camera_fov
+                )
                 tmp = folder / f".{name}.tmp.npz"
                 np.savez(tmp, **arrays)
                 os.replace(tmp, path)

@@ -40,6 +40,32 @@ def test_dataset_targets_and_inputs(sim_cache):
     np.testing.assert_array_equal(x[: len(f)], again)
 
 
+def test_sweep_sources_sample_the_ground_removed_cloud(tmp_path):
+    ptseg_rs.simulate_dataset(tmp_path / "scenes", 2, 11, clutter=True, curbs=True)
+    root = str(tmp_path / "scenes")
+    cache = build_cache([FrameSource("sweep", "object", root, scan=True)], tmp_path / "cache", progress=False)
+    frame = next(iter(ptseg_rs.KittiDataset(root)))
+    f = next(c for c in load_cache(cache) if c.name == f"sweep/{frame.id}")
+    # The whole non-ground cloud, not just the boxes' points ...
+    kept = ptseg_rs.prepare_scan(frame.points).kept_points
+    np.testing.assert_array_equal(f.points, kept)
+    fg = frame.ground_truth().foreground()[0]
+    assert len(f.points) > len(fg) + 10_000
+    # ... with the background in the targets: walls and trees score 0.
+    truth = ptseg_rs.ground_truth(kept, frame.labels, frame.calib)
+    h = ptseg_rs.build_hierarchy(kept, [2.0, 1.0, 0.5, 0.25])
+    np.testing.assert_array_equal(f.targets, np.asarray(ptseg_rs.node_objectness(h, truth))[f.keys.astype(np.int64)])
+    assert (f.targets < 0.05).sum() > 10 and (f.targets > 0.5).sum() > 10
+    # In-view only: every kept node lies in front of the camera; a changed
+    # mode rebuilds the cached source.
+    build_cache([FrameSource("sweep", "object", root, scan=True, camera_fov=True)], cache, progress=False)
+    g = next(c for c in load_cache(cache) if c.name == f"sweep/{frame.id}")
+    assert 0 < len(g) < len(f)
+    rect = frame.calib.velo_to_rect(g.points)
+    for seg in g.segments():
+        assert (rect[seg, 2] > 0).all() and (np.abs(rect[seg, 0]) < 0.84 * rect[seg, 2]).all()
+
+
 def test_faithful_preset_is_the_paper_network():
     p = PRESETS["faithful"]
     assert p.num_points == 1024
@@ -108,3 +134,18 @@ def test_cli_end_to_end(tmp_path):
     assert main(["train", "--data", str(cache), "--out", str(run), "--preset", "tiny", "--epochs", "1"]) == 0
     assert main(["export", str(run / "best.pt"), "--out", str(out)]) == 0
     assert ptseg_rs.OnnxScorer(out).num_points == 32
+
+
+def test_reproduce_keeps_validation_and_test_scenes_out_of_training(tmp_path):
+    import argparse
+
+    from ptseg_training.cli import _reproduce_sources
+
+    args = argparse.Namespace(sim_frames=2, sweep_frames=2, val_frames=1)
+    sources, train_names, val_names = _reproduce_sources(args, tmp_path, tmp_path / "no-shared")
+    assert train_names == ["sim_train", "sweep_train"] and val_names == ["sim_val", "sweep_val"]
+    assert [s.scan for s in sources] == [False, False, True, True]
+    # Held-out scenes are simulated for evaluation but are no source at all.
+    assert (tmp_path / "scenes" / "sim_test" / "velodyne").is_dir()
+    assert (tmp_path / "scenes" / "sweep_test" / "velodyne").is_dir()
+    assert not {s.root for s in sources} & {str(tmp_path / "scenes" / n) for n in ("sim_test", "sweep_test")}

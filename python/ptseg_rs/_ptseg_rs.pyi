@@ -477,6 +477,10 @@ class ErrorTable:
         """Mean total error over the classes present, (all, near)."""
     def merged(self, other: ErrorTable) -> ErrorTable:
         """A new table with both tables' objects (frames are summed, not averaged)."""
+    def __reduce__(self) -> tuple[Callable[..., ErrorTable], tuple[object, ...]]:
+        """Pickling (tables evaluated in other processes merge exactly)."""
+    @classmethod
+    def _from_state(cls, state: object) -> ErrorTable: ...
 
 def error_table(truth: GroundTruth, labels: npt.ArrayLike, *, ignore_shared: bool = False) -> ErrorTable:
     """The error table of a segmentation of the cloud `truth` describes.
@@ -573,6 +577,13 @@ class APAccumulator:
     def __new__(cls, *, ignore_shared: bool = False) -> APAccumulator: ...
     def add_frame(self, truth: GroundTruth, segments: Sequence[npt.NDArray[np.int64]], scores: Sequence[float]) -> None:
         """Adds one frame: its segments (point-index arrays) and their scores."""
+    def merge(self, other: APAccumulator) -> None:
+        """Appends `other`'s frames after this one's: the same as having added
+        them here in that order, so frames evaluated in other processes merge
+        into the AP of the whole set. `InvalidArgumentError` when the two
+        differ in ``ignore_shared``."""
+    def __getstate__(self) -> object: ...
+    def __setstate__(self, state: object) -> None: ...
     def result(self) -> _APResult:
         """AP overall, per threshold and per class, in percent."""
 
@@ -624,6 +635,11 @@ def simulate_dataset(
     000000, 000001, ...), calling `progress(done, total)` after each frame.
     Frame i uses a seed derived from (`seed`, i). Files are written atomically.
     Returns the ids."""
+
+def frame_seed(seed: int, index: int) -> int:
+    """The seed `simulate_dataset` uses for frame `index` of a dataset
+    simulated with `seed`: ``simulate(frame_seed(seed, i), **options)`` is
+    frame ``i``, so frames can be simulated one at a time, in any process."""
 
 def render_bev_image(
     points: npt.ArrayLike,

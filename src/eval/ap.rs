@@ -53,6 +53,10 @@ fn bump(per: &mut Vec<(usize, usize)>, k: usize) {
     }
 }
 
+/// [`ApAccumulator`] state as plain values: (objects per class, per
+/// threshold (score, outcome, class) records).
+pub(crate) type ApParts = (Vec<(String, usize)>, Vec<Vec<(f32, u8, Option<String>)>>);
+
 /// AP overall and per class, in percent.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ApResult {
@@ -166,6 +170,64 @@ impl ApAccumulator {
         Ok(())
     }
 
+    /// Appends another accumulator's frames after this one's, as if they
+    /// had been added here in that order: frames evaluated apart (other
+    /// processes, other machines) merge into the AP of the whole set.
+    pub fn merge(&mut self, other: &ApAccumulator) {
+        for (mine, theirs) in self.records.iter_mut().zip(&other.records) {
+            mine.extend(theirs.iter().cloned());
+        }
+        for (class, n) in &other.objects {
+            *self.objects.entry(class.clone()).or_default() += n;
+        }
+    }
+
+    /// The state as plain values, for pickling: the countable objects per
+    /// class, and per threshold every prediction's (score, outcome, class),
+    /// the outcome 0 for a true positive, 1 a false positive, 2 ignored.
+    pub(crate) fn to_parts(&self) -> ApParts {
+        let records = self
+            .records
+            .iter()
+            .map(|rec| {
+                rec.iter()
+                    .map(|(score, m)| match m {
+                        ApMatch::Tp(c) => (*score, 0, Some(c.clone())),
+                        ApMatch::Fp(c) => (*score, 1, c.clone()),
+                        ApMatch::Ignored => (*score, 2, None),
+                    })
+                    .collect()
+            })
+            .collect();
+        (self.objects.iter().map(|(c, &n)| (c.clone(), n)).collect(), records)
+    }
+
+    /// The inverse of [`ApAccumulator::to_parts`]; rejects a state of the
+    /// wrong shape rather than guessing.
+    pub(crate) fn from_parts(parts: ApParts) -> Result<Self> {
+        let (objects, records) = parts;
+        if records.len() != ap_thresholds().len() {
+            return Err(Error::invalid(
+                "state",
+                format!("expected records for {} thresholds, got {}", ap_thresholds().len(), records.len()),
+            ));
+        }
+        let records = records
+            .into_iter()
+            .map(|rec| {
+                rec.into_iter()
+                    .map(|(score, kind, class)| match (kind, class) {
+                        (0, Some(c)) => Ok((score, ApMatch::Tp(c))),
+                        (1, c) => Ok((score, ApMatch::Fp(c))),
+                        (2, None) => Ok((score, ApMatch::Ignored)),
+                        (k, c) => Err(Error::invalid("state", format!("bad record outcome {k} with class {c:?}"))),
+                    })
+                    .collect::<Result<Vec<_>>>()
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(ApAccumulator { records, objects: objects.into_iter().collect() })
+    }
+
     /// The AP of everything added so far.
     pub fn result(&self) -> ApResult {
         let thresholds = ap_thresholds();
@@ -228,6 +290,28 @@ fn interpolated_ap(records: &[(f32, ApMatch)], positives: usize, keep: impl Fn(&
 mod tests {
     use super::*;
     use crate::eval::tests::gt;
+
+    #[test]
+    fn merge_equals_adding_in_order_and_parts_round_trip() {
+        let a = [gt("Car", &[0, 1, 2, 3]), gt("Pedestrian", &[4, 5])];
+        let b = [gt("Car", &[0, 1, 2])];
+        let fa: [(Vec<u32>, f32); 2] = [(vec![0, 1, 2], 0.7), (vec![3, 4, 5], 0.4)];
+        let fb: [(Vec<u32>, f32); 2] = [(vec![0, 1, 2], 0.7), (vec![3], 0.9)];
+        let mut whole = ApAccumulator::new();
+        whole.add_frame(&fa, &a, 6, OverlapPolicy::SkipObject).unwrap();
+        whole.add_frame(&fb, &b, 4, OverlapPolicy::SkipObject).unwrap();
+        let (mut first, mut second) = (ApAccumulator::new(), ApAccumulator::new());
+        first.add_frame(&fa, &a, 6, OverlapPolicy::SkipObject).unwrap();
+        second.add_frame(&fb, &b, 4, OverlapPolicy::SkipObject).unwrap();
+        first.merge(&second);
+        assert_eq!(first.records, whole.records);
+        assert_eq!(first.objects, whole.objects);
+        assert_eq!(first.result(), whole.result());
+        let back = ApAccumulator::from_parts(whole.to_parts()).unwrap();
+        assert_eq!(back.records, whole.records);
+        assert_eq!(back.objects, whole.objects);
+        assert!(ApAccumulator::from_parts((vec![], vec![])).is_err());
+    }
 
     #[test]
     fn perfect_ranked_and_partial_predictions() {

@@ -18,6 +18,7 @@ mod detections;
 mod nodes;
 mod worst;
 
+pub(crate) use ap::ApParts;
 pub use ap::{ap_thresholds, ApAccumulator, ApResult};
 pub use detections::{detection_labels, Leftovers};
 pub use nodes::{node_objectness, oracle_outcomes};

@@ -11,7 +11,8 @@ use super::kitti::{PyCalib, PyGroundTruth, PyLabel};
 use super::search::PySegmentation;
 use crate::eval::{
     detection_labels as rs_detection_labels, evaluate, node_objectness as rs_node_objectness, oracle_outcomes,
-    worst_case_iou as rs_worst_case_iou, ApAccumulator, Counts, ErrorTable, GtObject, Leftovers, OverlapPolicy,
+    worst_case_iou as rs_worst_case_iou, ApAccumulator, ApParts, Counts, ErrorTable, GtObject, Leftovers,
+    OverlapPolicy,
 };
 use crate::search::{search, Objective};
 use crate::segmentation::Segmentation;
@@ -31,6 +32,19 @@ fn counts_dict<'py>(py: Python<'py>, c: &Counts) -> PyResult<Bound<'py, PyDict>>
     d.set_item("over", c.over_pct())?;
     d.set_item("total", c.total_pct())?;
     Ok(d)
+}
+
+/// (objects, under, over) of one `Counts`.
+type CountsTuple = (usize, usize, usize);
+/// A pickled `ErrorTable`: all, near, and per class (name, all, near).
+type ErrorTableState = (CountsTuple, CountsTuple, Vec<(String, CountsTuple, CountsTuple)>);
+
+fn counts_tuple(c: &Counts) -> CountsTuple {
+    (c.objects, c.under, c.over)
+}
+
+fn counts_from((objects, under, over): CountsTuple) -> Counts {
+    Counts { objects, under, over }
 }
 
 #[pymethods]
@@ -77,6 +91,23 @@ impl PyErrorTable {
         let mut inner = self.inner.clone();
         inner.merge(&other.inner);
         PyErrorTable { inner }
+    }
+
+    /// Pickling: the table is frozen, so it is rebuilt from its counts by
+    /// `_from_state` rather than mutated by `__setstate__`.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (ErrorTableState,))> {
+        let ctor = py.get_type::<PyErrorTable>().getattr("_from_state")?;
+        let t = &self.inner;
+        let per_class = t.per_class.iter().map(|(c, (a, n))| (c.clone(), counts_tuple(a), counts_tuple(n))).collect();
+        Ok((ctor, ((counts_tuple(&t.all), counts_tuple(&t.near), per_class),)))
+    }
+
+    /// The inverse of `__reduce__`.
+    #[classmethod]
+    fn _from_state(_cls: &Bound<'_, pyo3::types::PyType>, state: ErrorTableState) -> PyErrorTable {
+        let (all, near, per_class) = state;
+        let per_class = per_class.into_iter().map(|(c, a, n)| (c, (counts_from(a), counts_from(n)))).collect();
+        PyErrorTable { inner: ErrorTable { all: counts_from(all), near: counts_from(near), per_class } }
     }
 
     fn __repr__(&self) -> String {
@@ -285,6 +316,28 @@ impl PyApAccumulator {
         }
         let (gt, cloud) = truth.rust();
         self.inner.add_frame(&segs, &GtObject::from_truth(gt), cloud.len(), policy(self.ignore_shared))?;
+        Ok(())
+    }
+
+    /// Appends `other`'s frames after this one's (frames evaluated apart
+    /// merge into the AP of the whole set, identical to adding them here in
+    /// that order).
+    fn merge(&mut self, other: &PyApAccumulator) -> PyResult<()> {
+        if other.ignore_shared != self.ignore_shared {
+            return Err(Error::invalid("other", "expected an accumulator with the same ignore_shared").into());
+        }
+        self.inner.merge(&other.inner);
+        Ok(())
+    }
+
+    fn __getstate__(&self) -> (bool, ApParts) {
+        (self.ignore_shared, self.inner.to_parts())
+    }
+
+    fn __setstate__(&mut self, state: (bool, ApParts)) -> PyResult<()> {
+        let (ignore_shared, parts) = state;
+        self.inner = ApAccumulator::from_parts(parts)?;
+        self.ignore_shared = ignore_shared;
         Ok(())
     }
 

@@ -147,10 +147,18 @@ fn simulate_dataset(
     Ok(ids)
 }
 
+/// The seed `simulate_dataset` gives frame `index` of a dataset simulated
+/// with `seed`, so frames can be simulated one at a time, anywhere.
+#[pyfunction]
+fn frame_seed(seed: u64, index: u64) -> u64 {
+    sim::frame_seed(seed, index)
+}
+
 /// Adds this part's classes and functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySimulatedFrame>()?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_dataset, m)?)?;
+    m.add_function(wrap_pyfunction!(frame_seed, m)?)?;
     Ok(())
 }

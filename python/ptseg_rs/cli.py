@@ -3,27 +3,85 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from . import _ptseg_rs as core
-from ._progress import Progress
 from .report import format_ap, format_tables
 
 DEFAULT_EPS = (2.0, 1.0, 0.5, 0.25)
 
 
+def _engine(args: argparse.Namespace) -> Any:
+    from .stream import make_engine
+
+    return make_engine(
+        args.engine,
+        address=args.ray_address,
+        num_cpus=args.num_cpus,
+        cpus_per_task=args.cpus_per_task,
+        workers=args.workers,
+    )
+
+
+def _finish(summary: Any, args: argparse.Namespace) -> int:
+    """Prints the run's summary (stderr), writes --stats; 1 when a frame failed."""
+    print(summary.text(), file=sys.stderr)
+    if getattr(args, "stats", None):
+        summary.write_json(args.stats)
+    return 1 if summary.failed else 0
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    bar = Progress(args.frames, "simulate")
-    ids = core.simulate_dataset(args.out, args.frames, args.seed, progress=bar.update, clutter=args.clutter)
-    bar.close()
-    print(f"wrote {len(ids)} frames to {args.out} (velodyne/, label_2/, calib/)")
-    return 0
+    from .stream import FrameStore, run_frames
+    from .stream.tasks import SimItem, SimulateTask
+
+    if args.out is None and args.bag is None:
+        raise ValueError("give --out (KITTI layout) or --bag (ROS 2 bag), or both")
+    options = {"clutter": args.clutter}
+    items = [SimItem(f"{i:06d}", i, args.seed) for i in range(args.frames)]
+    store = FrameStore(args.out, {"simulate": options, "seed": args.seed}) if args.out else None
+    with contextlib.ExitStack() as stack:
+        bag = None
+        if args.bag is not None:
+            from .stream import BagWriter
+
+            bag = stack.enter_context(BagWriter(args.bag, args.topic, storage=args.storage))
+
+        def keep(item: Any, res: Any, digest: str) -> None:
+            files = res.value["files"]
+            if store is not None:
+                store.commit(item.id, digest, files)
+            if bag is not None:
+                bag.write(core.read_bin_bytes(files[f"velodyne/{item.id}.bin"]))
+
+        def skip(item: Any) -> None:
+            if bag is not None:
+                bag.write(core.read_bin(Path(args.out) / "velodyne" / f"{item.id}.bin"))
+
+        engine = stack.enter_context(_engine(args))
+        summary = run_frames(
+            "simulate",
+            items,
+            len(items),
+            SimulateTask(args.seed, options),
+            engine,
+            store=store,
+            on_result=keep,
+            on_skip=skip,
+        )
+    if bag is not None:
+        print(f"wrote {bag.count} PointCloud2 messages on {args.topic} to {args.bag}")
+    if args.out:
+        print(f"wrote {args.frames} frames to {args.out} (velodyne/, label_2/, calib/)")
+    return _finish(summary, args)
 
 
 def _load_points(path: Path) -> np.ndarray:
@@ -115,178 +173,113 @@ BASELINES = ("ec", "oracle", "gt-min", "gt-avg")
 OURS = ("min", "avg", "avg-exact", "sum")
 
 
+def _source(args: argparse.Namespace, inputs: Any, suffixes: Sequence[str] | None = None) -> Any:
+    from .stream import open_source
+    from .stream.sources import CLOUD_SUFFIXES
+
+    return open_source(
+        inputs, split=args.split, sequence=args.sequence, topic=args.topic, suffixes=suffixes or CLOUD_SUFFIXES
+    )
+
+
 def _cmd_eval(args: argparse.Namespace) -> int:
-    from .segment import segment
+    import pickle
 
-    eps = tuple(args.eps)
-    methods = list(dict.fromkeys(args.methods))
-    unknown = [m for m in methods if m not in BASELINES + OURS]
-    if unknown:
-        raise ValueError(f"unknown method(s) {unknown}: expected some of {list(BASELINES + OURS)}")
-    ds = core.KittiDataset(args.kitti_dir, split=args.split)
-    if not ds.labelled:
-        raise ValueError(f"{args.kitti_dir} has no label_2/: evaluation needs ground truth")
-    names = {"oracle": "EC(all)*", "gt-min": "min (GT objectness)", "gt-avg": "avg (GT objectness)"}
-    tables: dict[str, core.ErrorTable] = {}
-    ap: dict[str, core.APAccumulator] = {}
-    worst: dict[str, list[float]] = {}
+    from .stream import EvalOptions, EvalTask, EvalTotals, FrameStore, run_frames
 
-    def add(name: str, truth: core.GroundTruth, labels: np.ndarray, seg: object = None) -> None:
-        tables[name] = tables.get(name, core.ErrorTable()).merged(core.error_table(truth, labels))
-        w = core.worst_case_iou(truth, labels)
-        if w is not None:
-            worst.setdefault(name, []).append(w)
-        if seg is not None:
-            ap.setdefault(name, core.APAccumulator()).add_frame(truth, seg.segments, list(seg.scores))
+    opts = EvalOptions(
+        methods=tuple(dict.fromkeys(args.methods)),
+        eps=tuple(args.eps),
+        model=args.model,
+        seed=args.seed,
+        detections=args.detections,
+        detector_eps=args.detector_eps,
+    )
+    source = _source(args, args.dataset)
+    if not source.labelled:
+        raise ValueError(f"{source.description} has no labels: evaluation needs ground truth (label_2/, label_02/)")
+    totals = EvalTotals()
+    store = FrameStore(args.cache, {"eval": opts.as_dict()}) if args.cache else None
 
-    bar = Progress(len(ds), "eval")
-    for done, frame in enumerate(ds, 1):
-        points, truth, _ = frame.ground_truth().foreground()
-        h = core.build_hierarchy(points, eps)
-        if "ec" in methods:
-            for k, e in enumerate(eps):
-                add(f"EC({e:g})", truth, h.labels(k))
-        if "oracle" in methods:
-            tables[names["oracle"]] = tables.get(names["oracle"], core.ErrorTable()).merged(core.oracle_table(h, truth))
-        if "gt-min" in methods or "gt-avg" in methods:
-            scores = core.node_objectness(h, truth)
-            for m in ("gt-min", "gt-avg"):
-                if m in methods:
-                    seg = core.search_scores(h, scores, m[3:])
-                    add(names[m], truth, seg.labels, seg)
-        if args.detections:
-            det_file = Path(args.detections) / f"{frame.id}.txt"
-            dets = core.read_label(det_file) if det_file.is_file() else []
-            for plus, name in ((False, "Detector"), (True, "Detector++")):
-                labels = core.detection_labels(points, dets, frame.calib, plus=plus, eps=args.detector_eps)
-                add(name, truth, labels)
-        for m in methods:
-            if m in OURS:
-                seg = segment(points, args.model, eps=eps, objective=m, seed=args.seed)
-                add(f"ptseg ({m})", truth, seg.labels, seg)
-        bar.update(done)
-    bar.close()
-    extra = {
-        "AP": {name: acc.result()["ap"] for name, acc in ap.items()},
-        "worst IoU": {name: 100.0 * float(np.mean(v)) for name, v in worst.items()},
-    }
+    def keep(ref: Any, res: Any, digest: str) -> None:
+        stats = res.value["stats"]
+        if store is not None:
+            store.commit(ref.id, digest, {f"{ref.id}.pkl": pickle.dumps(stats)})
+        totals.merge(stats)
+
+    def skip(ref: Any) -> None:
+        # A cache we wrote ourselves, verified by its sha256 in the record.
+        totals.merge(pickle.loads((Path(args.cache) / f"{ref.id}.pkl").read_bytes()))
+
+    with _engine(args) as engine:
+        summary = run_frames(
+            "eval",
+            source,
+            len(source),
+            EvalTask(opts),
+            engine,
+            store=store,
+            truth_digest=True,
+            on_result=keep,
+            on_skip=skip,
+        )
+    tables, extra, ap_results = totals.tables, totals.extra(), totals.ap_results()
     model = "embedded default model" if args.model is None else args.model
-    ap_results = {name: acc.result() for name, acc in ap.items()}
     if args.format == "json":
         doc = json.loads(format_tables(tables, "json", extra))
         doc["ap"] = json.loads(format_ap(ap_results, "json"))
         print(json.dumps(doc, indent=2))
-        return 0
+        return _finish(summary, args)
     if args.format == "md":
-        print(f"{len(ds)} frames of {args.kitti_dir}; model: {model}. Errors, AP and worst IoU in %.\n")
+        print(f"{totals.frames} frames of {source.description}; model: {model}. Errors, AP and worst IoU in %.\n")
     print(format_tables(tables, args.format, extra))
     print()
     if args.format == "md":
         print("Instance-segmentation AP (%), IoU 0.5:0.05:0.95, segments ranked by objectness:\n")
     print(format_ap(ap_results, args.format))
-    return 0
-
-
-RAW_SUFFIXES = (".bin", ".npy", ".pcd", ".ply", ".las", ".laz")
-
-
-def _segment_paths(inputs: Sequence[str], raw: bool = False) -> list[Path]:
-    suffixes = RAW_SUFFIXES if raw else (".bin", ".npy")
-    paths: list[Path] = []
-    for item in inputs:
-        p = Path(item)
-        if p.is_dir():
-            paths += sorted(q for q in p.iterdir() if q.suffix.lower() in suffixes)
-        elif p.exists():
-            paths.append(p)
-        else:
-            raise FileNotFoundError(f"{p}: no such file or folder")
-    if not paths:
-        raise ValueError("no .bin or .npy input found")
-    return paths
-
-
-def _segment_dicts(geo: core.SegmentGeometry, scores: Sequence[float]) -> list[dict[str, object]]:
-    """The JSON entries of the segments: score, counts, boxes, footprint."""
-    return [
-        {
-            "label": k,
-            "score": float(scores[k]),
-            "num_points": int(geo.num_points[k]),
-            "centroid": geo.centroid[k].tolist(),
-            "range": float(geo.range[k]),
-            "aabb": {"min": geo.aabb_min[k].tolist(), "max": geo.aabb_max[k].tolist()},
-            "box": {
-                "center": geo.box_center[k].tolist(),
-                "size": geo.box_size[k].tolist(),
-                "yaw": float(geo.box_yaw[k]),
-            },
-            "footprint": geo.footprints[k].tolist(),
-        }
-        for k in range(len(geo))
-    ]
-
-
-def _segment_raw(path: Path, stem: Path, args: argparse.Namespace) -> dict[str, object]:
-    """`segment --raw`: ground removal and crops first (segment_scan); boxes
-    from L-shape fitting. Returns the JSON document."""
-    from .scan import segment_scan
-
-    points = core.read_points(path)
-    res = segment_scan(
-        points,
-        args.model,
-        objective=args.objective,
-        seed=args.seed,
-        origin=args.origin,
-        min_range=args.min_range,
-        max_range=args.max_range,
-    )
-    # uint32 .label: ground and cropped points get the two largest values.
-    res.labels.astype(np.int64).astype(np.uint32).tofile(stem.with_suffix(".label"))
-    np.save(stem.with_suffix(".npy"), res.labels)
-    segments = _segment_dicts(res.geometry(), res.scores)
-    stats = {k: v for k, v in res.stats.items() if not isinstance(v, float) or k.endswith("_s")}
-    doc: dict[str, object] = {"input": str(path), "objective": res.segmentation.objective, "raw": True}
-    doc.update(
-        {
-            "ground_label": core.GROUND_LABEL,
-            "cropped_label": core.CROPPED_LABEL,
-            "origin": list(res.origin),
-            "stages": stats,
-            "segments": segments,
-        }
-    )
-    return doc
+    return _finish(summary, args)
 
 
 def _cmd_segment(args: argparse.Namespace) -> int:
-    from .segment import segment
+    from .stream import FrameStore, SegmentOptions, SegmentTask, run_frames
+    from .stream.sources import CLOUD_SUFFIXES, RAW_SUFFIXES
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = _segment_paths(args.inputs, raw=args.raw)
-    bar = Progress(len(paths), "segment")
-    for done, path in enumerate(paths, 1):
-        stem = out / path.stem
-        if args.raw:
-            doc = _segment_raw(path, stem, args)
-            stem.with_suffix(".json").write_text(json.dumps(doc, indent=1))
-            bar.update(done)
-            continue
-        points = _load_points(path)
-        seg = segment(points, args.model, objective=args.objective, seed=args.seed)
-        labels = seg.labels.astype(np.uint32)
-        labels.tofile(stem.with_suffix(".label"))
-        np.save(stem.with_suffix(".npy"), labels)
-        segments = _segment_dicts(core.segment_geometry(points, labels.astype(np.int64)), seg.scores)
-        doc = {"input": str(path), "objective": seg.objective, "objective_value": seg.objective_value}
-        doc["segments"] = segments
-        stem.with_suffix(".json").write_text(json.dumps(doc, indent=1))
-        bar.update(done)
-    bar.close()
-    print(f"wrote labels (.label, .npy) and segments (.json) for {len(paths)} clouds to {out}")
-    return 0
+    opts = SegmentOptions(
+        model=args.model,
+        objective=args.objective,
+        seed=args.seed,
+        raw=args.raw,
+        origin=tuple(args.origin) if args.origin is not None else None,
+        min_range=args.min_range,
+        max_range=args.max_range,
+    )
+    source = _source(args, args.inputs, RAW_SUFFIXES if args.raw else CLOUD_SUFFIXES)
+    store = FrameStore(args.out, {"segment": opts.as_dict()})
+
+    def keep(ref: Any, res: Any, digest: str) -> None:
+        store.commit(ref.id, digest, res.value["files"])
+
+    with _engine(args) as engine:
+        summary = run_frames("segment", source, len(source), SegmentTask(opts), engine, store=store, on_result=keep)
+    done = summary.computed - len(summary.failed) + summary.skipped
+    print(f"wrote labels (.label, .npy) and segments (.json) for {done} clouds to {args.out}")
+    return _finish(summary, args)
+
+
+def _stream_args(s: argparse.ArgumentParser, inputs: bool = True) -> None:
+    """Options of the streamed commands: where frames come from, which
+    engine runs them, the throughput report."""
+    if inputs:
+        s.add_argument("--split", default=None, help="KITTI split file (one frame id per line)")
+        s.add_argument("--sequence", default=None, help="KITTI tracking sequence (default: the only one)")
+        s.add_argument("--topic", default=None, help="bag/MCAP PointCloud2 topic (default: the only one)")
+    g = s.add_argument_group("engine")
+    g.add_argument("--engine", default="local", choices=["local", "ray"], help="where frames run (default: local)")
+    g.add_argument("--ray-address", default=None, help="ray.init address ('auto', 'ray://host:10001'; default: local)")
+    g.add_argument("--num-cpus", type=int, default=None, help="CPUs of a local Ray instance started here")
+    g.add_argument("--cpus-per-task", type=float, default=1.0, help="CPUs each Ray worker reserves (default 1)")
+    g.add_argument("--workers", type=int, default=None, help="Ray workers (default: cluster CPUs / cpus-per-task)")
+    g.add_argument("--stats", default=None, help="write the throughput summary (frames/s, stages) as JSON here")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -294,8 +287,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"ptseg {core.__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
-    s = sub.add_parser("segment", help="segment .bin/.npy clouds (with --raw: any sweep, ground removed first)")
-    s.add_argument("inputs", nargs="+", help=".bin or .npy files (--raw: also .pcd .ply .las .laz), or folders of them")
+    s = sub.add_parser("segment", help="segment clouds, datasets or recordings (with --raw: ground removed first)")
+    s.add_argument(
+        "inputs",
+        nargs="+",
+        help=".bin or .npy files (--raw: also .pcd .ply .las .laz) or folders of them, a KITTI object or "
+        "tracking folder, a split file, or a ROS 1/ROS 2 bag or MCAP file",
+    )
     s.add_argument(
         "--raw",
         action="store_true",
@@ -307,13 +305,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--max-range", type=float, default=float("inf"), help="--raw: crop points farther than this (m)")
     s.add_argument("--model", default=None, help="ONNX objectness model (default: embedded; 'geometric': size priors)")
     s.add_argument("--objective", default="avg", choices=list(OURS))
-    s.add_argument("--out", default="ptseg-out", help="output folder")
+    s.add_argument("--out", default="ptseg-out", help="output folder (a re-run skips frames already done)")
     s.add_argument("--seed", type=int, default=0)
+    _stream_args(s)
     s.set_defaults(func=_cmd_segment)
 
-    s = sub.add_parser("eval", help="the paper's tables on a KITTI-layout folder")
-    s.add_argument("kitti_dir", help="folder with velodyne/, label_2/, calib/")
-    s.add_argument("--split", default=None, help="file of frame ids, one per line")
+    s = sub.add_parser("eval", help="the paper's tables on a KITTI object folder or tracking sequence")
+    s.add_argument("dataset", help="KITTI object folder (velodyne/, label_2/, calib/), tracking folder, or split file")
     s.add_argument(
         "--methods",
         nargs="+",
@@ -332,13 +330,21 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--detector-eps", type=float, default=1.0, help="Detector++ clustering and merging distance (m)")
     s.add_argument("--format", default="md", choices=["md", "csv", "json"])
     s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--cache", default=None, help="folder of per-frame statistics: a re-run skips frames done")
+    _stream_args(s)
     s.set_defaults(func=_cmd_eval)
 
     s = sub.add_parser("simulate", help="simulate KITTI-layout frames")
     s.add_argument("--frames", type=int, required=True, help="number of frames")
-    s.add_argument("--out", required=True, help="output folder (velodyne/, label_2/, calib/ are created)")
+    s.add_argument(
+        "--out", default=None, help="output folder (velodyne/, label_2/, calib/); a re-run skips frames done"
+    )
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--clutter", action="store_true", help="add walls, poles and trees (raw-scan use)")
+    s.add_argument("--bag", default=None, help="also write the scans as PointCloud2 messages to this new ROS 2 bag")
+    s.add_argument("--topic", default="/points", help="--bag: the topic (default /points)")
+    s.add_argument("--storage", default="sqlite3", choices=["sqlite3", "mcap"], help="--bag: storage format")
+    _stream_args(s, inputs=False)
     s.set_defaults(func=_cmd_simulate)
 
     s = sub.add_parser("show", help="write a bird's-eye picture of a cloud")
@@ -373,7 +379,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
-    except (core.PtsegError, OSError, ValueError) as e:
+    except (core.PtsegError, OSError, ValueError, ImportError) as e:
         print(f"ptseg {args.command}: error: {e}", file=sys.stderr)
         return 1
 

@@ -1,0 +1,57 @@
+"""Whole datasets and recordings as streams of frames.
+
+Sources (KITTI object folders, split files, tracking sequences, cloud files,
+ROS 1 / ROS 2 bags and MCAP files) yield frames lazily; an engine (`local`,
+or `ray` for a Ray cluster) runs a per-frame function over them and streams
+results back in input order; `FrameStore` writes each frame's outputs
+atomically and lets a re-run skip frames whose input, options and outputs
+are unchanged. `ptseg segment`, `eval` and `simulate` are built on it.
+"""
+
+from __future__ import annotations
+
+from .bags import BagSource, BagWriter, pointcloud2_to_array, write_bag
+from .engines import LocalEngine, RayEngine, Result, make_engine
+from .outputs import FrameStore, atomic_write, options_digest
+from .runner import RunSummary, run_frames
+from .sources import (
+    CloudFilesSource,
+    FrameRef,
+    FrameSource,
+    KittiObjectSource,
+    KittiTrackingSource,
+    LoadedFrame,
+    open_source,
+)
+from .tasks import EvalOptions, EvalStats, EvalTask, EvalTotals, SegmentOptions, SegmentTask, SimItem, SimulateTask
+
+__all__ = [
+    "BagSource",
+    "BagWriter",
+    "CloudFilesSource",
+    "EvalOptions",
+    "EvalStats",
+    "EvalTask",
+    "EvalTotals",
+    "FrameRef",
+    "FrameSource",
+    "FrameStore",
+    "KittiObjectSource",
+    "KittiTrackingSource",
+    "LoadedFrame",
+    "LocalEngine",
+    "RayEngine",
+    "Result",
+    "RunSummary",
+    "SegmentOptions",
+    "SegmentTask",
+    "SimItem",
+    "SimulateTask",
+    "atomic_write",
+    "make_engine",
+    "open_source",
+    "options_digest",
+    "pointcloud2_to_array",
+    "run_frames",
+    "write_bag",
+]

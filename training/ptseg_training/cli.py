@@ -30,6 +30,8 @@ def _sources(args: argparse.Namespace):
     for spec in args.tracking or []:
         root, _, seq = spec.partition(":")
         out.append(FrameSource(f"tracking_{seq or '0000'}", "tracking", root, sequence=seq or "0000"))
+    for spec in getattr(args, "source", None) or []:
+        out.append(FrameSource(args.name or Path(spec).stem or "source", "stream", spec))
     return out
 
 
@@ -56,7 +58,7 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
         sim = _simulate(folder, args.sim_frames, args.sim_seed)
         sources.append(FrameSource(args.name or f"sim_{args.sim_seed}", "object", str(sim)))
     if not sources:
-        raise SystemExit("nothing to build: give --kitti, --tracking or --sim-frames")
+        raise SystemExit("nothing to build: give --kitti, --tracking, --source or --sim-frames")
     build_cache(sources, args.out, weighted=not args.vanilla_iou)
     print(f"cached {', '.join(s.name for s in sources)} in {args.out}")
     return 0
@@ -156,6 +158,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True, help="cache folder (outside the repository)")
     s.add_argument("--kitti", action="append", help="KITTI object folder, optionally ROOT:id,id,...")
     s.add_argument("--tracking", action="append", help="KITTI tracking folder as ROOT:SEQUENCE")
+    s.add_argument(
+        "--source",
+        action="append",
+        help="any labelled source `ptseg eval` reads: KITTI object or tracking folder (one sequence), split file",
+    )
     s.add_argument("--sim-frames", type=int, default=0, help="simulate this many frames (clutter off)")
     s.add_argument("--sim-seed", type=int, default=SIM_TRAIN_SEED)
     s.add_argument("--sim-dir", default=None, help="where the simulated frames go (default: OUT/scenes/sim_SEED)")

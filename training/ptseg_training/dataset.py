@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 import ptseg_rs
+import ptseg_rs.stream
 
 __all__ = ["CachedFrame", "FrameSource", "build_cache", "load_cache", "make_batch_inputs"]
 
@@ -32,8 +33,10 @@ DEFAULT_EPS = (2.0, 1.0, 0.5, 0.25)
 @dataclass
 class FrameSource:
     """Where frames come from: a KITTI object folder (``kind="object"``,
-    optionally restricted to ``ids``) or a tracking sequence
-    (``kind="tracking"``)."""
+    optionally restricted to ``ids``), a tracking sequence
+    (``kind="tracking"``), or anything ``ptseg_rs.stream.open_source`` reads
+    (``kind="stream"``: a KITTI or tracking folder, a split file, ...). All
+    kinds are read through those streamed sources, one frame at a time."""
 
     name: str
     kind: str
@@ -41,13 +44,19 @@ class FrameSource:
     ids: Sequence[str] | None = None
     sequence: str | None = None
 
-    def frames(self) -> Iterator[ptseg_rs.Frame]:
+    def frames(self) -> Iterator[ptseg_rs.stream.LoadedFrame]:
+        from ptseg_rs.stream import open_source
+
         if self.kind == "tracking":
-            ds = ptseg_rs.KittiTrackingDataset(self.root, self.sequence or "0000")
-            for f in ds.frames:
-                yield ds[f]
+            source = open_source(self.root, sequence=self.sequence or "0000")
+        elif self.kind == "object":
+            source = open_source(self.root, split=list(self.ids) if self.ids is not None else None)
+        elif self.kind == "stream":
+            source = open_source(self.root, sequence=self.sequence)
         else:
-            yield from ptseg_rs.KittiDataset(self.root, split=list(self.ids) if self.ids is not None else None)
+            raise ValueError(f"source {self.name}: unknown kind {self.kind!r} (object, tracking or stream)")
+        for ref in source:
+            yield ref.load(truth=True)
 
 
 @dataclass
@@ -72,7 +81,11 @@ class CachedFrame:
 
 
 def frame_samples(
-    frame: ptseg_rs.Frame, *, eps: Sequence[float] = DEFAULT_EPS, min_points: int = 10, weighted: bool = True
+    frame: ptseg_rs.Frame | ptseg_rs.stream.LoadedFrame,
+    *,
+    eps: Sequence[float] = DEFAULT_EPS,
+    min_points: int = 10,
+    weighted: bool = True,
 ) -> dict[str, np.ndarray]:
     """The arrays cached for one frame."""
     points, truth, _ = frame.ground_truth().foreground()

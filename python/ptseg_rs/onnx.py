@@ -57,8 +57,17 @@ class OnnxScorer:
         self.path = os.fspath(path)
         if not os.path.exists(self.path):
             raise FileNotFoundError(f"ONNX model not found: {self.path}")
+        options = ort.SessionOptions()
+        # One thread budget for the Rust stages and the model: a Ray worker
+        # reserving N CPUs (or a user capping threads) must not get a session
+        # that spins up a thread per core.
+        threads = os.environ.get("PTSEG_NUM_THREADS", "")
+        if threads.isdigit() and int(threads) > 0:
+            options.intra_op_num_threads = int(threads)
         try:
-            self._session = ort.InferenceSession(self.path, providers=providers or ["CPUExecutionProvider"])
+            self._session = ort.InferenceSession(
+                self.path, sess_options=options, providers=providers or ["CPUExecutionProvider"]
+            )
         except Exception as e:
             raise ModelError(f"cannot load ONNX model {self.path}: {e}") from e
         inputs, outputs = self._session.get_inputs(), self._session.get_outputs()

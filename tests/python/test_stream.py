@@ -130,7 +130,9 @@ def test_ray_and_local_give_identical_tables_and_outputs(ray_local, sim: Path, t
     assert stats["computed"] == 4 and stats["workers"] == 2 and stats["frames_per_s"] > 0
     assert "hierarchy_s" in stats["stage_mean_ms"]
 
-    seg = ["segment", str(sim), "--model", "geometric"]
+    # The embedded ONNX model here: a worker's single-threaded session must
+    # score as the local one does.
+    seg = ["segment", str(sim)]
     assert main([*seg, "--out", str(tmp_path / "local")]) == 0
     assert main([*seg, "--out", str(tmp_path / "ray"), "--engine", "ray"]) == 0
     local_files, ray_files = _outputs(tmp_path / "local"), _outputs(tmp_path / "ray")
@@ -312,3 +314,13 @@ def test_missing_extras_are_named(monkeypatch: pytest.MonkeyPatch, sim: Path, ca
     (sim.parent / "x.bag" / "metadata.yaml").write_text("")
     assert main(["segment", str(sim.parent / "x.bag"), "--out", str(sim.parent / "o")]) == 1
     assert "pip install 'ptseg-rs[bag]'" in capsys.readouterr().err
+
+
+def test_eval_cache_resumes_with_the_same_tables(sim: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    args = ["eval", str(sim), *EVAL, "--cache", str(tmp_path / "cache")]
+    assert main(args) == 0
+    first = capsys.readouterr()
+    assert "4 done, 0 skipped" in first.err
+    assert main(args) == 0
+    again = capsys.readouterr()
+    assert "0 done, 4 skipped" in again.err and again.out == first.out

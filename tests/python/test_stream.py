@@ -324,3 +324,46 @@ def test_eval_cache_resumes_with_the_same_tables(sim: Path, tmp_path: Path, caps
     assert main(args) == 0
     again = capsys.readouterr()
     assert "0 done, 4 skipped" in again.err and again.out == first.out
+
+
+class _DiesOnFrame2:
+    """A per-frame function whose worker process dies on frame "2"."""
+
+    def __call__(self):  # type: ignore[no-untyped-def]
+        def run(item):  # type: ignore[no-untyped-def]
+            if item.id == "2":
+                os._exit(3)
+            if item.id == "4":
+                raise ValueError("bad frame")
+            return int(item.id) * 10
+
+        return run
+
+
+def test_ray_engine_survives_a_dead_worker_and_keeps_order(ray_local) -> None:  # type: ignore[no-untyped-def]
+    from ptseg_rs.stream import RayEngine
+    from ptseg_rs.stream.tasks import SimItem
+
+    # Workers cannot import this test module: ship its code by value.
+    ray_local.cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    items = [SimItem(str(i), i, 0) for i in range(8)]
+    with RayEngine(workers=2) as engine:
+        results = list(engine.map(_DiesOnFrame2(), items))
+    assert [r.id for r in results] == [str(i) for i in range(8)]
+    assert [r.value for r in results if r.ok] == [0, 10, 30, 50, 60, 70]
+    assert "worker failed" in (results[2].error or "")
+    assert results[4].error == "ValueError: bad frame"
+    local = list(LocalEngine().map(lambda: lambda item: int(item.id) * 10, items[:2]))
+    assert [r.value for r in local] == [0, 10]
+
+
+def test_ray_engine_stops_when_workers_cannot_start(ray_local) -> None:  # type: ignore[no-untyped-def]
+    from ptseg_rs.stream import RayEngine
+    from ptseg_rs.stream.tasks import SimItem
+
+    def broken():  # type: ignore[no-untyped-def]
+        raise FileNotFoundError("model.onnx")
+
+    ray_local.cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    with pytest.raises(RuntimeError, match="workers keep dying"):
+        list(RayEngine(workers=2).map(broken, [SimItem(str(i), i, 0) for i in range(20)]))

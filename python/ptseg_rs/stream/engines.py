@@ -156,11 +156,14 @@ class RayEngine:
         ray = self._ray
         ref_factory = ray.put(factory)
         actors = [self._new_actor(ref_factory) for _ in range(self.workers)]
-        idle: deque[Any] = deque(actors)
+        # Two calls queued per actor: the next frame is already there when
+        # one finishes, so a worker does not idle while its result travels.
+        idle: deque[Any] = deque(actors * 2)
+        dead: set[int] = set()
         pending: dict[Any, tuple[int, Any, str]] = {}
         finished: dict[int, Result] = {}
         it = iter(enumerate(items))
-        exhausted, next_out = False, 0
+        exhausted, next_out, deaths = False, 0, 0
         try:
             while True:
                 while idle and not exhausted and len(pending) + len(finished) < self.max_in_flight:
@@ -170,6 +173,10 @@ class RayEngine:
                         exhausted = True
                         break
                     actor = idle.popleft()
+                    while id(actor) in dead:
+                        if not idle:
+                            self._replace(ref_factory, actors, idle)
+                        actor = idle.popleft()
                     pending[actor.run.remote(item)] = (i, actor, item.id)
                 while next_out in finished:
                     yield finished.pop(next_out)
@@ -184,16 +191,30 @@ class RayEngine:
                     try:
                         finished[i] = ray.get(ref)
                         idle.append(actor)
+                        deaths = 0
                     except Exception as e:
                         # The worker died (killed, out of memory): report the
-                        # frame, replace the worker, go on.
+                        # frame, replace the worker once, go on; unless workers
+                        # die before finishing anything (a factory that cannot
+                        # load its model, say), which no frame will survive.
+                        deaths += 1
+                        if deaths > self.workers + 2:
+                            raise RuntimeError(
+                                f"Ray workers keep dying ({deaths} in a row, last on frame {frame_id}): "
+                                f"{type(e).__name__}: {e}"
+                            ) from e
                         finished[i] = Result(frame_id, error=f"worker failed: {type(e).__name__}: {e}")
-                        actor = self._new_actor(ref_factory)
-                        actors.append(actor)
-                        idle.append(actor)
+                        if id(actor) not in dead:
+                            dead.add(id(actor))
+                            self._replace(ref_factory, actors, idle)
         finally:
             for actor in actors:
                 ray.kill(actor)
+
+    def _replace(self, factory: Any, actors: list[Any], idle: deque[Any]) -> None:
+        actor = self._new_actor(factory)
+        actors.append(actor)
+        idle.extend([actor, actor])
 
     def close(self) -> None:
         if self._started and self._ray.is_initialized():

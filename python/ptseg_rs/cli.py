@@ -15,6 +15,7 @@ import numpy as np
 
 from . import _ptseg_rs as core
 from .report import format_ap, format_tables
+from .stream.tasks import BASELINES, OURS
 
 DEFAULT_EPS = (2.0, 1.0, 0.5, 0.25)
 
@@ -167,10 +168,6 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     core.write_png(picture, _side_by_side(gt_img, ours))
     print(f"\nwrote {picture} (left: ground truth, right: ptseg with segment footprints; boxes in white)")
     return 0
-
-
-BASELINES = ("ec", "oracle", "gt-min", "gt-avg")
-OURS = ("min", "avg", "avg-exact", "sum")
 
 
 def _source(args: argparse.Namespace, inputs: Any, suffixes: Sequence[str] | None = None) -> Any:

@@ -350,7 +350,7 @@ def test_ray_engine_survives_a_dead_worker_and_keeps_order(ray_local) -> None:  
     with RayEngine(workers=2) as engine:
         results = list(engine.map(_DiesOnFrame2(), items))
     assert [r.id for r in results] == [str(i) for i in range(8)]
-    assert [r.value for r in results if r.ok] == [0, 10, 30, 50, 60, 70]
+    assert [r.value for r in results if r.ok] == [0, 10, 30, 50, 60, 70], [r.error for r in results]
     assert "worker failed" in (results[2].error or "")
     assert results[4].error == "ValueError: bad frame"
     local = list(LocalEngine().map(lambda: lambda item: int(item.id) * 10, items[:2]))

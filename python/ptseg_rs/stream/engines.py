@@ -156,54 +156,66 @@ class RayEngine:
         ray = self._ray
         ref_factory = ray.put(factory)
         actors = [self._new_actor(ref_factory) for _ in range(self.workers)]
-        # Two calls queued per actor: the next frame is already there when
-        # one finishes, so a worker does not idle while its result travels.
-        idle: deque[Any] = deque(actors * 2)
+        # One call at a time per actor: a crashing frame then takes no other
+        # frame's result down with it (a reply not yet sent is lost).
+        idle: deque[Any] = deque(actors)
         dead: set[int] = set()
-        pending: dict[Any, tuple[int, Any, str]] = {}
+        pending: dict[Any, tuple[int, Any, Any]] = {}
         finished: dict[int, Result] = {}
+        # Frames whose worker died get one more try on a fresh worker: a
+        # lost node or a transient kill should not fail a frame.
+        retry: deque[tuple[int, Any]] = deque()
+        retried: set[int] = set()
         it = iter(enumerate(items))
         exhausted, next_out, deaths = False, 0, 0
         try:
             while True:
-                while idle and not exhausted and len(pending) + len(finished) < self.max_in_flight:
-                    try:
-                        i, item = next(it)
-                    except StopIteration:
-                        exhausted = True
-                        break
+                while idle and (retry or not exhausted) and len(pending) + len(finished) < self.max_in_flight:
+                    if retry:
+                        i, item = retry.popleft()
+                    else:
+                        try:
+                            i, item = next(it)
+                        except StopIteration:
+                            exhausted = True
+                            break
                     actor = idle.popleft()
                     while id(actor) in dead:
                         if not idle:
                             self._replace(ref_factory, actors, idle)
                         actor = idle.popleft()
-                    pending[actor.run.remote(item)] = (i, actor, item.id)
+                    pending[actor.run.remote(item)] = (i, actor, item)
                 while next_out in finished:
                     yield finished.pop(next_out)
                     next_out += 1
                 if not pending:
-                    if exhausted:
+                    if exhausted and not retry:
                         return
                     continue
                 done, _ = ray.wait(list(pending), num_returns=1)
                 for ref in done:
-                    i, actor, frame_id = pending.pop(ref)
+                    i, actor, item = pending.pop(ref)
                     try:
                         finished[i] = ray.get(ref)
                         idle.append(actor)
                         deaths = 0
                     except Exception as e:
-                        # The worker died (killed, out of memory): report the
-                        # frame, replace the worker once, go on; unless workers
-                        # die before finishing anything (a factory that cannot
-                        # load its model, say), which no frame will survive.
+                        # The worker died (killed, out of memory): retry the
+                        # frame once, then report it; replace the worker, go
+                        # on; unless workers die before finishing anything (a
+                        # factory that cannot load its model, say), which no
+                        # frame will survive.
                         deaths += 1
                         if deaths > self.workers + 2:
                             raise RuntimeError(
-                                f"Ray workers keep dying ({deaths} in a row, last on frame {frame_id}): "
+                                f"Ray workers keep dying ({deaths} in a row, last on frame {item.id}): "
                                 f"{type(e).__name__}: {e}"
                             ) from e
-                        finished[i] = Result(frame_id, error=f"worker failed: {type(e).__name__}: {e}")
+                        if i in retried:
+                            finished[i] = Result(item.id, error=f"worker failed: {type(e).__name__}: {e}")
+                        else:
+                            retried.add(i)
+                            retry.append((i, item))
                         if id(actor) not in dead:
                             dead.add(id(actor))
                             self._replace(ref_factory, actors, idle)
@@ -214,7 +226,7 @@ class RayEngine:
     def _replace(self, factory: Any, actors: list[Any], idle: deque[Any]) -> None:
         actor = self._new_actor(factory)
         actors.append(actor)
-        idle.extend([actor, actor])
+        idle.append(actor)
 
     def close(self) -> None:
         if self._started and self._ray.is_initialized():

@@ -83,6 +83,9 @@ class OnnxScorer:
         if not os.path.exists(self.path):
             raise FileNotFoundError(f"ONNX model not found: {self.path}")
         options = ort.SessionOptions()
+        # One thread budget for the Rust stages and the model: a Ray worker
+        # reserving N CPUs (or a user capping threads) must not get a session
+        # that spins up a thread per core.
         threads = _threads(threads)
         if threads is not None:
             options.intra_op_num_threads = threads

@@ -102,8 +102,10 @@ def segment_scan(
         points: ``(N, 3)`` or ``(N, 4+)`` array, float32 or float64 (use
             float64 for map-frame coordinates: they are re-centred in float64
             before anything is narrowed to float32).
-        model: as for `segment`: ``None`` (the embedded learned model),
-            ``"geometric"``, an ``.onnx`` path or a callable.
+        model: ``None`` for the embedded sweep model (``sweep.onnx``,
+            trained on ground-removed sweeps as well as on segment clouds;
+            see MODEL_CARD.md), else as for `segment`: ``"geometric"``, an
+            ``.onnx`` path or a callable.
         origin: the sensor position in the input frame. Default: ``(0, 0,
             0)`` for clouds within 1 km of the origin, else the bounding-box
             centre rounded to metres (pass the sensor position for map-frame
@@ -136,5 +138,9 @@ def segment_scan(
         distance=ground_distance,
         max_step=max_step,
     )
+    if model is None:
+        from .models import default_scorer
+
+        model = default_scorer("sweep")
     seg = segment(prepared.kept_points, model, **segment_options)
     return ScanSegmentation(prepared, seg, time.perf_counter() - t0)

@@ -85,3 +85,38 @@ def test_cli_segment_raw(tmp_path, frame: ptseg_rs.SimulatedFrame) -> None:
     assert set(seg["box"]) == {"center", "size", "yaw"} and len(seg["footprint"]) >= 1
     raw = np.fromfile(tmp_path / "out" / "sweep.label", dtype=np.uint32)
     assert (raw[labels == -1] == 2**32 - 1).all()
+
+
+def test_default_is_the_embedded_sweep_model(frame: ptseg_rs.SimulatedFrame) -> None:
+    from ptseg_rs.models import default_model_path, default_scorer
+
+    assert default_model_path("sweep").is_file() and default_model_path("sweep") != default_model_path()
+    default = ptseg_rs.segment_scan(frame.points)
+    explicit = ptseg_rs.segment_scan(frame.points, default_scorer("sweep"))
+    np.testing.assert_array_equal(default.labels, explicit.labels)
+    np.testing.assert_array_equal(default.scores, explicit.scores)
+    with pytest.raises(ValueError, match="kind"):
+        default_model_path("nope")  # type: ignore[arg-type]
+
+
+def test_sweep_model_beats_every_ec_level_on_held_out_simulated_sweeps() -> None:
+    # Scenes of a seed no model was trained or validated on (training uses
+    # 3000, validation 4000, the model card's test set 5000). The error
+    # leaves out the points the ground removal took, as eval_rawscan's
+    # "ground excused" rows do: what is scored is the segmentation alone.
+    tables: dict[str, ptseg_rs.ErrorTable] = {}
+    for i in range(3):
+        f = ptseg_rs.simulate(ptseg_rs.frame_seed(6000, i), clutter=True, curbs=True)
+        prep = ptseg_rs.prepare_scan(f.points)
+        truth = ptseg_rs.ground_truth(prep.kept_points, f.labels, f.calib)
+        runs = {f"EC({e})": ptseg_rs.euclidean_clusters(prep.kept_points, e) for e in (2.0, 1.0, 0.5, 0.25)}
+        kept = np.flatnonzero(prep.labels != ptseg_rs.CROPPED_LABEL)
+        labels = ptseg_rs.segment_scan(f.points).labels
+        assert np.array_equal(np.flatnonzero(labels >= 0), prep.kept) and len(kept) >= len(prep.kept)
+        runs["sweep model avg"] = labels[prep.kept]
+        for name, lab in runs.items():
+            t = ptseg_rs.error_table(truth, np.asarray(lab, np.int64))
+            tables[name] = tables[name].merged(t) if name in tables else t
+    ours = tables.pop("sweep model avg").all["total"]
+    best_ec = min(t.all["total"] for t in tables.values())
+    assert ours < best_ec, (ours, {k: t.all["total"] for k, t in tables.items()})

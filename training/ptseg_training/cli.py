@@ -20,6 +20,12 @@ DEFAULT_HELDOUT_IDS = ("000007", "000010", "000021", "000114", "004139")
 # and curbs (the raw-scan case).
 SIM_TRAIN_SEED, SIM_VAL_SEED, SIM_TEST_SEED = 0, 1_000, 2_000
 SWEEP_TRAIN_SEED, SWEEP_VAL_SEED, SWEEP_TEST_SEED = 3_000, 4_000, 5_000
+# The embedded models (see python/ptseg_rs/models/MODEL_CARD.md): output
+# file, simulated sweeps, repeats of the real frames.
+RECIPES = {
+    "foreground": ("python/ptseg_rs/models/default.onnx", 0, 1),
+    "sweep": ("python/ptseg_rs/models/sweep.onnx", 120, 2),
+}
 
 
 def _sources(args: argparse.Namespace):
@@ -33,6 +39,8 @@ def _sources(args: argparse.Namespace):
     for spec in args.tracking or []:
         root, _, seq = spec.partition(":")
         out.append(FrameSource(f"tracking_{seq or '0000'}", "tracking", root, sequence=seq or "0000"))
+    for spec in getattr(args, "source", None) or []:
+        out.append(FrameSource(args.name or Path(spec).stem or "source", "stream", spec))
     return out
 
 
@@ -61,7 +69,7 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
         sim = _simulate(folder, args.sim_frames, args.sim_seed)
         sources.append(FrameSource(args.name or f"sim_{args.sim_seed}", "object", str(sim)))
     if not sources:
-        raise SystemExit("nothing to build: give --kitti, --tracking or --sim-frames")
+        raise SystemExit("nothing to build: give --kitti, --tracking, --source or --sim-frames")
     build_cache(sources, args.out, weighted=not args.vanilla_iou)
     print(f"cached {', '.join(s.name for s in sources)} in {args.out}")
     return 0
@@ -113,7 +121,7 @@ def _reproduce_sources(args: argparse.Namespace, work: Path, shared: Path) -> tu
         ("sim_train", SIM_TRAIN_SEED, args.sim_frames, False),
         ("sim_val", SIM_VAL_SEED, args.val_frames, False),
         ("sweep_train", SWEEP_TRAIN_SEED, args.sweep_frames, True),
-        ("sweep_val", SWEEP_VAL_SEED, args.val_frames, True),
+        ("sweep_val", SWEEP_VAL_SEED, args.val_frames if args.sweep_frames else 0, True),
     ]
     sources = [
         FrameSource(name, "object", str(_simulate(scenes / name, n, seed, sweep=sweep)), scan=sweep)
@@ -147,6 +155,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .train import TrainConfig, load_checkpoint, train
 
     t0 = time.perf_counter()
+    out, sweep_frames, real_weight = RECIPES[args.recipe]
+    args.out = args.out or out
+    args.sweep_frames = sweep_frames if args.sweep_frames is None else args.sweep_frames
+    args.real_weight = real_weight if args.real_weight is None else args.real_weight
     work = Path(args.work)
     sources, train_names, val_names = _reproduce_sources(args, work, Path(args.shared))
     cache = build_cache(sources, work / "cache")
@@ -162,6 +174,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     best = min(history["epochs"], key=lambda e: e["val_loss"])
     note = json.dumps(
         {
+            "recipe": args.recipe,
             "sources": train_names,
             "validation": val_names,
             "sim_frames": args.sim_frames,
@@ -189,6 +202,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True, help="cache folder (outside the repository)")
     s.add_argument("--kitti", action="append", help="KITTI object folder, optionally ROOT:id,id,...")
     s.add_argument("--tracking", action="append", help="KITTI tracking folder as ROOT:SEQUENCE")
+    s.add_argument(
+        "--source",
+        action="append",
+        help="any labelled source `ptseg eval` reads: KITTI object or tracking folder (one sequence), split file",
+    )
     s.add_argument("--sim-frames", type=int, default=0, help="simulate this many frames (clutter off)")
     s.add_argument("--sim-seed", type=int, default=SIM_TRAIN_SEED)
     s.add_argument("--sim-dir", default=None, help="where the simulated frames go (default: OUT/scenes/sim_SEED)")
@@ -217,16 +235,22 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--note", default=None, help="stored as metadata 'ptseg.training'")
     s.set_defaults(func=_cmd_export)
 
-    s = sub.add_parser("reproduce", help="rebuild the default model from scratch")
+    s = sub.add_parser("reproduce", help="rebuild an embedded model from scratch")
     s.add_argument("--work", required=True, help="work folder: scenes, cache, checkpoints")
-    s.add_argument("--out", default="python/ptseg_rs/models/default.onnx")
+    s.add_argument(
+        "--recipe",
+        default="foreground",
+        choices=sorted(RECIPES),
+        help="foreground: default.onnx (segment clouds, the paper's protocol); sweep: sweep.onnx "
+        "(ground-removed whole sweeps as well); each sets the defaults of the options below",
+    )
+    s.add_argument("--out", default=None, help="default: the recipe's file in python/ptseg_rs/models/")
     s.add_argument("--shared", default="../shared", help="folder holding data/kitti and data/kitti_tracking")
     s.add_argument("--preset", default="fast", choices=["fast", "faithful", "tiny"])
-    # Defaults: the shipped default.onnx (see MODEL_CARD.md).
-    s.add_argument("--sim-frames", type=int, default=120)
-    s.add_argument("--sweep-frames", type=int, default=120, help="simulated sweeps with clutter (0: foreground only)")
+    s.add_argument("--sim-frames", type=int, default=120, help="simulated foreground scenes (no clutter)")
+    s.add_argument("--sweep-frames", type=int, default=None, help="simulated sweeps with clutter (0: none)")
     s.add_argument("--val-frames", type=int, default=20, help="simulated validation and test scenes, of each kind")
-    s.add_argument("--real-weight", type=int, default=2, help="repeat the real training frames this many times")
+    s.add_argument("--real-weight", type=int, default=None, help="repeat the real training frames this many times")
     s.add_argument("--epochs", type=int, default=12)
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--device", default=None)

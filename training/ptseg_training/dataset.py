@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 import ptseg_rs
+import ptseg_rs.stream
 
 __all__ = ["CachedFrame", "FrameSource", "build_cache", "load_cache", "make_batch_inputs"]
 
@@ -43,11 +44,14 @@ CAMERA_HALF_FOV_TAN = 0.84
 @dataclass
 class FrameSource:
     """Where frames come from: a KITTI object folder (``kind="object"``,
-    optionally restricted to ``ids``) or a tracking sequence
-    (``kind="tracking"``). ``scan``: sample the ground-removed whole sweep
-    instead of the foreground; ``camera_fov``: with ``scan``, keep only
-    nodes whose points all lie in the camera's view (real KITTI frames,
-    whose objects are labelled there only)."""
+    optionally restricted to ``ids``), a tracking sequence
+    (``kind="tracking"``), or anything ``ptseg_rs.stream.open_source`` reads
+    (``kind="stream"``: a KITTI or tracking folder, a split file, ...). All
+    kinds are read through those streamed sources, one frame at a time.
+    ``scan``: sample the ground-removed whole sweep instead of the
+    foreground; ``camera_fov``: with ``scan``, keep only nodes whose points
+    all lie in the camera's view (real KITTI frames, whose objects are
+    labelled there only)."""
 
     name: str
     kind: str
@@ -61,13 +65,19 @@ class FrameSource:
         """What decides the cached arrays besides the global settings."""
         return {"scan": self.scan, "camera_fov": self.camera_fov}
 
-    def frames(self) -> Iterator[ptseg_rs.Frame]:
+    def frames(self) -> Iterator[ptseg_rs.stream.LoadedFrame]:
+        from ptseg_rs.stream import open_source
+
         if self.kind == "tracking":
-            ds = ptseg_rs.KittiTrackingDataset(self.root, self.sequence or "0000")
-            for f in ds.frames:
-                yield ds[f]
+            source = open_source(self.root, sequence=self.sequence or "0000")
+        elif self.kind == "object":
+            source = open_source(self.root, split=list(self.ids) if self.ids is not None else None)
+        elif self.kind == "stream":
+            source = open_source(self.root, sequence=self.sequence)
         else:
-            yield from ptseg_rs.KittiDataset(self.root, split=list(self.ids) if self.ids is not None else None)
+            raise ValueError(f"source {self.name}: unknown kind {self.kind!r} (object, tracking or stream)")
+        for ref in source:
+            yield ref.load(truth=True)
 
 
 @dataclass
@@ -97,7 +107,7 @@ def _in_camera_view(points: np.ndarray, calib: ptseg_rs.Calib) -> np.ndarray:
 
 
 def frame_samples(
-    frame: ptseg_rs.Frame,
+    frame: ptseg_rs.Frame | ptseg_rs.stream.LoadedFrame,
     *,
     eps: Sequence[float] = DEFAULT_EPS,
     min_points: int = 10,
@@ -108,6 +118,8 @@ def frame_samples(
     """The arrays cached for one frame (see `FrameSource` for ``scan`` and
     ``camera_fov``)."""
     if scan:
+        if frame.calib is None:
+            raise ValueError(f"frame {frame.id}: a sweep source needs calib to place the boxes")
         points = ptseg_rs.prepare_scan(frame.points).kept_points
         truth = ptseg_rs.ground_truth(points, frame.labels or [], frame.calib)
     else:

@@ -149,3 +149,14 @@ def test_reproduce_keeps_validation_and_test_scenes_out_of_training(tmp_path):
     assert (tmp_path / "scenes" / "sim_test" / "velodyne").is_dir()
     assert (tmp_path / "scenes" / "sweep_test" / "velodyne").is_dir()
     assert not {s.root for s in sources} & {str(tmp_path / "scenes" / n) for n in ("sim_test", "sweep_test")}
+
+
+def test_reproduce_without_sweeps_is_the_foreground_recipe(tmp_path):
+    import argparse
+
+    from ptseg_training.cli import _reproduce_sources
+
+    args = argparse.Namespace(sim_frames=2, sweep_frames=0, val_frames=1)
+    sources, train_names, val_names = _reproduce_sources(args, tmp_path, tmp_path / "no-shared")
+    assert (train_names, val_names) == (["sim_train"], ["sim_val"]) and not any(s.scan for s in sources)
+    assert not (tmp_path / "scenes" / "sweep_test").exists()

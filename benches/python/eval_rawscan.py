@@ -80,7 +80,9 @@ def main() -> None:
         return
     ds = ptseg_rs.KittiDataset(kitti, split=_split(args.split))
     model = ptseg_rs.OnnxScorer(args.model) if args.model else None
-    label = "given model" if args.model else "default model"
+    # Without --model each call takes its own embedded default: default.onnx
+    # for foreground clouds, sweep.onnx for segment_scan.
+    fg_label, raw_label = (Path(args.model).name,) * 2 if args.model else ("default.onnx", "sweep.onnx")
     tables: dict[str, ptseg_rs.ErrorTable] = {}
     times: dict[str, list[float]] = {}
 
@@ -99,7 +101,7 @@ def main() -> None:
             add(f"foreground EC({e})", fg_truth, np.asarray(ptseg_rs.segment(fg, eps=[e]).labels))
         for obj in ("min", "avg"):
             seg = ptseg_rs.segment(fg, model, objective=obj)
-            add(f"foreground {obj} ({label})", fg_truth, np.asarray(seg.labels))
+            add(f"foreground {obj} ({fg_label})", fg_truth, np.asarray(seg.labels))
         # Raw sweep: ground removal, then EC alone ...
         prep = ptseg_rs.prepare_scan(pts)
         not_ground = prep.labels != ptseg_rs.GROUND_LABEL
@@ -121,9 +123,9 @@ def main() -> None:
                 runs.append(time.perf_counter() - t0)
             times.setdefault(obj, []).append(statistics.median(runs))
             lab = nonneg(res.labels)
-            add(f"raw segment_scan {obj} ({label})", truth, lab)
-            add(f"raw segment_scan {obj} ({label}) floor-trimmed", trimmed, lab[~floor])
-            add(f"raw segment_scan {obj} ({label}) ground excused", excused, lab[not_ground])
+            add(f"raw segment_scan {obj} ({raw_label})", truth, lab)
+            add(f"raw segment_scan {obj} ({raw_label}) floor-trimmed", trimmed, lab[~floor])
+            add(f"raw segment_scan {obj} ({raw_label}) ground excused", excused, lab[not_ground])
             if obj == "avg":
                 s = res.stats
                 print(

@@ -167,7 +167,15 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     tr += [f for f in tr if not f.name.startswith(("sim_", "sweep_"))] * (args.real_weight - 1)
     n_tr, n_va = sum(len(f) for f in tr), sum(len(f) for f in va)
     print(f"training on {n_tr} segments ({', '.join(train_names)}); validating on {n_va} ({', '.join(val_names)})")
-    cfg = TrainConfig(preset=args.preset, epochs=args.epochs, seed=args.seed, device=args.device, threads=args.threads)
+    cfg = TrainConfig(
+        preset=args.preset,
+        epochs=args.epochs,
+        seed=args.seed,
+        device=args.device,
+        threads=args.threads,
+        thin=tuple(args.thin) if args.thin else None,
+        jitter=args.jitter,
+    )
     train(tr, va, work / "run", cfg)
     model = load_checkpoint(work / "run" / "best.pt")
     history = json.loads((work / "run" / "history.json").read_text())
@@ -180,6 +188,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
             "sim_frames": args.sim_frames,
             "sweep_frames": args.sweep_frames,
             "real_weight": args.real_weight,
+            "thin": args.thin,
+            "jitter": args.jitter,
             "epochs": args.epochs,
             "best_epoch": best["epoch"],
             "seed": args.seed,
@@ -253,6 +263,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--real-weight", type=int, default=None, help="repeat the real training frames this many times")
     s.add_argument("--epochs", type=int, default=12)
     s.add_argument("--seed", type=int, default=0)
+    s.add_argument(
+        "--thin",
+        type=float,
+        nargs=2,
+        default=None,
+        metavar=("LO", "HI"),
+        help="augmentation: keep a random fraction in [LO, HI] of each segment's points",
+    )
+    s.add_argument("--jitter", type=float, default=0.0, help="augmentation: Gaussian jitter (m) on the inputs")
     s.add_argument("--device", default=None)
     s.add_argument(
         "--threads", type=int, default=1, help="torch CPU threads (1: reproducible, and fastest on a busy machine)"

@@ -218,19 +218,46 @@ def load_cache(root: str | os.PathLike[str], sources: Sequence[str] | None = Non
     return frames
 
 
+def _thinned(segments: list[np.ndarray], keep: tuple[float, float], rng: np.random.Generator) -> list[np.ndarray]:
+    """Each segment with a random fraction in `keep` of its points (at least
+    10, or all when it has fewer): the same object seen sparser, as farther
+    away or partly occluded, with the same target."""
+    out = []
+    for seg in segments:
+        n = len(seg)
+        k = max(min(n, 10), int(round(n * rng.uniform(*keep))))
+        out.append(np.sort(rng.choice(seg, k, replace=False)) if k < n else seg)
+    return out
+
+
 def make_batch_inputs(
-    frames: Sequence[CachedFrame], num_points: int, sampling: list, seed: int
+    frames: Sequence[CachedFrame],
+    num_points: int,
+    sampling: list,
+    seed: int,
+    *,
+    thin: tuple[float, float] | None = None,
+    jitter: float = 0.0,
 ) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
     """Network inputs for every sample of ``frames``: the preprocessed points
-    ``(M, P, 3)``, the sampling-index arrays, and the targets ``(M,)``."""
+    ``(M, P, 3)``, the sampling-index arrays, and the targets ``(M,)``.
+
+    Augmentation (training only; all seeded by ``seed``): ``thin`` keeps a
+    random fraction in ``[lo, hi]`` of each segment's points before the
+    preprocessing, ``jitter`` adds Gaussian noise of that standard deviation
+    (metres) to the preprocessed points."""
+    rng = np.random.default_rng(seed)
     xs, ts = [], []
     for f in frames:
         if len(f) == 0:
             continue
-        xs.append(ptseg_rs.preprocess(f.points, f.segments(), num_points=num_points, seed=seed, keys=list(f.keys)))
+        segments = f.segments() if thin is None else _thinned(f.segments(), thin, rng)
+        xs.append(ptseg_rs.preprocess(f.points, segments, num_points=num_points, seed=seed, keys=list(f.keys)))
         ts.append(f.targets)
     if not xs:
         return np.zeros((0, num_points, 3), np.float32), {}, np.zeros(0, np.float32)
     x = np.concatenate(xs)
+    if jitter > 0:
+        x += rng.normal(0.0, jitter, size=x.shape).astype(np.float32)
     idx = ptseg_rs.sampling_indices(x, sampling)
     return x, idx, np.concatenate(ts).astype(np.float32)

@@ -33,6 +33,10 @@ class TrainConfig:
     max_steps: int | None = None
     device: str | None = None
     threads: int | None = None
+    # Augmentation: keep a random fraction in [lo, hi] of each segment's
+    # points, Gaussian jitter (m) on the preprocessed points. None / 0: off.
+    thin: tuple[float, float] | None = None
+    jitter: float = 0.0
     progress: bool = True
     extra: dict = field(default_factory=dict)
 
@@ -117,7 +121,14 @@ def train(
             break
         t0 = time.perf_counter()
         # A fresh resampling of every segment each epoch (seeded by epoch).
-        x, idx, t = make_batch_inputs(train_frames, p.num_points, sampling, seed=config.seed * 1000 + epoch)
+        x, idx, t = make_batch_inputs(
+            train_frames,
+            p.num_points,
+            sampling,
+            seed=config.seed * 1000 + epoch,
+            thin=tuple(config.thin) if config.thin else None,
+            jitter=config.jitter,
+        )
         perm = rng.permutation(len(t))
         model.train()
         losses = []

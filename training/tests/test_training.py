@@ -160,3 +160,25 @@ def test_reproduce_without_sweeps_is_the_foreground_recipe(tmp_path):
     sources, train_names, val_names = _reproduce_sources(args, tmp_path, tmp_path / "no-shared")
     assert (train_names, val_names) == (["sim_train"], ["sim_val"]) and not any(s.scan for s in sources)
     assert not (tmp_path / "scenes" / "sweep_test").exists()
+
+
+def test_augmentation_is_seeded_and_off_by_default(sim_cache):
+    frames = load_cache(sim_cache)[:2]
+    p = PRESETS["tiny"]
+    plain, _, t = make_batch_inputs(frames, p.num_points, p.sampling(), seed=5)
+    again, _, _ = make_batch_inputs(frames, p.num_points, p.sampling(), seed=5, thin=None, jitter=0.0)
+    np.testing.assert_array_equal(plain, again)
+    aug = [
+        make_batch_inputs(frames, p.num_points, p.sampling(), seed=5, thin=(0.4, 1.0), jitter=0.01)
+        for _ in range(2)
+    ]
+    np.testing.assert_array_equal(aug[0][0], aug[1][0])  # same seed, same batch
+    np.testing.assert_array_equal(aug[0][2], t)  # targets unchanged
+    assert not np.array_equal(aug[0][0], plain)
+    # Thinning keeps at least 10 points (or all) and only points of the segment.
+    from ptseg_training.dataset import _thinned
+
+    segs = frames[0].segments()
+    thin = _thinned(segs, (0.4, 1.0), np.random.default_rng(0))
+    for a, b in zip(segs, thin):
+        assert min(len(a), 10) <= len(b) <= len(a) and np.isin(b, a).all()

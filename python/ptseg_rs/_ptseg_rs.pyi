@@ -773,10 +773,13 @@ def write_points(
     binary: bool = True,
     double: bool = False,
     intensity: bool = True,
+    compressed: bool = False,
 ) -> None:
     """Writes an (N, 3) or (N, 4+) array in the format of the extension
     (.bin is always float32 with intensity); `double` stores float64
-    coordinates, `binary=False` writes ascii PCD/PLY."""
+    coordinates, `binary=False` writes ascii PCD/PLY, `compressed=True`
+    writes PCD as `DATA binary_compressed` (LZF, as PCL does; other formats
+    ignore it)."""
 
 @final
 class GroundResult:

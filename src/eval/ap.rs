@@ -55,7 +55,7 @@ fn bump(per: &mut Vec<(usize, usize)>, k: usize) {
 
 /// [`ApAccumulator`] state as plain values: (objects per class, per
 /// threshold (score, outcome, class) records).
-pub(crate) type ApParts = (Vec<(String, usize)>, Vec<Vec<(f32, u8, Option<String>)>>);
+pub type ApParts = (Vec<(String, usize)>, Vec<Vec<(f32, u8, Option<String>)>>);
 
 /// AP overall and per class, in percent.
 #[derive(Debug, Clone, PartialEq)]
@@ -182,10 +182,11 @@ impl ApAccumulator {
         }
     }
 
-    /// The state as plain values, for pickling: the countable objects per
-    /// class, and per threshold every prediction's (score, outcome, class),
-    /// the outcome 0 for a true positive, 1 a false positive, 2 ignored.
-    pub(crate) fn to_parts(&self) -> ApParts {
+    /// The state as plain values, to store it or send it to another process
+    /// (Python pickles it): the countable objects per class, and per
+    /// threshold every prediction's (score, outcome, class), the outcome 0
+    /// for a true positive, 1 a false positive, 2 ignored.
+    pub fn to_parts(&self) -> ApParts {
         let records = self
             .records
             .iter()
@@ -204,7 +205,7 @@ impl ApAccumulator {
 
     /// The inverse of [`ApAccumulator::to_parts`]; rejects a state of the
     /// wrong shape rather than guessing.
-    pub(crate) fn from_parts(parts: ApParts) -> Result<Self> {
+    pub fn from_parts(parts: ApParts) -> Result<Self> {
         let (objects, records) = parts;
         if records.len() != ap_thresholds().len() {
             return Err(Error::invalid(

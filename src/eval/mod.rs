@@ -18,8 +18,7 @@ mod detections;
 mod nodes;
 mod worst;
 
-pub(crate) use ap::ApParts;
-pub use ap::{ap_thresholds, ApAccumulator, ApResult};
+pub use ap::{ap_thresholds, ApAccumulator, ApParts, ApResult};
 pub use detections::{detection_labels, Leftovers};
 pub use nodes::{node_objectness, oracle_outcomes};
 pub use worst::worst_case_iou;

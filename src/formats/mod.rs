@@ -173,11 +173,15 @@ pub struct WriteOptions {
     pub double: bool,
     /// Write the intensity column when the cloud has one (default true).
     pub intensity: bool,
+    /// PCD only: `DATA binary_compressed` (LZF over the columns, what PCL
+    /// writes with `writeBinaryCompressed`); takes precedence over `binary`.
+    /// Other formats ignore it.
+    pub compressed: bool,
 }
 
 impl Default for WriteOptions {
     fn default() -> Self {
-        WriteOptions { binary: true, double: false, intensity: true }
+        WriteOptions { binary: true, double: false, intensity: true, compressed: false }
     }
 }
 
@@ -239,7 +243,7 @@ pub fn write_points(path: impl AsRef<Path>, cloud: &RawCloud, options: WriteOpti
     let bytes = match ext.as_str() {
         "bin" => crate::kitti::bin_bytes(&cloud.recentred([0.0; 3])?),
         "npy" => npy_bytes(cloud, options),
-        "pcd" => pcd_bytes(cloud, options),
+        "pcd" => pcd_bytes(cloud, options)?,
         _ => ply_bytes(cloud, options),
     };
     crate::kitti::write_atomic(path, &bytes)

@@ -2,8 +2,7 @@
 //! `binary_compressed`.
 //! Fields `x y z` are required, an intensity field (see `INTENSITY_NAMES`)
 //! is optional, anything else (rgb, normals, ring, padding `_`) is skipped.
-//! `DATA binary_compressed` (LZF, column-major) is read too; the writer
-//! writes ascii and binary.
+//! `DATA binary_compressed` (LZF, column-major) is read and written.
 
 use std::path::Path;
 
@@ -254,30 +253,166 @@ pub(crate) fn lzf_decompress(input: &[u8], expected: usize) -> std::result::Resu
     Ok(out)
 }
 
-/// The bytes of a PCD v0.7 file with fields `x y z [intensity]`.
-pub fn pcd_bytes(cloud: &RawCloud, options: WriteOptions) -> Vec<u8> {
+/// LZF-compresses `input` (liblzf's format, which [`lzf_decompress`] and
+/// PCL read): literal runs of at most 32 bytes, back references of 3 to 264
+/// bytes at most 8192 bytes back, found through a hash of the next 3 bytes.
+pub(crate) fn lzf_compress(input: &[u8]) -> Vec<u8> {
+    const HASH_BITS: u32 = 14;
+    const MAX_OFF: usize = 1 << 13;
+    const MAX_REF: usize = (1 << 8) + (1 << 3);
+    const MAX_LIT: usize = 1 << 5;
+    let hash = |i: usize| {
+        let v = u32::from(input[i]) << 16 | u32::from(input[i + 1]) << 8 | u32::from(input[i + 2]);
+        (v.wrapping_mul(2_654_435_761) >> (32 - HASH_BITS)) as usize
+    };
+    // Position + 1 of the last occurrence of each hash (0: none).
+    let mut table = vec![0usize; 1 << HASH_BITS];
+    let mut out = Vec::with_capacity(input.len() + input.len() / MAX_LIT + 1);
+    let mut lit_start = 0usize;
+    let flush = |out: &mut Vec<u8>, lit: &[u8]| {
+        for chunk in lit.chunks(MAX_LIT) {
+            out.push((chunk.len() - 1) as u8);
+            out.extend_from_slice(chunk);
+        }
+    };
+    let mut i = 0usize;
+    while i + 2 < input.len() {
+        let h = hash(i);
+        let cand = table[h];
+        table[h] = i + 1;
+        if cand > 0 && i - (cand - 1) <= MAX_OFF {
+            let r = cand - 1;
+            let max = (input.len() - i).min(MAX_REF);
+            let len = input[r..].iter().zip(&input[i..i + max]).take_while(|(a, b)| a == b).count();
+            if len >= 3 {
+                flush(&mut out, &input[lit_start..i]);
+                let (l, off) = (len - 2, i - r - 1);
+                if l < 7 {
+                    out.push(((l << 5) | (off >> 8)) as u8);
+                } else {
+                    out.push(((7 << 5) | (off >> 8)) as u8);
+                    out.push((l - 7) as u8);
+                }
+                out.push((off & 0xff) as u8);
+                // Index the skipped positions too, so later repeats find them.
+                for k in i + 1..(i + len).min(input.len().saturating_sub(2)) {
+                    table[hash(k)] = k + 1;
+                }
+                i += len;
+                lit_start = i;
+                continue;
+            }
+        }
+        i += 1;
+    }
+    flush(&mut out, &input[lit_start..]);
+    out
+}
+
+/// The bytes of a PCD v0.7 file with fields `x y z [intensity]`. Fails only
+/// for `binary_compressed` data past the format's 4 GiB (u32 sizes).
+pub fn pcd_bytes(cloud: &RawCloud, options: WriteOptions) -> Result<Vec<u8>> {
     let with_i = options.intensity && cloud.intensity.is_some();
     let (size, nfields) = (if options.double { 8 } else { 4 }, if with_i { 4 } else { 3 });
     let list = |v: &str| vec![v; nfields].join(" ");
+    let data = match (options.compressed, options.binary) {
+        (true, _) => "binary_compressed",
+        (false, true) => "binary",
+        (false, false) => "ascii",
+    };
     let header = format!(
-        "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z{}\nSIZE {}\nTYPE {}\nCOUNT {}\nWIDTH {}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {}\nDATA {}\n",
+        "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z{}\nSIZE {}\nTYPE {}\nCOUNT {}\nWIDTH {}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {}\nDATA {data}\n",
         if with_i { " intensity" } else { "" },
         list(&size.to_string()),
         list("F"),
         list("1"),
         cloud.len(),
         cloud.len(),
-        if options.binary { "binary" } else { "ascii" }
     );
     let mut out = header.into_bytes();
-    for (k, p) in cloud.xyz.iter().enumerate() {
-        let i = cloud.intensity.as_ref().map_or(0.0, |v| v[k]);
-        push_row(&mut out, p, with_i.then_some(i), options, options.double);
+    let intensity = |k: usize| cloud.intensity.as_ref().map_or(0.0, |v| v[k]);
+    if options.compressed {
+        // Column-major: all x, all y, all z, then all intensities.
+        let mut raw = Vec::with_capacity(cloud.len() * nfields * size);
+        for axis in 0..3 {
+            for p in &cloud.xyz {
+                super::push_le(&mut raw, p[axis], options.double);
+            }
+        }
+        if with_i {
+            for k in 0..cloud.len() {
+                super::push_le(&mut raw, f64::from(intensity(k)), options.double);
+            }
+        }
+        let packed = lzf_compress(&raw);
+        let too_big =
+            || Error::invalid("points", format!("{} points are past binary_compressed PCD's 4 GiB", cloud.len()));
+        out.extend_from_slice(&u32::try_from(packed.len()).map_err(|_| too_big())?.to_le_bytes());
+        out.extend_from_slice(&u32::try_from(raw.len()).map_err(|_| too_big())?.to_le_bytes());
+        out.extend_from_slice(&packed);
+        return Ok(out);
     }
-    out
+    for (k, p) in cloud.xyz.iter().enumerate() {
+        push_row(&mut out, p, with_i.then_some(intensity(k)), options, options.double);
+    }
+    Ok(out)
 }
 
 /// Writes `cloud` as PCD (atomically).
 pub fn write_pcd(path: impl AsRef<Path>, cloud: &RawCloud, options: WriteOptions) -> Result<()> {
-    crate::kitti::write_atomic(path.as_ref(), &pcd_bytes(cloud, options))
+    crate::kitti::write_atomic(path.as_ref(), &pcd_bytes(cloud, options)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    fn round_trip(data: &[u8]) -> Vec<u8> {
+        let packed = lzf_compress(data);
+        assert_eq!(lzf_decompress(&packed, data.len()).unwrap(), data);
+        packed
+    }
+
+    #[test]
+    fn lzf_round_trips_and_compresses_repeats() {
+        round_trip(&[]);
+        round_trip(&[7]);
+        round_trip(&[1, 2]);
+        let mut rng = Rng::new(3);
+        let noise: Vec<u8> = (0..20_000).map(|_| (rng.next_u64() & 0xff) as u8).collect();
+        // Incompressible data grows by at most one control byte per 32.
+        assert!(round_trip(&noise).len() <= noise.len() + noise.len() / 32 + 1);
+        let runs: Vec<u8> = (0..50_000u32).map(|i| (i / 700) as u8).collect();
+        assert!(round_trip(&runs).len() < runs.len() / 20);
+        // Repeats farther back than the 8 KiB window, overlapping copies,
+        // matches of every length up to the longest.
+        let mut mixed = noise[..9_000].to_vec();
+        mixed.extend_from_slice(&noise[..9_000]);
+        for len in 1..300 {
+            mixed.extend(std::iter::repeat_n((len % 251) as u8, len));
+            mixed.extend_from_slice(&noise[len..len + 5]);
+        }
+        round_trip(&mixed);
+    }
+
+    #[test]
+    fn compressed_pcd_round_trips() {
+        let mut rng = Rng::new(9);
+        let xyz: Vec<[f64; 3]> =
+            (0..3_000).map(|k| [f64::from(rng.uniform(-50.0, 50.0)), f64::from(k % 40) * 0.25, -1.5]).collect();
+        let intensity = Some((0..3_000).map(|k| (k % 7) as f32 / 7.0).collect());
+        let cloud = RawCloud { xyz, intensity, skipped: 0 };
+        let path = Path::new("mem.pcd");
+        for double in [false, true] {
+            let plain = pcd_bytes(&cloud, WriteOptions { double, ..WriteOptions::default() }).unwrap();
+            let bytes =
+                pcd_bytes(&cloud, WriteOptions { double, compressed: true, ..WriteOptions::default() }).unwrap();
+            assert!(String::from_utf8_lossy(&bytes[..250]).contains("DATA binary_compressed\n"));
+            let (back, want) = (parse_pcd(&bytes, path).unwrap(), parse_pcd(&plain, path).unwrap());
+            assert_eq!((back.xyz, back.intensity), (want.xyz, want.intensity));
+            // Constant and repeating columns compress well.
+            assert!(bytes.len() < plain.len() * 3 / 4, "{} vs {}", bytes.len(), plain.len());
+        }
+    }
 }

@@ -68,7 +68,7 @@ fn read_points<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyArr
 
 /// Writes a point cloud; the format follows the extension.
 #[pyfunction]
-#[pyo3(signature = (path, points, *, binary = true, double = false, intensity = true))]
+#[pyo3(signature = (path, points, *, binary = true, double = false, intensity = true, compressed = false))]
 fn write_points(
     py: Python<'_>,
     path: PathBuf,
@@ -76,9 +76,10 @@ fn write_points(
     binary: bool,
     double: bool,
     intensity: bool,
+    compressed: bool,
 ) -> PyResult<()> {
     let raw = raw_from_array(points, "points")?;
-    py.detach(|| formats::write_points(&path, &raw, WriteOptions { binary, double, intensity }))?;
+    py.detach(|| formats::write_points(&path, &raw, WriteOptions { binary, double, intensity, compressed }))?;
     Ok(())
 }
 

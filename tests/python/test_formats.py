@@ -99,3 +99,47 @@ def test_errors_name_the_file(tmp_path: Path) -> None:
             ptseg_rs.read_points(path)
     with pytest.raises(ptseg_rs.InvalidArgumentError):
         ptseg_rs.write_points(tmp_path / "x.npy", np.zeros((3, 2)))
+
+
+def _lzf_expand(data: bytes) -> bytes:
+    """liblzf's decoder, written from the format's description (an
+    independent check of the Rust encoder)."""
+    out = bytearray()
+    i = 0
+    while i < len(data):
+        ctrl = data[i]
+        i += 1
+        if ctrl < 32:
+            out += data[i : i + ctrl + 1]
+            i += ctrl + 1
+            continue
+        length = ctrl >> 5
+        if length == 7:
+            length += data[i]
+            i += 1
+        start = len(out) - ((ctrl & 0x1F) << 8) - data[i] - 1
+        i += 1
+        for k in range(length + 2):
+            out.append(out[start + k])
+    return bytes(out)
+
+
+@pytest.mark.parametrize("double", [False, True])
+def test_binary_compressed_pcd(tmp_path: Path, double: bool) -> None:
+    rng = np.random.default_rng(4)
+    pts = np.column_stack(
+        [rng.uniform(-40, 40, 5000), np.repeat(np.arange(50) * 0.5, 100), np.full(5000, -1.7), rng.random(5000)]
+    ).astype(np.float32)
+    path, plain = tmp_path / "c.pcd", tmp_path / "p.pcd"
+    ptseg_rs.write_points(path, pts, compressed=True, double=double)
+    ptseg_rs.write_points(plain, pts, double=double)
+    np.testing.assert_array_equal(ptseg_rs.read_points(path), ptseg_rs.read_points(plain))
+    raw = path.read_bytes()
+    head, _, body = raw.partition(b"DATA binary_compressed\n")
+    assert b"FIELDS x y z intensity" in head and body
+    packed, unpacked = np.frombuffer(body[:8], "<u4")
+    assert len(body) == 8 + packed and packed < 0.75 * unpacked
+    columns = np.frombuffer(_lzf_expand(body[8:]), "<f8" if double else "<f4").reshape(4, -1)
+    want = pts.astype(np.float64) if double else pts
+    np.testing.assert_array_equal(columns.T[:, :3], want[:, :3])
+    np.testing.assert_allclose(columns.T[:, 3], pts[:, 3], rtol=1e-6)

@@ -32,7 +32,8 @@ fn every_format_round_trips() {
                 for intensity in [true, false] {
                     let cloud = sample(intensity);
                     let path = tmp(&format!("rt-{binary}-{double}-{intensity}.{ext}"));
-                    write_points(&path, &cloud, WriteOptions { binary, double, intensity: true }).unwrap();
+                    write_points(&path, &cloud, WriteOptions { binary, double, intensity: true, compressed: false })
+                        .unwrap();
                     let back = read_points(&path).unwrap();
                     let what = format!("{ext} binary={binary} double={double} intensity={intensity}");
                     assert_eq!(back.len(), cloud.len(), "{what}");

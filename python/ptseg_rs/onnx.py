@@ -18,6 +18,10 @@ def _dim(d: Any) -> int | str | None:
     return d if isinstance(d, (int, str)) or d is None else None
 
 
+#: Segments per onnxruntime call for a model with a dynamic batch.
+DEFAULT_CHUNK = 64
+
+
 def _threads(threads: int | None) -> int | None:
     if threads is not None:
         if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
@@ -59,6 +63,9 @@ class OnnxScorer:
             spinning threads compete with the Rust work and with other
             processes for the cores, and on a loaded 2-core machine a batch
             took about 1.2-1.4x as long with spinning on.
+        chunk_size: for a model with a dynamic batch, the most segments per
+            onnxruntime call (``None``: the whole batch at once). Scores do
+            not depend on it beyond float rounding.
 
     Attributes:
         num_points: ``P``, the points per segment the model takes.
@@ -76,9 +83,15 @@ class OnnxScorer:
         *,
         threads: int | None = None,
         spin: bool = False,
+        chunk_size: int | None = DEFAULT_CHUNK,
     ) -> None:
         import onnxruntime as ort
 
+        if chunk_size is not None and (
+            isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1
+        ):
+            raise ValueError(f"chunk_size: expected a positive int or None, got {chunk_size!r}")
+        self.chunk_size = chunk_size
         self.path = os.fspath(path)
         if not os.path.exists(self.path):
             raise FileNotFoundError(f"ONNX model not found: {self.path}")
@@ -169,7 +182,15 @@ class OnnxScorer:
         if x.ndim != 3 or x.shape[1:] != (self.num_points, 3):
             raise ValueError(f"expected a batch of shape (B, {self.num_points}, 3), got {x.shape}")
         b = self.batch_size
-        if b is None or x.shape[0] == b:
+        if b is None:
+            # A dynamic batch still runs in chunks: the network's per-batch
+            # intermediates (about 130 KB per segment for the embedded
+            # models) then stay in cache.
+            c = self.chunk_size
+            if c is None or x.shape[0] <= c:
+                return self._run(x)
+            return np.concatenate([self._run(x[s : s + c]) for s in range(0, x.shape[0], c)])
+        if x.shape[0] == b:
             return self._run(x)
         parts = []
         for start in range(0, x.shape[0], b):

@@ -136,6 +136,19 @@ def test_onnx_threads_option_gives_the_same_scores(tmp_path, monkeypatch):
             OnnxScorer(path, threads=bad)
 
 
+def test_onnx_chunks_of_a_dynamic_batch_give_the_same_scores(tmp_path):
+    path = make_model(tmp_path / "ok.onnx", ["batch", 64, 3])
+    x = np.random.default_rng(2).normal(size=(300, 64, 3)).astype(np.float32)
+    whole = OnnxScorer(path, chunk_size=None)(x)
+    assert whole.shape == (300,)
+    for c in (1, 7, 64, 299, 300, 1000):
+        np.testing.assert_array_equal(OnnxScorer(path, chunk_size=c)(x), whole)
+    assert OnnxScorer(path)(x[:0]).shape == (0,)
+    for bad in (0, -3, 2.0, False):
+        with pytest.raises(ValueError, match="chunk_size"):
+            OnnxScorer(path, chunk_size=bad)
+
+
 def test_onnx_fixed_batch_and_column_output(tmp_path):
     s = OnnxScorer(make_model(tmp_path / "fixed.onnx", [2, 32, 3], "col"))
     assert s.batch_size == 2

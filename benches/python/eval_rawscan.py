@@ -58,12 +58,11 @@ def floor_points(points: np.ndarray, truth: ptseg_rs.GroundTruth, calib: ptseg_r
     return mask
 
 
-def _split(value: str | None) -> list[str] | None:
-    if value is None:
-        return None
-    path = Path(value)
-    if path.is_file():
-        return [line.strip() for line in path.read_text().splitlines() if line.strip()]
+def _split(value: str | None) -> str | list[str] | None:
+    """A split file as is (`KittiDataset` reads it, naming it in errors), or
+    comma-separated ids."""
+    if value is None or Path(value).is_file():
+        return value
     return [v for v in value.split(",") if v]
 
 

@@ -75,24 +75,43 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train_config(args: argparse.Namespace, **extra):
+    """The options `train` and `reproduce` share, plus `extra`."""
+    from .train import TrainConfig
+
+    return TrainConfig(
+        preset=args.preset,
+        epochs=args.epochs,
+        seed=args.seed,
+        device=args.device,
+        threads=args.threads,
+        thin=tuple(args.thin) if args.thin else None,
+        jitter=args.jitter,
+        **extra,
+    )
+
+
+def _augment_args(s: argparse.ArgumentParser) -> None:
+    s.add_argument(
+        "--thin",
+        type=float,
+        nargs=2,
+        default=None,
+        metavar=("LO", "HI"),
+        help="augmentation: keep a random fraction in [LO, HI] of each segment's points",
+    )
+    s.add_argument("--jitter", type=float, default=0.0, help="augmentation: Gaussian jitter (m) on the inputs")
+
+
 def _cmd_train(args: argparse.Namespace) -> int:
     from .dataset import load_cache
-    from .train import TrainConfig, train
+    from .train import train
 
     tr = load_cache(args.data, args.train_sources)
     va = load_cache(args.data, args.val_sources) if args.val_sources else []
     n_tr, n_va = sum(len(f) for f in tr), sum(len(f) for f in va)
     print(f"training on {n_tr} segments of {len(tr)} frames, validating on {n_va}")
-    cfg = TrainConfig(
-        preset=args.preset,
-        epochs=args.epochs,
-        batch_size=args.batch_size,
-        lr=args.lr,
-        seed=args.seed,
-        max_steps=args.max_steps,
-        device=args.device,
-        threads=args.threads,
-    )
+    cfg = _train_config(args, batch_size=args.batch_size, lr=args.lr, max_steps=args.max_steps)
     train(tr, va, args.out, cfg)
     return 0
 
@@ -152,7 +171,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     simulated validation scenes; no held-out frame takes part in any choice."""
     from .dataset import build_cache, load_cache
     from .export import export_onnx
-    from .train import TrainConfig, load_checkpoint, train
+    from .train import load_checkpoint, train
 
     t0 = time.perf_counter()
     out, sweep_frames, real_weight = RECIPES[args.recipe]
@@ -167,15 +186,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     tr += [f for f in tr if not f.name.startswith(("sim_", "sweep_"))] * (args.real_weight - 1)
     n_tr, n_va = sum(len(f) for f in tr), sum(len(f) for f in va)
     print(f"training on {n_tr} segments ({', '.join(train_names)}); validating on {n_va} ({', '.join(val_names)})")
-    cfg = TrainConfig(
-        preset=args.preset,
-        epochs=args.epochs,
-        seed=args.seed,
-        device=args.device,
-        threads=args.threads,
-        thin=tuple(args.thin) if args.thin else None,
-        jitter=args.jitter,
-    )
+    cfg = _train_config(args)
     train(tr, va, work / "run", cfg)
     model = load_checkpoint(work / "run" / "best.pt")
     history = json.loads((work / "run" / "history.json").read_text())
@@ -237,6 +248,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--device", default=None, help="cpu, cuda, ... (default: cuda when present)")
     s.add_argument("--threads", type=int, default=None, help="torch CPU threads (1 is fastest on a busy machine)")
+    _augment_args(s)
     s.set_defaults(func=_cmd_train)
 
     s = sub.add_parser("export", help="export a checkpoint to ONNX (with the parity check)")
@@ -263,15 +275,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--real-weight", type=int, default=None, help="repeat the real training frames this many times")
     s.add_argument("--epochs", type=int, default=12)
     s.add_argument("--seed", type=int, default=0)
-    s.add_argument(
-        "--thin",
-        type=float,
-        nargs=2,
-        default=None,
-        metavar=("LO", "HI"),
-        help="augmentation: keep a random fraction in [LO, HI] of each segment's points",
-    )
-    s.add_argument("--jitter", type=float, default=0.0, help="augmentation: Gaussian jitter (m) on the inputs")
+    _augment_args(s)
     s.add_argument("--device", default=None)
     s.add_argument(
         "--threads", type=int, default=1, help="torch CPU threads (1: reproducible, and fastest on a busy machine)"

@@ -169,8 +169,7 @@ def test_augmentation_is_seeded_and_off_by_default(sim_cache):
     again, _, _ = make_batch_inputs(frames, p.num_points, p.sampling(), seed=5, thin=None, jitter=0.0)
     np.testing.assert_array_equal(plain, again)
     aug = [
-        make_batch_inputs(frames, p.num_points, p.sampling(), seed=5, thin=(0.4, 1.0), jitter=0.01)
-        for _ in range(2)
+        make_batch_inputs(frames, p.num_points, p.sampling(), seed=5, thin=(0.4, 1.0), jitter=0.01) for _ in range(2)
     ]
     np.testing.assert_array_equal(aug[0][0], aug[1][0])  # same seed, same batch
     np.testing.assert_array_equal(aug[0][2], t)  # targets unchanged

@@ -57,7 +57,7 @@
 //! levels are done, where independent levels peaked at ~60 bytes per point
 //! (~730 MiB).
 
-use crate::cluster::{check_points, hierarchy_levels, ClusterMethod};
+use crate::cluster::{check_points, hierarchy_levels, ClusterMethod, Levels};
 use crate::error::{Error, Result};
 use crate::tree::{Node, NodeId, Tree};
 
@@ -104,7 +104,7 @@ impl HierarchyBuilder {
         let levels = hierarchy_levels(xyz, &self.eps, self.method);
         // A smaller radius only removes edges, so the levels nest and the
         // refinement check of `assemble` is not needed.
-        let tree = assemble_nested(xyz.len(), &levels)?;
+        let tree = assemble_levels(levels)?;
         Ok(Hierarchy { tree, eps: self.eps.clone() })
     }
 }
@@ -189,27 +189,31 @@ pub fn assemble(n: usize, levels: &[Vec<u32>]) -> Result<Tree> {
             Err(Error::invalid("levels", "expected at least one level for a non-empty cloud"))
         };
     }
-    let groups = Groups::new(levels);
+    let groups = Groups::new(&levels[levels.len() - 1]);
     for k in 0..levels.len() - 1 {
         let l = &levels[k];
         if (0..n).any(|i| l[i] != l[groups.rep[levels[levels.len() - 1][i] as usize] as usize]) {
             return Err(Error::invalid("levels", format!("level {} does not refine level {k}", k + 1)));
         }
     }
-    groups.into_tree(levels)
+    let coarse: Vec<Vec<u32>> = levels[..levels.len() - 1]
+        .iter()
+        .map(|l| groups.rep.iter().map(|&r| if r == u32::MAX { 0 } else { l[r as usize] }).collect())
+        .collect();
+    groups.into_tree(&coarse)
 }
 
-/// [`assemble`] for levels nested by construction (the builder's), without
+/// [`assemble`] for the builder's levels, nested by construction, without
 /// the refinement check.
-fn assemble_nested(n: usize, levels: &[Vec<u32>]) -> Result<Tree> {
-    if n == 0 {
+fn assemble_levels(levels: Levels) -> Result<Tree> {
+    if levels.fine.is_empty() {
         return Tree::from_parts(Vec::new(), Vec::new());
     }
-    Groups::new(levels).into_tree(levels)
+    levels.groups.into_tree(&levels.coarse)
 }
 
 /// The points grouped by finest label.
-struct Groups {
+pub(crate) struct Groups {
     /// Points sorted by finest label (stable).
     points: Vec<u32>,
     /// `points[offset[g]..offset[g + 1]]` are group `g`'s points.
@@ -219,8 +223,7 @@ struct Groups {
 }
 
 impl Groups {
-    fn new(levels: &[Vec<u32>]) -> Groups {
-        let fine = &levels[levels.len() - 1];
+    pub(crate) fn new(fine: &[u32]) -> Groups {
         let g = fine.iter().max().map_or(0, |&m| m as usize + 1);
         let mut offset = vec![0u32; g + 1];
         for &l in fine {
@@ -243,15 +246,17 @@ impl Groups {
         Groups { points, offset, rep }
     }
 
-    fn into_tree(self, levels: &[Vec<u32>]) -> Result<Tree> {
+    /// The tree, given each group's label at every coarser level
+    /// (`coarse[k][g]`, coarsest first).
+    fn into_tree(self, coarse: &[Vec<u32>]) -> Result<Tree> {
         let n = self.points.len();
         let used: Vec<u32> = (0..self.rep.len() as u32).filter(|&g| self.rep[g as usize] != u32::MAX).collect();
         // LSD: stable counting sorts by the coarser levels, finest first, give
         // the lexicographic order (level 0 most significant).
         let mut seq = used;
         let mut tmp = vec![0u32; seq.len()];
-        for l in levels[..levels.len() - 1].iter().rev() {
-            let key = |g: u32| l[self.rep[g as usize] as usize] as usize;
+        for l in coarse.iter().rev() {
+            let key = |g: u32| l[g as usize] as usize;
             let range = seq.iter().map(|&g| key(g)).max().map_or(0, |m| m + 1);
             let mut count = vec![0u32; range + 1];
             for &g in &seq {
@@ -282,9 +287,9 @@ impl Groups {
         // (end, node) of the previous level's runs, in position order.
         let mut prev: Vec<(u32, u32)> = Vec::new();
         let mut cur: Vec<(u32, u32)> = Vec::new();
-        for (k, labels) in levels.iter().enumerate() {
+        for k in 0..=coarse.len() {
             cur.clear();
-            let label = |s: usize| labels[self.rep[seq[s] as usize] as usize];
+            let label = |s: usize| if k < coarse.len() { coarse[k][seq[s] as usize] } else { seq[s] };
             let mut p = 0usize;
             let mut s = 0usize;
             while s < seq.len() {

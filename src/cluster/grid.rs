@@ -25,7 +25,8 @@
 // Axis loops `for a in 0..3` index several arrays in step; clearer than zips.
 #![allow(clippy::needless_range_loop)]
 
-use super::{canonical_from_sets, dist2, UnionFind};
+use super::{dist2, Levels, UnionFind};
+use crate::hierarchy::Groups;
 
 /// Keeps the cell diagonal strictly below eps despite rounding in
 /// `floor((x - min) / s)`; the relative error there is ~1e-16 per unit of
@@ -58,33 +59,43 @@ pub(super) fn grid_clusters(xyz: &[[f32; 3]], eps: f32, seed: Option<&[u32]>) ->
 ///
 /// The finest grid is sorted once. A coarser grid whose side is `2^j`
 /// finest sides, on the same origin, is exactly a grid of `2^j x 2^j x 2^j`
-/// blocks of finest cells, so its cells come from sorting the finest
-/// *cells* (tens of thousands) by their shifted coordinates instead of
-/// sorting and gathering every point again, and its boxes and
-/// representatives from those of the finest cells. Each coarser level is
-/// then seeded with the finest level's components.
-pub(super) fn grid_levels(xyz: &[[f32; 3]], eps: &[f32]) -> Option<Vec<Vec<u32>>> {
+/// blocks of finest cells, so its cells ([`Blocks`]) are lists of finest
+/// cells, built by sorting the finest cells (tens of thousands) by their
+/// shifted coordinates: no point is sorted or copied again, and a block
+/// pair descends to point pairs only between finest cells near the other
+/// block. Each coarser level is then seeded with the finest level's
+/// components, and labelled per finest component.
+pub(super) fn grid_levels(xyz: &[[f32; 3]], eps: &[f32]) -> Option<Levels> {
     let finest = *eps.last()?;
     let shifts: Vec<u32> =
         eps.iter().map(|&e| (0..16).find(|&j| finest * (1u32 << j) as f32 == e)).collect::<Option<_>>()?;
+    let k = eps.len() - 1;
     if xyz.is_empty() {
-        return Some(vec![Vec::new(); eps.len()]);
+        return Some(Levels { fine: Vec::new(), coarse: vec![Vec::new(); k], groups: Groups::new(&[]) });
     }
     let grid = Grid::new(xyz, finest, shifts[0])?;
     let cells = Cells::sort(xyz, &grid);
     let m = cells.len();
-    let n = xyz.len();
-    let fine_roots = cells.roots(&grid, finest, UnionFind::new(m));
-    let cell_of_point = cells.cell_of_point();
-    let fine = canonical_from_sets(cell_of_point.iter().map(|&c| fine_roots[c as usize]), m, n);
-    let k = eps.len() - 1;
-    let mut levels = crate::parallel::map(&shifts[..k], |&j| {
-        let grid_j = grid.coarsened(j);
-        let (blocks, block_of) = cells.coarsen(&grid_j, j);
-        // Seeded per finest cell (its points share one component), and
-        // labelled through it: no per-point pass but the last.
-        let mb = blocks.len();
-        let mut seeded = UnionFind::new(mb);
+    // The blocks depend on the finest cells only, not on their components:
+    // they are built while the finest level scans.
+    let (fine_roots, blocks) = crate::parallel::join(
+        || cells.roots(&grid, finest, UnionFind::new(m)),
+        || {
+            crate::parallel::map(&shifts[..k], |&j| {
+                let grid_j = grid.coarsened(j);
+                let (blocks, block_of) = Blocks::new(&cells, &grid_j, j);
+                (grid_j, blocks, block_of)
+            })
+        },
+    );
+    let mut order: Vec<usize> = (0..k).collect();
+    // Costliest first (the finest blocks, most of them), so that the pool
+    // starts it at once and fills the other thread with the rest.
+    order.sort_by_key(|&l| std::cmp::Reverse(blocks[l].1.len()));
+    let block_roots = |l: usize| {
+        let (grid_j, blocks, block_of) = &blocks[l];
+        // Seeded per finest cell (its points share one component).
+        let mut seeded = UnionFind::new(blocks.len());
         let mut first_block = vec![u32::MAX; m];
         for (f, &b) in block_of.iter().enumerate() {
             let first = &mut first_block[fine_roots[f] as usize];
@@ -94,11 +105,154 @@ pub(super) fn grid_levels(xyz: &[[f32; 3]], eps: &[f32]) -> Option<Vec<Vec<u32>>
                 seeded.union(*first, b);
             }
         }
-        let roots = blocks.roots(&grid_j, finest * (1u32 << j) as f32, seeded);
-        canonical_from_sets(cell_of_point.iter().map(|&c| roots[block_of[c as usize] as usize]), mb, n)
-    });
-    levels.push(fine);
-    Some(levels)
+        (l, blocks.roots(&cells, grid_j, finest * (1u32 << shifts[l]) as f32, seeded))
+    };
+    // The finest labels and the tree's grouping of the points by them are
+    // per-point passes that the coarser levels do not need: they run
+    // meanwhile.
+    let (mut roots, (fine, comp_cell, groups)) = crate::parallel::join(
+        || crate::parallel::map(&order, |&l| block_roots(l)),
+        || {
+            let (fine, comp_cell) = cells.labels(&fine_roots);
+            let groups = Groups::new(&fine);
+            (fine, comp_cell, groups)
+        },
+    );
+    roots.sort_by_key(|r| r.0);
+    // A component's first point is the first point of its first finest
+    // component, and those are numbered by first point: numbering the
+    // components as the finest ones meet them is canonical.
+    let coarse = roots
+        .iter()
+        .map(|(l, roots)| {
+            let block_of = &blocks[*l].2;
+            let mut label_of_root = vec![u32::MAX; roots.len()];
+            let mut next = 0u32;
+            comp_cell
+                .iter()
+                .map(|&c| {
+                    let l = &mut label_of_root[roots[block_of[c as usize] as usize] as usize];
+                    if *l == u32::MAX {
+                        *l = next;
+                        next += 1;
+                    }
+                    *l
+                })
+                .collect()
+        })
+        .collect();
+    Some(Levels { fine, coarse, groups })
+}
+
+/// The cells of a coarser grid as blocks of finest cells: per block its
+/// key, z coordinate, bounding box and representative point (a finest
+/// representative), and its finest cells `cells[start[b]..start[b + 1]]`.
+/// `key` and `start` end with a sentinel like [`Cells`]'.
+struct Blocks {
+    key: Vec<u64>,
+    z: Vec<u32>,
+    start: Vec<u32>,
+    cells: Vec<u32>,
+    boxes: Vec<Bbox>,
+    reps: Vec<[f32; 3]>,
+}
+
+impl Blocks {
+    /// The blocks of `coarse`, a grid of `2^j` of `fine`'s cells per axis
+    /// ([`Grid::coarsened`]): the finest cells sorted by block key (stable,
+    /// so in key order within a block), boxes merged, and as
+    /// representative the finer one nearest the block box's centre; and
+    /// the block of each finest cell.
+    fn new(fine: &Cells, coarse: &Grid, j: u32) -> (Blocks, Vec<u32>) {
+        let m = fine.len();
+        let mut keys: Vec<u64> = fine.coord[..m].iter().map(|c| coarse.pack(&c.map(|v| v >> j))).collect();
+        let mut order: Vec<u32> = (0..m as u32).collect();
+        sort_by_key(&mut keys, &mut order, coarse.max_key);
+
+        let mut out = Blocks {
+            key: Vec::with_capacity(m + 1),
+            z: Vec::with_capacity(m),
+            start: Vec::with_capacity(m + 1),
+            cells: Vec::new(),
+            boxes: Vec::with_capacity(m),
+            reps: Vec::with_capacity(m),
+        };
+        let mut block_of = vec![0u32; m];
+        let mut pos = 0;
+        while pos < m {
+            let first = pos;
+            let f = order[pos] as usize;
+            let mut bx = fine.boxes[f];
+            pos += 1;
+            while pos < m && keys[pos] == keys[first] {
+                bx = bx.union(&fine.boxes[order[pos] as usize]);
+                pos += 1;
+            }
+            let b = out.key.len() as u32;
+            let mid = bx.mid();
+            let mut rep = fine.reps[f];
+            let mut best = mid_dist2(&rep, &mid);
+            for &g in &order[first..pos] {
+                block_of[g as usize] = b;
+                let d = mid_dist2(&fine.reps[g as usize], &mid);
+                if d < best {
+                    (rep, best) = (fine.reps[g as usize], d);
+                }
+            }
+            out.key.push(keys[first]);
+            out.z.push(fine.coord[f][2] >> j);
+            out.start.push(first as u32);
+            out.boxes.push(bx);
+            out.reps.push(rep);
+        }
+        out.key.push(u64::MAX);
+        out.start.push(m as u32);
+        out.cells = order;
+        (out, block_of)
+    }
+
+    fn len(&self) -> usize {
+        self.key.len() - 1
+    }
+
+    /// [`Cells::roots`] for the blocks, at the coarser `eps`.
+    fn roots(&self, fine: &Cells, grid: &Grid, eps: f32, seeded: UnionFind) -> Vec<u32> {
+        let eps2 = (eps as f64) * (eps as f64);
+        let cells = |b: usize| &self.cells[self.start[b] as usize..self.start[b + 1] as usize];
+        scan_roots(&self.key, &self.z, grid, seeded, |a, b, s| {
+            if dist2(&self.reps[a], &self.reps[b]) <= eps2 {
+                return true;
+            }
+            let (ba, bb) = (&self.boxes[a], &self.boxes[b]);
+            if ba.dist2_box(bb) > eps2 {
+                return false;
+            }
+            // Only finest cells near the other block can hold a pair.
+            s.cells.clear();
+            s.cells.extend(cells(b).iter().copied().filter(|&g| fine.boxes[g as usize].dist2_box(ba) <= eps2));
+            if s.cells.is_empty() {
+                return false;
+            }
+            let near_b = std::mem::take(&mut s.cells);
+            let found = cells(a).iter().any(|&f| {
+                let bf = &fine.boxes[f as usize];
+                bf.dist2_box(bb) <= eps2
+                    && near_b.iter().any(|&g| {
+                        let g = g as usize;
+                        bf.dist2_box(&fine.boxes[g]) <= eps2
+                            && touches(
+                                [fine.cell_pts(f as usize), fine.cell_pts(g)],
+                                [bf, &fine.boxes[g]],
+                                [&fine.reps[f as usize], &fine.reps[g]],
+                                eps2,
+                                s,
+                            )
+                    })
+            });
+            s.cells = near_b;
+            found
+        })
+    }
 }
 
 /// The points sorted by cell, and per cell its key, integer coordinates,
@@ -151,65 +305,41 @@ impl Cells {
         self.key.len() - 1
     }
 
-    /// The cells of `coarse`, a grid of blocks of `2^j` of these cells per
-    /// axis ([`Grid::coarsened`]): these cells sorted by block key (stable,
-    /// so in key order within a block), their points gathered in that
-    /// order, boxes merged, and as representative the finer one nearest
-    /// the block box's centre; and the block of each of these cells. The
-    /// blocks hold no point indices (`idx` stays empty): labels go through
-    /// the finer cells.
-    fn coarsen(&self, coarse: &Grid, j: u32) -> (Cells, Vec<u32>) {
-        let m = self.len();
-        let coord: Vec<[u32; 3]> = self.coord[..m].iter().map(|c| c.map(|v| v >> j)).collect();
-        let mut keys: Vec<u64> = coord.iter().map(|c| coarse.pack(c)).collect();
-        let mut order: Vec<u32> = (0..m as u32).collect();
-        sort_by_key(&mut keys, &mut order, coarse.max_key);
+    fn cell_pts(&self, c: usize) -> &[[f32; 3]] {
+        &self.pts[self.start[c] as usize..self.start[c + 1] as usize]
+    }
 
-        let n = self.idx.len();
-        // At most one block per finer cell, plus the sentinel.
-        let mut out = Cells {
-            key: Vec::with_capacity(m + 1),
-            coord: Vec::with_capacity(m),
-            start: Vec::with_capacity(m + 1),
-            idx: Vec::new(),
-            pts: Vec::with_capacity(n),
-            boxes: Vec::with_capacity(m),
-            reps: Vec::with_capacity(m),
-        };
-        let mut block_of = vec![0u32; m];
-        let mut first = 0; // first finer cell (position in `order`) of the block
-        for pos in 0..=m {
-            if pos == m || (pos > 0 && keys[pos] != keys[pos - 1]) {
-                let b = out.boxes.len();
-                let bx = out.boxes[b - 1];
-                let mid = bx.mid();
-                let rep = order[first..pos]
-                    .iter()
-                    .map(|&f| self.reps[f as usize])
-                    .min_by(|p, q| mid_dist2(p, &mid).total_cmp(&mid_dist2(q, &mid)))
-                    .expect("a block has cells");
-                out.reps.push(rep);
-                first = pos;
-                if pos == m {
-                    break;
-                }
-            }
-            let f = order[pos] as usize;
-            if pos == first {
-                out.key.push(keys[pos]);
-                out.coord.push(coord[f]);
-                out.start.push(out.pts.len() as u32);
-                out.boxes.push(self.boxes[f]);
-            } else {
-                let b = out.boxes.last_mut().expect("a block was opened");
-                *b = b.union(&self.boxes[f]);
-            }
-            block_of[f] = (out.key.len() - 1) as u32;
-            out.pts.extend_from_slice(&self.pts[self.start[f] as usize..self.start[f + 1] as usize]);
+    /// Canonical point labels from the root of every cell, and the first
+    /// cell of each component (in label order). One scatter per point: the
+    /// components are numbered by their first point, the minimum of their
+    /// cells' first points (points of a cell are in index order).
+    fn labels(&self, roots: &[u32]) -> (Vec<u32>, Vec<u32>) {
+        let m = self.len();
+        let mut first = vec![u32::MAX; m];
+        for c in 0..m {
+            let r = roots[c] as usize;
+            first[r] = first[r].min(self.idx[self.start[c] as usize]);
         }
-        out.key.push(u64::MAX);
-        out.start.push(n as u32);
-        (out, block_of)
+        let mut by_first: Vec<(u32, u32)> =
+            (0..m as u32).filter(|&r| first[r as usize] != u32::MAX).map(|r| (first[r as usize], r)).collect();
+        by_first.sort_unstable();
+        let mut label_of_root = vec![0u32; m];
+        for (l, &(_, r)) in by_first.iter().enumerate() {
+            label_of_root[r as usize] = l as u32;
+        }
+        let mut out = vec![0u32; self.idx.len()];
+        let mut comp_cell = vec![0u32; by_first.len()];
+        for c in 0..m {
+            let l = label_of_root[roots[c] as usize];
+            let pts = &self.idx[self.start[c] as usize..self.start[c + 1] as usize];
+            if pts[0] == by_first[l as usize].0 {
+                comp_cell[l as usize] = c as u32;
+            }
+            for &i in pts {
+                out[i as usize] = l;
+            }
+        }
+        (out, comp_cell)
     }
 
     /// Canonical point labels of the connected components at `eps`
@@ -242,104 +372,105 @@ impl Cells {
             }
         }
         let roots = self.roots(grid, eps, seeded);
-        canonical_from_sets(self.cell_of_point().iter().map(|&c| roots[c as usize]), m, n)
-    }
-
-    /// The cell of every point (these cells must hold the point indices).
-    fn cell_of_point(&self) -> Vec<u32> {
-        let mut out = vec![0u32; self.idx.len()];
-        for c in 0..self.len() {
-            for &i in &self.idx[self.start[c] as usize..self.start[c + 1] as usize] {
-                out[i as usize] = c as u32;
-            }
-        }
-        out
+        self.labels(&roots).0
     }
 
     /// The union-find root of every cell once the cells within eps are
     /// joined, starting from `seeded` (cells already known connected).
-    fn roots(&self, grid: &Grid, eps: f32, mut seeded: UnionFind) -> Vec<u32> {
-        let m = self.len();
-        let (cell_key, cell_start, pts, boxes, reps) = (&self.key, &self.start, &self.pts, &self.boxes, &self.reps);
-        let cell_pts = |c: usize| &pts[cell_start[c] as usize..cell_start[c + 1] as usize];
-        // Point every cell at its root: most finds in the scan are then
-        // one step.
-        seeded.flatten();
-
+    fn roots(&self, grid: &Grid, eps: f32, seeded: UnionFind) -> Vec<u32> {
         let eps2 = (eps as f64) * (eps as f64);
-        let cols = grid.forward_slabs();
         let z: Vec<u32> = self.coord.iter().map(|c| c[2]).collect();
-        let scan = |range: std::ops::Range<usize>| {
-            let mut uf = seeded.clone();
-            let mut scratch = Scratch::default();
-            // Each slab's first candidate only moves forward with the key.
-            let mut ptr = [range.start; 3];
-            for c in range {
-                let k = cell_key[c];
-                let zc = z[c];
-                let mut rc = uf.find(c as u32);
-                for (p, &(off, width)) in ptr.iter_mut().zip(cols.iter()) {
-                    let lo = k + off;
-                    let hi = lo + width;
-                    // SAFETY: `lo` and `hi` are below the sentinel key
-                    // `u64::MAX` (keys are below 2^62, offsets small), so
-                    // both walks stop at index `m` at the latest, and
-                    // `cell_key` has `m + 1` entries.
-                    while unsafe { *cell_key.get_unchecked(*p) } < lo {
-                        *p += 1;
-                    }
-                    let mut j = *p;
-                    while unsafe { *cell_key.get_unchecked(j) } < hi {
-                        // SAFETY: `j < m` here, as the sentinel is not below
-                        // `hi`, and `z` has `m` entries.
-                        let zj = unsafe { *z.get_unchecked(j) };
-                        // Within two cells in z (see `forward_slabs`).
-                        if zj.wrapping_sub(zc).wrapping_add(2) <= 4 {
-                            // SAFETY: `j < m`, as above.
-                            let rj = unsafe { uf.find_unchecked(j as u32) };
-                            if rc != rj
-                                && touches(
-                                    [cell_pts(c), cell_pts(j)],
-                                    [&boxes[c], &boxes[j]],
-                                    [&reps[c], &reps[j]],
-                                    eps2,
-                                    &mut scratch,
-                                )
-                            {
-                                uf.union_roots(rc, rj);
-                                rc = uf.find(rc);
-                            }
-                        }
-                        j += 1;
-                    }
-                }
-            }
-            uf
-        };
-        // Large grids scan in chunks of cells, one union-find each (a chunk
-        // skips only the pairs it joined itself), merged afterwards: the
-        // same partition for any chunking, so labels never depend on threads.
-        let chunks =
-            if m < PARALLEL_MIN_CELLS { 1 } else { crate::parallel::num_threads().min(m / (PARALLEL_MIN_CELLS / 2)) };
-        let mut uf = if chunks <= 1 {
-            scan(0..m)
-        } else {
-            let per = m.div_ceil(chunks);
-            let mut forests = crate::parallel::map_range(chunks, |t| scan(t * per..((t + 1) * per).min(m))).into_iter();
-            let mut uf = forests.next().expect("one chunk");
-            for mut other in forests {
-                for c in 0..m as u32 {
-                    let r = other.find(c);
-                    if r != c {
-                        uf.union(c, r);
-                    }
-                }
-            }
-            uf
-        };
-
-        (0..m as u32).map(|c| uf.find(c)).collect()
+        scan_roots(&self.key, &z, grid, seeded, |c, j, s| {
+            touches(
+                [self.cell_pts(c), self.cell_pts(j)],
+                [&self.boxes[c], &self.boxes[j]],
+                [&self.reps[c], &self.reps[j]],
+                eps2,
+                s,
+            )
+        })
     }
+}
+
+/// The union-find root of every cell of `grid` once neighbouring cells
+/// that `touch` are joined, starting from `seeded` (cells already known
+/// connected). `key` holds the sorted cell keys and a sentinel, `z` the
+/// cells' z coordinates; `touch(c, j, scratch)` tells whether cells `c`
+/// and `j` hold a pair within eps.
+fn scan_roots<F>(key: &[u64], z: &[u32], grid: &Grid, mut seeded: UnionFind, touch: F) -> Vec<u32>
+where
+    F: Fn(usize, usize, &mut Scratch) -> bool + Sync,
+{
+    let m = key.len() - 1;
+    assert!(z.len() == m && seeded.len() == m);
+    let cell_key = key;
+    // Point every cell at its root: most finds in the scan are then
+    // one step.
+    seeded.flatten();
+
+    let cols = grid.forward_slabs();
+    let scan = |range: std::ops::Range<usize>| {
+        let mut uf = seeded.clone();
+        let mut scratch = Scratch::default();
+        // Each slab's first candidate only moves forward with the key.
+        let mut ptr = [range.start; 3];
+        for c in range {
+            let k = cell_key[c];
+            let zc = z[c];
+            let mut rc = uf.find(c as u32);
+            for (p, &(off, width)) in ptr.iter_mut().zip(cols.iter()) {
+                let lo = k + off;
+                let hi = lo + width;
+                // SAFETY: `lo` and `hi` are below the sentinel key
+                // `u64::MAX` (keys are below 2^62, offsets small), so
+                // both walks stop at index `m` at the latest, and
+                // `cell_key` has `m + 1` entries.
+                while unsafe { *cell_key.get_unchecked(*p) } < lo {
+                    *p += 1;
+                }
+                let mut j = *p;
+                while unsafe { *cell_key.get_unchecked(j) } < hi {
+                    // SAFETY: `j < m` here, as the sentinel is not below
+                    // `hi`, and `z` has `m` entries (asserted).
+                    let zj = unsafe { *z.get_unchecked(j) };
+                    // Within two cells in z (see `forward_slabs`).
+                    if zj.wrapping_sub(zc).wrapping_add(2) <= 4 {
+                        // SAFETY: `j < m`, as above.
+                        let rj = unsafe { uf.find_unchecked(j as u32) };
+                        if rc != rj && touch(c, j, &mut scratch) {
+                            uf.union_roots(rc, rj);
+                            rc = uf.find(rc);
+                        }
+                    }
+                    j += 1;
+                }
+            }
+        }
+        uf
+    };
+    // Large grids scan in chunks of cells, one union-find each (a chunk
+    // skips only the pairs it joined itself), merged afterwards: the
+    // same partition for any chunking, so labels never depend on threads.
+    let chunks =
+        if m < PARALLEL_MIN_CELLS { 1 } else { crate::parallel::num_threads().min(m / (PARALLEL_MIN_CELLS / 2)) };
+    let mut uf = if chunks <= 1 {
+        scan(0..m)
+    } else {
+        let per = m.div_ceil(chunks);
+        let mut forests = crate::parallel::map_range(chunks, |t| scan(t * per..((t + 1) * per).min(m))).into_iter();
+        let mut uf = forests.next().expect("one chunk");
+        for mut other in forests {
+            for c in 0..m as u32 {
+                let r = other.find(c);
+                if r != c {
+                    uf.union(c, r);
+                }
+            }
+        }
+        uf
+    };
+
+    (0..m as u32).map(|c| uf.find(c)).collect()
 }
 
 /// The grid geometry: origin, inverse side and the key strides.
@@ -518,6 +649,7 @@ fn mid_dist2(p: &[f32; 3], mid: &[f32; 3]) -> f32 {
 struct Scratch {
     a: Vec<[f32; 3]>,
     b: Vec<[f32; 3]>,
+    cells: Vec<u32>,
 }
 
 /// True when some point of cell `a` is within eps of some point of cell

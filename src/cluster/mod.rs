@@ -78,9 +78,40 @@ pub(crate) fn clusters_seeded(xyz: &[[f32; 3]], eps: f32, method: ClusterMethod,
     }
 }
 
-/// The component labels of every level of a hierarchy over `eps` (validated
-/// strictly descending; finite points), finest last as in `eps`.
-pub(crate) fn hierarchy_levels(xyz: &[[f32; 3]], eps: &[f32], method: ClusterMethod) -> Vec<Vec<u32>> {
+/// The components of every level of a hierarchy: canonical point labels
+/// at the finest level, and for each coarser level (coarsest first, as in
+/// `eps`) the canonical label of every finest component, indexed by its
+/// label. Coarser levels are unions of finest components, so this is all
+/// of them, without a label per point and level.
+pub(crate) struct Levels {
+    pub fine: Vec<u32>,
+    pub coarse: Vec<Vec<u32>>,
+    /// The points grouped by `fine`, for the tree.
+    pub groups: crate::hierarchy::Groups,
+}
+
+impl Levels {
+    /// From point labels per level (finest last, each refining the one
+    /// before; `fine` canonical): each finest component's label at its
+    /// first point.
+    fn from_points(mut levels: Vec<Vec<u32>>) -> Levels {
+        let fine = levels.pop().expect("validated: non-empty");
+        let comps = fine.iter().max().map_or(0, |&l| l as usize + 1);
+        let mut first = vec![u32::MAX; comps];
+        for (i, &l) in fine.iter().enumerate() {
+            if first[l as usize] == u32::MAX {
+                first[l as usize] = i as u32;
+            }
+        }
+        let coarse = levels.iter().map(|l| first.iter().map(|&i| l[i as usize]).collect()).collect();
+        let groups = crate::hierarchy::Groups::new(&fine);
+        Levels { fine, coarse, groups }
+    }
+}
+
+/// The components of every level of a hierarchy over `eps` (validated
+/// strictly descending; finite points).
+pub(crate) fn hierarchy_levels(xyz: &[[f32; 3]], eps: &[f32], method: ClusterMethod) -> Levels {
     if method == ClusterMethod::Grid {
         if let Some(levels) = grid::grid_levels(xyz, eps) {
             return levels;
@@ -92,7 +123,7 @@ pub(crate) fn hierarchy_levels(xyz: &[[f32; 3]], eps: &[f32], method: ClusterMet
     let fine = clusters_unchecked(xyz, *finest, method);
     let mut levels: Vec<Vec<u32>> = crate::parallel::map(coarser, |&e| clusters_seeded(xyz, e, method, Some(&fine)));
     levels.push(fine);
-    levels
+    Levels::from_points(levels)
 }
 
 pub(crate) fn check_eps(eps: f32, argument: &str) -> Result<()> {
@@ -236,23 +267,6 @@ impl UnionFind {
         }
         out
     }
-}
-
-/// Canonical point labels from a set id per point (`set_of[i] < num_sets`):
-/// sets numbered in order of their first point.
-pub(crate) fn canonical_from_sets(set_of: impl Iterator<Item = u32>, num_sets: usize, n: usize) -> Vec<u32> {
-    let mut label_of_set = vec![u32::MAX; num_sets];
-    let mut next = 0u32;
-    let mut out = Vec::with_capacity(n);
-    for s in set_of {
-        let l = &mut label_of_set[s as usize];
-        if *l == u32::MAX {
-            *l = next;
-            next += 1;
-        }
-        out.push(*l);
-    }
-    out
 }
 
 #[cfg(test)]

@@ -412,6 +412,7 @@ where
     let scan = |range: std::ops::Range<usize>| {
         let mut uf = seeded.clone();
         let mut scratch = Scratch::default();
+        let mut near = [0u32; 32];
         // Each slab's first candidate only moves forward with the key.
         let mut ptr = [range.start; 3];
         for c in range {
@@ -429,20 +430,31 @@ where
                     *p += 1;
                 }
                 let mut j = *p;
-                while unsafe { *cell_key.get_unchecked(j) } < hi {
-                    // SAFETY: `j < m` here, as the sentinel is not below
+                // The z test passes about half the candidates at random: a
+                // branch there mispredicts, so the candidates within two
+                // cells in z (see `forward_slabs`) are gathered without
+                // one, a batch at a time.
+                loop {
+                    let mut found = 0;
+                    // SAFETY: `j < m` inside, as the sentinel is not below
                     // `hi`, and `z` has `m` entries (asserted).
-                    let zj = unsafe { *z.get_unchecked(j) };
-                    // Within two cells in z (see `forward_slabs`).
-                    if zj.wrapping_sub(zc).wrapping_add(2) <= 4 {
-                        // SAFETY: `j < m`, as above.
-                        let rj = unsafe { uf.find_unchecked(j as u32) };
-                        if rc != rj && touch(c, j, &mut scratch) {
+                    while found < near.len() && unsafe { *cell_key.get_unchecked(j) } < hi {
+                        near[found] = j as u32;
+                        let zj = unsafe { *z.get_unchecked(j) };
+                        found += (zj.wrapping_sub(zc).wrapping_add(2) <= 4) as usize;
+                        j += 1;
+                    }
+                    for &jn in &near[..found] {
+                        // SAFETY: gathered below `m`, as above.
+                        let rj = unsafe { uf.find_unchecked(jn) };
+                        if rc != rj && touch(c, jn as usize, &mut scratch) {
                             uf.union_roots(rc, rj);
                             rc = uf.find(rc);
                         }
                     }
-                    j += 1;
+                    if found < near.len() {
+                        break;
+                    }
                 }
             }
         }

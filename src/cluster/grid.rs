@@ -502,14 +502,7 @@ impl Grid {
     /// 2.5 * 2^`pad_shift` cells below the data, so that
     /// [`Grid::coarsened`] grids up to that shift keep two padding cells.
     fn new(xyz: &[[f32; 3]], eps: f32, pad_shift: u32) -> Option<Grid> {
-        let mut lo = [f32::INFINITY; 3];
-        let mut hi = [f32::NEG_INFINITY; 3];
-        for p in xyz {
-            for a in 0..3 {
-                lo[a] = lo[a].min(p[a]);
-                hi[a] = hi[a].max(p[a]);
-            }
-        }
+        let Bbox { lo, hi } = Bbox::of_many(xyz);
         let side = eps as f64 / 3f64.sqrt() * SHRINK;
         let inv = 1.0 / side;
         // 2.5 cells, so rounding cannot lose a padding cell below.
@@ -601,6 +594,31 @@ impl Bbox {
                 b.lo[a] = b.lo[a].min(p[a]);
                 b.hi[a] = b.hi[a].max(p[a]);
             }
+        }
+        b
+    }
+
+    /// [`Bbox::of`] for a whole cloud, four points (twelve values) at a
+    /// time in independent lanes, which vectorises: a select on a
+    /// comparison is one SIMD min or max, where `f32::min`'s NaN handling
+    /// keeps the loop scalar. The points are finite (checked by the
+    /// callers), so both agree.
+    fn of_many(pts: &[[f32; 3]]) -> Bbox {
+        let flat = pts.as_flattened();
+        let chunks = flat.chunks_exact(12);
+        let rest = chunks.remainder();
+        let mut lo = [f32::INFINITY; 12];
+        let mut hi = [f32::NEG_INFINITY; 12];
+        for c in chunks {
+            for k in 0..12 {
+                lo[k] = if c[k] < lo[k] { c[k] } else { lo[k] };
+                hi[k] = if c[k] > hi[k] { c[k] } else { hi[k] };
+            }
+        }
+        let mut b = Bbox::of(&pts[pts.len() - rest.len() / 3..]);
+        for k in 0..12 {
+            b.lo[k % 3] = b.lo[k % 3].min(lo[k]);
+            b.hi[k % 3] = b.hi[k % 3].max(hi[k]);
         }
         b
     }

@@ -135,7 +135,15 @@ pub(crate) fn check_eps(eps: f32, argument: &str) -> Result<()> {
 }
 
 pub(crate) fn check_points(xyz: &[[f32; 3]], what: &str) -> Result<()> {
-    match xyz.iter().position(|p| p.iter().any(|v| !v.is_finite())) {
+    // A value is NaN or infinite when its exponent bits are all set. Blocks
+    // are screened with an OR over a whole block, which vectorises; only a
+    // block with a bad value is searched.
+    const EXP: u32 = 0x7f80_0000;
+    let first_bad = xyz.chunks(256).enumerate().find_map(|(b, chunk)| {
+        let any = chunk.iter().fold(false, |acc, p| acc | p.iter().fold(false, |a, v| a | (v.to_bits() & EXP == EXP)));
+        any.then(|| b * 256 + chunk.iter().position(|p| p.iter().any(|v| !v.is_finite())).expect("screened"))
+    });
+    match first_bad {
         None => Ok(()),
         Some(k) => Err(Error::NonFinite {
             what: what.into(),

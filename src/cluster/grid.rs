@@ -590,10 +590,7 @@ impl Bbox {
     fn of(pts: &[[f32; 3]]) -> Bbox {
         let mut b = Bbox { lo: [f32::INFINITY; 3], hi: [f32::NEG_INFINITY; 3] };
         for p in pts {
-            for a in 0..3 {
-                b.lo[a] = b.lo[a].min(p[a]);
-                b.hi[a] = b.hi[a].max(p[a]);
-            }
+            b = b.union(&Bbox { lo: *p, hi: *p });
         }
         b
     }
@@ -623,8 +620,12 @@ impl Bbox {
         b
     }
 
+    /// Selects on comparisons (see [`max_of`]).
+    #[inline]
     fn union(&self, o: &Bbox) -> Bbox {
-        Bbox { lo: [0, 1, 2].map(|a| self.lo[a].min(o.lo[a])), hi: [0, 1, 2].map(|a| self.hi[a].max(o.hi[a])) }
+        let lo = [0, 1, 2].map(|a| if o.lo[a] < self.lo[a] { o.lo[a] } else { self.lo[a] });
+        let hi = [0, 1, 2].map(|a| max_of(self.hi[a], o.hi[a]));
+        Bbox { lo, hi }
     }
 
     fn mid(&self) -> [f32; 3] {
@@ -648,7 +649,7 @@ impl Bbox {
     fn dist2_point_f32(&self, p: &[f32; 3]) -> f32 {
         let mut d = 0.0;
         for a in 0..3 {
-            let g = (self.lo[a] - p[a]).max(p[a] - self.hi[a]).max(0.0);
+            let g = max_of(max_of(self.lo[a] - p[a], p[a] - self.hi[a]), 0.0);
             d += g * g;
         }
         d
@@ -662,10 +663,22 @@ impl Bbox {
     fn dist2_box(&self, o: &Bbox) -> f64 {
         let mut d = 0.0;
         for a in 0..3 {
-            let g = (self.lo[a] as f64 - o.hi[a] as f64).max(o.lo[a] as f64 - self.hi[a] as f64).max(0.0);
+            let g = max_of(max_of(self.lo[a] as f64 - o.hi[a] as f64, o.lo[a] as f64 - self.hi[a] as f64), 0.0);
             d += g * g;
         }
         d
+    }
+}
+
+/// The larger of two values that are not NaN: one instruction, where
+/// `f32::max` and `f64::max` handle NaN with several (coordinates are
+/// finite, so box gaps are too).
+#[inline]
+fn max_of<T: PartialOrd>(a: T, b: T) -> T {
+    if a > b {
+        a
+    } else {
+        b
     }
 }
 

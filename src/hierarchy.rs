@@ -31,12 +31,15 @@
 //!   already rejects in O(1) by bounding box.
 //! * When the thresholds are the finest one times powers of two (the
 //!   default is), the coarser grids are blocks of the finest grid's cells:
-//!   the points are sorted once, and each coarser level sorts cells, not
-//!   points.
+//!   the points are sorted once, each coarser level sorts cells, not
+//!   points, and copies no point.
+//! * A coarser level only unites finest components, so its labels are kept
+//!   per finest component ([`crate::cluster`]'s `Levels`), and the tree
+//!   groups points by finest component once, while the coarser levels scan.
 //!
 //! The coarser levels then run side by side on the thread pool, and large
 //! grids split their scan over the threads too. On 000001 this cut the
-//! single-thread cost from ~316 to ~215 million instructions per build
+//! single-thread cost from ~316 to ~180 million instructions per build
 //! (seeding alone: ~263). [`assemble`] then builds the tree in
 //! O(n * levels) with counting sorts; no comparison sort.
 //!
@@ -49,13 +52,13 @@
 //!   Open3D ~14 s;
 //! * foreground of 000021 (3,903 points): ~1 ms, over 100x faster than both.
 //!
-//! Memory is linear in N: about 95 bytes per point at peak beyond the input
-//! (a 10-million-point cloud peaks at ~1.05 GiB resident, 114 MiB of it the
+//! Memory is linear in N: about 73 bytes per point at peak beyond the input
+//! (a 10-million-point cloud peaks at ~810 MiB resident, 114 MiB of it the
 //! cloud itself; `ten_million_points_build_in_linear_memory` in
-//! `tests/rust/hierarchy.rs` measures it). Sharing the finest grid costs
-//! this: its sorted points and per-cell arrays live until the coarser
-//! levels are done, where independent levels peaked at ~60 bytes per point
-//! (~730 MiB).
+//! `tests/rust/hierarchy.rs` measures it; ~1.05 GiB while every coarser
+//! level copied the points into its block order). The finest grid's sorted
+//! points and per-cell arrays live until the coarser levels are done, where
+//! independent levels peaked at ~60 bytes per point (~730 MiB).
 
 use crate::cluster::{check_points, hierarchy_levels, ClusterMethod, Levels};
 use crate::error::{Error, Result};

@@ -10,17 +10,25 @@
 //! with the current cell's key.
 //!
 //! For a hierarchy, [`grid_levels`] sorts the points once on the finest
-//! grid and builds each coarser grid (a power of two coarser) from the
-//! finest cells; coarser levels are seeded with the finest components.
+//! grid; each coarser grid (a power of two coarser) is a grid of blocks of
+//! finest cells ([`Blocks`]) that holds no points of its own, and a block
+//! pair that neither its representatives nor its boxes settle descends to
+//! the finest cells near the other block. Coarser levels are seeded with
+//! the finest components and labelled per finest component.
 //! Per build of the default hierarchy on the raw scan 000001, single
-//! thread, about 203 million instructions remain (callgrind): ~40 M walking
-//! the forward slabs and finding roots (one walk per slab instead of one per
-//! (dx, dy) column cut 1.2 M walks to 0.27 M, -11 M), ~30 M in the pair
-//! tests, ~30 M sorting the finest grid, ~45 M building the three coarser
-//! ones.
-//! Unchecked float-to-int casts in the key and a plain copy loop instead
-//! of `extend_from_slice` in [`Cells::coarsen`] were tried and saved
-//! nothing worth their cost.
+//! thread, about 180 million instructions remain (callgrind; 198 M when
+//! every coarser level gathered its points into block order): ~60 M in the
+//! finest scan (slab walks, root finds, pair tests), ~60 M in the three
+//! coarser ones (their walks are as long, though most candidates are in the
+//! seeded set), ~13 M building their blocks, ~27 M sorting the finest grid,
+//! ~11 M for the finest labels and the tree's grouping of the points.
+//! Gathering a slab's z-near candidates without a branch costs instructions
+//! but saves more in mispredictions (-7 % CPU time). Tried and dropped:
+//! unchecked float-to-int casts in the key; packing key and point index
+//! into one word for the radix sort, its digit counts taken with the keys
+//! (more instructions and slower); f32 box filters in the block descent
+//! (no change: it is rare); twice as many scan chunks as threads (no
+//! better balance on two cores).
 
 // Axis loops `for a in 0..3` index several arrays in step; clearer than zips.
 #![allow(clippy::needless_range_loop)]

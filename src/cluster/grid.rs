@@ -27,8 +27,9 @@
 //! unchecked float-to-int casts in the key; packing key and point index
 //! into one word for the radix sort, its digit counts taken with the keys
 //! (more instructions and slower); f32 box filters in the block descent
-//! (no change: it is rare); twice as many scan chunks as threads (no
-//! better balance on two cores).
+//! (no change: it is rare); twice as many scan chunks as threads, and
+//! splitting the finest sort's per-point passes over the threads (neither
+//! measurably faster on two shared cores).
 
 // Axis loops `for a in 0..3` index several arrays in step; clearer than zips.
 #![allow(clippy::needless_range_loop)]

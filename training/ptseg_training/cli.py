@@ -12,6 +12,9 @@ from pathlib import Path
 
 __all__ = ["main", "DEFAULT_TRAIN_IDS", "DEFAULT_HELDOUT_IDS"]
 
+# The presets of ptseg_training.model, without importing torch for --help.
+PRESET_NAMES = ["compact", "faithful", "fast", "tiny"]
+
 # The 8 shared KITTI object frames: three for training, five held out.
 DEFAULT_TRAIN_IDS = ("000000", "000001", "000002")
 DEFAULT_HELDOUT_IDS = ("000007", "000010", "000021", "000114", "004139")
@@ -21,10 +24,10 @@ DEFAULT_HELDOUT_IDS = ("000007", "000010", "000021", "000114", "004139")
 SIM_TRAIN_SEED, SIM_VAL_SEED, SIM_TEST_SEED = 0, 1_000, 2_000
 SWEEP_TRAIN_SEED, SWEEP_VAL_SEED, SWEEP_TEST_SEED = 3_000, 4_000, 5_000
 # The embedded models (see python/ptseg_rs/models/MODEL_CARD.md): output
-# file, simulated sweeps, repeats of the real frames.
+# file, preset, simulated sweeps, repeats of the real frames.
 RECIPES = {
-    "foreground": ("python/ptseg_rs/models/default.onnx", 0, 1),
-    "sweep": ("python/ptseg_rs/models/sweep.onnx", 120, 2),
+    "foreground": ("python/ptseg_rs/models/default.onnx", "fast", 0, 1),
+    "sweep": ("python/ptseg_rs/models/sweep.onnx", "compact", 120, 2),
 }
 
 
@@ -174,8 +177,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .train import load_checkpoint, train
 
     t0 = time.perf_counter()
-    out, sweep_frames, real_weight = RECIPES[args.recipe]
+    out, preset, sweep_frames, real_weight = RECIPES[args.recipe]
     args.out = args.out or out
+    args.preset = args.preset or preset
     args.sweep_frames = sweep_frames if args.sweep_frames is None else args.sweep_frames
     args.real_weight = real_weight if args.real_weight is None else args.real_weight
     work = Path(args.work)
@@ -194,6 +198,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     note = json.dumps(
         {
             "recipe": args.recipe,
+            "preset": args.preset,
             "sources": train_names,
             "validation": val_names,
             "sim_frames": args.sim_frames,
@@ -240,7 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True, help="run folder: checkpoints, history.json")
     s.add_argument("--train-sources", nargs="+", default=None, help="cache sources to train on (default: all)")
     s.add_argument("--val-sources", nargs="+", default=None)
-    s.add_argument("--preset", default="fast", choices=["fast", "faithful", "tiny"])
+    s.add_argument("--preset", default="fast", choices=PRESET_NAMES)
     s.add_argument("--epochs", type=int, default=20)
     s.add_argument("--batch-size", type=int, default=64)
     s.add_argument("--lr", type=float, default=2e-3)
@@ -268,7 +273,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--out", default=None, help="default: the recipe's file in python/ptseg_rs/models/")
     s.add_argument("--shared", default="../shared", help="folder holding data/kitti and data/kitti_tracking")
-    s.add_argument("--preset", default="fast", choices=["fast", "faithful", "tiny"])
+    s.add_argument("--preset", default=None, choices=PRESET_NAMES, help="default: the recipe's")
     s.add_argument("--sim-frames", type=int, default=120, help="simulated foreground scenes (no clutter)")
     s.add_argument("--sweep-frames", type=int, default=None, help="simulated sweeps with clutter (0: none)")
     s.add_argument("--val-frames", type=int, default=20, help="simulated validation and test scenes, of each kind")

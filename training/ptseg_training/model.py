@@ -111,6 +111,20 @@ PRESETS: dict[str, Preset] = {
         0.4,
         "PointNet++ MSG, reduced for CPU inference",
     ),
+    # `fast` on half the points: inference time follows the grouped tensors'
+    # size (points x centres x samples) more than the multiply count.
+    "compact": Preset(
+        "compact",
+        64,
+        (
+            SetAbstraction(16, (0.3, 0.8), (8, 16), ((16, 32), (32, 64))),
+            SetAbstraction(8, (1.0, 2.5), (8, 16), ((48, 64), (48, 64))),
+        ),
+        (128, 256),
+        (128, 64),
+        0.4,
+        "PointNet++ MSG, reduced for CPU inference on whole sweeps",
+    ),
     # For tests: tiny and quick.
     "tiny": Preset(
         "tiny",

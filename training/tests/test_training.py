@@ -181,3 +181,9 @@ def test_augmentation_is_seeded_and_off_by_default(sim_cache):
     thin = _thinned(segs, (0.4, 1.0), np.random.default_rng(0))
     for a, b in zip(segs, thin):
         assert min(len(a), 10) <= len(b) <= len(a) and np.isin(b, a).all()
+
+
+def test_cli_lists_every_preset():
+    from ptseg_training.cli import PRESET_NAMES
+
+    assert sorted(PRESET_NAMES) == sorted(PRESETS)

@@ -23,11 +23,25 @@ DEFAULT_HELDOUT_IDS = ("000007", "000010", "000021", "000114", "004139")
 # and curbs (the raw-scan case).
 SIM_TRAIN_SEED, SIM_VAL_SEED, SIM_TEST_SEED = 0, 1_000, 2_000
 SWEEP_TRAIN_SEED, SWEEP_VAL_SEED, SWEEP_TEST_SEED = 3_000, 4_000, 5_000
-# The embedded models (see python/ptseg_rs/models/MODEL_CARD.md): output
-# file, preset, simulated sweeps, repeats of the real frames.
-RECIPES = {
-    "foreground": ("python/ptseg_rs/models/default.onnx", "fast", 0, 1),
-    "sweep": ("python/ptseg_rs/models/sweep.onnx", "compact", 120, 2),
+# The embedded models (see python/ptseg_rs/models/MODEL_CARD.md): the
+# defaults `reproduce --recipe NAME` fills in for the options left out.
+RECIPES: dict[str, dict[str, object]] = {
+    "foreground": {
+        "out": "python/ptseg_rs/models/default.onnx",
+        "preset": "fast",
+        "sim_frames": 250,
+        "sweep_frames": 0,
+        "real_weight": 1,
+        "epochs": 10,
+    },
+    "sweep": {
+        "out": "python/ptseg_rs/models/sweep.onnx",
+        "preset": "compact",
+        "sim_frames": 120,
+        "sweep_frames": 120,
+        "real_weight": 2,
+        "epochs": 12,
+    },
 }
 
 
@@ -168,6 +182,13 @@ def _reproduce_sources(args: argparse.Namespace, work: Path, shared: Path) -> tu
     return sources, [s.name for s in sources if s.name not in val], val
 
 
+def _apply_recipe(args: argparse.Namespace) -> None:
+    """Fills the options left out (None) from ``RECIPES[args.recipe]``."""
+    for key, value in RECIPES[args.recipe].items():
+        if getattr(args, key) is None:
+            setattr(args, key, value)
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     """Simulated scenes + the shared real frames -> cache -> train -> export.
     The checkpoint is the epoch with the lowest validation loss on the
@@ -177,11 +198,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .train import load_checkpoint, train
 
     t0 = time.perf_counter()
-    out, preset, sweep_frames, real_weight = RECIPES[args.recipe]
-    args.out = args.out or out
-    args.preset = args.preset or preset
-    args.sweep_frames = sweep_frames if args.sweep_frames is None else args.sweep_frames
-    args.real_weight = real_weight if args.real_weight is None else args.real_weight
+    _apply_recipe(args)
     work = Path(args.work)
     sources, train_names, val_names = _reproduce_sources(args, work, Path(args.shared))
     cache = build_cache(sources, work / "cache")
@@ -274,11 +291,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default=None, help="default: the recipe's file in python/ptseg_rs/models/")
     s.add_argument("--shared", default="../shared", help="folder holding data/kitti and data/kitti_tracking")
     s.add_argument("--preset", default=None, choices=PRESET_NAMES, help="default: the recipe's")
-    s.add_argument("--sim-frames", type=int, default=120, help="simulated foreground scenes (no clutter)")
+    s.add_argument("--sim-frames", type=int, default=None, help="simulated foreground scenes (no clutter)")
     s.add_argument("--sweep-frames", type=int, default=None, help="simulated sweeps with clutter (0: none)")
     s.add_argument("--val-frames", type=int, default=20, help="simulated validation and test scenes, of each kind")
     s.add_argument("--real-weight", type=int, default=None, help="repeat the real training frames this many times")
-    s.add_argument("--epochs", type=int, default=12)
+    s.add_argument("--epochs", type=int, default=None)
     s.add_argument("--seed", type=int, default=0)
     _augment_args(s)
     s.add_argument("--device", default=None)

@@ -187,3 +187,12 @@ def test_cli_lists_every_preset():
     from ptseg_training.cli import PRESET_NAMES
 
     assert sorted(PRESET_NAMES) == sorted(PRESETS)
+
+
+def test_recipes_fill_only_the_options_left_out():
+    from ptseg_training.cli import RECIPES, _apply_recipe, build_parser
+
+    args = build_parser().parse_args(["reproduce", "--work", "w", "--recipe", "sweep", "--epochs", "3"])
+    _apply_recipe(args)
+    assert (args.preset, args.sweep_frames, args.epochs) == ("compact", 120, 3)
+    assert set(RECIPES["foreground"]) == set(RECIPES["sweep"])

@@ -22,11 +22,15 @@ def _dim(d: Any) -> int | str | None:
 DEFAULT_CHUNK = 64
 
 
+def _positive_or_none(name: str, value: int | None) -> int | None:
+    if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+        raise ValueError(f"{name}: expected a positive int or None, got {value!r}")
+    return value
+
+
 def _threads(threads: int | None) -> int | None:
     if threads is not None:
-        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-            raise ValueError(f"threads: expected a positive int or None, got {threads!r}")
-        return threads
+        return _positive_or_none("threads", threads)
     # Read as the Rust core reads it: a value that isn't a positive integer
     # is ignored there too.
     env = os.environ.get("PTSEG_NUM_THREADS", "").strip()
@@ -87,11 +91,7 @@ class OnnxScorer:
     ) -> None:
         import onnxruntime as ort
 
-        if chunk_size is not None and (
-            isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1
-        ):
-            raise ValueError(f"chunk_size: expected a positive int or None, got {chunk_size!r}")
-        self.chunk_size = chunk_size
+        self.chunk_size = _positive_or_none("chunk_size", chunk_size)
         self.path = os.fspath(path)
         if not os.path.exists(self.path):
             raise FileNotFoundError(f"ONNX model not found: {self.path}")
@@ -181,23 +181,19 @@ class OnnxScorer:
         x = np.asarray(batch, dtype=self._dtype)
         if x.ndim != 3 or x.shape[1:] != (self.num_points, 3):
             raise ValueError(f"expected a batch of shape (B, {self.num_points}, 3), got {x.shape}")
-        b = self.batch_size
-        if b is None:
-            # A dynamic batch still runs in chunks: the network's per-batch
-            # intermediates (about 130 KB per segment for the embedded
-            # models) then stay in cache.
-            c = self.chunk_size
-            if c is None or x.shape[0] <= c:
-                return self._run(x)
-            return np.concatenate([self._run(x[s : s + c]) for s in range(0, x.shape[0], c)])
-        if x.shape[0] == b:
+        fixed = self.batch_size
+        # A dynamic batch still runs in chunks: the network's per-batch
+        # intermediates (about 130 KB per segment for the embedded models)
+        # then stay in cache. A fixed batch size is a chunk that must be full.
+        size = fixed if fixed is not None else self.chunk_size
+        if size is None or x.shape[0] == size or (fixed is None and x.shape[0] < size):
             return self._run(x)
         parts = []
-        for start in range(0, x.shape[0], b):
-            chunk = x[start : start + b]
+        for start in range(0, x.shape[0], size):
+            chunk = x[start : start + size]
             n = chunk.shape[0]
-            if n < b:
-                chunk = np.concatenate([chunk, np.repeat(chunk[:1], b - n, axis=0)])
+            if fixed is not None and n < size:
+                chunk = np.concatenate([chunk, np.repeat(chunk[:1], size - n, axis=0)])
             parts.append(self._run(chunk)[:n])
         return np.concatenate(parts) if parts else np.zeros(0, np.float32)
 

@@ -123,7 +123,7 @@ def segment_scan(
         (-1), cropped points ``CROPPED_LABEL`` (-2), and ``stats`` says how
         many points each stage removed.
     """
-    from .segment import segment
+    from .segment import load_model, segment
 
     t0 = time.perf_counter()
     prepared = _ptseg_rs.prepare_scan(
@@ -138,9 +138,5 @@ def segment_scan(
         distance=ground_distance,
         max_step=max_step,
     )
-    if model is None:
-        from .models import default_scorer
-
-        model = default_scorer("sweep")
-    seg = segment(prepared.kept_points, model, **segment_options)
+    seg = segment(prepared.kept_points, load_model(model, "sweep"), **segment_options)
     return ScanSegmentation(prepared, seg, time.perf_counter() - t0)

@@ -11,13 +11,35 @@ import numpy.typing as npt
 
 from . import _ptseg_rs
 from ._ptseg_rs import Segmentation
+from .models import ModelKind
 
-__all__ = ["OBJECTIVES", "segment"]
+__all__ = ["OBJECTIVES", "load_model", "segment"]
 
 OBJECTIVES: tuple[str, ...] = tuple(_ptseg_rs.OBJECTIVES)
 
 Scorer = Callable[[npt.NDArray[np.float32]], Any]
 Model = Union[str, "os.PathLike[str]", Scorer, None]
+
+
+def _is_geometric(model: object) -> bool:
+    return isinstance(model, str) and model == "geometric"
+
+
+def load_model(model: Model, kind: ModelKind = "foreground") -> Any:
+    """The scorer `model` names, loaded: ``None`` is the embedded model of
+    `kind` (``"foreground"`` or ``"sweep"``, see `ptseg_rs.models`), a path
+    an :class:`~ptseg_rs.onnx.OnnxScorer`; ``"geometric"`` and callables
+    are returned as they are. Loading a loaded model returns it unchanged, so
+    callers that score many clouds (a worker of a dataset run) load once."""
+    if model is None:
+        from .models import default_scorer
+
+        return default_scorer(kind)
+    if isinstance(model, (str, os.PathLike)) and not _is_geometric(model):
+        from .onnx import OnnxScorer
+
+        return OnnxScorer(model)
+    return model
 
 
 def segment(
@@ -84,16 +106,9 @@ def segment(
         Exception: whatever the model itself raised, unchanged.
     """
     scorer_np: int | None = None
-    if model is None:
-        from .models import default_scorer
-
-        model = default_scorer()
-    elif isinstance(model, str) and model == "geometric":
-        model = None
-    elif isinstance(model, (str, os.PathLike)):
-        from .onnx import OnnxScorer
-
-        model = OnnxScorer(model)
+    model = load_model(model)
+    if _is_geometric(model):
+        model = None  # the Rust core's built-in scorer
     if model is not None:
         np_attr = getattr(model, "num_points", None)
         scorer_np = np_attr if isinstance(np_attr, int) else None

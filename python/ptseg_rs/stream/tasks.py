@@ -38,15 +38,9 @@ NAMES = {"oracle": "EC(all)*", "gt-min": "min (GT objectness)", "gt-avg": "avg (
 def resolve_model(model: str | None, sweep: bool = False) -> Any:
     """The scorer `segment` is given: loaded here, once per worker. ``None``
     is the embedded model, the sweep one for raw sweeps (``sweep``)."""
-    if model is None:
-        from ..models import default_scorer
+    from ..segment import load_model
 
-        return default_scorer("sweep" if sweep else "foreground")
-    if model == "geometric":
-        return "geometric"
-    from ..onnx import OnnxScorer
-
-    return OnnxScorer(model)
+    return load_model(model, "sweep" if sweep else "foreground")
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,8 @@ import numpy as np
 
 import ptseg_rs
 
+from splits import parse_split
+
 ROOT = Path(__file__).resolve().parents[2]
 EPS = (2.0, 1.0, 0.5, 0.25)
 FLOOR = 0.2
@@ -58,14 +60,6 @@ def floor_points(points: np.ndarray, truth: ptseg_rs.GroundTruth, calib: ptseg_r
     return mask
 
 
-def _split(value: str | None) -> str | list[str] | None:
-    """A split file as is (`KittiDataset` reads it, naming it in errors), or
-    comma-separated ids."""
-    if value is None or Path(value).is_file():
-        return value
-    return [v for v in value.split(",") if v]
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("kitti", nargs="?", default=str(ROOT.parent / "shared" / "data" / "kitti" / "training"))
@@ -77,7 +71,7 @@ def main() -> None:
     if not kitti.is_dir():
         print(f"SKIPPED: {kitti} not found")
         return
-    ds = ptseg_rs.KittiDataset(kitti, split=_split(args.split))
+    ds = ptseg_rs.KittiDataset(kitti, split=parse_split(args.split))
     model = ptseg_rs.OnnxScorer(args.model) if args.model else None
     # Without --model each call takes its own embedded default: default.onnx
     # for foreground clouds, sweep.onnx for segment_scan.

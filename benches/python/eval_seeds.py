@@ -22,17 +22,11 @@ import numpy as np
 
 import ptseg_rs
 
+from splits import parse_split
+
 ROOT = Path(__file__).resolve().parents[2]
 HELDOUT = "000007,000010,000021,000114,004139"
 EPS = (2.0, 1.0, 0.5, 0.25)
-
-
-def _split(value: str | None) -> str | list[str] | None:
-    """A split file as is (`KittiDataset` reads it, naming it in errors), or
-    comma-separated ids."""
-    if value is None or Path(value).is_file():
-        return value
-    return [v for v in value.split(",") if v]
 
 
 def _table(frames: list, labels_of) -> ptseg_rs.ErrorTable:
@@ -80,7 +74,7 @@ def main() -> None:
     votes = [int(v) for v in args.votes.split(",") if v]
     kitti = Path(args.kitti)
     if kitti.is_dir():
-        ds = ptseg_rs.KittiDataset(kitti, split=_split(args.split))
+        ds = ptseg_rs.KittiDataset(kitti, split=parse_split(args.split))
         report(f"real {kitti}", [f.ground_truth().foreground()[:2] for f in ds], model, args.seeds, votes)
     else:
         print(f"SKIPPED real frames: {kitti} not found")

@@ -146,10 +146,10 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _reproduce_sources(args: argparse.Namespace, work: Path, shared: Path) -> tuple[list, list[str], list[str]]:
-    """The sources of the default model: every set twice, as foreground
-    (the paper's protocol) and as ground-removed sweeps (what
-    `segment_scan` meets). Returns (sources, training names, validation
-    names)."""
+    """The sources of an embedded model: the simulated and real sets as
+    foreground (the paper's protocol) and, with ``args.sweep_frames``, also
+    as ground-removed sweeps (what `segment_scan` meets). Returns (sources,
+    training names, validation names)."""
     from .dataset import FrameSource
 
     scenes = work / "scenes"
@@ -173,9 +173,17 @@ def _reproduce_sources(args: argparse.Namespace, work: Path, shared: Path) -> tu
     for scan in (False, True) if args.sweep_frames else (False,):
         tag = "_sweep" if scan else ""
         if tracking.is_dir():
-            sources.append(FrameSource(f"tracking_0001{tag}", "tracking", str(tracking), None, "0001", scan, scan))
+            sources.append(
+                FrameSource(
+                    f"tracking_0001{tag}", "tracking", str(tracking), sequence="0001", scan=scan, camera_fov=scan
+                )
+            )
         if kitti.is_dir():
-            sources.append(FrameSource(f"kitti{tag}", "object", str(kitti), list(DEFAULT_TRAIN_IDS), None, scan, scan))
+            sources.append(
+                FrameSource(
+                    f"kitti{tag}", "object", str(kitti), ids=list(DEFAULT_TRAIN_IDS), scan=scan, camera_fov=scan
+                )
+            )
     if kitti.is_dir():
         (work / "heldout.txt").write_text("\n".join(DEFAULT_HELDOUT_IDS) + "\n")
     val = [s.name for s in sources if s.name.endswith("_val")]

@@ -8,12 +8,13 @@ either as the paper's protocol has it (the foreground: the points inside
 the ground-truth boxes) or as ``segment_scan`` sees a sweep (``scan``: the
 whole cloud after ``prepare_scan``'s ground removal, where points outside
 every box are background, so a node that joins an object to a wall or a
-hedge scores low: the segments a model meets on raw sweeps). A frame is cached as
-one ``.npz`` (foreground points, the hierarchy's order and node ranges, the
-targets); the network input is made from it at training time by
-``ptseg_rs.preprocess`` and ``ptseg_rs.sampling_indices``, the code the
-segmentation pipeline runs, so training and inference cannot drift (and each
-epoch draws a fresh resampling).
+hedge scores low: the segments a model meets on raw sweeps). A frame is
+cached as one ``.npz`` (the points, foreground or ground-removed sweep; the
+hierarchy's order and node ranges; the targets); the network input is made
+from it at training time by ``ptseg_rs.preprocess`` and
+``ptseg_rs.sampling_indices``, the code the segmentation pipeline runs, so
+training and inference cannot drift (and each epoch draws a fresh
+resampling).
 """
 
 from __future__ import annotations

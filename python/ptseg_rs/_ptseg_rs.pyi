@@ -610,6 +610,9 @@ class _SimOptions(TypedDict, total=False):
     """Groups of one to three pedestrians walking side by side [3]."""
     others: int
     """Cyclists, seated persons and misc objects [4]."""
+    crowds: int
+    """Crowds of 4 to 16 pedestrians a few tens of centimetres apart, on a
+    sidewalk or crossing the road [0]."""
     range_noise: float
     """Standard deviation of the range error (m), clamped at 3 sigma [0.02]."""
     dropout: float

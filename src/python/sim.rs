@@ -48,7 +48,7 @@ struct Settings {
 }
 
 /// The keyword options both functions take, as the stub lists them.
-const OPTIONS: [&str; 12] = [
+const OPTIONS: [&str; 13] = [
     "clutter",
     "curbs",
     "bumps",
@@ -59,6 +59,7 @@ const OPTIONS: [&str; 12] = [
     "moving_vehicles",
     "pedestrian_groups",
     "others",
+    "crowds",
     "range_noise",
     "dropout",
 ];
@@ -78,6 +79,7 @@ fn settings(options: Option<&Bound<'_, PyDict>>) -> PyResult<Settings> {
             "moving_vehicles" => scene.moving_vehicles = options::extract(&key, &v)?,
             "pedestrian_groups" => scene.pedestrian_groups = options::extract(&key, &v)?,
             "others" => scene.others = options::extract(&key, &v)?,
+            "crowds" => scene.crowds = options::extract(&key, &v)?,
             "range_noise" => sensor.range_noise = options::extract(&key, &v)?,
             "dropout" => sensor.dropout = options::extract(&key, &v)?,
             _ => return Err(options::unknown(&key, "simulator", &OPTIONS)),

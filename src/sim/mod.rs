@@ -57,6 +57,32 @@ mod tests {
         let c = scan(&generate(&cfg, 4), &Sensor::hdl64e(), 4);
         assert_ne!(a.cloud, c.cloud);
     }
+
+    #[test]
+    fn crowds_add_close_pedestrians_and_leave_the_rest() {
+        let plain = SceneConfig::default();
+        let crowded = SceneConfig { crowds: 3, ..plain.clone() };
+        let is_ped = |o: &&SimObject| o.class == ObjectClass::Pedestrian;
+        for seed in 0..5 {
+            let (a, b) = (generate(&plain, seed), generate(&crowded, seed));
+            // Crowds come after every other object: the rest of the scene is unchanged.
+            let n = a.objects.len();
+            assert_eq!(
+                b.objects[..n].iter().map(|o| o.bottom_center).collect::<Vec<_>>(),
+                a.objects.iter().map(|o| o.bottom_center).collect::<Vec<_>>()
+            );
+            let added: Vec<_> = b.objects[n..].iter().filter(is_ped).collect();
+            assert_eq!(added.len(), b.objects.len() - n, "seed {seed}: only pedestrians are added");
+            assert!(added.len() >= 6, "seed {seed}: {} crowd members", added.len());
+            // Each member has a neighbour within 1.6 m (centre to centre).
+            let near = |p: &[f32; 3], q: &[f32; 3]| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt() < 1.6;
+            let lonely = added
+                .iter()
+                .filter(|o| !added.iter().any(|q| !std::ptr::eq(**o, *q) && near(&o.bottom_center, &q.bottom_center)))
+                .count();
+            assert!(lonely * 5 <= added.len(), "seed {seed}: {lonely} of {} members stand alone", added.len());
+        }
+    }
 }
 
 #[cfg(test)]

@@ -137,6 +137,12 @@ pub struct SceneConfig {
     pub pedestrian_groups: usize,
     /// Cyclists, seated persons and misc objects.
     pub others: usize,
+    /// Crowds: 4 to 16 pedestrians standing or walking close together, on a
+    /// sidewalk or crossing the road, a few tens of centimetres apart (a
+    /// tram stop, a crossing, a school group). Their segments merge at any
+    /// threshold that keeps a distant person whole. 0 (the default) keeps
+    /// older seeds' scenes unchanged.
+    pub crowds: usize,
     /// Add walls, poles and trees (for raw-scan use).
     pub clutter: bool,
     /// Raise the sidewalks behind the parking lanes by [`CURB_HEIGHT`]:
@@ -161,6 +167,7 @@ impl Default for SceneConfig {
             moving_vehicles: 4,
             pedestrian_groups: 3,
             others: 4,
+            crowds: 0,
             clutter: false,
             curbs: false,
             bumps: 0,
@@ -262,6 +269,9 @@ pub fn generate(cfg: &SceneConfig, seed: u64) -> Scene {
         let x = rng.uniform(-cfg.max_range, cfg.max_range);
         placer.try_place(class, [x, side * y], size, yaw, &mut rng);
     }
+    for _ in 0..cfg.crowds {
+        place_crowd(&mut placer, walk_y, &mut rng);
+    }
     let objects = placer.objects;
     let mut clutter = if cfg.clutter { clutter(cfg, &ground, &placer.footprints, &mut rng) } else { Vec::new() };
     if cfg.curbs {
@@ -274,6 +284,42 @@ pub fn generate(cfg: &SceneConfig, seed: u64) -> Scene {
         clutter.extend(bumps(cfg, &ground, &placer.footprints, &mut rng));
     }
     Scene { ground, objects, clutter }
+}
+
+/// Pedestrians packed into a disc whose area grows with their number, at
+/// about 0.9 m^2 each, so neighbours stand 0.1-1 m apart; a member whose
+/// spot is taken gets a few more draws and is otherwise left out.
+fn place_crowd(placer: &mut Placer<'_>, walk_y: f32, rng: &mut Rng) {
+    // Within 60 % of the range: far crowds behind the parked rows leave
+    // few returns, too few for a segment.
+    let reach = 0.6 * placer.cfg.max_range;
+    let side = if rng.unit_f64() < 0.5 { -1.0 } else { 1.0 };
+    let crossing = rng.unit_f64() < 0.5;
+    let centre = [
+        rng.uniform(-reach, reach),
+        if crossing { rng.uniform(-HALF_ROAD + 1.5, HALF_ROAD - 1.5) } else { side * (walk_y + rng.uniform(0.0, 1.5)) },
+    ];
+    let members = 4 + rng.below(13) as usize;
+    let radius = (members as f32 * 0.9 / std::f32::consts::PI).sqrt();
+    // Walking crowds share a heading, standing ones face anywhere.
+    let heading = if rng.unit_f64() < 0.5 { Some(rng.uniform(-3.1, 3.1)) } else { None };
+    for _ in 0..members {
+        let size = [rng.uniform(0.5, 0.8), rng.uniform(0.45, 0.65), rng.uniform(1.45, 1.95)];
+        let yaw = match heading {
+            Some(h) => h + rng.uniform(-0.4, 0.4),
+            None => rng.uniform(-3.1, 3.1),
+        };
+        for _ in 0..4 {
+            // 3.1416, not PI: the embedded default.onnx was trained on the
+            // crowds this bound draws; another value moves every member.
+            #[allow(clippy::approx_constant)]
+            let (r, a) = (radius * rng.unit_f64().sqrt() as f32, rng.uniform(-3.1416, 3.1416));
+            let xy = [centre[0] + r * a.cos(), centre[1] + r * a.sin()];
+            if placer.try_place(ObjectClass::Pedestrian, xy, size, yaw, rng) {
+                break;
+            }
+        }
+    }
 }
 
 fn pick(rng: &mut Rng, weights: &[(ObjectClass, f64)]) -> ObjectClass {

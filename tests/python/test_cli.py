@@ -22,6 +22,17 @@ def test_simulate_then_show(tmp_path: Path) -> None:
     assert out.read_bytes()[:4] == b"\x89PNG"
 
 
+def test_simulate_crowds_matches_the_library(tmp_path: Path) -> None:
+    out = tmp_path / "cli"
+    assert main(["simulate", "--frames", "1", "--out", str(out), "--seed", "4", "--crowds", "2"]) == 0
+    ptseg_rs.simulate_dataset(tmp_path / "lib", 1, seed=4, crowds=2)
+    for sub in ("velodyne/000000.bin", "label_2/000000.txt"):
+        assert (out / sub).read_bytes() == (tmp_path / "lib" / sub).read_bytes()
+    plain = ptseg_rs.simulate_dataset(tmp_path / "plain", 1, seed=4)
+    assert plain == ["000000"]
+    assert (out / "label_2/000000.txt").read_bytes() != (tmp_path / "plain/label_2/000000.txt").read_bytes()
+
+
 def test_errors_are_reported_not_raised(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     assert main(["show", str(tmp_path / "missing.bin")]) == 1
     err = capsys.readouterr().err

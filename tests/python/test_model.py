@@ -13,7 +13,7 @@ import ptseg_rs
 from ptseg_rs.models import default_model_path, default_scorer
 
 sys.path.insert(0, str(Path(__file__).parent))
-from kitti_fg import foreground  # noqa: E402
+from kitti_fg import foreground, seg_error  # noqa: E402
 
 
 def test_shipped_model_loads():
@@ -76,3 +76,22 @@ def test_multi_input_model_needs_its_sampling_metadata(tmp_path):
     onnx.save(m, str(wrong))
     with pytest.raises(ptseg_rs.ModelError, match="group1_0"):
         ptseg_rs.OnnxScorer(wrong)
+
+
+HELDOUT = ("000007", "000010", "000021", "000114", "004139")  # see MODEL_CARD.md
+
+
+def test_default_model_beats_every_ec_threshold_on_heldout_frames(kitti_dir):
+    # The model card's claim, recounted with the test helpers' own protocol:
+    # on the real frames kept out of training, both objectives have a lower
+    # total error than the best single clustering threshold.
+    frames = [foreground(kitti_dir, f) for f in HELDOUT]
+
+    def total(labels_of) -> float:
+        counts = np.array([seg_error(np.asarray(labels_of(p)), obj) for p, obj in frames]).sum(axis=0)
+        return 100.0 * (counts[0] + counts[1]) / counts[2]
+
+    best_ec = min(total(lambda p, e=e: ptseg_rs.euclidean_clusters(p, e)) for e in (2.0, 1.0, 0.5, 0.25))
+    for objective in ("min", "avg"):
+        ours = total(lambda p, o=objective: ptseg_rs.segment(p, objective=o).labels)
+        assert ours < best_ec, f"{objective}: {ours:.1f} against EC {best_ec:.1f}"

@@ -81,3 +81,20 @@ def test_curbs_raise_the_sidewalk_and_keep_ids() -> None:
     # about a curb (0.15 m) higher.
     high = [np.percentile(f.points[f.instance == -1, 2], 99) for f in (flat, curbs)]
     assert high[1] > high[0] + 0.08
+
+
+def test_crowds_add_pedestrians_that_clustering_merges() -> None:
+    plain, crowded = ptseg_rs.simulate(9), ptseg_rs.simulate(9, crowds=2)
+    truth = ptseg_rs.ground_truth(crowded.points, crowded.labels, crowded.calib)
+    np.testing.assert_array_equal(truth.point_instance, crowded.instance)
+    n = len(plain.labels)
+    # The rest of the street is unchanged; only pedestrians are added.
+    assert crowded.labels[:n] == plain.labels
+    added = crowded.labels[n:]
+    assert len(added) >= 8 and {label.type for label in added} == {"Pedestrian"}
+    # The point of a crowd: at 1 m, clustering joins several of its members.
+    fg = crowded.instance >= n
+    ids = crowded.instance[fg]
+    labels = ptseg_rs.euclidean_clusters(crowded.points[fg], 1.0)
+    members = [len(set(ids[labels == c].tolist())) for c in np.unique(labels)]
+    assert max(members) >= 3

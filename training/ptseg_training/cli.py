@@ -23,6 +23,10 @@ DEFAULT_HELDOUT_IDS = ("000007", "000010", "000021", "000114", "004139")
 # and curbs (the raw-scan case).
 SIM_TRAIN_SEED, SIM_VAL_SEED, SIM_TEST_SEED = 0, 1_000, 2_000
 SWEEP_TRAIN_SEED, SWEEP_VAL_SEED, SWEEP_TEST_SEED = 3_000, 4_000, 5_000
+# Foreground scenes with pedestrian crowds as well (`simulate(crowds=...)`):
+# the dense groups that the street scenes' pairs and triples don't cover.
+CROWD_TRAIN_SEED, CROWD_VAL_SEED, CROWD_TEST_SEED = 6_000, 7_000, 8_000
+CROWDS_PER_SCENE = 2
 # The embedded models (see python/ptseg_rs/models/MODEL_CARD.md): the
 # defaults `reproduce --recipe NAME` fills in for the options left out.
 RECIPES: dict[str, dict[str, object]] = {
@@ -31,6 +35,7 @@ RECIPES: dict[str, dict[str, object]] = {
         "preset": "fast",
         "sim_frames": 250,
         "sweep_frames": 0,
+        "crowd_frames": 250,
         "real_weight": 1,
         "epochs": 10,
     },
@@ -39,6 +44,7 @@ RECIPES: dict[str, dict[str, object]] = {
         "preset": "compact",
         "sim_frames": 120,
         "sweep_frames": 120,
+        "crowd_frames": 0,
         "real_weight": 2,
         "epochs": 12,
     },
@@ -61,7 +67,9 @@ def _sources(args: argparse.Namespace):
     return out
 
 
-def _simulate(folder: Path, frames: int, seed: int, progress: bool = True, sweep: bool = False) -> Path:
+def _simulate(
+    folder: Path, frames: int, seed: int, progress: bool = True, sweep: bool = False, crowds: int = 0
+) -> Path:
     from tqdm import tqdm
 
     import ptseg_rs
@@ -71,7 +79,13 @@ def _simulate(folder: Path, frames: int, seed: int, progress: bool = True, sweep
         return folder
     bar = tqdm(total=frames, desc=f"simulate seed {seed}", disable=not progress, leave=False)
     ptseg_rs.simulate_dataset(
-        folder, frames, seed, progress=lambda d, t: bar.update(d - bar.n), clutter=sweep, curbs=sweep
+        folder,
+        frames,
+        seed,
+        progress=lambda d, t: bar.update(d - bar.n),
+        clutter=sweep,
+        curbs=sweep,
+        crowds=crowds,
     )
     bar.close()
     return folder
@@ -153,21 +167,33 @@ def _reproduce_sources(args: argparse.Namespace, work: Path, shared: Path) -> tu
     from .dataset import FrameSource
 
     scenes = work / "scenes"
+    crowd_val = args.val_frames if args.crowd_frames else 0
+    # (name, seed, frames, sweep, crowds per scene)
     sim = [
-        ("sim_train", SIM_TRAIN_SEED, args.sim_frames, False),
-        ("sim_val", SIM_VAL_SEED, args.val_frames, False),
-        ("sweep_train", SWEEP_TRAIN_SEED, args.sweep_frames, True),
-        ("sweep_val", SWEEP_VAL_SEED, args.val_frames if args.sweep_frames else 0, True),
+        ("sim_train", SIM_TRAIN_SEED, args.sim_frames, False, 0),
+        ("sim_val", SIM_VAL_SEED, args.val_frames, False, 0),
+        ("sweep_train", SWEEP_TRAIN_SEED, args.sweep_frames, True, 0),
+        ("sweep_val", SWEEP_VAL_SEED, args.val_frames if args.sweep_frames else 0, True, 0),
     ]
-    sources = [
-        FrameSource(name, "object", str(_simulate(scenes / name, n, seed, sweep=sweep)), scan=sweep)
-        for name, seed, n, sweep in sim
-        if n > 0
+    crowds = [
+        ("crowd_train", CROWD_TRAIN_SEED, args.crowd_frames, False, CROWDS_PER_SCENE),
+        ("crowd_val", CROWD_VAL_SEED, crowd_val, False, CROWDS_PER_SCENE),
     ]
+
+    def simulated(table: list) -> list:
+        return [
+            FrameSource(name, "object", str(_simulate(scenes / name, n, seed, sweep=sweep, crowds=c)), scan=sweep)
+            for name, seed, n, sweep, c in table
+            if n > 0
+        ]
+
+    sources = simulated(sim)
     # Held out, for `ptseg eval` and benches/python/eval_rawscan.py only.
     _simulate(scenes / "sim_test", args.val_frames, SIM_TEST_SEED)
     if args.sweep_frames:
         _simulate(scenes / "sweep_test", args.val_frames, SWEEP_TEST_SEED, sweep=True)
+    if args.crowd_frames:
+        _simulate(scenes / "crowd_test", args.val_frames, CROWD_TEST_SEED, crowds=CROWDS_PER_SCENE)
     kitti = shared / "data" / "kitti" / "training"
     tracking = shared / "data" / "kitti_tracking" / "training"
     for scan in (False, True) if args.sweep_frames else (False,):
@@ -184,6 +210,9 @@ def _reproduce_sources(args: argparse.Namespace, work: Path, shared: Path) -> tu
                     f"kitti{tag}", "object", str(kitti), ids=list(DEFAULT_TRAIN_IDS), scan=scan, camera_fov=scan
                 )
             )
+    # The crowd scenes come after the real frames: the order frames are
+    # trained in, which the shipped default.onnx was trained with.
+    sources += simulated(crowds)
     if kitti.is_dir():
         (work / "heldout.txt").write_text("\n".join(DEFAULT_HELDOUT_IDS) + "\n")
     val = [s.name for s in sources if s.name.endswith("_val")]
@@ -212,7 +241,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     cache = build_cache(sources, work / "cache")
     tr, va = load_cache(cache, train_names), load_cache(cache, val_names)
     # Real frames are few next to the simulated ones: optionally repeat them.
-    tr += [f for f in tr if not f.name.startswith(("sim_", "sweep_"))] * (args.real_weight - 1)
+    tr += [f for f in tr if not f.name.startswith(("sim_", "sweep_", "crowd_"))] * (args.real_weight - 1)
     n_tr, n_va = sum(len(f) for f in tr), sum(len(f) for f in va)
     print(f"training on {n_tr} segments ({', '.join(train_names)}); validating on {n_va} ({', '.join(val_names)})")
     cfg = _train_config(args)
@@ -228,6 +257,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
             "validation": val_names,
             "sim_frames": args.sim_frames,
             "sweep_frames": args.sweep_frames,
+            "crowd_frames": args.crowd_frames,
             "real_weight": args.real_weight,
             "thin": args.thin,
             "jitter": args.jitter,
@@ -301,6 +331,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--preset", default=None, choices=PRESET_NAMES, help="default: the recipe's")
     s.add_argument("--sim-frames", type=int, default=None, help="simulated foreground scenes (no clutter)")
     s.add_argument("--sweep-frames", type=int, default=None, help="simulated sweeps with clutter (0: none)")
+    s.add_argument(
+        "--crowd-frames",
+        type=int,
+        default=None,
+        help=f"simulated foreground scenes with {CROWDS_PER_SCENE} pedestrian crowds each (0: none)",
+    )
     s.add_argument("--val-frames", type=int, default=20, help="simulated validation and test scenes, of each kind")
     s.add_argument("--real-weight", type=int, default=None, help="repeat the real training frames this many times")
     s.add_argument("--epochs", type=int, default=None)

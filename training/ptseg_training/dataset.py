@@ -196,14 +196,20 @@ def build_cache(
 
 
 def load_cache(root: str | os.PathLike[str], sources: Sequence[str] | None = None) -> list[CachedFrame]:
-    """The cached frames of the named sources (all when ``None``)."""
+    """The cached frames of the named sources (all when ``None``), source by
+    source in the order asked for, so that the training order, hence the
+    weights, does not depend on the order the cache was filled in."""
     root = Path(root)
     index = json.loads((root / "index.json").read_text())
+    cached = index["sources"]
+    if sources is None:
+        sources = list(cached)
+    missing = [s for s in sources if s not in cached]
+    if missing:
+        raise ValueError(f"{root}: no cached source {', '.join(missing)} (cached: {', '.join(cached)})")
     frames = []
-    for src, names in index["sources"].items():
-        if sources is not None and src not in sources:
-            continue
-        for name in names:
+    for src in dict.fromkeys(sources):
+        for name in cached[src]:
             with np.load(root / src / f"{name}.npz") as z:
                 frames.append(
                     CachedFrame(

@@ -5,6 +5,7 @@ wheel's ONNX scorer and used to segment a frame."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -38,6 +39,21 @@ def test_dataset_targets_and_inputs(sim_cache):
     # Training inputs are exactly what the pipeline feeds a model.
     again = ptseg_rs.preprocess(f.points, f.segments(), num_points=p.num_points, seed=3, keys=list(f.keys))
     np.testing.assert_array_equal(x[: len(f)], again)
+
+
+def test_cache_loads_sources_in_the_order_asked(sim_cache, tmp_path):
+    # The same frames cached as two sources, filled in one order, asked for in
+    # the other: the training order follows the request, not the cache history.
+    root = str(Path(sim_cache).parent / "scenes")
+    cache = build_cache(
+        [FrameSource(n, "object", root, ids=ids) for n, ids in (("b", ["000002"]), ("a", ["000000", "000001"]))],
+        tmp_path / "cache",
+        progress=False,
+    )
+    assert [f.name for f in load_cache(cache, ["a", "b"])] == ["a/000000", "a/000001", "b/000002"]
+    assert [f.name for f in load_cache(cache)] == ["b/000002", "a/000000", "a/000001"]
+    with pytest.raises(ValueError, match="no cached source c"):
+        load_cache(cache, ["a", "c"])
 
 
 def test_sweep_sources_sample_the_ground_removed_cloud(tmp_path):
@@ -141,14 +157,20 @@ def test_reproduce_keeps_validation_and_test_scenes_out_of_training(tmp_path):
 
     from ptseg_training.cli import _reproduce_sources
 
-    args = argparse.Namespace(sim_frames=2, sweep_frames=2, val_frames=1)
+    args = argparse.Namespace(sim_frames=2, sweep_frames=2, crowd_frames=2, val_frames=1)
     sources, train_names, val_names = _reproduce_sources(args, tmp_path, tmp_path / "no-shared")
-    assert train_names == ["sim_train", "sweep_train"] and val_names == ["sim_val", "sweep_val"]
-    assert [s.scan for s in sources] == [False, False, True, True]
+    assert train_names == ["sim_train", "sweep_train", "crowd_train"]
+    assert val_names == ["sim_val", "sweep_val", "crowd_val"]
+    assert [s.scan for s in sources] == [False, False, True, True, False, False]
     # Held-out scenes are simulated for evaluation but are no source at all.
-    assert (tmp_path / "scenes" / "sim_test" / "velodyne").is_dir()
-    assert (tmp_path / "scenes" / "sweep_test" / "velodyne").is_dir()
-    assert not {s.root for s in sources} & {str(tmp_path / "scenes" / n) for n in ("sim_test", "sweep_test")}
+    tests = ("sim_test", "sweep_test", "crowd_test")
+    for name in tests:
+        assert (tmp_path / "scenes" / name / "velodyne").is_dir()
+    assert not {s.root for s in sources} & {str(tmp_path / "scenes" / n) for n in tests}
+    # Crowd scenes are the street scenes of their seed plus pedestrians.
+    crowd = ptseg_rs.KittiDataset(tmp_path / "scenes" / "crowd_train")["000000"].labels
+    plain = ptseg_rs.simulate(ptseg_rs.frame_seed(6000, 0)).labels
+    assert [x.type for x in crowd[: len(plain)]] == [x.type for x in plain] and len(crowd) > len(plain)
 
 
 def test_reproduce_without_sweeps_is_the_foreground_recipe(tmp_path):
@@ -156,9 +178,10 @@ def test_reproduce_without_sweeps_is_the_foreground_recipe(tmp_path):
 
     from ptseg_training.cli import _reproduce_sources
 
-    args = argparse.Namespace(sim_frames=2, sweep_frames=0, val_frames=1)
+    args = argparse.Namespace(sim_frames=2, sweep_frames=0, crowd_frames=2, val_frames=1)
     sources, train_names, val_names = _reproduce_sources(args, tmp_path, tmp_path / "no-shared")
-    assert (train_names, val_names) == (["sim_train"], ["sim_val"]) and not any(s.scan for s in sources)
+    assert (train_names, val_names) == (["sim_train", "crowd_train"], ["sim_val", "crowd_val"])
+    assert not any(s.scan for s in sources)
     assert not (tmp_path / "scenes" / "sweep_test").exists()
 
 

@@ -85,19 +85,43 @@ impl Image {
     }
 }
 
+/// The eight corners of a KITTI 3D box in the velodyne frame, the bottom
+/// face first, then the top face in the same order; `None` when the
+/// calibration is singular.
+pub fn box_corners(label: &crate::kitti::Label, calib: &crate::kitti::Calib) -> Option<[[f32; 3]; 8]> {
+    let to_velo = calib.rect_to_velo_matrix()?;
+    let (h, w, l) = label.hwl();
+    let (s, c) = label.rotation_y.sin_cos();
+    // Rotation about the camera y axis by rotation_y, then the location; the
+    // camera's y points down, so the top face is at y - h.
+    let corner = |dx: f64, dy: f64, dz: f64| {
+        let p = [label.location[0] + c * dx + s * dz, label.location[1] + dy, label.location[2] - s * dx + c * dz];
+        crate::kitti::apply_transform(&to_velo, p).map(|v| v as f32)
+    };
+    let face = [(l / 2.0, w / 2.0), (l / 2.0, -w / 2.0), (-l / 2.0, -w / 2.0), (-l / 2.0, w / 2.0)];
+    let mut out = [[0f32; 3]; 8];
+    for (k, &(dx, dz)) in face.iter().enumerate() {
+        out[k] = corner(dx, 0.0, dz);
+        out[k + 4] = corner(dx, -h, dz);
+    }
+    Some(out)
+}
+
 /// The ground footprint of a KITTI 3D box in the velodyne frame (its four
 /// bottom corners, x and y), or `None` when the calibration is singular.
 pub fn footprint(label: &crate::kitti::Label, calib: &crate::kitti::Calib) -> Option<[[f32; 2]; 4]> {
-    let to_velo = calib.rect_to_velo_matrix()?;
-    let (_, w, l) = label.hwl();
-    let (s, c) = label.rotation_y.sin_cos();
-    let corner = |dx: f64, dz: f64| {
-        // Rotation about the camera y axis by rotation_y, then the location.
-        let p = [label.location[0] + c * dx + s * dz, label.location[1], label.location[2] - s * dx + c * dz];
-        let v = crate::kitti::apply_transform(&to_velo, p);
-        [v[0] as f32, v[1] as f32]
-    };
-    Some([corner(l / 2.0, w / 2.0), corner(l / 2.0, -w / 2.0), corner(-l / 2.0, -w / 2.0), corner(-l / 2.0, w / 2.0)])
+    let c = box_corners(label, calib)?;
+    Some([0, 1, 2, 3].map(|k| [c[k][0], c[k][1]]))
+}
+
+/// The colour of a point of segment `label` in every picture: negative
+/// labels (unlabelled) grey, the others [`label_color`].
+pub fn point_color(label: i64) -> [u8; 3] {
+    if label >= 0 {
+        label_color(label as u32)
+    } else {
+        UNLABELLED
+    }
 }
 
 /// What a bird's-eye view shows.
@@ -180,7 +204,7 @@ pub fn render_bev(xyz: &[[f32; 3]], labels: Option<&[i64]>, outlines: &[Outline]
             if (label >= 0) != pass {
                 continue;
             }
-            let color = if label >= 0 { label_color(label as u32) } else { UNLABELLED };
+            let color = point_color(label);
             let [u, v] = px(p[0], p[1]);
             img.put(u, v, color);
             if pass {
@@ -240,5 +264,25 @@ mod tests {
         // The length runs along the heading.
         let heading = (fp[0][1] - fp[3][1]).atan2(fp[0][0] - fp[3][0]);
         assert!((heading - o.yaw).abs() < 1e-3, "{heading} vs {}", o.yaw);
+    }
+
+    #[test]
+    fn box_corners_span_the_simulated_box() {
+        use crate::sim::{nominal_calib, object_label, ObjectClass, SimObject};
+        let mut rng = crate::Rng::new(2);
+        let o = SimObject::new(ObjectClass::Van, [-8.0, 4.0, -1.7], [5.0, 2.0, 2.2], -1.0, &mut rng);
+        let c = box_corners(&object_label(&o, &nominal_calib()), &nominal_calib()).unwrap();
+        for k in 0..4 {
+            // Bottom face on the box's bottom, the top face straight above it.
+            assert!((c[k][2] + 1.7).abs() < 1e-3 && (c[k + 4][2] - 0.5).abs() < 1e-3, "{:?}", c[k]);
+            assert!((c[k][0] - c[k + 4][0]).abs() < 1e-4 && (c[k][1] - c[k + 4][1]).abs() < 1e-4);
+        }
+        // The corners span the box's length and width about its centre.
+        let (lo, hi) = c.iter().fold(([f32::MAX; 3], [f32::MIN; 3]), |(lo, hi), p| {
+            ([0, 1, 2].map(|i| lo[i].min(p[i])), [0, 1, 2].map(|i| hi[i].max(p[i])))
+        });
+        assert!(lo[0] < -10.0 && hi[0] > -6.0 && lo[1] < 3.0 && hi[1] > 5.0);
+        assert_eq!(point_color(-3), UNLABELLED);
+        assert_eq!(point_color(7), label_color(7));
     }
 }

@@ -663,6 +663,17 @@ def render_bev_image(
 def write_png(path: str | os.PathLike[str], image: npt.NDArray[np.uint8]) -> None:
     """Writes an (H, W, 3) uint8 image as PNG, atomically."""
 
+def label_colors(labels: npt.ArrayLike) -> npt.NDArray[np.uint8]:
+    """Each point's colour, (N, 3) uint8, as `render_bev_image` and the 3-D
+    view draw it: segment ``k`` in a distinct bright hue (golden-angle
+    steps), negative labels grey."""
+
+def box_corners(label: Label, calib: Calib) -> npt.NDArray[np.float32]:
+    """The eight corners of `label`'s 3D box in the velodyne frame, (8, 3)
+    float32: the bottom face first (the two front corners, then the two
+    back ones), then the top face in the same order. `InvalidArgumentError`
+    for a DontCare label or a singular calibration."""
+
 OBJECTIVES: list[str]
 """Names of the search objectives: "min", "avg", "avg-exact", "sum"."""
 

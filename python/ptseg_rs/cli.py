@@ -126,12 +126,22 @@ def _cmd_show(args: argparse.Namespace) -> int:
     label_file, calib_file = root / "label_2" / f"{path.stem}.txt", root / "calib" / f"{path.stem}.txt"
     if label_file.is_file() and calib_file.is_file():
         boxes, calib = core.read_label(label_file), core.read_calib(calib_file)
-    image = _picture(points, labels, boxes, calib, args.size, args.extent)
+    truth = None
     if args.truth:
         if boxes is None:
             raise ValueError(f"--truth needs {label_file} and {calib_file}")
-        truth = core.ground_truth(points, boxes, calib)
-        image = _side_by_side(_picture(points, truth.point_instance, boxes, calib, args.size, args.extent), image)
+        truth = core.ground_truth(points, boxes, calib).point_instance
+    if args.html:
+        from .view3d import write_html
+
+        layers = {name: lab for name, lab in (("segments", labels), ("ground truth", truth)) if lab is not None}
+        out = Path(args.out) if args.out else path.with_suffix(".html")
+        write_html(out, points, layers or None, boxes=boxes, calib=calib, title=path.name)
+        print(f"wrote {out}")
+        return 0
+    image = _picture(points, labels, boxes, calib, args.size, args.extent)
+    if truth is not None:
+        image = _side_by_side(_picture(points, truth, boxes, calib, args.size, args.extent), image)
     out = Path(args.out) if args.out else path.with_suffix(".png")
     core.write_png(out, image)
     print(f"wrote {out}")
@@ -352,7 +362,7 @@ def build_parser() -> argparse.ArgumentParser:
     _stream_args(s, inputs=False)
     s.set_defaults(func=_cmd_simulate)
 
-    s = sub.add_parser("show", help="write a bird's-eye picture of a cloud")
+    s = sub.add_parser("show", help="write a bird's-eye picture (or, with --html, a 3-D view) of a cloud")
     s.add_argument("input", help=".bin or .npy cloud")
     s.add_argument("--labels", help=".npy of per-point labels to colour by")
     s.add_argument("--segment", action="store_true", help="segment the cloud and colour by segment")
@@ -362,7 +372,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --segment: ONNX objectness model (default: embedded; 'geometric': size priors)",
     )
     s.add_argument("--truth", action="store_true", help="ground truth beside it (KITTI layout: label_2/, calib/)")
-    s.add_argument("--out", help="PNG path (default: beside the input)")
+    s.add_argument(
+        "--html",
+        action="store_true",
+        help="write an interactive 3-D view (one self-contained HTML file) instead of the PNG",
+    )
+    s.add_argument("--out", help="PNG (or HTML) path (default: beside the input)")
     s.add_argument("--size", type=int, default=800, help="image side in pixels")
     s.add_argument("--extent", type=float, default=40.0, help="metres shown on each side of the sensor")
     s.set_defaults(func=_cmd_show)

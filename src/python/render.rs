@@ -2,12 +2,14 @@
 
 use std::path::PathBuf;
 
-use numpy::{PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
+use numpy::{
+    PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 
 use super::arrays::{cloud_from_array, vec_to_array2};
 use super::kitti::{PyCalib, PyLabel};
-use crate::render::{footprint, render_bev, BevView, Image, Outline};
+use crate::render::{box_corners as corners_of, footprint, point_color, render_bev, BevView, Image, Outline};
 use crate::Error;
 
 /// A bird's-eye picture as an `(H, W, 3)` uint8 array.
@@ -78,9 +80,34 @@ fn write_png(py: Python<'_>, path: PathBuf, image: PyReadonlyArray3<'_, u8>) -> 
     Ok(())
 }
 
+/// The colour of each point's segment, as the pictures draw it: `(N, 3)` uint8.
+#[pyfunction]
+fn label_colors<'py>(py: Python<'py>, labels: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<u8>>> {
+    let np = py.import("numpy")?;
+    let arr = np.call_method1("asarray", (labels, "int64"))?;
+    let arr: PyReadonlyArray1<'_, i64> =
+        arr.extract().map_err(|_| Error::invalid("labels", "expected a 1-d integer array"))?;
+    let rgb: Vec<u8> = arr.as_array().iter().flat_map(|&l| point_color(l)).collect();
+    vec_to_array2(py, rgb, 3)
+}
+
+/// The eight corners of a label's 3D box in the velodyne frame: `(8, 3)`
+/// float32, the bottom face first, then the top face in the same order.
+#[pyfunction]
+fn box_corners<'py>(py: Python<'py>, label: PyLabel, calib: PyCalib) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    if label.rust().is_dontcare() {
+        return Err(Error::invalid("label", "a DontCare label has no 3D box").into());
+    }
+    let c = corners_of(label.rust(), calib.rust())
+        .ok_or_else(|| Error::invalid("calib", "singular velodyne-to-camera transform"))?;
+    vec_to_array2(py, c.iter().flatten().copied().collect(), 3)
+}
+
 /// Adds this part's functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(render_bev_image, m)?)?;
     m.add_function(wrap_pyfunction!(write_png, m)?)?;
+    m.add_function(wrap_pyfunction!(label_colors, m)?)?;
+    m.add_function(wrap_pyfunction!(box_corners, m)?)?;
     Ok(())
 }

@@ -1,0 +1,103 @@
+"""An interactive 3-D view of a cloud as one self-contained HTML file: WebGL,
+no network, no external script. Points are coloured by segment (the colours
+of the bird's-eye pictures), KITTI boxes are drawn as white wireframes, and
+several colourings of the same cloud (a segmentation, the ground truth) can
+be switched in the page. The page itself is `view3d.html` beside this
+module, with the title and the data filled in."""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _ptseg_rs as core
+
+__all__ = ["write_html"]
+
+# The twelve edges of a box from `box_corners` (bottom 0-3, top 4-7).
+_EDGES = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7)]
+
+
+def _b64(a: np.ndarray) -> str:
+    return base64.b64encode(np.ascontiguousarray(a).tobytes()).decode("ascii")
+
+
+def _layers(labels: npt.ArrayLike | Mapping[str, npt.ArrayLike] | None, n: int) -> dict[str, np.ndarray]:
+    if labels is None:
+        return {"points": np.full(n, -1, np.int64)}
+    named = labels if isinstance(labels, Mapping) else {"segments": labels}
+    if not named:
+        raise ValueError("labels: give at least one colouring")
+    out = {}
+    for name, lab in named.items():
+        arr = np.asarray(lab)
+        if arr.ndim != 1 or len(arr) != n or not np.issubdtype(arr.dtype, np.integer):
+            raise ValueError(f"labels {name!r}: expected {n} integer labels, got shape {arr.shape} of {arr.dtype}")
+        out[str(name)] = arr.astype(np.int64)
+    return out
+
+
+def write_html(
+    path: str | os.PathLike[str],
+    points: npt.ArrayLike,
+    labels: npt.ArrayLike | Mapping[str, npt.ArrayLike] | None = None,
+    *,
+    boxes: Sequence[core.Label] | None = None,
+    calib: core.Calib | None = None,
+    title: str = "ptseg",
+) -> Path:
+    """Writes a 3-D view of `points` ((N, 3+) in the velodyne frame) to
+    `path`, atomically, and returns the path.
+
+    `labels` colours the points: one (N,) integer array, or a mapping from a
+    name to such an array for several colourings to switch between (keys 1,
+    2, ... or the buttons); negative labels are grey. `boxes` (with the
+    frame's `calib`) are drawn as wireframes; DontCare labels are skipped.
+    In the page: drag to orbit, shift-drag or right-drag to pan, wheel to
+    zoom, +/- for the point size, b for the boxes, r to reset the view.
+    """
+    xyz = np.asarray(points, dtype=np.float32)
+    if xyz.ndim != 2 or xyz.shape[1] < 3:
+        raise ValueError(f"points: expected an (N, 3+) array, got shape {xyz.shape}")
+    xyz = np.ascontiguousarray(xyz[:, :3])
+    if len(xyz) == 0:
+        raise ValueError("points: the cloud is empty")
+    if not np.isfinite(xyz).all():
+        raise ValueError(f"points: {int((~np.isfinite(xyz).any(axis=1)).sum())} points are not finite")
+    layers = _layers(labels, len(xyz))
+    edges = np.zeros((0, 3), np.float32)
+    if boxes:
+        if calib is None:
+            raise ValueError("boxes need the frame's calib")
+        corners = [core.box_corners(b, calib) for b in boxes if not b.is_dontcare]
+        if corners:
+            edges = np.concatenate([c[np.array(_EDGES).ravel()] for c in corners]).astype(np.float32)
+    data = {
+        "title": title,
+        "count": len(xyz),
+        "points": _b64(xyz),
+        "layers": [
+            {"name": name, "colors": _b64(core.label_colors(lab)), "segments": int(len(np.unique(lab[lab >= 0])))}
+            for name, lab in layers.items()
+        ],
+        "edges": _b64(edges),
+        "boxes": len(edges) // 24,
+    }
+    # "</" inside the JSON would end its script element early.
+    template = (Path(__file__).parent / "view3d.html").read_text(encoding="utf-8")
+    page = template.replace("__TITLE__", html.escape(title)).replace("__DATA__", json.dumps(data).replace("</", "<\\/"))
+    out = Path(path)
+    tmp = out.with_name(f".{out.name}.tmp")
+    try:
+        tmp.write_text(page, encoding="utf-8")
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return out

@@ -18,11 +18,13 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _ptseg_rs as core
+from .stream.outputs import atomic_write
 
 __all__ = ["write_html"]
 
-# The twelve edges of a box from `box_corners` (bottom 0-3, top 4-7).
-_EDGES = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7)]
+# The twelve edges of a box from `box_corners` (bottom 0-3, top 4-7), as
+# corner indices in pairs.
+_EDGES = np.array([0, 1, 1, 2, 2, 3, 3, 0, 4, 5, 5, 6, 6, 7, 7, 4, 0, 4, 1, 5, 2, 6, 3, 7])
 
 
 def _b64(a: np.ndarray) -> str:
@@ -78,7 +80,7 @@ def write_html(
             raise ValueError("boxes need the frame's calib")
         corners = [core.box_corners(b, calib) for b in boxes if not b.is_dontcare]
         if corners:
-            edges = np.concatenate([c[np.array(_EDGES).ravel()] for c in corners]).astype(np.float32)
+            edges = np.concatenate([c[_EDGES] for c in corners])
     data = {
         "title": title,
         "count": len(xyz),
@@ -93,11 +95,5 @@ def write_html(
     # "</" inside the JSON would end its script element early.
     template = (Path(__file__).parent / "view3d.html").read_text(encoding="utf-8")
     page = template.replace("__TITLE__", html.escape(title)).replace("__DATA__", json.dumps(data).replace("</", "<\\/"))
-    out = Path(path)
-    tmp = out.with_name(f".{out.name}.tmp")
-    try:
-        tmp.write_text(page, encoding="utf-8")
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return out
+    atomic_write(path, page.encode("utf-8"))
+    return Path(path)

@@ -37,6 +37,16 @@ pub fn points_array<'py, T: numpy::Element>(
     Ok(arr)
 }
 
+/// Per-point segment labels from any 1-d integer array-like, converted
+/// through `numpy.asarray(obj, "int64")`; errors name `argument`.
+pub fn labels_vec(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<Vec<i64>> {
+    let np = obj.py().import("numpy")?;
+    let arr = np.call_method1("asarray", (obj, "int64"))?;
+    let arr: numpy::PyReadonlyArray1<'_, i64> =
+        arr.extract().map_err(|_| Error::invalid(argument, "expected a 1-d integer array, one label per point"))?;
+    Ok(arr.as_array().to_vec())
+}
+
 /// A point cloud from an `(N, 3)` or `(N, 4+)` float array (float32 or
 /// float64; extra columns past reflectance are ignored). The data is copied,
 /// so nothing the caller does while Rust runs without the GIL can change it.

@@ -4,8 +4,8 @@ use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::arrays::cloud_from_array;
 use super::arrays::vec_to_array1;
+use super::arrays::{cloud_from_array, labels_vec};
 use super::hierarchy::PyHierarchy;
 use super::kitti::{PyCalib, PyGroundTruth, PyLabel};
 use super::search::PySegmentation;
@@ -123,13 +123,9 @@ impl PyErrorTable {
 }
 
 fn segment_labels(labels: &Bound<'_, PyAny>) -> PyResult<Vec<u32>> {
-    let np = labels.py().import("numpy")?;
-    let arr = np.call_method1("asarray", (labels, "int64"))?;
-    let arr: PyReadonlyArray1<'_, i64> =
-        arr.extract().map_err(|_| Error::invalid("labels", "expected a 1-d integer array, one label per point"))?;
-    arr.as_array()
-        .iter()
-        .map(|&l| {
+    labels_vec(labels, "labels")?
+        .into_iter()
+        .map(|l| {
             u32::try_from(l)
                 .map_err(|_| Error::invalid("labels", format!("expected labels in 0..2^32, got {l}")).into())
         })

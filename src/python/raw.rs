@@ -7,7 +7,7 @@ use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::arrays::{points_array, vec_to_array1, vec_to_array2};
+use super::arrays::{labels_vec, points_array, vec_to_array1, vec_to_array2};
 use super::options;
 use crate::boxes::{describe_segments, BoxMethod, SegmentGeometry};
 use crate::formats::{self, RawCloud, WriteOptions};
@@ -316,11 +316,7 @@ fn segment_geometry(
 ) -> PyResult<PySegmentGeometry> {
     let raw = raw_from_array(points, "points")?;
     let method = BoxMethod::from_name(method)?;
-    let np = py.import("numpy")?;
-    let labels = np.call_method1("asarray", (labels, "int64"))?;
-    let labels: numpy::PyReadonlyArray1<'_, i64> =
-        labels.extract().map_err(|_| Error::invalid("labels", "expected a 1-d integer array"))?;
-    let labels = labels.as_array().to_vec();
+    let labels = labels_vec(labels, "labels")?;
     if labels.len() != raw.len() {
         return Err(Error::invalid(
             "labels",

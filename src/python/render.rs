@@ -2,12 +2,10 @@
 
 use std::path::PathBuf;
 
-use numpy::{
-    PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods,
-};
+use numpy::{PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
-use super::arrays::{cloud_from_array, vec_to_array2};
+use super::arrays::{cloud_from_array, labels_vec, vec_to_array2};
 use super::kitti::{PyCalib, PyLabel};
 use crate::render::{box_corners as corners_of, footprint, point_color, render_bev, BevView, Image, Outline};
 use crate::Error;
@@ -27,16 +25,7 @@ fn render_bev_image<'py>(
     extent: f32,
 ) -> PyResult<Bound<'py, PyArray3<u8>>> {
     let cloud = cloud_from_array(points, "points")?;
-    let labels: Option<Vec<i64>> = match labels {
-        None => None,
-        Some(l) => {
-            let np = py.import("numpy")?;
-            let arr = np.call_method1("asarray", (l, "int64"))?;
-            let arr: PyReadonlyArray1<'_, i64> =
-                arr.extract().map_err(|_| Error::invalid("labels", "expected a 1-d integer array"))?;
-            Some(arr.as_array().to_vec())
-        }
-    };
+    let labels = labels.map(|l| labels_vec(l, "labels")).transpose()?;
     let mut drawn: Vec<Outline> = match (boxes, calib) {
         (None, _) => Vec::new(),
         (Some(_), None) => return Err(Error::invalid("calib", "boxes need the frame's calib").into()),
@@ -83,11 +72,7 @@ fn write_png(py: Python<'_>, path: PathBuf, image: PyReadonlyArray3<'_, u8>) -> 
 /// The colour of each point's segment, as the pictures draw it: `(N, 3)` uint8.
 #[pyfunction]
 fn label_colors<'py>(py: Python<'py>, labels: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<u8>>> {
-    let np = py.import("numpy")?;
-    let arr = np.call_method1("asarray", (labels, "int64"))?;
-    let arr: PyReadonlyArray1<'_, i64> =
-        arr.extract().map_err(|_| Error::invalid("labels", "expected a 1-d integer array"))?;
-    let rgb: Vec<u8> = arr.as_array().iter().flat_map(|&l| point_color(l)).collect();
+    let rgb: Vec<u8> = labels_vec(labels, "labels")?.into_iter().flat_map(point_color).collect();
     vec_to_array2(py, rgb, 3)
 }
 

@@ -1,10 +1,12 @@
-# One entry point for the dev loop; CI (.ci/run) calls `make test`.
+# One entry point for the dev loop; CI (.ci/run) calls `make lint doc test`.
 PYTHON ?= python3
 VENV ?= .venv
 VPY := $(VENV)/bin/python
 SHARED ?= ../shared
+MATURIN := "maturin>=1.9,<2"
 
-.PHONY: all install install-test install-training demo test test-rust test-python test-training lint format bench bench-python bench-model clean
+.PHONY: all install install-test dev demo test test-rust test-python test-training test-slow install-training \
+	lint lint-rust lint-python doc format bench bench-python bench-model clean
 
 all: format lint test
 
@@ -19,6 +21,12 @@ install: $(VPY)
 install-test: $(VPY)
 	$(VPY) -m pip install --quiet ".[test]"
 
+# The inner loop: an editable build (profile dev-python: optimised, no LTO,
+# incremental) into .venv; Python edits need no rebuild, Rust edits a re-run.
+dev: $(VPY)
+	$(VPY) -m pip install --quiet $(MATURIN)
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --quiet --profile dev-python --extras test
+
 demo: install
 	$(VENV)/bin/ptseg demo
 
@@ -27,25 +35,38 @@ test: test-rust test-python test-training
 test-rust:
 	cargo test
 
-test-python: install-test
+test-python: dev
 	$(VPY) -m pytest -q
+
+# The randomised oracle checks and the large-cloud tests marked #[ignore]
+# (minutes, in release).
+test-slow:
+	cargo test --release -- --ignored
 
 # The training package (torch from PyPI, ~3.5 min and ~5 GB the first time)
 # into the same venv; its tests train, export and segment with a tiny model.
-install-training: install-test
+install-training: dev
 	$(VPY) -m pip install --quiet -e "training/[test]"
 
 test-training: install-training
 	cd training && ../$(VPY) -m pytest -q tests
 
-lint: install-test
+lint: lint-rust lint-python
+
+lint-rust:
 	cargo fmt --check
 	cargo clippy --all-targets -- -D warnings
 	cargo clippy --all-targets --features python -- -D warnings
+
+lint-python: dev
 	$(VPY) -m ruff check python tests benches training
 	$(VPY) -m ruff format --check python tests benches training
 	$(VPY) -m mypy.stubtest --ignore-positional-only --ignore-disjoint-bases \
 		--allowlist python/stubtest-allowlist.txt ptseg_rs._ptseg_rs
+
+# The crate's API docs, warnings as errors (broken or private links).
+doc:
+	RUSTDOCFLAGS="-D warnings" cargo doc --no-deps
 
 format:
 	cargo fmt

@@ -6,12 +6,11 @@
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use ptseg_rs::{ClusterMethod, HierarchyBuilder};
 
-#[path = "hierarchy_data.rs"]
-mod data;
+use ptseg_rs::testing as data;
 
 fn clouds() -> Vec<(String, Vec<[f32; 3]>)> {
     let mut out = Vec::new();
-    match data::kitti_dir() {
+    match data::kitti_training() {
         Some(dir) => {
             out.push(("000021-foreground".to_string(), data::foreground(&dir, "000021")));
             out.push(("000001-raw".to_string(), data::read_scan(&dir, "000001")));

@@ -9,13 +9,13 @@ use std::hint::black_box;
 use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use ptseg_rs::boxes::{describe_segments, BoxMethod};
-use ptseg_rs::formats::RawCloud;
-use ptseg_rs::ground::{remove_ground, GroundConfig};
-use ptseg_rs::prepare::{prepare_scan, segment_scan, ScanOptions};
-use ptseg_rs::score::GeometricScorer;
-use ptseg_rs::segment::SegmentOptions;
+use ptseg_rs::GeometricScorer;
 use ptseg_rs::PointCloud;
+use ptseg_rs::RawCloud;
+use ptseg_rs::SegmentOptions;
+use ptseg_rs::{describe_segments, BoxMethod};
+use ptseg_rs::{prepare_scan, segment_scan, ScanOptions};
+use ptseg_rs::{remove_ground, GroundConfig};
 
 /// The sweep to measure, and where it came from.
 fn sweep() -> (PointCloud, String) {
@@ -23,7 +23,7 @@ fn sweep() -> (PointCloud, String) {
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared"));
     let path = shared.join("data/kitti/training/velodyne/000001.bin");
-    match ptseg_rs::kitti::read_bin(&path) {
+    match ptseg_rs::read_bin(&path) {
         Ok(c) => (c, "KITTI 000001".into()),
         Err(_) => {
             let cfg = ptseg_rs::sim::SceneConfig { clutter: true, curbs: true, ..Default::default() };
@@ -35,7 +35,7 @@ fn sweep() -> (PointCloud, String) {
 
 fn bench(c: &mut Criterion) {
     let (cloud, what) = sweep();
-    eprintln!("rawscan: {what}, {} points, {} threads", cloud.len(), ptseg_rs::parallel::num_threads());
+    eprintln!("rawscan: {what}, {} points, {} threads", cloud.len(), ptseg_rs::num_threads());
     let xyz = cloud.xyz_vec();
     let cfg = GroundConfig::default();
     c.bench_function("ground_removal", |b| b.iter(|| remove_ground(black_box(&xyz), &cfg).map(|g| g.num_ground())));
@@ -48,7 +48,7 @@ fn bench(c: &mut Criterion) {
     // non-ground points.
     let prepared = prepare_scan(&raw, &opts).expect("prepare");
     let kept = prepared.kept_xyz();
-    let labels = ptseg_rs::cluster::euclidean_clusters(&kept, 0.5).expect("finite points");
+    let labels = ptseg_rs::euclidean_clusters(&kept, 0.5).expect("finite points");
     let mut segs: Vec<Vec<u32>> = vec![Vec::new(); labels.iter().copied().max().map_or(0, |m| m as usize + 1)];
     for (i, &l) in labels.iter().enumerate() {
         segs[l as usize].push(i as u32);

@@ -7,11 +7,11 @@ use std::collections::VecDeque;
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use ptseg_rs::features::{preprocess, FeatureConfig};
-use ptseg_rs::hierarchy::HierarchyBuilder;
-use ptseg_rs::score::{GeometricScorer, Objectness};
-use ptseg_rs::search::{search_avg, search_avg_exact, search_min, search_min_unpruned, search_sum};
-use ptseg_rs::segment::{segment, SegmentOptions};
+use ptseg_rs::HierarchyBuilder;
+use ptseg_rs::{preprocess, FeatureConfig};
+use ptseg_rs::{search_avg, search_avg_exact, search_min, search_min_unpruned, search_sum};
+use ptseg_rs::{segment, SegmentOptions};
+use ptseg_rs::{GeometricScorer, Objectness};
 use ptseg_rs::{Node, NodeId, Rng, Tree};
 
 /// A random tree of about `target` nodes, split breadth first into 2-4

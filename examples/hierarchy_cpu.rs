@@ -12,8 +12,7 @@ use std::time::Instant;
 
 use ptseg_rs::HierarchyBuilder;
 
-#[path = "../benches/hierarchy_data.rs"]
-mod data;
+use ptseg_rs::testing as data;
 
 /// CPU time of every thread of this process so far, in ns (Linux only;
 /// 0 elsewhere, so the wall time is all there is).
@@ -29,7 +28,7 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let frame = args.first().map_or("000001", String::as_str);
     let n: usize = args.get(1).and_then(|v| v.parse().ok()).unwrap_or(30);
-    let dir = data::kitti_dir().expect("../shared/data/kitti/training");
+    let dir = data::kitti_training().expect("../shared/data/kitti/training");
     let xyz = if args.get(2).is_some_and(|a| a == "fg") {
         data::foreground(&dir, frame)
     } else {
@@ -51,7 +50,7 @@ fn main() {
         "{frame}: {} points, {} nodes, {n} builds on {} threads: CPU {cpu:.2} ms/build, wall median {:.2} ms, min {:.2} ms",
         xyz.len(),
         warm.tree().len(),
-        ptseg_rs::parallel::num_threads(),
+        ptseg_rs::num_threads(),
         walls[n / 2],
         walls[0]
     );

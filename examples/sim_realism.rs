@@ -4,11 +4,11 @@
 //!
 //! `cargo run --release --example sim_realism [FRAMES]`
 
+use ptseg_rs::eval::GroundTruth;
 use ptseg_rs::eval::{evaluate, ErrorTable, GtObject, OverlapPolicy};
-use ptseg_rs::groundtruth::GroundTruth;
-use ptseg_rs::hierarchy::{HierarchyBuilder, DEFAULT_EPS};
-use ptseg_rs::kitti::KittiDataset;
 use ptseg_rs::sim::{frame_seed, simulate_frame, SceneConfig, Sensor};
+use ptseg_rs::KittiDataset;
+use ptseg_rs::{HierarchyBuilder, DEFAULT_EPS};
 use ptseg_rs::{PointCloud, Result};
 
 const RANGE_BINS: [f32; 7] = [0.0, 10.0, 20.0, 30.0, 40.0, 60.0, 80.0];

@@ -10,9 +10,9 @@
 //! module that the `ptseg_rs` Python package wraps.
 //!
 //! ```
-//! use ptseg_rs::eval::{evaluate, ErrorTable, GtObject, OverlapPolicy};
+//! use ptseg_rs::eval::{evaluate, ErrorTable, GroundTruth, GtObject, OverlapPolicy};
 //! use ptseg_rs::sim::{simulate_frame, SceneConfig, Sensor};
-//! use ptseg_rs::{segment, GeometricScorer, GroundTruth, SegmentOptions};
+//! use ptseg_rs::{segment, GeometricScorer, SegmentOptions};
 //!
 //! // A simulated KITTI-like sweep, reduced to the points inside the boxes
 //! // (the paper's protocol), segmented and scored against its boxes.
@@ -27,65 +27,80 @@
 //! assert!(table.all.objects > 0);
 //! # Ok::<(), ptseg_rs::Error>(())
 //! ```
+//!
+//! ## The crate's plan
+//!
+//! The modules follow the data flow (see `ARCHITECTURE.md`): `io` reads
+//! and writes files, `scan` turns a whole sweep into a cloud to segment
+//! (crops, ground) and describes the result, `segment` is the paper's
+//! pipeline (hierarchy, tree, preprocessing, scoring, search). Their items
+//! are re-exported here, flat, and have no other public path. The
+//! evaluation protocol ([`eval`]), the simulator ([`sim`]) and the pictures
+//! ([`render`]) are namespaces of their own.
 
-pub mod cloud;
-pub mod error;
-pub mod parallel;
-pub mod rng;
-pub mod tree;
+mod cloud;
+mod defaults;
+mod error;
+mod io;
+mod parallel;
+mod rng;
+mod scan;
+mod segment;
 
-// --- KITTI I/O and ground truth -------------------------------------------
-pub mod groundtruth;
-pub mod kitti;
-pub use groundtruth::{Foreground, GroundTruth};
-pub use kitti::{Calib, CalibLayout, Frame, KittiDataset, KittiTrackingDataset, Label};
-
-// --- Euclidean-clustering hierarchy ---------------------------------------
-pub mod cluster;
-pub mod hierarchy;
-pub use cluster::{euclidean_clusters, ClusterMethod};
-pub use hierarchy::{Hierarchy, HierarchyBuilder, DEFAULT_EPS};
-
-// --- scoring and search ---------------------------------------------------
-pub mod features;
-pub mod sampling;
-pub mod score;
-pub mod search;
-pub mod segment;
-pub mod segmentation;
-pub use features::{FeatureConfig, Features};
-pub use sampling::{SaLevel, SamplingConfig};
-pub use score::{GeometricScorer, Objectness};
-pub use search::{Cut, Objective};
-pub use segment::{segment, segment_tree, SegmentOptions};
-pub use segmentation::{SearchStats, Segmentation};
-
-// --- evaluation --------------------------------------------------------------
 pub mod eval;
-
-// --- pictures ----------------------------------------------------------------
 pub mod render;
-
-// --- simulator ---------------------------------------------------------------
 pub mod sim;
 
-// --- raw scans ---------------------------------------------------------------
-pub mod boxes;
-pub mod formats;
-pub mod ground;
-pub mod prepare;
-pub use boxes::{describe, describe_segments, Aabb, BoxMethod, OrientedBox, SegmentGeometry};
-pub use formats::{read_points, write_points, RawCloud, WriteOptions};
-pub use ground::{remove_ground, GroundConfig, GroundModel, GroundSegmentation};
-pub use prepare::{
-    prepare_scan, segment_scan, Crop, PreparedScan, ScanOptions, ScanSegmentation, StageCounts, CROPPED_LABEL,
-    GROUND_LABEL,
-};
+#[cfg(any(test, feature = "test-utils"))]
+pub mod testing;
 
 #[cfg(feature = "python")]
 mod python;
 
-pub use cloud::PointCloud;
+// --- core types ---------------------------------------------------------------
+pub use cloud::{check_finite, PointCloud, FIELDS};
+pub use defaults::{DEFAULT_EPS, DEFAULT_MIN_POINTS, DEFAULT_NUM_POINTS};
 pub use error::{Error, Result};
+pub use parallel::{mark_forked, num_threads, NUM_THREADS_ENV};
 pub use rng::Rng;
-pub use tree::{Node, NodeId, Tree};
+
+// --- io: KITTI files and point-cloud formats ---------------------------------
+pub use io::formats::{
+    npy_bytes, parse_npy, parse_pcd, parse_ply, pcd_bytes, ply_bytes, read_points, write_npy, write_pcd, write_ply,
+    write_points, RawCloud, WriteOptions,
+};
+#[cfg(feature = "las")]
+pub use io::formats::{read_las, write_las};
+pub use io::kitti::{
+    apply_transform, bin_bytes, format_calib, format_label, format_labels, format_tracking_label,
+    format_tracking_labels, parse_calib, parse_labels, parse_tracking_labels, read_bin, read_bin_bytes, read_calib,
+    read_labels, read_tracking_labels, write_bin, write_calib, write_labels, write_tracking_labels, Calib, CalibLayout,
+    Frame, KittiDataset, KittiTrackingDataset, Label, DONTCARE, POINT_BYTES,
+};
+
+// --- scan: whole sweeps ------------------------------------------------------
+pub use scan::boxes::{
+    convex_hull, describe, describe_segments, min_area_rect, Aabb, BoxMethod, OrientedBox, SegmentGeometry,
+    LSHAPE_MAX_POINTS,
+};
+pub use scan::ground::{remove_ground, BinStatus, GroundBin, GroundConfig, GroundModel, GroundSegmentation, Plane};
+pub use scan::prepare::{
+    default_origin, prepare_scan, segment_scan, Crop, PreparedScan, ScanOptions, ScanSegmentation, StageCounts,
+    CROPPED_LABEL, GROUND_LABEL, SENSOR_FRAME_RADIUS,
+};
+
+// --- segment: hierarchy, tree, scoring, search --------------------------------
+pub use segment::cluster::{euclidean_clusters, euclidean_clusters_with, ClusterMethod};
+pub use segment::features::{preprocess, FeatureConfig, Features};
+pub use segment::hierarchy::{Hierarchy, HierarchyBuilder};
+pub use segment::pipeline::{segment, segment_tree, SegmentOptions};
+pub use segment::sampling::{
+    ball_query, farthest_point_sample, sample_batch, sample_item, SaLevel, SampledBatch, SamplingConfig,
+};
+pub use segment::score::{check_scores, GeometricScorer, Objectness, SizeTemplate};
+pub use segment::search::{
+    mean_score, search, search_avg, search_avg_exact, search_min, search_min_lazy, search_min_unpruned, search_sum,
+    Cut, MinStats, Objective,
+};
+pub use segment::segmentation::{SearchStats, Segmentation};
+pub use segment::tree::{Node, NodeId, Tree};

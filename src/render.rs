@@ -81,14 +81,14 @@ impl Image {
             let mut w = enc.write_header().map_err(|e| Error::invalid("image", e.to_string()))?;
             w.write_image_data(&self.rgb).map_err(|e| Error::invalid("image", e.to_string()))?;
         }
-        crate::kitti::write_atomic(path, &bytes)
+        crate::io::atomic::write_atomic(path, &bytes)
     }
 }
 
 /// The eight corners of a KITTI 3D box in the velodyne frame, the bottom
 /// face first, then the top face in the same order; `None` when the
 /// calibration is singular.
-pub fn box_corners(label: &crate::kitti::Label, calib: &crate::kitti::Calib) -> Option<[[f32; 3]; 8]> {
+pub fn box_corners(label: &crate::io::kitti::Label, calib: &crate::io::kitti::Calib) -> Option<[[f32; 3]; 8]> {
     let to_velo = calib.rect_to_velo_matrix()?;
     let (h, w, l) = label.hwl();
     let (s, c) = label.rotation_y.sin_cos();
@@ -96,7 +96,7 @@ pub fn box_corners(label: &crate::kitti::Label, calib: &crate::kitti::Calib) -> 
     // camera's y points down, so the top face is at y - h.
     let corner = |dx: f64, dy: f64, dz: f64| {
         let p = [label.location[0] + c * dx + s * dz, label.location[1] + dy, label.location[2] - s * dx + c * dz];
-        crate::kitti::apply_transform(&to_velo, p).map(|v| v as f32)
+        crate::io::kitti::apply_transform(&to_velo, p).map(|v| v as f32)
     };
     let face = [(l / 2.0, w / 2.0), (l / 2.0, -w / 2.0), (-l / 2.0, -w / 2.0), (-l / 2.0, w / 2.0)];
     let mut out = [[0f32; 3]; 8];
@@ -109,7 +109,7 @@ pub fn box_corners(label: &crate::kitti::Label, calib: &crate::kitti::Calib) -> 
 
 /// The ground footprint of a KITTI 3D box in the velodyne frame (its four
 /// bottom corners, x and y), or `None` when the calibration is singular.
-pub fn footprint(label: &crate::kitti::Label, calib: &crate::kitti::Calib) -> Option<[[f32; 2]; 4]> {
+pub fn footprint(label: &crate::io::kitti::Label, calib: &crate::io::kitti::Calib) -> Option<[[f32; 2]; 4]> {
     let c = box_corners(label, calib)?;
     Some([0, 1, 2, 3].map(|k| [c[k][0], c[k][1]]))
 }

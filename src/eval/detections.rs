@@ -4,10 +4,10 @@
 use std::collections::HashMap;
 
 use crate::cloud::PointCloud;
-use crate::cluster::euclidean_clusters;
 use crate::error::{Error, Result};
-use crate::groundtruth::{in_box, rectified};
-use crate::kitti::{Calib, Label};
+use crate::eval::{in_box, rectified};
+use crate::io::kitti::{Calib, Label};
+use crate::segment::cluster::euclidean_clusters;
 
 /// How leftover points (inside no detection) are segmented.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -85,7 +85,7 @@ pub fn detection_labels(
                 for d in 0..27i64 {
                     let key = [c[0] + d % 3 - 1, c[1] + (d / 3) % 3 - 1, c[2] + d / 9 - 1];
                     for &q in grid.get(&key).into_iter().flatten() {
-                        let d2 = crate::cluster::dist2(p, &xyz[q as usize]);
+                        let d2 = crate::segment::cluster::dist2(p, &xyz[q as usize]);
                         let t = &mut target[clusters[j] as usize];
                         if d2 <= eps2 && t.is_none_or(|(best, _)| d2 < best) {
                             *t = Some((d2, labels[q as usize]));

@@ -15,11 +15,13 @@
 
 mod ap;
 mod detections;
+mod groundtruth;
 mod nodes;
 mod worst;
 
 pub use ap::{ap_thresholds, ApAccumulator, ApParts, ApResult};
 pub use detections::{detection_labels, Leftovers};
+pub use groundtruth::{in_box, points_in_box, rectified, Foreground, GroundTruth};
 pub use nodes::{node_objectness, oracle_outcomes};
 pub use worst::worst_case_iou;
 
@@ -45,7 +47,7 @@ pub struct GtObject {
 
 impl GtObject {
     /// The objects of a frame's ground truth, one per box, in box order.
-    pub fn from_truth(gt: &crate::groundtruth::GroundTruth) -> Vec<GtObject> {
+    pub fn from_truth(gt: &crate::eval::GroundTruth) -> Vec<GtObject> {
         gt.boxes
             .iter()
             .zip(&gt.box_points)

@@ -3,7 +3,7 @@
 
 use super::{instance_of, GtObject, Outcome, OverlapPolicy, SHARED, TAU_OVER, TAU_UNDER};
 use crate::error::{Error, Result};
-use crate::tree::{NodeId, Tree};
+use crate::segment::tree::{NodeId, Tree};
 
 /// For every node: its weight (shared points left out when `skip_shared`)
 /// and its weight of intersection with each object it touches.
@@ -141,7 +141,7 @@ pub fn node_objectness(tree: &Tree, xyz: &[[f32; 3]], gt: &[GtObject], weighted:
 mod tests {
     use super::*;
     use crate::eval::tests::gt;
-    use crate::hierarchy::HierarchyBuilder;
+    use crate::segment::hierarchy::HierarchyBuilder;
 
     #[test]
     fn node_objectness_is_the_best_weighted_iou() {

@@ -4,6 +4,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, P
 use pyo3::prelude::*;
 
 use crate::cloud::{PointCloud, FIELDS};
+use crate::io::formats::RawCloud;
 use crate::Error;
 
 /// `obj` as a read-only `(N, C)` array of `T` with `C >= 3` (x, y, z first),
@@ -88,4 +89,26 @@ pub fn vec_to_array1<T: numpy::Element>(py: Python<'_>, data: Vec<T>) -> Bound<'
 /// A cloud as an `(N, 4)` float32 array, without a copy.
 pub fn cloud_to_array(py: Python<'_>, cloud: PointCloud) -> PyResult<Bound<'_, PyArray2<f32>>> {
     vec_to_array2(py, cloud.into_flat(), FIELDS)
+}
+
+/// `RawCloud` from an `(N, 3)` or `(N, 4+)` float array, kept in float64 so
+/// far-away coordinates survive until re-centring. Copied, so nothing the
+/// caller does while Rust runs can change it.
+pub fn raw_from_array(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<RawCloud> {
+    let arr = points_array::<f64>(obj, argument, "float64")?;
+    let (n, cols) = (arr.shape()[0], arr.shape()[1]);
+    let view = arr.as_array();
+    let mut xyz = Vec::with_capacity(n);
+    let mut intensity = (cols > 3).then(|| Vec::with_capacity(n));
+    for (k, row) in view.rows().into_iter().enumerate() {
+        let p = [row[0], row[1], row[2]];
+        if let Some(v) = p.iter().find(|v| !v.is_finite()) {
+            return Err(Error::NonFinite { what: argument.into(), index: k, value: *v as f32 }.into());
+        }
+        xyz.push(p);
+        if let Some(i) = &mut intensity {
+            i.push(row[3] as f32);
+        }
+    }
+    Ok(RawCloud { xyz, intensity, skipped: 0 })
 }

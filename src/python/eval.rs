@@ -14,8 +14,8 @@ use crate::eval::{
     worst_case_iou as rs_worst_case_iou, ApAccumulator, ApParts, Counts, ErrorTable, GtObject, Leftovers,
     OverlapPolicy,
 };
-use crate::search::{search, Objective};
-use crate::segmentation::Segmentation;
+use crate::segment::search::{search, Objective};
+use crate::segment::segmentation::Segmentation;
 use crate::Error;
 
 /// Under/over-segmentation counts of one or more frames (see the stub).

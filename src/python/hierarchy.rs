@@ -7,9 +7,10 @@ use pyo3::prelude::*;
 use pyo3::types::{PySlice, PyTuple};
 
 use super::arrays::{cloud_from_array, vec_to_array1};
-use crate::cluster::{euclidean_clusters_with, ClusterMethod};
-use crate::hierarchy::{Hierarchy, HierarchyBuilder, DEFAULT_EPS};
-use crate::tree::NodeId;
+use crate::defaults::DEFAULT_EPS;
+use crate::segment::cluster::{euclidean_clusters_with, ClusterMethod};
+use crate::segment::hierarchy::{Hierarchy, HierarchyBuilder};
+use crate::segment::tree::NodeId;
 use crate::Error;
 
 /// Adds this part's classes and functions to the module.
@@ -41,7 +42,7 @@ fn xyz_of(points: &Bound<'_, PyAny>) -> PyResult<Vec<[f32; 3]>> {
 /// over several levels is one node spanning ``first_levels[k]`` to
 /// ``last_levels[k]``. Parents come before their children. Built by
 /// :func:`build_hierarchy`; immutable.
-#[pyclass(name = "Hierarchy", module = "ptseg_rs._ptseg_rs", frozen)]
+#[pyclass(name = "Hierarchy", module = "ptseg_rs", frozen)]
 pub struct PyHierarchy {
     inner: Hierarchy,
     /// A read-only numpy copy of the tree's order: `points()` returns views
@@ -57,12 +58,6 @@ impl PyHierarchy {
         Ok(PyHierarchy { inner, order: order.unbind() })
     }
 
-    /// The Rust hierarchy.
-    #[allow(dead_code)]
-    pub(crate) fn inner(&self) -> &Hierarchy {
-        &self.inner
-    }
-
     fn node_id(&self, node: i64) -> PyResult<NodeId> {
         let n = self.inner.tree().len();
         if node < 0 || node as u64 >= n as u64 {
@@ -71,7 +66,11 @@ impl PyHierarchy {
         Ok(NodeId(node as u32))
     }
 
-    fn node_field<T: numpy::Element>(&self, py: Python<'_>, f: impl Fn(&crate::tree::Node) -> T) -> Py<PyArray1<T>> {
+    fn node_field<T: numpy::Element>(
+        &self,
+        py: Python<'_>,
+        f: impl Fn(&crate::segment::tree::Node) -> T,
+    ) -> Py<PyArray1<T>> {
         let v: Vec<T> = self.inner.tree().nodes().iter().map(f).collect();
         vec_to_array1(py, v).unbind()
     }

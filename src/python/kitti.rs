@@ -12,8 +12,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyList, PyTuple};
 
 use super::arrays::{cloud_from_array, cloud_to_array, points_array, vec_to_array1, vec_to_array2};
-use crate::groundtruth::GroundTruth;
-use crate::kitti::{self, Calib, CalibLayout, KittiDataset, KittiTrackingDataset, Label};
+use crate::eval::GroundTruth;
+use crate::io::kitti::{self, Calib, CalibLayout, KittiDataset, KittiTrackingDataset, Label};
 use crate::{Error, PointCloud};
 
 fn finite(argument: &str, values: &[f64]) -> PyResult<()> {

@@ -4,14 +4,16 @@
 use pyo3::prelude::*;
 
 pub mod arrays;
+mod boxes;
 pub mod errors;
 mod eval;
+mod formats;
 mod hierarchy;
 mod kitti;
 mod options;
-mod raw;
 mod render;
 mod sampling;
+mod scan;
 mod search;
 mod sim;
 
@@ -39,7 +41,9 @@ fn _ptseg_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     eval::register(m)?;
     sim::register(m)?;
     render::register(m)?;
-    raw::register(m)?;
+    formats::register(m)?;
+    scan::register(m)?;
+    boxes::register(m)?;
     sampling::register(m)?;
     Ok(())
 }

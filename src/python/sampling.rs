@@ -5,7 +5,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::python::arrays::vec_to_array1;
-use crate::sampling::{sample_batch, SaLevel, SamplingConfig};
+use crate::segment::sampling::{sample_batch, SaLevel, SamplingConfig};
 use crate::Error;
 
 /// Farthest-point-sampling and ball-query indices of a preprocessed batch.

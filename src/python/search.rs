@@ -10,12 +10,12 @@ use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedA
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::features::{preprocess as rs_preprocess, FeatureConfig, Features};
 use crate::python::arrays::{cloud_from_array, vec_to_array1};
-use crate::score::{GeometricScorer, Objectness};
-use crate::search::Objective;
-use crate::segment::{segment as rs_segment, SegmentOptions};
-use crate::segmentation::Segmentation;
+use crate::segment::features::{preprocess as rs_preprocess, FeatureConfig, Features};
+use crate::segment::pipeline::{segment as rs_segment, SegmentOptions};
+use crate::segment::score::{GeometricScorer, Objectness};
+use crate::segment::search::Objective;
+use crate::segment::segmentation::Segmentation;
 use crate::Error;
 
 /// A Python callable `(B, P, 3) float32 -> B scores` as an [`Objectness`].
@@ -200,7 +200,7 @@ fn segment(
 }
 
 /// The result of `segment`: every point in exactly one segment.
-#[pyclass(name = "Segmentation", module = "ptseg_rs._ptseg_rs", frozen)]
+#[pyclass(name = "Segmentation", module = "ptseg_rs", frozen)]
 pub struct PySegmentation {
     inner: Segmentation,
 }

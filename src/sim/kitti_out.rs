@@ -8,7 +8,7 @@ use super::lidar::{scan, Scan};
 use super::scene::{generate, wrap_angle, Scene, SceneConfig, SimObject};
 use super::sensor::Sensor;
 use crate::error::{Error, Result};
-use crate::kitti::{write_bin, write_calib, write_labels, Calib, CalibLayout, Label};
+use crate::io::kitti::{write_bin, write_calib, write_labels, Calib, CalibLayout, Label};
 use crate::rng::Rng;
 
 /// Image size of KITTI's left colour camera, for 2D boxes.

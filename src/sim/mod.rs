@@ -127,8 +127,8 @@ mod box_tests {
 #[cfg(test)]
 mod kitti_tests {
     use super::*;
-    use crate::groundtruth::GroundTruth;
-    use crate::kitti::KittiDataset;
+    use crate::eval::GroundTruth;
+    use crate::io::kitti::KittiDataset;
 
     #[test]
     fn labels_round_trip_to_the_simulator_ids() {

@@ -145,7 +145,7 @@ pub struct SceneConfig {
     pub crowds: usize,
     /// Add walls, poles and trees (for raw-scan use).
     pub clutter: bool,
-    /// Raise the sidewalks behind the parking lanes by [`CURB_HEIGHT`]:
+    /// Raise the sidewalks behind the parking lanes by `CURB_HEIGHT` (0.15 m):
     /// curbs, the case a single ground plane gets wrong. Objects standing on
     /// a sidewalk are raised with it. Off by default, which keeps older
     /// seeds' scenes unchanged.
@@ -544,7 +544,7 @@ fn wheels(l: f32, w: f32, r: f32) -> Vec<Part> {
     out
 }
 
-/// Two slabs whose tops run [`CURB_HEIGHT`] above the (sloped) road plane,
+/// Two slabs whose tops run `CURB_HEIGHT` (0.15 m) above the (sloped) road plane,
 /// from the curbs outwards, as far as the sensor reaches.
 fn sidewalks(ground: &Ground) -> Vec<Part> {
     let n = Vector::new(-ground.slope_x, -ground.slope_y, 1.0).normalize();

@@ -1,6 +1,6 @@
 //! Segment boxes: L-shape and minimum-area fits, degenerate segments.
 
-use ptseg_rs::boxes::{convex_hull, describe, BoxMethod};
+use ptseg_rs::{convex_hull, describe, BoxMethod};
 
 fn all_finite(g: &ptseg_rs::SegmentGeometry) -> bool {
     let mut v: Vec<f64> = Vec::new();

@@ -1,14 +1,14 @@
 //! The evaluation protocol reproduces the independent reference table in
 //! DESIGN.md on the 8 shared KITTI frames.
 
+use ptseg_rs::eval::GroundTruth;
 use ptseg_rs::eval::{evaluate, node_objectness, oracle_outcomes, ErrorTable, GtObject, OverlapPolicy};
-use ptseg_rs::groundtruth::GroundTruth;
-use ptseg_rs::hierarchy::HierarchyBuilder;
-use ptseg_rs::kitti::KittiDataset;
-use ptseg_rs::search::{search, Objective};
-use ptseg_rs::segmentation::Segmentation;
+use ptseg_rs::HierarchyBuilder;
+use ptseg_rs::KittiDataset;
+use ptseg_rs::Segmentation;
+use ptseg_rs::{search, Objective};
 
-use crate::common;
+use ptseg_rs::testing as common;
 
 #[test]
 fn baselines_match_the_reference_table() {

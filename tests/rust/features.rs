@@ -1,7 +1,7 @@
 //! Preprocessing: centring, rotation to +x, resampling, determinism.
 
-use ptseg_rs::features::{preprocess, FeatureConfig};
 use ptseg_rs::Rng;
+use ptseg_rs::{preprocess, FeatureConfig};
 
 fn cloud(n: usize, seed: u64) -> Vec<[f32; 3]> {
     let mut r = Rng::new(seed);

@@ -2,8 +2,8 @@
 
 use std::path::{Path, PathBuf};
 
-use ptseg_rs::formats::{parse_npy, parse_pcd, parse_ply, read_points, write_points, RawCloud, WriteOptions};
 use ptseg_rs::Error;
+use ptseg_rs::{parse_npy, parse_pcd, parse_ply, read_points, write_points, RawCloud, WriteOptions};
 
 fn tmp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("ptseg-formats-{}", std::process::id()));
@@ -81,7 +81,7 @@ fn las_and_laz_round_trip_to_the_millimetre() {
 fn kitti_bin_dispatches_and_upper_case_extensions_work() {
     let cloud = ptseg_rs::PointCloud::from_xyz(&[[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]], "c").unwrap();
     let path = tmp("a.bin");
-    ptseg_rs::kitti::write_bin(&path, &cloud).unwrap();
+    ptseg_rs::write_bin(&path, &cloud).unwrap();
     let raw = read_points(&path).unwrap();
     assert_eq!(raw.recentred([0.0; 3]).unwrap(), cloud);
     let upper = tmp("B.PCD");

@@ -1,8 +1,8 @@
 //! Ground removal on simulated streets with slopes, curbs and bumps, and on
 //! the real KITTI frames.
 
-use ptseg_rs::ground::{remove_ground, BinStatus, GroundConfig};
 use ptseg_rs::sim::{simulate_frame, SceneConfig, Sensor};
+use ptseg_rs::{remove_ground, BinStatus, GroundConfig};
 
 /// Simulator truth: a point is ground when it hit no object (`instance ==
 /// -1`) and lies less than this above the road plane (the sidewalks stand
@@ -112,13 +112,14 @@ fn model_reports_every_bin() {
 
 #[test]
 fn real_frames_lose_ground_but_not_objects() {
-    let Some(root) = crate::common::kitti_training() else { return };
+    let Some(root) = ptseg_rs::testing::kitti_training() else { return };
     let ds = ptseg_rs::KittiDataset::open(&root).unwrap();
-    for id in crate::common::KITTI_FRAMES {
+    for id in ptseg_rs::testing::KITTI_FRAMES {
         let frame = ds.frame(id).unwrap();
         let xyz = frame.points.xyz_vec();
         let g = remove_ground(&xyz, &GroundConfig::default()).unwrap();
-        let gt = ptseg_rs::GroundTruth::compute(&frame.points, frame.labels.as_deref().unwrap_or(&[]), &frame.calib);
+        let gt =
+            ptseg_rs::eval::GroundTruth::compute(&frame.points, frame.labels.as_deref().unwrap_or(&[]), &frame.calib);
         // Boxes reach down to the road, so their lowest points are road by
         // right: count only box points more than 0.3 m above the box's
         // lowest point, within 40 m (a lone truck roof at 63 m in 000001
@@ -152,8 +153,8 @@ pub fn peak_rss_kb() -> Option<u64> {
 #[test]
 #[ignore]
 fn ten_million_points_prepare() {
-    use ptseg_rs::formats::RawCloud;
-    use ptseg_rs::prepare::{prepare_scan, ScanOptions};
+    use ptseg_rs::RawCloud;
+    use ptseg_rs::{prepare_scan, ScanOptions};
     let frame =
         simulate_frame(&SceneConfig { clutter: true, curbs: true, ..SceneConfig::default() }, &Sensor::hdl64e(), 5);
     let base = frame.scan.cloud.xyz_vec();

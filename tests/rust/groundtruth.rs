@@ -2,9 +2,10 @@
 //! an independent numpy implementation in tests/python/test_groundtruth.py),
 //! the tracking totals SOURCES.md lists, and a consistent foreground.
 
-use ptseg_rs::{GroundTruth, KittiDataset, KittiTrackingDataset, PointCloud};
+use ptseg_rs::eval::GroundTruth;
+use ptseg_rs::{KittiDataset, KittiTrackingDataset, PointCloud};
 
-use crate::common::{kitti_tracking, kitti_training};
+use ptseg_rs::testing::{kitti_tracking, kitti_training};
 
 /// Points per non-DontCare box, in label order. SOURCES.md's own per-box
 /// counts are larger (its check was looser than the paper's box test); these

@@ -1,14 +1,13 @@
 //! Euclidean clustering and the hierarchy: partitions against the O(n²)
 //! oracle, nesting, determinism across runs and thread counts, real frames.
 
-use ptseg_rs::cluster::{brute_force_clusters, euclidean_clusters_with, ClusterMethod, UnionFind};
-use ptseg_rs::hierarchy::assemble;
+use ptseg_rs::testing::{brute_force_clusters, UnionFind};
+use ptseg_rs::{euclidean_clusters_with, ClusterMethod};
 use ptseg_rs::{Hierarchy, HierarchyBuilder, NodeId, Rng, Tree, DEFAULT_EPS};
 
-use crate::common;
+use ptseg_rs::testing as common;
 
-#[path = "../../benches/hierarchy_data.rs"]
-mod data;
+use ptseg_rs::testing as data;
 
 const METHODS: [ClusterMethod; 2] = [ClusterMethod::Grid, ClusterMethod::ParryBvh];
 
@@ -208,11 +207,11 @@ fn deterministic_across_thread_counts() {
 fn assemble_checks_its_input() {
     // Level 1 does not refine level 0: points 0 and 1 are apart at level 0
     // but together at level 1.
-    assert!(assemble(3, &[vec![0, 1, 1], vec![0, 0, 1]]).is_err());
-    assert!(assemble(2, &[vec![0, 0, 0]]).is_err());
-    assert!(assemble(2, &[vec![0, 7]]).is_err());
-    assert!(assemble(2, &[]).is_err());
-    let t = assemble(4, &[vec![0, 0, 1, 0], vec![0, 1, 2, 0]]).unwrap();
+    assert!(Tree::from_partitions(3, &[vec![0, 1, 1], vec![0, 0, 1]]).is_err());
+    assert!(Tree::from_partitions(2, &[vec![0, 0, 0]]).is_err());
+    assert!(Tree::from_partitions(2, &[vec![0, 7]]).is_err());
+    assert!(Tree::from_partitions(2, &[]).is_err());
+    let t = Tree::from_partitions(4, &[vec![0, 0, 1, 0], vec![0, 1, 2, 0]]).unwrap();
     assert_eq!(t.order(), &[0, 3, 1, 2]);
     assert_eq!(t.len(), 4); // {0,1,3} -> {0,3} + {1}; {2} spans both levels
 }

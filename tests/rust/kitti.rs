@@ -3,13 +3,13 @@
 
 use std::path::{Path, PathBuf};
 
-use ptseg_rs::kitti::{
+use ptseg_rs::{
     bin_bytes, format_calib, format_labels, format_tracking_labels, read_bin, read_bin_bytes, read_calib, read_labels,
     read_tracking_labels, write_bin, write_calib, write_labels, CalibLayout,
 };
 use ptseg_rs::{Error, KittiDataset, KittiTrackingDataset, PointCloud};
 
-use crate::common::{kitti_tracking, kitti_training, KITTI_FRAMES};
+use ptseg_rs::testing::{kitti_tracking, kitti_training, KITTI_FRAMES};
 
 /// A fresh folder under the system temp dir, removed on drop.
 pub struct TempDir(pub PathBuf);
@@ -293,7 +293,7 @@ fn read_speed() {
     let mut best_gt = std::time::Duration::MAX;
     for _ in 0..20 {
         let t = std::time::Instant::now();
-        let gt = ptseg_rs::GroundTruth::compute(&cloud, &labels, &calib);
+        let gt = ptseg_rs::eval::GroundTruth::compute(&cloud, &labels, &calib);
         best_gt = best_gt.min(t.elapsed());
         assert_eq!(gt.num_boxes(), 3);
     }

@@ -1,6 +1,5 @@
 //! The one integration-test binary: a module per library part.
 
-mod common;
 mod eval;
 mod features;
 mod groundtruth;

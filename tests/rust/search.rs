@@ -1,10 +1,10 @@
 //! Property tests of the searches against brute force and independent
 //! re-implementations, on random trees with random (often tied) scores.
 
-use ptseg_rs::search::{
+use ptseg_rs::Segmentation;
+use ptseg_rs::{
     search, search_avg, search_avg_exact, search_min, search_min_lazy, search_min_unpruned, search_sum, Objective,
 };
-use ptseg_rs::segmentation::Segmentation;
 use ptseg_rs::{Node, NodeId, Rng, Tree};
 
 /// A random forest over `n` points, one point per leaf at most, depth <= 5.
@@ -93,7 +93,7 @@ fn assert_partition(t: &Tree, nodes: &[NodeId]) {
         }
     }
     assert!(hits.iter().all(|&h| h == 1), "not a partition: {hits:?}");
-    let cut = ptseg_rs::search::Cut { nodes: nodes.to_vec(), value: 0.0 };
+    let cut = ptseg_rs::Cut { nodes: nodes.to_vec(), value: 0.0 };
     let seg = Segmentation::from_cut(t, &cut, &vec![0.0; t.len()], Objective::Min);
     for k in 0..seg.len() {
         assert!(seg.segment(k).iter().all(|&p| seg.labels[p as usize] == k as u32));

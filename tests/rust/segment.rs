@@ -1,13 +1,13 @@
 //! The pipeline end to end: synthetic scenes and the shared KITTI frames.
 
-use ptseg_rs::features::Features;
-use ptseg_rs::score::GeometricScorer;
-use ptseg_rs::search::Objective;
-use ptseg_rs::segment::{segment, SegmentOptions};
-use ptseg_rs::segmentation::Segmentation;
+use ptseg_rs::Features;
+use ptseg_rs::GeometricScorer;
+use ptseg_rs::Objective;
+use ptseg_rs::Segmentation;
+use ptseg_rs::{segment, SegmentOptions};
 use ptseg_rs::{Error, Rng};
 
-use crate::common;
+use ptseg_rs::testing as common;
 
 /// Two car-sized boxes 1.5 m apart (merged at eps 2, apart at eps 1) and a
 /// pedestrian-sized column, sampled on their surfaces.
@@ -97,7 +97,7 @@ fn votes_and_batches_do_not_change_single_vote_scores() {
     let v = segment(
         &xyz,
         &mut GeometricScorer::default(),
-        &SegmentOptions { features: ptseg_rs::features::FeatureConfig { votes: 3, ..base.features }, ..base.clone() },
+        &SegmentOptions { features: ptseg_rs::FeatureConfig { votes: 3, ..base.features }, ..base.clone() },
     )
     .unwrap();
     assert_eq!(v.stats.scorer_items, 3 * a.stats.scorer_items);

@@ -1,11 +1,11 @@
 //! The raw-scan pipeline: labels for every point, stage counts, precision
 //! far from the origin.
 
-use ptseg_rs::formats::RawCloud;
-use ptseg_rs::prepare::{segment_scan, Crop, ScanOptions, CROPPED_LABEL, GROUND_LABEL};
-use ptseg_rs::score::GeometricScorer;
-use ptseg_rs::segment::SegmentOptions;
 use ptseg_rs::sim::{simulate_frame, SceneConfig, Sensor};
+use ptseg_rs::GeometricScorer;
+use ptseg_rs::RawCloud;
+use ptseg_rs::SegmentOptions;
+use ptseg_rs::{segment_scan, Crop, ScanOptions, CROPPED_LABEL, GROUND_LABEL};
 
 fn sim_raw(seed: u64) -> RawCloud {
     let frame = simulate_frame(
@@ -87,8 +87,8 @@ fn peak_rss_mb() -> Option<u64> {
 #[test]
 #[ignore]
 fn one_frame_peak_rss() {
-    let Some(root) = crate::common::kitti_training() else { return };
-    let cloud = ptseg_rs::kitti::read_bin(root.join("velodyne/000001.bin")).unwrap();
+    let Some(root) = ptseg_rs::testing::kitti_training() else { return };
+    let cloud = ptseg_rs::read_bin(root.join("velodyne/000001.bin")).unwrap();
     let raw = RawCloud::from_cloud(&cloud);
     let before = peak_rss_mb();
     let s =

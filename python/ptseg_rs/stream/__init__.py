@@ -12,17 +12,10 @@ from __future__ import annotations
 
 from .bags import BagSource, BagWriter, pointcloud2_to_array, write_bag
 from .engines import LocalEngine, RayEngine, Result, make_engine
+from .frames import FrameRef, FrameSource, LoadedFrame
 from .outputs import FrameStore, atomic_write, options_digest
 from .runner import RunSummary, run_frames
-from .sources import (
-    CloudFilesSource,
-    FrameRef,
-    FrameSource,
-    KittiObjectSource,
-    KittiTrackingSource,
-    LoadedFrame,
-    open_source,
-)
+from .sources import CloudFilesSource, KittiObjectSource, KittiTrackingSource, open_source
 from .tasks import EvalOptions, EvalStats, EvalTask, EvalTotals, SegmentOptions, SegmentTask, SimItem, SimulateTask
 
 __all__ = [

@@ -12,7 +12,7 @@ from typing import Any, Callable
 import numpy as np
 import numpy.typing as npt
 
-from .sources import FrameRef, FrameSource
+from .frames import FrameRef, FrameSource
 
 __all__ = ["BagSource", "BagWriter", "pointcloud2_to_array", "write_bag"]
 

@@ -12,8 +12,8 @@ from typing import Any, Callable, TextIO
 
 from .._progress import Progress
 from .engines import Engine, Factory, Result
+from .frames import FrameRef
 from .outputs import FrameStore
-from .sources import FrameRef
 
 __all__ = ["RunSummary", "run_frames"]
 

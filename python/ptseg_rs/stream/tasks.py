@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from .. import _ptseg_rs as core
-from .sources import FrameRef
+from .frames import FrameRef
 
 __all__ = [
     "EvalOptions",

@@ -1,0 +1,149 @@
+"""What a source yields: `FrameRef` (where a frame lives, small enough to
+send to a worker), `LoadedFrame` (the frame in memory) and the
+`FrameSource` base class every source derives from."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from .. import _ptseg_rs as core
+
+__all__ = ["FrameRef", "FrameSource", "LoadedFrame"]
+
+
+@dataclass(frozen=True, eq=False)
+class FrameRef:
+    """Where one frame lives. Small and picklable: this is what travels to
+    workers. Exactly one of ``velodyne`` (a cloud file), ``tracking`` (root,
+    sequence, frame number) and ``points`` (decoded from a recording) is set.
+    """
+
+    id: str
+    #: Human-readable origin for messages (a path, or ``bag#topic@index``).
+    origin: str
+    velodyne: str | None = None
+    label: str | None = None
+    calib: str | None = None
+    tracking: tuple[str, str, int] | None = None
+    points: npt.NDArray[np.float32] | None = None
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def input_files(self, truth: bool) -> list[str]:
+        """The files this frame is read from (labels and calib with `truth`)."""
+        if self.tracking is not None:
+            root, seq, _ = self.tracking
+            files = [self.velodyne or ""]
+            if truth:
+                files += [os.path.join(root, "label_02", f"{seq}.txt"), os.path.join(root, "calib", f"{seq}.txt")]
+            return [f for f in files if f and os.path.isfile(f)]
+        files = [self.velodyne] if self.velodyne else []
+        if truth:
+            files += [f for f in (self.label, self.calib) if f]
+        return [f for f in files if os.path.isfile(f)]
+
+    def digest(self, truth: bool = False) -> str:
+        """sha256 of the frame's input content (the cloud's bytes; with
+        `truth`, its labels and calib too), so a re-run can tell a finished
+        frame from one whose input changed under the same name."""
+        h = hashlib.sha256()
+        if self.points is not None:
+            h.update(b"points")
+            h.update(np.ascontiguousarray(self.points, dtype="<f4").tobytes())
+        for f in self.input_files(truth):
+            h.update(os.path.basename(f).encode())
+            with open(f, "rb") as fh:
+                for block in iter(lambda: fh.read(1 << 20), b""):
+                    h.update(block)
+        return h.hexdigest()
+
+    def load(self, truth: bool = False) -> LoadedFrame:
+        """Reads the frame; with `truth`, its labels and calib as well (an
+        error naming the frame when it has none)."""
+        labels = calib = None
+        if self.tracking is not None:
+            root, seq, number = self.tracking
+            frame = tracking_dataset(root, seq)[number]
+            points = frame.points
+            if truth:
+                if frame.labels is None:
+                    raise ValueError(f"frame {self.id} ({self.origin}): sequence {seq} has no label_02 file")
+                labels, calib = frame.labels, frame.calib
+            return LoadedFrame(self.id, self.origin, points, labels, calib, dict(self.meta))
+        if self.points is not None:
+            points = self.points
+        elif self.velodyne is not None:
+            points = _read_cloud(Path(self.velodyne))
+        else:
+            raise ValueError(f"frame {self.id}: no points and no file")
+        if truth:
+            if not self.label or not os.path.isfile(self.label):
+                raise ValueError(f"frame {self.id} ({self.origin}): no label file {self.label or '(none)'}")
+            if not self.calib or not os.path.isfile(self.calib):
+                raise ValueError(f"frame {self.id} ({self.origin}): no calib file {self.calib or '(none)'}")
+            labels, calib = core.read_label(self.label), core.read_calib(self.calib)
+        return LoadedFrame(self.id, self.origin, points, labels, calib, dict(self.meta))
+
+
+@dataclass
+class LoadedFrame:
+    """One frame in memory; the same face as `ptseg_rs.Frame` (``id``,
+    ``points``, ``labels``, ``calib``, ``ground_truth()``)."""
+
+    id: str
+    origin: str
+    points: npt.NDArray[np.float32]
+    labels: list[core.Label] | None
+    calib: core.Calib | None
+    meta: dict[str, Any]
+
+    def ground_truth(self) -> core.GroundTruth:
+        """`ptseg_rs.ground_truth` of the frame (labels and calib needed)."""
+        if self.labels is None or self.calib is None:
+            raise ValueError(f"frame {self.id} ({self.origin}): no labels or calib for ground truth")
+        return core.ground_truth(self.points, self.labels, self.calib)
+
+
+def _read_cloud(path: Path) -> npt.NDArray[np.float32]:
+    suffix = path.suffix.lower()
+    if suffix == ".bin":
+        return core.read_bin(path)
+    if suffix == ".npy":
+        return np.load(path)
+    return core.read_points(path)
+
+
+@lru_cache(maxsize=4)
+def tracking_dataset(root: str, sequence: str) -> core.KittiTrackingDataset:
+    # A worker serves many frames of one sequence: open (and parse its label
+    # file) once per process, not once per frame.
+    return core.KittiTrackingDataset(root, sequence)
+
+
+class FrameSource:
+    """A lazily read sequence of `FrameRef`. ``labelled`` says whether frames
+    have labels and calib (what `ptseg eval` needs); ``len()`` is known up
+    front for every kind."""
+
+    kind: str = ""
+    labelled: bool = False
+
+    def __init__(self, description: str) -> None:
+        self.description = description
+
+    def __iter__(self) -> Iterator[FrameRef]:
+        raise NotImplementedError
+
+    def __len__(self) -> int:
+        raise NotImplementedError
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.description!r}, frames={len(self)})"

@@ -1,0 +1,322 @@
+//! Raw sweeps: re-centring (precision far from the origin), range and
+//! height crops, ground removal, and [`segment_scan`], the whole pipeline
+//! from a sensor's sweep to labelled segments.
+//!
+//! Measured on this project's 2-core machine (KITTI 000001, 120k points,
+//! geometric scorer; `cargo bench --bench rawscan`): ground removal about
+//! 5 ms, [`segment_scan`] 70-80 ms median (prepare 7-13, hierarchy ~30,
+//! preprocessing ~8, scoring ~15, search <1 ms); peak resident set 28 MB
+//! for one frame; ten million points through [`segment_scan`] in 8 s and
+//! 1.4 GB (the `#[ignore]` tests in `tests/rust/segment_scan.rs`).
+//!
+//! Every point ends in exactly one bucket, counted in [`StageCounts`]:
+//! skipped by the reader (non-finite), cropped by range, cropped by height,
+//! ground, or kept for segmentation. Nothing disappears without a number.
+
+use crate::cloud::PointCloud;
+use crate::error::{Error, Result};
+use crate::io::formats::RawCloud;
+use crate::scan::boxes::{describe_segments, BoxMethod, SegmentGeometry};
+use crate::scan::ground::{remove_ground, GroundConfig, GroundSegmentation};
+use crate::segment::pipeline::{segment, SegmentOptions};
+use crate::segment::score::Objectness;
+use crate::segment::segmentation::Segmentation;
+
+/// Label of ground points in a raw-scan segmentation.
+pub const GROUND_LABEL: i64 = -1;
+/// Label of points removed by the range or height crop.
+pub const CROPPED_LABEL: i64 = -2;
+
+/// Clouds whose bounding-box centre lies within this distance (m) of the
+/// origin are taken to be in the sensor frame already.
+pub const SENSOR_FRAME_RADIUS: f64 = 1000.0;
+
+/// Range and height limits; points outside are cropped. All in the
+/// re-centred (sensor) frame: range is the xy distance from the origin,
+/// height is z.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Crop {
+    /// Points closer than this (m, xy) are cropped (the ego vehicle).
+    pub min_range: f32,
+    /// Points farther than this (m, xy) are cropped.
+    pub max_range: f32,
+    /// Points lower than this (m) are cropped.
+    pub min_z: f32,
+    /// Points higher than this (m) are cropped (overhanging trees, bridges).
+    pub max_z: f32,
+}
+
+impl Default for Crop {
+    /// No crop at all: every limit open.
+    fn default() -> Self {
+        Crop { min_range: 0.0, max_range: f32::INFINITY, min_z: f32::NEG_INFINITY, max_z: f32::INFINITY }
+    }
+}
+
+impl Crop {
+    /// Checks that the limits are ordered and not NaN.
+    pub fn validate(&self) -> Result<()> {
+        let ok = |a: f32, b: f32| !a.is_nan() && !b.is_nan() && a <= b;
+        if !ok(self.min_range, self.max_range) || self.min_range < 0.0 {
+            return Err(Error::invalid(
+                "range",
+                format!("expected 0 <= min_range <= max_range, got {} and {}", self.min_range, self.max_range),
+            ));
+        }
+        if !ok(self.min_z, self.max_z) {
+            return Err(Error::invalid("z", format!("expected min_z <= max_z, got {} and {}", self.min_z, self.max_z)));
+        }
+        Ok(())
+    }
+
+    /// Per point: 0 kept, 1 outside the range limits, 2 outside the height
+    /// limits (range is checked first).
+    pub fn classify(&self, xyz: &[[f32; 3]]) -> Vec<u8> {
+        let (lo2, hi2) = (self.min_range * self.min_range, self.max_range * self.max_range);
+        xyz.iter()
+            .map(|p| {
+                let r2 = p[0] * p[0] + p[1] * p[1];
+                if r2 < lo2 || r2 > hi2 {
+                    1
+                } else if p[2] < self.min_z || p[2] > self.max_z {
+                    2
+                } else {
+                    0
+                }
+            })
+            .collect()
+    }
+}
+
+/// The re-centring origin for `xyz`: zero for a cloud near the origin
+/// (already in the sensor frame), else its bounding-box centre rounded to
+/// whole metres. Rounding makes the origin of a cloud shifted by whole
+/// metres shift by exactly as much, so results do not depend on the shift.
+/// For a map-frame cloud, pass the sensor position instead: ground removal
+/// needs the sensor at the origin.
+pub fn default_origin(xyz: &[[f64; 3]]) -> [f64; 3] {
+    if xyz.is_empty() {
+        return [0.0; 3];
+    }
+    let mut lo = [f64::MAX; 3];
+    let mut hi = [f64::MIN; 3];
+    for p in xyz {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    let c: [f64; 3] = std::array::from_fn(|a| (lo[a] + hi[a]) / 2.0);
+    if c.iter().map(|v| v * v).sum::<f64>().sqrt() <= SENSOR_FRAME_RADIUS {
+        [0.0; 3]
+    } else {
+        c.map(f64::round)
+    }
+}
+
+/// What [`prepare_scan`] does.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ScanOptions {
+    /// The sensor position in the input frame; `None`: [`default_origin`].
+    pub origin: Option<[f64; 3]>,
+    /// Crops, applied before ground removal.
+    pub crop: Crop,
+    /// Ground removal; `None` keeps the ground.
+    pub ground: Option<GroundConfig>,
+}
+
+impl ScanOptions {
+    /// Ground removal with KITTI defaults, no crop, the default origin.
+    pub fn kitti() -> ScanOptions {
+        ScanOptions { ground: Some(GroundConfig::default()), ..ScanOptions::default() }
+    }
+}
+
+/// How many points each stage removed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct StageCounts {
+    /// Points handed in (after the reader's skipped rows).
+    pub input: usize,
+    /// Rows the reader skipped (non-finite coordinates).
+    pub skipped: usize,
+    /// Removed by the range crop.
+    pub cropped_range: usize,
+    /// Removed by the height crop.
+    pub cropped_height: usize,
+    /// Removed as ground.
+    pub ground: usize,
+    /// Left for segmentation.
+    pub kept: usize,
+}
+
+/// A sweep after re-centring, crops and ground removal.
+#[derive(Debug, Clone)]
+pub struct PreparedScan {
+    /// The origin that was subtracted (add it back for input coordinates).
+    pub origin: [f64; 3],
+    /// All points, re-centred, in input order.
+    pub cloud: PointCloud,
+    /// Per point: [`GROUND_LABEL`], [`CROPPED_LABEL`] or 0 (kept).
+    pub class: Vec<i64>,
+    /// Indices of the kept points, ascending.
+    pub kept: Vec<u32>,
+    /// Ground removal's result on the cropped cloud, indexed like
+    /// `cropped_kept` (the points that survived the crop).
+    pub ground: Option<GroundSegmentation>,
+    /// Indices of the points that survived the crop, ascending.
+    pub cropped_kept: Vec<u32>,
+    /// Per-stage counts.
+    pub counts: StageCounts,
+}
+
+impl PreparedScan {
+    /// The kept points' xyz (re-centred).
+    pub fn kept_xyz(&self) -> Vec<[f32; 3]> {
+        self.kept.iter().map(|&i| self.cloud.xyz(i as usize)).collect()
+    }
+}
+
+/// Re-centres, crops and removes the ground of `raw`.
+pub fn prepare_scan(raw: &RawCloud, options: &ScanOptions) -> Result<PreparedScan> {
+    options.crop.validate()?;
+    if let Some(g) = &options.ground {
+        g.validate()?;
+    }
+    let origin = options.origin.unwrap_or_else(|| default_origin(&raw.xyz));
+    if origin.iter().any(|v| !v.is_finite()) {
+        return Err(Error::invalid("origin", format!("expected finite coordinates, got {origin:?}")));
+    }
+    let cloud = raw.recentred(origin)?;
+    let xyz = cloud.xyz_vec();
+    let crop = options.crop.classify(&xyz);
+    let mut class = vec![0i64; xyz.len()];
+    let mut counts = StageCounts { input: xyz.len(), skipped: raw.skipped, ..StageCounts::default() };
+    let mut cropped_kept = Vec::with_capacity(xyz.len());
+    for (i, &c) in crop.iter().enumerate() {
+        match c {
+            0 => cropped_kept.push(i as u32),
+            1 => counts.cropped_range += 1,
+            _ => counts.cropped_height += 1,
+        }
+        if c != 0 {
+            class[i] = CROPPED_LABEL;
+        }
+    }
+    let ground = match &options.ground {
+        Some(cfg) => {
+            let sub: Vec<[f32; 3]> = if cropped_kept.len() == xyz.len() {
+                xyz
+            } else {
+                cropped_kept.iter().map(|&i| xyz[i as usize]).collect()
+            };
+            Some(remove_ground(&sub, cfg)?)
+        }
+        None => None,
+    };
+    let mut kept = Vec::with_capacity(cropped_kept.len());
+    for (k, &i) in cropped_kept.iter().enumerate() {
+        if ground.as_ref().is_some_and(|g| g.mask[k]) {
+            class[i as usize] = GROUND_LABEL;
+            counts.ground += 1;
+        } else {
+            kept.push(i);
+        }
+    }
+    counts.kept = kept.len();
+    Ok(PreparedScan { origin, cloud, class, kept, ground, cropped_kept, counts })
+}
+
+/// A raw sweep segmented by [`segment_scan`]: every input point labelled.
+#[derive(Debug, Clone)]
+pub struct ScanSegmentation {
+    /// Per input point: the segment index, [`GROUND_LABEL`] or [`CROPPED_LABEL`].
+    pub labels: Vec<i64>,
+    /// Per segment, the indices of its points in the input, ascending.
+    pub segments: Vec<Vec<u32>>,
+    /// The search's result on the kept points (indices into `prepared.kept`).
+    pub segmentation: Segmentation,
+    /// Re-centring, crops and ground removal.
+    pub prepared: PreparedScan,
+    /// Seconds spent in [`prepare_scan`].
+    pub prepare_s: f64,
+}
+
+impl ScanSegmentation {
+    /// Number of segments.
+    pub fn len(&self) -> usize {
+        self.segments.len()
+    }
+
+    /// True when no segment was found.
+    pub fn is_empty(&self) -> bool {
+        self.segments.is_empty()
+    }
+
+    /// Boxes, footprints, centroids and ranges of every segment, in the
+    /// input frame (computed re-centred, then shifted back in `f64`).
+    pub fn geometry(&self, method: BoxMethod) -> Vec<SegmentGeometry> {
+        let xyz = self.prepared.cloud.xyz_vec();
+        let o = self.prepared.origin;
+        describe_segments(&xyz, &self.segments, method).into_iter().map(|g| g.translated(o)).collect()
+    }
+}
+
+/// A raw sweep to segments: [`prepare_scan`] (re-centring, crops, ground
+/// removal), then [`crate::segment::pipeline::segment`] (hierarchy, objectness,
+/// search) on the kept points. Ground points are labelled [`GROUND_LABEL`],
+/// cropped points [`CROPPED_LABEL`]; the counts say how many each stage took.
+pub fn segment_scan(
+    raw: &RawCloud,
+    scorer: &mut dyn Objectness,
+    scan: &ScanOptions,
+    options: &SegmentOptions,
+) -> Result<ScanSegmentation> {
+    let t0 = std::time::Instant::now();
+    let prepared = prepare_scan(raw, scan)?;
+    let prepare_s = t0.elapsed().as_secs_f64();
+    let kept_xyz = prepared.kept_xyz();
+    let segmentation = segment(&kept_xyz, scorer, options)?;
+    let mut labels = prepared.class.clone();
+    for (k, &i) in prepared.kept.iter().enumerate() {
+        labels[i as usize] = segmentation.labels[k] as i64;
+    }
+    let segments: Vec<Vec<u32>> = (0..segmentation.len())
+        .map(|s| {
+            let mut v: Vec<u32> = segmentation.segment(s).iter().map(|&k| prepared.kept[k as usize]).collect();
+            v.sort_unstable();
+            v
+        })
+        .collect();
+    Ok(ScanSegmentation { labels, segments, segmentation, prepared, prepare_s })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn origin_is_zero_near_and_rounded_far() {
+        assert_eq!(default_origin(&[[1.0, 2.0, 3.0], [50.0, -3.0, 1.0]]), [0.0; 3]);
+        assert_eq!(default_origin(&[[4e5 + 0.4, 2.0, 3.0], [4e5 + 1.0, 2.0, 3.0]]), [400001.0, 2.0, 3.0]);
+    }
+
+    #[test]
+    fn crop_counts_every_point() {
+        let raw = RawCloud {
+            xyz: vec![[1.0, 0.0, 0.0], [10.0, 0.0, 0.0], [5.0, 0.0, 9.0], [5.0, 0.0, 0.0]],
+            intensity: None,
+            skipped: 2,
+        };
+        let opts = ScanOptions {
+            crop: Crop { min_range: 2.0, max_range: 8.0, min_z: -3.0, max_z: 3.0 },
+            ..ScanOptions::default()
+        };
+        let p = prepare_scan(&raw, &opts).unwrap();
+        assert_eq!(
+            p.counts,
+            StageCounts { input: 4, skipped: 2, cropped_range: 2, cropped_height: 1, ground: 0, kept: 1 }
+        );
+        assert_eq!(p.kept, vec![3]);
+        assert_eq!(p.class, vec![CROPPED_LABEL, CROPPED_LABEL, CROPPED_LABEL, 0]);
+    }
+}

@@ -1,0 +1,223 @@
+//! The whole pipeline: hierarchy, scoring and search in one call.
+
+use std::time::Instant;
+
+use crate::defaults::{DEFAULT_EPS, DEFAULT_MIN_POINTS};
+use crate::error::{Error, Result};
+use crate::segment::features::{preprocess, FeatureConfig};
+use crate::segment::hierarchy::HierarchyBuilder;
+use crate::segment::score::{check_scores, Objectness};
+use crate::segment::search::{
+    search_avg, search_avg_exact, search_min_lazy, search_min_unpruned, search_sum, Objective,
+};
+use crate::segment::segmentation::{SearchStats, Segmentation};
+use crate::segment::tree::{Node, NodeId, Tree};
+
+/// Options of [`segment`] and [`segment_tree`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SegmentOptions {
+    /// Hierarchy thresholds (metres, strictly descending).
+    pub eps: Vec<f32>,
+    /// The objective to optimise.
+    pub objective: Objective,
+    /// Nodes with fewer points are not shown to the scorer: they get
+    /// `small_score`, and they are never split further (their descendants
+    /// are even smaller). 0 or 1 turns the rule off.
+    pub min_points: usize,
+    /// The fixed score of nodes under `min_points`, in `[0, 1]`. The default
+    /// 0 makes every objective prefer keeping a small piece inside its
+    /// parent; a small root is still its own segment and counts in the value.
+    pub small_score: f32,
+    /// Preprocessing: points per segment, votes, seed.
+    pub features: FeatureConfig,
+    /// Clip scores outside `[0, 1]` instead of failing (NaN still fails).
+    pub clip_scores: bool,
+    /// For avg and avg-exact, also run the other one and report whether the
+    /// greedy reached the exact optimum.
+    pub compare_exact: bool,
+    /// Most segments per scorer call (`None`: no limit).
+    pub batch_size: Option<usize>,
+    /// For min, use the early exit and score lazily (the default); `false`
+    /// scores every node in one call and runs the unpruned search.
+    pub prune: bool,
+}
+
+impl Default for SegmentOptions {
+    fn default() -> Self {
+        SegmentOptions {
+            eps: DEFAULT_EPS.to_vec(),
+            objective: Objective::Avg,
+            min_points: DEFAULT_MIN_POINTS,
+            small_score: 0.0,
+            features: FeatureConfig::default(),
+            clip_scores: false,
+            compare_exact: true,
+            batch_size: None,
+            prune: true,
+        }
+    }
+}
+
+impl SegmentOptions {
+    fn validate(&self, scorer: &dyn Objectness) -> Result<()> {
+        self.features.validate()?;
+        if !(0.0..=1.0).contains(&self.small_score) {
+            return Err(Error::invalid("small_score", format!("expected a value in [0, 1], got {}", self.small_score)));
+        }
+        if self.batch_size == Some(0) {
+            return Err(Error::invalid("batch_size", "expected at least 1 segment per call"));
+        }
+        if let Some(p) = scorer.num_points() {
+            if p != self.features.num_points {
+                return Err(Error::invalid(
+                    "num_points",
+                    format!("the model takes {p} points per segment, got num_points={}", self.features.num_points),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Segments `xyz`: builds the hierarchy with `options.eps`, then
+/// [`segment_tree`]. An empty cloud gives an empty segmentation.
+pub fn segment(xyz: &[[f32; 3]], scorer: &mut dyn Objectness, options: &SegmentOptions) -> Result<Segmentation> {
+    options.validate(scorer)?;
+    let t0 = Instant::now();
+    let tree = HierarchyBuilder::new().eps(&options.eps).build(xyz)?.into_tree();
+    let hierarchy_s = t0.elapsed().as_secs_f64();
+    let mut seg = segment_tree(xyz, &tree, scorer, options)?;
+    seg.stats.hierarchy_s = hierarchy_s;
+    seg.stats.total_s += hierarchy_s;
+    Ok(seg)
+}
+
+/// Scores and searches a given hierarchy `tree` over `xyz`.
+pub fn segment_tree(
+    xyz: &[[f32; 3]],
+    tree: &Tree,
+    scorer: &mut dyn Objectness,
+    options: &SegmentOptions,
+) -> Result<Segmentation> {
+    options.validate(scorer)?;
+    if tree.num_points() != xyz.len() {
+        return Err(Error::invalid(
+            "tree",
+            format!("the tree covers {} points but the cloud has {}", tree.num_points(), xyz.len()),
+        ));
+    }
+    let t0 = Instant::now();
+    let (stree, original) = searchable(tree, options.min_points)?;
+    let mut stats = SearchStats { nodes: tree.len(), nodes_searched: stree.len(), ..SearchStats::default() };
+    let mut known = vec![f32::NAN; stree.len()];
+    let mut ctx = Scoring { xyz, tree: &stree, original: &original, scorer, options, stats: &mut stats };
+    let objective = options.objective;
+    let (cut, exact) = match objective {
+        Objective::Min if options.prune => {
+            let (cut, scores, _) = search_min_lazy(&stree, &mut |ids: &[NodeId]| ctx.score(ids))?;
+            known = scores;
+            (cut, None)
+        }
+        _ => {
+            let all: Vec<NodeId> = stree.ids().collect();
+            let scores = if all.is_empty() { Vec::new() } else { ctx.score(&all)? };
+            let cut = match objective {
+                Objective::Min => search_min_unpruned(&stree, &scores)?,
+                Objective::Sum => search_sum(&stree, &scores)?,
+                Objective::Avg => search_avg(&stree, &scores)?,
+                Objective::AvgExact => search_avg_exact(&stree, &scores)?,
+            };
+            let exact = match objective {
+                Objective::Avg if options.compare_exact => Some(search_avg_exact(&stree, &scores)?.value),
+                Objective::AvgExact if options.compare_exact => Some(cut.value),
+                _ => None,
+            };
+            let greedy = match objective {
+                Objective::AvgExact if options.compare_exact => Some(search_avg(&stree, &scores)?.value),
+                Objective::Avg => Some(cut.value),
+                _ => None,
+            };
+            known = scores;
+            (cut, exact.zip(greedy))
+        }
+    };
+    let mut seg = Segmentation::from_cut(&stree, &cut, &known, objective);
+    seg.nodes = seg.nodes.iter().map(|c| original[c.index()]).collect();
+    if let Some((exact, greedy)) = exact {
+        seg.exact_value = Some(exact);
+        seg.greedy_optimal = Some(greedy >= exact - 1e-9);
+    }
+    stats.nodes_scored = known.iter().filter(|s| !s.is_nan()).count();
+    stats.nodes_pruned = stats.nodes_searched - stats.nodes_scored;
+    stats.total_s = t0.elapsed().as_secs_f64();
+    stats.search_s = (stats.total_s - stats.scoring_s - stats.preprocess_s).max(0.0);
+    seg.stats = stats;
+    Ok(seg)
+}
+
+/// The tree the search runs on: nodes under a parent smaller than
+/// `min_points` removed (that parent becomes a leaf), and for each kept node
+/// its id in `tree`.
+fn searchable(tree: &Tree, min_points: usize) -> Result<(Tree, Vec<NodeId>)> {
+    if min_points <= 1 {
+        return Ok((tree.clone(), tree.ids().collect()));
+    }
+    let mut new_id = vec![u32::MAX; tree.len()];
+    let mut nodes: Vec<Node> = Vec::new();
+    let mut original = Vec::new();
+    for c in tree.ids() {
+        let n = *tree.node(c);
+        let parent = match n.parent {
+            None => None,
+            Some(p) if tree.node(p).len() >= min_points && new_id[p.index()] != u32::MAX => {
+                Some(NodeId(new_id[p.index()]))
+            }
+            Some(_) => continue,
+        };
+        new_id[c.index()] = nodes.len() as u32;
+        nodes.push(Node { parent, ..n });
+        original.push(c);
+    }
+    Ok((Tree::from_parts(tree.order().to_vec(), nodes)?, original))
+}
+
+/// The scoring callback shared by all objectives.
+struct Scoring<'a> {
+    xyz: &'a [[f32; 3]],
+    tree: &'a Tree,
+    original: &'a [NodeId],
+    scorer: &'a mut dyn Objectness,
+    options: &'a SegmentOptions,
+    stats: &'a mut SearchStats,
+}
+
+impl Scoring<'_> {
+    fn score(&mut self, ids: &[NodeId]) -> Result<Vec<f32>> {
+        let mut out = vec![self.options.small_score; ids.len()];
+        let model: Vec<usize> =
+            (0..ids.len()).filter(|&k| self.tree.node(ids[k]).len() >= self.options.min_points).collect();
+        self.stats.nodes_small += ids.len() - model.len();
+        let votes = self.options.features.votes;
+        let chunk = self.options.batch_size.unwrap_or(usize::MAX).max(1);
+        for part in model.chunks(chunk) {
+            let t = Instant::now();
+            let segments: Vec<&[u32]> = part.iter().map(|&k| self.tree.points(ids[k])).collect();
+            // Keyed by the hierarchy's node id: a node's sample does not
+            // depend on the batch it lands in or on min_points.
+            let keys: Vec<u64> = part.iter().map(|&k| self.original[ids[k].index()].0 as u64).collect();
+            let features = preprocess(self.xyz, &segments, &keys, &self.options.features)?;
+            self.stats.preprocess_s += t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            let mut scores = self.scorer.score(&features)?;
+            self.stats.scoring_s += t.elapsed().as_secs_f64();
+            self.stats.scorer_calls += 1;
+            self.stats.scorer_items += features.num_items();
+            check_scores(&mut scores, features.num_items(), self.options.clip_scores)?;
+            for (j, &k) in part.iter().enumerate() {
+                let v = &scores[j * votes..(j + 1) * votes];
+                out[k] = (v.iter().map(|&s| s as f64).sum::<f64>() / votes as f64) as f32;
+            }
+        }
+        Ok(out)
+    }
+}

@@ -6,7 +6,7 @@ SHARED ?= ../shared
 MATURIN := "maturin>=1.9,<2"
 
 .PHONY: all install install-test dev demo test test-rust test-python test-training test-slow install-training \
-	lint lint-rust lint-python doc format bench bench-python bench-model clean
+	lint lint-rust lint-python doc format format-check bench bench-python bench-model clean
 
 all: format lint test
 
@@ -41,7 +41,7 @@ test-python: dev
 # The randomised oracle checks and the large-cloud tests marked #[ignore]
 # (minutes, in release).
 test-slow:
-	cargo test --release -- --ignored
+	cargo test --release -- --ignored --test-threads 1
 
 # The training package (torch from PyPI, ~3.5 min and ~5 GB the first time)
 # into the same venv; its tests train, export and segment with a tiny model.
@@ -71,6 +71,10 @@ doc:
 format:
 	cargo fmt
 	$(VPY) -m ruff format python tests benches training
+
+format-check:
+	cargo fmt --check
+	$(VPY) -m ruff format --check python tests benches training
 
 bench:
 	cargo bench

@@ -24,7 +24,7 @@ import numpy as np
 
 import ptseg_rs
 
-EPS = (2.0, 1.0, 0.5, 0.25)
+EPS = ptseg_rs.DEFAULT_EPS
 ROOT = Path(__file__).resolve().parents[2]
 KITTI = Path(os.environ.get("PTSEG_SHARED", ROOT.parent / "shared")) / "data" / "kitti" / "training"
 

@@ -36,7 +36,7 @@ import ptseg_rs
 from splits import parse_split
 
 ROOT = Path(__file__).resolve().parents[2]
-EPS = (2.0, 1.0, 0.5, 0.25)
+EPS = ptseg_rs.DEFAULT_EPS
 FLOOR = 0.2
 
 

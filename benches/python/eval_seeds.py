@@ -26,7 +26,7 @@ from splits import parse_split
 
 ROOT = Path(__file__).resolve().parents[2]
 HELDOUT = "000007,000010,000021,000114,004139"
-EPS = (2.0, 1.0, 0.5, 0.25)
+EPS = ptseg_rs.DEFAULT_EPS
 
 
 def _table(frames: list, labels_of) -> ptseg_rs.ErrorTable:

@@ -14,6 +14,9 @@ import os as _os
 from . import _ptseg_rs
 from ._ptseg_rs import (
     CROPPED_LABEL,
+    DEFAULT_EPS,
+    DEFAULT_MIN_POINTS,
+    DEFAULT_NUM_POINTS,
     GROUND_LABEL,
     APAccumulator,
     Calib,
@@ -22,6 +25,7 @@ from ._ptseg_rs import (
     GroundResult,
     GroundTruth,
     Hierarchy,
+    InternalError,
     InvalidArgumentError,
     KittiDataset,
     KittiTrackingDataset,
@@ -83,6 +87,9 @@ if hasattr(_os, "register_at_fork"):
 
 __all__ = [
     "CROPPED_LABEL",
+    "DEFAULT_EPS",
+    "DEFAULT_MIN_POINTS",
+    "DEFAULT_NUM_POINTS",
     "GROUND_LABEL",
     "APAccumulator",
     "Calib",
@@ -91,6 +98,7 @@ __all__ = [
     "GroundResult",
     "GroundTruth",
     "Hierarchy",
+    "InternalError",
     "InvalidArgumentError",
     "KittiDataset",
     "KittiTrackingDataset",

@@ -17,11 +17,11 @@ __version__: str
 class PtsegError(Exception):
     """Base class of the errors ptseg_rs raises."""
 
-class ParseError(PtsegError):
-    """A file's content is malformed (file and line are in the message)."""
+class ParseError(PtsegError, ValueError):
+    """A file's content is malformed; file and line are in the message (also a ValueError)."""
 
-class InvalidArgumentError(PtsegError):
-    """An argument is outside what the function accepts."""
+class InvalidArgumentError(PtsegError, ValueError):
+    """An argument is outside what the function accepts (also a ValueError)."""
 
 class NonFiniteError(InvalidArgumentError):
     """A point cloud holds a NaN or infinite coordinate."""
@@ -31,6 +31,9 @@ class ScorerError(PtsegError):
 
 class ModelError(PtsegError):
     """An objectness model could not be loaded or has the wrong shape."""
+
+class InternalError(PtsegError):
+    """A bug in ptseg_rs: a Rust panic caught at the boundary. Please report it with the message."""
 
 def num_threads() -> int:
     """Number of worker threads Rust work uses (`PTSEG_NUM_THREADS` caps it)."""
@@ -675,6 +678,12 @@ def box_corners(label: Label, calib: Calib) -> npt.NDArray[np.float32]:
     for a DontCare label or a singular calibration."""
 
 OBJECTIVES: list[str]
+#: Hierarchy thresholds (m), strictly descending: the paper's four levels.
+DEFAULT_EPS: tuple[float, ...]
+#: Nodes with fewer points are not scored (`segment`'s ``min_points``).
+DEFAULT_MIN_POINTS: int
+#: Points per preprocessed segment when the scorer does not say.
+DEFAULT_NUM_POINTS: int
 """Names of the search objectives: "min", "avg", "avg-exact", "sum"."""
 
 @final

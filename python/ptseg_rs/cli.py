@@ -14,10 +14,9 @@ from typing import Any
 import numpy as np
 
 from . import _ptseg_rs as core
+from ._ptseg_rs import InvalidArgumentError
 from .report import format_ap, format_tables
 from .stream.tasks import BASELINES, OURS
-
-DEFAULT_EPS = (2.0, 1.0, 0.5, 0.25)
 
 
 def _engine(args: argparse.Namespace) -> Any:
@@ -45,7 +44,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from .stream.tasks import SimItem, SimulateTask
 
     if args.out is None and args.bag is None:
-        raise ValueError("give --out (KITTI layout) or --bag (ROS 2 bag), or both")
+        raise InvalidArgumentError("give --out (KITTI layout) or --bag (ROS 2 bag), or both")
     options: dict[str, Any] = {"clutter": args.clutter}
     if args.crowds:
         options["crowds"] = args.crowds
@@ -88,9 +87,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _load_points(path: Path) -> np.ndarray:
-    if path.suffix == ".npy":
-        return np.load(path)
-    return core.read_bin(path)
+    from .stream.frames import read_cloud
+
+    return read_cloud(path)
 
 
 def _picture(
@@ -109,17 +108,19 @@ def _side_by_side(left: np.ndarray, right: np.ndarray) -> np.ndarray:
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
+    from .stream.frames import load_npy
+
     path = Path(args.input)
     points = _load_points(path)
     if args.labels and args.segment:
-        raise ValueError("give --labels or --segment, not both")
-    labels = np.load(args.labels) if args.labels else None
+        raise InvalidArgumentError("give --labels or --segment, not both")
+    labels = load_npy(args.labels) if args.labels else None
     if args.segment:
         from .segment import segment
 
         labels = segment(points, args.model).labels
     if labels is not None and len(labels) != len(points):
-        raise ValueError(f"{args.labels}: {len(labels)} labels for {len(points)} points")
+        raise InvalidArgumentError(f"{args.labels}: {len(labels)} labels for {len(points)} points")
     boxes = calib = None
     # A KITTI-layout frame: draw its boxes when label_2/ and calib/ sit beside velodyne/.
     root = path.parent.parent
@@ -129,7 +130,7 @@ def _cmd_show(args: argparse.Namespace) -> int:
     truth = None
     if args.truth:
         if boxes is None:
-            raise ValueError(f"--truth needs {label_file} and {calib_file}")
+            raise InvalidArgumentError(f"--truth needs {label_file} and {calib_file}")
         truth = core.ground_truth(points, boxes, calib).point_instance
     if args.html:
         from .view3d import write_html
@@ -166,8 +167,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     model = "the embedded default model" if args.model is None else args.model
     n = len(result.segments)
     print(f"segmented with {model}, objective {args.objective}: {n} segments ({t_seg * 1000:.0f} ms)")
-    hierarchy = core.build_hierarchy(points, DEFAULT_EPS)
-    tables = {f"EC({eps:g})": core.error_table(fg_truth, hierarchy.labels(k)) for k, eps in enumerate(DEFAULT_EPS)}
+    hierarchy = core.build_hierarchy(points, core.DEFAULT_EPS)
+    tables = {f"EC({eps:g})": core.error_table(fg_truth, hierarchy.labels(k)) for k, eps in enumerate(core.DEFAULT_EPS)}
     tables[f"ptseg ({args.objective})"] = core.error_table(fg_truth, result.labels)
     print()
     print("Under/over-segmentation error (%), paper protocol, this scene:")
@@ -206,7 +207,9 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     )
     source = _source(args, args.dataset)
     if not source.labelled:
-        raise ValueError(f"{source.description} has no labels: evaluation needs ground truth (label_2/, label_02/)")
+        raise InvalidArgumentError(
+            f"{source.description} has no labels: evaluation needs ground truth (label_2/, label_02/)"
+        )
     totals = EvalTotals()
     store = FrameStore(args.cache, {"eval": opts.as_dict()}) if args.cache else None
 
@@ -250,10 +253,10 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
 
 def _cmd_segment(args: argparse.Namespace) -> int:
-    from .stream import FrameStore, SegmentOptions, SegmentTask, run_frames
+    from .stream import FrameStore, SegmentTask, SegmentTaskOptions, run_frames
     from .stream.sources import CLOUD_SUFFIXES, RAW_SUFFIXES
 
-    opts = SegmentOptions(
+    opts = SegmentTaskOptions(
         model=args.model,
         objective=args.objective,
         seed=args.seed,
@@ -337,7 +340,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="ONNX objectness model for min/avg/... (default: embedded; 'geometric': size priors)",
     )
-    s.add_argument("--eps", type=float, nargs="+", default=list(DEFAULT_EPS), help="hierarchy thresholds (m)")
+    s.add_argument("--eps", type=float, nargs="+", default=list(core.DEFAULT_EPS), help="hierarchy thresholds (m)")
     s.add_argument(
         "--detections", default=None, help="folder of KITTI result files (NNNNNN.txt, 16 fields): Detector baselines"
     )
@@ -389,7 +392,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="ONNX objectness model (default: embedded; 'geometric': size priors)",
     )
-    s.add_argument("--objective", default="avg", choices=["avg", "min", "avg-exact", "sum"])
+    s.add_argument("--objective", default="avg", choices=list(OURS))
     s.add_argument("--out", default="ptseg-demo", help="folder for the picture")
     s.set_defaults(func=_cmd_demo)
     return p
@@ -399,7 +402,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
-    except (core.PtsegError, OSError, ValueError, ImportError) as e:
+    except (core.PtsegError, OSError, ImportError) as e:
         print(f"ptseg {args.command}: error: {e}", file=sys.stderr)
         return 1
 

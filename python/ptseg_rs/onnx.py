@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ._ptseg_rs import ModelError
+from ._ptseg_rs import InvalidArgumentError, ModelError
 
 __all__ = ["OnnxScorer"]
 
@@ -24,7 +24,7 @@ DEFAULT_CHUNK = 64
 
 def _positive_or_none(name: str, value: int | None) -> int | None:
     if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
-        raise ValueError(f"{name}: expected a positive int or None, got {value!r}")
+        raise InvalidArgumentError(f"{name}: expected a positive int or None, got {value!r}")
     return value
 
 
@@ -180,7 +180,7 @@ class OnnxScorer:
         """Scores a ``(B, P, 3)`` batch; returns ``B`` float32 scores."""
         x = np.asarray(batch, dtype=self._dtype)
         if x.ndim != 3 or x.shape[1:] != (self.num_points, 3):
-            raise ValueError(f"expected a batch of shape (B, {self.num_points}, 3), got {x.shape}")
+            raise InvalidArgumentError(f"expected a batch of shape (B, {self.num_points}, 3), got {x.shape}")
         fixed = self.batch_size
         # A dynamic batch still runs in chunks: the network's per-batch
         # intermediates (about 130 KB per segment for the embedded models)

@@ -7,7 +7,7 @@ import io
 import json
 from collections.abc import Mapping
 
-from ._ptseg_rs import ErrorTable
+from ._ptseg_rs import ErrorTable, InvalidArgumentError
 
 KITTI_CLASSES = ("Car", "Van", "Truck", "Pedestrian", "Person_sitting", "Cyclist", "Tram", "Misc")
 
@@ -83,7 +83,7 @@ def format_tables(tables: Mapping[str, ErrorTable], fmt: str = "md", extra: Extr
     if fmt == "csv":
         return _csv(rows)
     if fmt != "md":
-        raise ValueError(f"unknown format {fmt!r}: expected 'md', 'csv' or 'json'")
+        raise InvalidArgumentError(f"unknown format {fmt!r}: expected 'md', 'csv' or 'json'")
     if not rows:
         return "(no methods)"
     names = {

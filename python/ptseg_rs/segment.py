@@ -46,9 +46,9 @@ def segment(
     points: npt.ArrayLike,
     model: Model = None,
     *,
-    eps: Sequence[float] = (2.0, 1.0, 0.5, 0.25),
+    eps: Sequence[float] = _ptseg_rs.DEFAULT_EPS,
     objective: str = "avg",
-    min_points: int = 10,
+    min_points: int = _ptseg_rs.DEFAULT_MIN_POINTS,
     small_score: float = 0.0,
     num_points: int | None = None,
     votes: int = 1,
@@ -83,7 +83,8 @@ def segment(
             get ``small_score`` and are never split further. 0 or 1 disables.
         small_score: the fixed score of such small nodes, in ``[0, 1]``.
         num_points: points per segment ``P``; ``None`` takes the model's own
-            ``num_points`` attribute when it has one, else 1024.
+            ``num_points`` attribute when it has one, else ``DEFAULT_NUM_POINTS``
+            (1024).
         votes: resamplings per segment; the model scores each and the scores
             are averaged.
         seed: seed of the resampling (results depend on it, never on the
@@ -113,7 +114,7 @@ def segment(
         np_attr = getattr(model, "num_points", None)
         scorer_np = np_attr if isinstance(np_attr, int) else None
     if num_points is None:
-        num_points = scorer_np if scorer_np is not None else 1024
+        num_points = scorer_np if scorer_np is not None else _ptseg_rs.DEFAULT_NUM_POINTS
     return _ptseg_rs.segment(
         points,
         model,

@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _ptseg_rs as core
+from ._ptseg_rs import InvalidArgumentError
 from .stream.outputs import atomic_write
 
 __all__ = ["write_html"]
@@ -36,12 +37,14 @@ def _layers(labels: npt.ArrayLike | Mapping[str, npt.ArrayLike] | None, n: int) 
         return {"points": np.full(n, -1, np.int64)}
     named = labels if isinstance(labels, Mapping) else {"segments": labels}
     if not named:
-        raise ValueError("labels: give at least one colouring")
+        raise InvalidArgumentError("labels: give at least one colouring")
     out = {}
     for name, lab in named.items():
         arr = np.asarray(lab)
         if arr.ndim != 1 or len(arr) != n or not np.issubdtype(arr.dtype, np.integer):
-            raise ValueError(f"labels {name!r}: expected {n} integer labels, got shape {arr.shape} of {arr.dtype}")
+            raise InvalidArgumentError(
+                f"labels {name!r}: expected {n} integer labels, got shape {arr.shape} of {arr.dtype}"
+            )
         out[str(name)] = arr.astype(np.int64)
     return out
 
@@ -67,17 +70,17 @@ def write_html(
     """
     xyz = np.asarray(points, dtype=np.float32)
     if xyz.ndim != 2 or xyz.shape[1] < 3:
-        raise ValueError(f"points: expected an (N, 3+) array, got shape {xyz.shape}")
+        raise InvalidArgumentError(f"points: expected an (N, 3+) array, got shape {xyz.shape}")
     xyz = np.ascontiguousarray(xyz[:, :3])
     if len(xyz) == 0:
-        raise ValueError("points: the cloud is empty")
+        raise InvalidArgumentError("points: the cloud is empty")
     if not np.isfinite(xyz).all():
-        raise ValueError(f"points: {int((~np.isfinite(xyz).any(axis=1)).sum())} points are not finite")
+        raise InvalidArgumentError(f"points: {int((~np.isfinite(xyz).any(axis=1)).sum())} points are not finite")
     layers = _layers(labels, len(xyz))
     edges = np.zeros((0, 3), np.float32)
     if boxes:
         if calib is None:
-            raise ValueError("boxes need the frame's calib")
+            raise InvalidArgumentError("boxes need the frame's calib")
         corners = [core.box_corners(b, calib) for b in boxes if not b.is_dontcare]
         if corners:
             edges = np.concatenate([c[_EDGES] for c in corners])

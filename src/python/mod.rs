@@ -32,6 +32,11 @@ fn num_threads() -> usize {
 #[pymodule(gil_used = false)]
 fn _ptseg_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // The defaults every entry point shares (`crate::defaults`), so the
+    // Python layer never restates them.
+    m.add("DEFAULT_EPS", pyo3::types::PyTuple::new(m.py(), crate::DEFAULT_EPS.map(f64::from))?)?;
+    m.add("DEFAULT_MIN_POINTS", crate::DEFAULT_MIN_POINTS)?;
+    m.add("DEFAULT_NUM_POINTS", crate::DEFAULT_NUM_POINTS)?;
     errors::register(m)?;
     m.add_function(wrap_pyfunction!(_after_fork_in_child, m)?)?;
     m.add_function(wrap_pyfunction!(num_threads, m)?)?;

@@ -2,12 +2,9 @@
 //! height crops, ground removal, and [`segment_scan`], the whole pipeline
 //! from a sensor's sweep to labelled segments.
 //!
-//! Measured on this project's 2-core machine (KITTI 000001, 120k points,
-//! geometric scorer; `cargo bench --bench rawscan`): ground removal about
-//! 5 ms, [`segment_scan`] 70-80 ms median (prepare 7-13, hierarchy ~30,
-//! preprocessing ~8, scoring ~15, search <1 ms); peak resident set 28 MB
-//! for one frame; ten million points through [`segment_scan`] in 8 s and
-//! 1.4 GB (the `#[ignore]` tests in `tests/rust/segment_scan.rs`).
+//! Stage costs and memory are measured by `cargo bench --bench rawscan`
+//! and the `#[ignore]` tests in `tests/rust/segment_scan.rs`; the figures are
+//! in `benches/README.md`.
 //!
 //! Every point ends in exactly one bucket, counted in [`StageCounts`]:
 //! skipped by the reader (non-finite), cropped by range, cropped by height,

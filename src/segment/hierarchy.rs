@@ -38,27 +38,16 @@
 //!   groups points by finest component once, while the coarser levels scan.
 //!
 //! The coarser levels then run side by side on the thread pool, and large
-//! grids split their scan over the threads too. On 000001 this cut the
-//! single-thread cost from ~316 to ~180 million instructions per build
-//! (seeding alone: ~263). [`assemble`] then builds the tree in
-//! O(n * levels) with counting sorts; no comparison sort.
+//! grids split their scan over the threads too. [`Tree::from_partitions`]'s
+//! machinery then builds the tree in O(n * levels) with counting sorts; no
+//! comparison sort.
 //!
-//! Measured on the project's 2-core machine, shared with other builds (see
-//! `benches/hierarchy.rs` and `benches/python/bench_hierarchy.py`; the
-//! figures are in the README):
-//!
-//! * raw scan 000001 (120,268 points), eps 2, 1, 0.5, 0.25: tens of
-//!   milliseconds with the grid, where scikit-learn's DBSCAN takes ~18 s and
-//!   Open3D ~14 s;
-//! * foreground of 000021 (3,903 points): ~1 ms, over 100x faster than both.
-//!
-//! Memory is linear in N: about 73 bytes per point at peak beyond the input
-//! (a 10-million-point cloud peaks at ~810 MiB resident, 114 MiB of it the
-//! cloud itself; `ten_million_points_build_in_linear_memory` in
-//! `tests/rust/hierarchy.rs` measures it; ~1.05 GiB while every coarser
-//! level copied the points into its block order). The finest grid's sorted
-//! points and per-cell arrays live until the coarser levels are done, where
-//! independent levels peaked at ~60 bytes per point (~730 MiB).
+//! Memory is linear in N: the finest grid's sorted points and per-cell
+//! arrays live until the coarser levels are done, and nothing else grows
+//! faster than the point count (`ten_million_points_build_in_linear_memory`
+//! in `tests/rust/hierarchy.rs` asserts a bound per point for two point
+//! distributions). Measured costs, memory per distribution and their
+//! history are in `benches/README.md`.
 
 use crate::defaults::DEFAULT_EPS;
 use crate::error::{Error, Result};

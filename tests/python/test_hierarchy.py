@@ -18,7 +18,7 @@ from scipy.spatial import cKDTree
 import ptseg_rs
 from ptseg_rs import Hierarchy, InvalidArgumentError, NonFiniteError, build_hierarchy, euclidean_clusters
 
-DEFAULT_EPS = (2.0, 1.0, 0.5, 0.25)
+DEFAULT_EPS = ptseg_rs.DEFAULT_EPS
 METHODS = ("grid", "parry-bvh")
 
 

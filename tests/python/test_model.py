@@ -33,7 +33,7 @@ def test_scores_real_segments_in_unit_interval(kitti_dir):
     scored = 0
     for frame in ("000007", "000021", "000114"):
         pts, _ = foreground(kitti_dir, frame)
-        h = ptseg_rs.build_hierarchy(pts, [2.0, 1.0, 0.5, 0.25])
+        h = ptseg_rs.build_hierarchy(pts, ptseg_rs.DEFAULT_EPS)
         nodes = [n for n in range(h.num_nodes) if h.sizes[n] >= 10]
         x = ptseg_rs.preprocess(pts, [h.points(n) for n in nodes], num_points=scorer.num_points, keys=nodes)
         s = scorer(x)
@@ -91,7 +91,7 @@ def test_default_model_beats_every_ec_threshold_on_heldout_frames(kitti_dir):
         counts = np.array([seg_error(np.asarray(labels_of(p)), obj) for p, obj in frames]).sum(axis=0)
         return 100.0 * (counts[0] + counts[1]) / counts[2]
 
-    best_ec = min(total(lambda p, e=e: ptseg_rs.euclidean_clusters(p, e)) for e in (2.0, 1.0, 0.5, 0.25))
+    best_ec = min(total(lambda p, e=e: ptseg_rs.euclidean_clusters(p, e)) for e in ptseg_rs.DEFAULT_EPS)
     for objective in ("min", "avg"):
         ours = total(lambda p, o=objective: ptseg_rs.segment(p, objective=o).labels)
         assert ours < best_ec, f"{objective}: {ours:.1f} against EC {best_ec:.1f}"

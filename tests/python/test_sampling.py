@@ -3,6 +3,10 @@ reference: farthest-point sampling from index 0, ball query in index order."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -50,12 +54,45 @@ def test_matches_numpy_reference():
     assert all(v.dtype == np.int64 for v in out.values())
 
 
-def test_deterministic_and_thread_independent():
+def test_each_item_independent_of_its_batch_position():
     x = np.random.default_rng(1).uniform(-2, 2, (40, 64, 3)).astype(np.float32)
     a = ptseg_rs.sampling_indices(x, LEVELS)
     b = ptseg_rs.sampling_indices(x[::-1].copy(), LEVELS)
     for k in a:
         np.testing.assert_array_equal(a[k], b[k][::-1])
+
+
+# Run in a fresh interpreter: the thread pool is sized once per process
+# (PTSEG_NUM_THREADS), so each thread count needs its own process.
+_DIGEST = """
+import hashlib, numpy as np, ptseg_rs
+h = hashlib.sha256()
+x = np.random.default_rng(1).uniform(-2, 2, (40, 64, 3)).astype(np.float32)
+for v in ptseg_rs.sampling_indices(x, LEVELS).values():
+    h.update(np.ascontiguousarray(v).tobytes())
+frame = ptseg_rs.simulate(3)
+fg, _, _ = ptseg_rs.ground_truth(frame.points, frame.labels, frame.calib).foreground()
+h.update(ptseg_rs.build_hierarchy(fg).order.tobytes())
+seg = ptseg_rs.segment(fg, "geometric", seed=5)
+h.update(np.asarray(seg.labels).tobytes())
+h.update(ptseg_rs.preprocess(fg[:, :3], [np.arange(len(fg))], seed=5).tobytes())
+print(ptseg_rs.num_threads(), h.hexdigest())
+"""
+
+
+def test_results_do_not_depend_on_the_thread_count():
+    seen = {}
+    for threads in (1, 2, 3):
+        env = {**os.environ, "PTSEG_NUM_THREADS": str(threads)}
+        out = subprocess.run(
+            [sys.executable, "-c", f"LEVELS = {LEVELS!r}\n" + _DIGEST], env=env, capture_output=True, text=True
+        )
+        assert out.returncode == 0, out.stderr
+        used, digest = out.stdout.split()
+        assert int(used) == threads
+        seen[threads] = digest
+    # One digest over sampling, hierarchy, segment and preprocessing results.
+    assert len(set(seen.values())) == 1, seen
 
 
 def test_bad_input():

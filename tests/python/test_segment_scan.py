@@ -109,7 +109,7 @@ def test_sweep_model_beats_every_ec_level_on_held_out_simulated_sweeps() -> None
         f = ptseg_rs.simulate(ptseg_rs.frame_seed(6000, i), clutter=True, curbs=True)
         prep = ptseg_rs.prepare_scan(f.points)
         truth = ptseg_rs.ground_truth(prep.kept_points, f.labels, f.calib)
-        runs = {f"EC({e})": ptseg_rs.euclidean_clusters(prep.kept_points, e) for e in (2.0, 1.0, 0.5, 0.25)}
+        runs = {f"EC({e})": ptseg_rs.euclidean_clusters(prep.kept_points, e) for e in ptseg_rs.DEFAULT_EPS}
         kept = np.flatnonzero(prep.labels != ptseg_rs.CROPPED_LABEL)
         labels = ptseg_rs.segment_scan(f.points).labels
         assert np.array_equal(np.flatnonzero(labels >= 0), prep.kept) and len(kept) >= len(prep.kept)

@@ -110,7 +110,7 @@ def test_streamed_eval_matches_frame_by_frame(kitti_dir: Path) -> None:
     ap = ptseg_rs.APAccumulator()
     for frame in ptseg_rs.KittiDataset(kitti_dir):
         pts, truth, _ = frame.ground_truth().foreground()
-        h = ptseg_rs.build_hierarchy(pts, [2.0, 1.0, 0.5, 0.25])
+        h = ptseg_rs.build_hierarchy(pts, ptseg_rs.DEFAULT_EPS)
         ref["EC(2)"] = ref.get("EC(2)", ptseg_rs.ErrorTable()).merged(ptseg_rs.error_table(truth, h.labels(0)))
         seg = ptseg_rs.search_scores(h, ptseg_rs.node_objectness(h, truth), "avg")
         ap.add_frame(truth, seg.segments, list(seg.scores))

@@ -142,16 +142,10 @@ fn real_frames_lose_ground_but_not_objects() {
     }
 }
 
-/// Peak resident set of this process (kB), from /proc (Linux only).
-pub fn peak_rss_kb() -> Option<u64> {
-    let s = std::fs::read_to_string("/proc/self/status").ok()?;
-    s.lines().find(|l| l.starts_with("VmHWM:"))?.split_whitespace().nth(1)?.parse().ok()
-}
-
 /// Ten million points through re-centring, crop and ground removal:
 /// `cargo test --release --test rust ten_million -- --ignored --nocapture`.
 #[test]
-#[ignore]
+#[ignore = "10 million points: run alone with --release -- --ignored --test-threads 1"]
 fn ten_million_points_prepare() {
     use ptseg_rs::RawCloud;
     use ptseg_rs::{prepare_scan, ScanOptions};
@@ -168,18 +162,19 @@ fn ten_million_points_prepare() {
     }
     xyz.truncate(10_000_000);
     let raw = RawCloud { xyz, intensity: None, skipped: 0 };
-    let before = peak_rss_kb();
     let t = std::time::Instant::now();
-    let p = prepare_scan(&raw, &ScanOptions { origin: Some([4e5, 3e5, 0.0]), ..ScanOptions::kitti() }).unwrap();
+    let (p, peak) = crate::alloc_meter::peak_during(|| {
+        prepare_scan(&raw, &ScanOptions { origin: Some([4e5, 3e5, 0.0]), ..ScanOptions::kitti() }).unwrap()
+    });
+    let per_point = peak as f64 / 1e7;
     eprintln!(
-        "10M points: prepare {:.2} s, ground {} kept {}, peak RSS {:?} MB before, {:?} MB after",
+        "10M points: prepare {:.2} s, ground {} kept {}, {per_point:.0} heap bytes per point",
         t.elapsed().as_secs_f64(),
         p.counts.ground,
         p.counts.kept,
-        before.map(|k| k / 1024),
-        peak_rss_kb().map(|k| k / 1024)
     );
     assert_eq!(p.counts.ground + p.counts.kept, 10_000_000);
+    assert!(per_point < 120.0, "prepare_scan peaked at {per_point:.0} bytes per point");
 }
 
 #[test]

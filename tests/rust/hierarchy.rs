@@ -294,28 +294,29 @@ fn real_raw_scans_match_the_bvh() {
     }
 }
 
-/// Peak resident memory of this process, from /proc (Linux only).
-fn peak_rss_mib() -> Option<f64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    Some(line.split_whitespace().nth(1)?.parse::<f64>().ok()? / 1024.0)
+/// Heap bytes per point that building the hierarchy of `xyz` adds at its
+/// peak, the tree it returns included.
+fn build_bytes_per_point(xyz: &[[f32; 3]]) -> f64 {
+    let (h, peak) = crate::alloc_meter::peak_during(|| Hierarchy::build(xyz).unwrap());
+    assert_eq!(h.tree().num_points(), xyz.len());
+    peak as f64 / xyz.len() as f64
 }
 
 #[test]
-#[ignore = "10 million points, ~1 GiB: run alone with --release -- --ignored --test-threads 1 ten_million"]
+#[ignore = "10 million points, ~3.5 GiB: run alone with --release -- --ignored --test-threads 1 linear_memory"]
 fn ten_million_points_build_in_linear_memory() {
-    let n = 10_000_000;
-    let xyz = data::synthetic(n, 2000, 99);
-    let before = peak_rss_mib();
-    let t = std::time::Instant::now();
-    let h = Hierarchy::build(&xyz).unwrap();
-    let secs = t.elapsed().as_secs_f64();
-    assert_eq!(h.tree().num_points(), n);
-    eprintln!(
-        "10M points: {} nodes in {secs:.2} s; peak RSS {:.0} MiB (input cloud alone {:.0} MiB; before build {:.0} MiB)",
-        h.tree().len(),
-        peak_rss_mib().unwrap_or(f64::NAN),
-        (n * 12) as f64 / 1048576.0,
-        before.unwrap_or(f64::NAN),
-    );
+    // Per distribution: a street-like cloud (half ground, dense blobs) and a
+    // uniform random one, whose many small components cost more per point.
+    // Linear: the bytes per point at 10 M stay within 15 % of those at 1 M.
+    let street = |n| data::synthetic(n, 2000, 99);
+    let uniform = |n: usize| random_cloud(n, 100.0 * (n as f32 / 1e6).sqrt(), 7);
+    for (name, make, bound) in
+        [("street", &street as &dyn Fn(usize) -> Vec<[f32; 3]>, 145.0), ("uniform", &uniform, 340.0)]
+    {
+        let small = build_bytes_per_point(&make(1_000_000));
+        let large = build_bytes_per_point(&make(10_000_000));
+        eprintln!("{name}: {small:.1} bytes per point at 1 M, {large:.1} at 10 M (input: 12)");
+        assert!(large <= bound, "{name}: {large:.1} bytes per point beyond the input, expected <= {bound}");
+        assert!(large <= small * 1.15, "{name}: {small:.1} bytes per point at 1 M but {large:.1} at 10 M");
+    }
 }

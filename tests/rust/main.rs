@@ -1,5 +1,10 @@
 //! The one integration-test binary: a module per library part.
 
+mod alloc_meter;
+
+#[global_allocator]
+static ALLOC: alloc_meter::Meter = alloc_meter::Meter;
+
 mod eval;
 mod features;
 mod groundtruth;

@@ -76,36 +76,27 @@ fn far_from_origin_gives_the_same_segmentation() {
     assert_ne!(bad.labels, near.labels);
 }
 
-/// Peak resident set of this process (MB), from /proc (Linux only).
-fn peak_rss_mb() -> Option<u64> {
-    let s = std::fs::read_to_string("/proc/self/status").ok()?;
-    s.lines().find(|l| l.starts_with("VmHWM:"))?.split_whitespace().nth(1)?.parse::<u64>().ok().map(|kb| kb / 1024)
-}
-
-/// One real sweep through segment_scan: peak RSS of the process.
-/// `cargo test --release --test rust one_frame_peak_rss -- --ignored --nocapture`
+/// The heap one raw KITTI sweep needs through segment_scan, at its peak.
+/// `cargo test --release --test rust one_frame_peak -- --ignored --nocapture --test-threads 1`
 #[test]
-#[ignore]
-fn one_frame_peak_rss() {
+#[ignore = "a memory measurement: run alone with --release -- --ignored --test-threads 1"]
+fn one_frame_peak_heap() {
     let Some(root) = ptseg_rs::testing::kitti_training() else { return };
     let cloud = ptseg_rs::read_bin(root.join("velodyne/000001.bin")).unwrap();
     let raw = RawCloud::from_cloud(&cloud);
-    let before = peak_rss_mb();
-    let s =
-        segment_scan(&raw, &mut GeometricScorer::default(), &ScanOptions::kitti(), &SegmentOptions::default()).unwrap();
-    eprintln!(
-        "000001: {} segments; peak RSS {:?} MB before, {:?} MB after segment_scan",
-        s.len(),
-        before,
-        peak_rss_mb()
-    );
+    let (s, peak) = crate::alloc_meter::peak_during(|| {
+        segment_scan(&raw, &mut GeometricScorer::default(), &ScanOptions::kitti(), &SegmentOptions::default()).unwrap()
+    });
+    let mib = peak as f64 / 1048576.0;
+    eprintln!("000001: {} segments; peak heap {mib:.1} MiB beyond the input ({} points)", s.len(), cloud.len());
+    assert!(mib < 48.0, "segment_scan of one sweep peaked at {mib:.1} MiB");
 }
 
 /// Ten million non-ground points (one sweep's objects and clutter tiled
 /// over a 250 m grid) through segment_scan without ground removal.
 /// `cargo test --release --test rust ten_million_segment_scan -- --ignored --nocapture`
 #[test]
-#[ignore]
+#[ignore = "10 million points: run alone with --release -- --ignored --test-threads 1"]
 fn ten_million_segment_scan() {
     let frame = simulate_frame(&SceneConfig { clutter: true, ..SceneConfig::default() }, &Sensor::hdl64e(), 6);
     let xyz = frame.scan.cloud.xyz_vec();
@@ -122,12 +113,15 @@ fn ten_million_segment_scan() {
     let raw = RawCloud { xyz: pts, intensity: None, skipped: 0 };
     let scan = ScanOptions { origin: Some([0.0; 3]), ground: None, ..ScanOptions::default() };
     let t = std::time::Instant::now();
-    let s = segment_scan(&raw, &mut GeometricScorer::default(), &scan, &SegmentOptions::default()).unwrap();
+    let (s, peak) = crate::alloc_meter::peak_during(|| {
+        segment_scan(&raw, &mut GeometricScorer::default(), &scan, &SegmentOptions::default()).unwrap()
+    });
+    let per_point = peak as f64 / 1e7;
     eprintln!(
-        "10M points: {} segments in {:.1} s, peak RSS {:?} MB",
+        "10M points: {} segments in {:.1} s, {per_point:.0} heap bytes per point",
         s.len(),
-        t.elapsed().as_secs_f64(),
-        peak_rss_mb()
+        t.elapsed().as_secs_f64()
     );
     assert_eq!(s.segments.iter().map(Vec::len).sum::<usize>(), 10_000_000);
+    assert!(per_point < 250.0, "segment_scan peaked at {per_point:.0} bytes per point");
 }

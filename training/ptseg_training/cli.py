@@ -52,18 +52,18 @@ RECIPES: dict[str, dict[str, object]] = {
 
 
 def _sources(args: argparse.Namespace):
-    from .dataset import FrameSource
+    from .dataset import SourceSpec
 
     out = []
     for spec in args.kitti or []:
         root, _, ids = spec.partition(":")
         name = args.name or f"kitti_{Path(root).parent.name or 'object'}"
-        out.append(FrameSource(name, "object", root, ids.split(",") if ids else None))
+        out.append(SourceSpec(name, "object", root, ids.split(",") if ids else None))
     for spec in args.tracking or []:
         root, _, seq = spec.partition(":")
-        out.append(FrameSource(f"tracking_{seq or '0000'}", "tracking", root, sequence=seq or "0000"))
+        out.append(SourceSpec(f"tracking_{seq or '0000'}", "tracking", root, sequence=seq or "0000"))
     for spec in getattr(args, "source", None) or []:
-        out.append(FrameSource(args.name or Path(spec).stem or "source", "stream", spec))
+        out.append(SourceSpec(args.name or Path(spec).stem or "source", "stream", spec))
     return out
 
 
@@ -92,13 +92,13 @@ def _simulate(
 
 
 def _cmd_dataset(args: argparse.Namespace) -> int:
-    from .dataset import FrameSource, build_cache
+    from .dataset import SourceSpec, build_cache
 
     sources = _sources(args)
     if args.sim_frames:
         folder = Path(args.sim_dir or Path(args.out) / "scenes" / f"sim_{args.sim_seed}")
         sim = _simulate(folder, args.sim_frames, args.sim_seed)
-        sources.append(FrameSource(args.name or f"sim_{args.sim_seed}", "object", str(sim)))
+        sources.append(SourceSpec(args.name or f"sim_{args.sim_seed}", "object", str(sim)))
     if not sources:
         raise SystemExit("nothing to build: give --kitti, --tracking, --source or --sim-frames")
     build_cache(sources, args.out, weighted=not args.vanilla_iou)
@@ -164,7 +164,7 @@ def _reproduce_sources(args: argparse.Namespace, work: Path, shared: Path) -> tu
     foreground (the paper's protocol) and, with ``args.sweep_frames``, also
     as ground-removed sweeps (what `segment_scan` meets). Returns (sources,
     training names, validation names)."""
-    from .dataset import FrameSource
+    from .dataset import SourceSpec
 
     scenes = work / "scenes"
     crowd_val = args.val_frames if args.crowd_frames else 0
@@ -182,7 +182,7 @@ def _reproduce_sources(args: argparse.Namespace, work: Path, shared: Path) -> tu
 
     def simulated(table: list) -> list:
         return [
-            FrameSource(name, "object", str(_simulate(scenes / name, n, seed, sweep=sweep, crowds=c)), scan=sweep)
+            SourceSpec(name, "object", str(_simulate(scenes / name, n, seed, sweep=sweep, crowds=c)), scan=sweep)
             for name, seed, n, sweep, c in table
             if n > 0
         ]
@@ -200,15 +200,13 @@ def _reproduce_sources(args: argparse.Namespace, work: Path, shared: Path) -> tu
         tag = "_sweep" if scan else ""
         if tracking.is_dir():
             sources.append(
-                FrameSource(
+                SourceSpec(
                     f"tracking_0001{tag}", "tracking", str(tracking), sequence="0001", scan=scan, camera_fov=scan
                 )
             )
         if kitti.is_dir():
             sources.append(
-                FrameSource(
-                    f"kitti{tag}", "object", str(kitti), ids=list(DEFAULT_TRAIN_IDS), scan=scan, camera_fov=scan
-                )
+                SourceSpec(f"kitti{tag}", "object", str(kitti), ids=list(DEFAULT_TRAIN_IDS), scan=scan, camera_fov=scan)
             )
     # The crowd scenes come after the real frames: the order frames are
     # trained in, which the shipped default.onnx was trained with.

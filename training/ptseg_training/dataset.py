@@ -24,15 +24,16 @@ import os
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 import ptseg_rs
 import ptseg_rs.stream
 
-__all__ = ["CachedFrame", "FrameSource", "build_cache", "load_cache", "make_batch_inputs"]
+__all__ = ["CachedFrame", "SourceSpec", "build_cache", "load_cache", "make_batch_inputs"]
 
-DEFAULT_EPS = (2.0, 1.0, 0.5, 0.25)
+DEFAULT_EPS = ptseg_rs.DEFAULT_EPS
 
 
 # KITTI labels cover the front camera's view only: a sweep's nodes outside
@@ -43,7 +44,7 @@ CAMERA_HALF_FOV_TAN = 0.84
 
 
 @dataclass
-class FrameSource:
+class SourceSpec:
     """Where frames come from: a KITTI object folder (``kind="object"``,
     optionally restricted to ``ids``), a tracking sequence
     (``kind="tracking"``), or anything ``ptseg_rs.stream.open_source`` reads
@@ -116,7 +117,7 @@ def frame_samples(
     scan: bool = False,
     camera_fov: bool = False,
 ) -> dict[str, np.ndarray]:
-    """The arrays cached for one frame (see `FrameSource` for ``scan`` and
+    """The arrays cached for one frame (see `SourceSpec` for ``scan`` and
     ``camera_fov``)."""
     if scan:
         if frame.calib is None:
@@ -151,7 +152,7 @@ def frame_samples(
 
 
 def build_cache(
-    sources: Iterable[FrameSource],
+    sources: Iterable[SourceSpec],
     out: str | os.PathLike[str],
     *,
     eps: Sequence[float] = DEFAULT_EPS,
@@ -268,3 +269,14 @@ def make_batch_inputs(
         x += rng.normal(0.0, jitter, size=x.shape).astype(np.float32)
     idx = ptseg_rs.sampling_indices(x, sampling)
     return x, idx, np.concatenate(ts).astype(np.float32)
+
+
+def __getattr__(name: str) -> Any:
+    # `FrameSource` was renamed `SourceSpec` (it collided with
+    # `ptseg_rs.stream.FrameSource`, an iterator base); kept for one release.
+    if name == "FrameSource":
+        import warnings
+
+        warnings.warn("ptseg_training.dataset.FrameSource is renamed SourceSpec", DeprecationWarning, stacklevel=2)
+        return SourceSpec
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

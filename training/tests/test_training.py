@@ -13,7 +13,7 @@ import torch
 
 import ptseg_rs
 from ptseg_training.cli import main
-from ptseg_training.dataset import FrameSource, build_cache, load_cache, make_batch_inputs
+from ptseg_training.dataset import SourceSpec, build_cache, load_cache, make_batch_inputs
 from ptseg_training.export import export_onnx, parity_check
 from ptseg_training.model import PRESETS, build_model, count_macs, fuse_batchnorm
 from ptseg_training.train import TrainConfig, load_checkpoint, train
@@ -23,7 +23,7 @@ from ptseg_training.train import TrainConfig, load_checkpoint, train
 def sim_cache(tmp_path_factory):
     root = tmp_path_factory.mktemp("sim")
     ptseg_rs.simulate_dataset(root / "scenes", 4, 7)
-    cache = build_cache([FrameSource("sim", "object", str(root / "scenes"))], root / "cache", progress=False)
+    cache = build_cache([SourceSpec("sim", "object", str(root / "scenes"))], root / "cache", progress=False)
     return cache
 
 
@@ -46,7 +46,7 @@ def test_cache_loads_sources_in_the_order_asked(sim_cache, tmp_path):
     # the other: the training order follows the request, not the cache history.
     root = str(Path(sim_cache).parent / "scenes")
     cache = build_cache(
-        [FrameSource(n, "object", root, ids=ids) for n, ids in (("b", ["000002"]), ("a", ["000000", "000001"]))],
+        [SourceSpec(n, "object", root, ids=ids) for n, ids in (("b", ["000002"]), ("a", ["000000", "000001"]))],
         tmp_path / "cache",
         progress=False,
     )
@@ -59,7 +59,7 @@ def test_cache_loads_sources_in_the_order_asked(sim_cache, tmp_path):
 def test_sweep_sources_sample_the_ground_removed_cloud(tmp_path):
     ptseg_rs.simulate_dataset(tmp_path / "scenes", 2, 11, clutter=True, curbs=True)
     root = str(tmp_path / "scenes")
-    cache = build_cache([FrameSource("sweep", "object", root, scan=True)], tmp_path / "cache", progress=False)
+    cache = build_cache([SourceSpec("sweep", "object", root, scan=True)], tmp_path / "cache", progress=False)
     frame = next(iter(ptseg_rs.KittiDataset(root)))
     f = next(c for c in load_cache(cache) if c.name == f"sweep/{frame.id}")
     # The whole non-ground cloud, not just the boxes' points ...
@@ -69,12 +69,12 @@ def test_sweep_sources_sample_the_ground_removed_cloud(tmp_path):
     assert len(f.points) > len(fg) + 10_000
     # ... with the background in the targets: walls and trees score 0.
     truth = ptseg_rs.ground_truth(kept, frame.labels, frame.calib)
-    h = ptseg_rs.build_hierarchy(kept, [2.0, 1.0, 0.5, 0.25])
+    h = ptseg_rs.build_hierarchy(kept, ptseg_rs.DEFAULT_EPS)
     np.testing.assert_array_equal(f.targets, np.asarray(ptseg_rs.node_objectness(h, truth))[f.keys.astype(np.int64)])
     assert (f.targets < 0.05).sum() > 10 and (f.targets > 0.5).sum() > 10
     # In-view only: every kept node lies in front of the camera; a changed
     # mode rebuilds the cached source.
-    build_cache([FrameSource("sweep", "object", root, scan=True, camera_fov=True)], cache, progress=False)
+    build_cache([SourceSpec("sweep", "object", root, scan=True, camera_fov=True)], cache, progress=False)
     g = next(c for c in load_cache(cache) if c.name == f"sweep/{frame.id}")
     assert 0 < len(g) < len(f)
     rect = frame.calib.velo_to_rect(g.points)

@@ -10,6 +10,8 @@ from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
+from .._ptseg_rs import InvalidArgumentError
+
 if TYPE_CHECKING:
     from ..onnx import OnnxScorer
 
@@ -29,7 +31,7 @@ def default_model_path(kind: ModelKind = "foreground") -> Path:
     """Path of the embedded model of `kind`; ``PTSEG_DEFAULT_MODEL``
     (foreground) or ``PTSEG_SWEEP_MODEL`` (sweep) overrides it."""
     if kind not in MODELS:
-        raise ValueError(f"kind: expected one of {sorted(MODELS)}, got {kind!r}")
+        raise InvalidArgumentError(f"kind: expected one of {sorted(MODELS)}, got {kind!r}")
     name, env = MODELS[kind]
     override = os.environ.get(env)
     return Path(override) if override else Path(__file__).with_name(name)

@@ -10,13 +10,15 @@ are unchanged. `ptseg segment`, `eval` and `simulate` are built on it.
 
 from __future__ import annotations
 
+from typing import Any
+
 from .bags import BagSource, BagWriter, pointcloud2_to_array, write_bag
 from .engines import LocalEngine, RayEngine, Result, make_engine
 from .frames import FrameRef, FrameSource, LoadedFrame
 from .outputs import FrameStore, atomic_write, options_digest
 from .runner import RunSummary, run_frames
 from .sources import CloudFilesSource, KittiObjectSource, KittiTrackingSource, open_source
-from .tasks import EvalOptions, EvalStats, EvalTask, EvalTotals, SegmentOptions, SegmentTask, SimItem, SimulateTask
+from .tasks import EvalOptions, EvalStats, EvalTask, EvalTotals, SegmentTask, SegmentTaskOptions, SimItem, SimulateTask
 
 __all__ = [
     "BagSource",
@@ -36,7 +38,7 @@ __all__ = [
     "RayEngine",
     "Result",
     "RunSummary",
-    "SegmentOptions",
+    "SegmentTaskOptions",
     "SegmentTask",
     "SimItem",
     "SimulateTask",
@@ -48,3 +50,12 @@ __all__ = [
     "run_frames",
     "write_bag",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    # The old name of `SegmentTaskOptions`, kept for one release.
+    if name == "SegmentOptions":
+        from . import tasks
+
+        return tasks.__getattr__(name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

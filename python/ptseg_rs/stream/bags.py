@@ -12,6 +12,7 @@ from typing import Any, Callable
 import numpy as np
 import numpy.typing as npt
 
+from .._ptseg_rs import InvalidArgumentError, ParseError
 from .frames import FrameRef, FrameSource
 
 __all__ = ["BagSource", "BagWriter", "pointcloud2_to_array", "write_bag"]
@@ -44,7 +45,7 @@ def pointcloud2_to_array(msg: Any, where: str = "PointCloud2") -> tuple[npt.NDAr
     fields = {f.name: f for f in msg.fields}
     missing = [c for c in "xyz" if c not in fields]
     if missing:
-        raise ValueError(f"{where}: no field {', '.join(missing)} (fields: {', '.join(fields)})")
+        raise ParseError(f"{where}: no field {', '.join(missing)} (fields: {', '.join(fields)})")
     order = ">" if msg.is_bigendian else "<"
     names, formats, offsets = [], [], []
     for name in ("x", "y", "z", *_INTENSITY):
@@ -52,7 +53,7 @@ def pointcloud2_to_array(msg: Any, where: str = "PointCloud2") -> tuple[npt.NDAr
         if f is None or (name in _INTENSITY and "w" in names):
             continue
         if f.datatype not in _DTYPES:
-            raise ValueError(f"{where}: field {name} has unknown datatype {f.datatype}")
+            raise ParseError(f"{where}: field {name} has unknown datatype {f.datatype}")
         names.append(name if name in "xyz" else "w")
         formats.append(order + _DTYPES[f.datatype])
         offsets.append(f.offset)
@@ -60,7 +61,7 @@ def pointcloud2_to_array(msg: Any, where: str = "PointCloud2") -> tuple[npt.NDAr
     data = np.frombuffer(bytes(msg.data) if not isinstance(msg.data, np.ndarray) else msg.data, np.uint8)
     h, w, step, row = int(msg.height), int(msg.width), int(msg.point_step), int(msg.row_step)
     if row < w * step or len(data) < h * row:
-        raise ValueError(f"{where}: {len(data)} bytes of data for {h} rows of {row} bytes ({w} points of {step})")
+        raise ParseError(f"{where}: {len(data)} bytes of data for {h} rows of {row} bytes ({w} points of {step})")
     # Rows may be padded past width * point_step: cut each row to its points.
     rows = data[: h * row].reshape(h, row)[:, : w * step]
     pts = np.ascontiguousarray(rows).reshape(-1).view(dtype)
@@ -106,11 +107,11 @@ class BagSource(FrameSource):
             if topic is None:
                 if len(clouds) != 1:
                     found = ", ".join(sorted(clouds)) or "none"
-                    raise ValueError(f"{self.path}: PointCloud2 topics: {found}; pick one with --topic")
+                    raise InvalidArgumentError(f"{self.path}: PointCloud2 topics: {found}; pick one with --topic")
                 topic = next(iter(clouds))
             if topic not in clouds:
                 topics = ", ".join(f"{c.topic} ({c.msgtype})" for c in connections)
-                raise ValueError(f"{self.path}: no PointCloud2 topic {topic!r} (topics: {topics})")
+                raise InvalidArgumentError(f"{self.path}: no PointCloud2 topic {topic!r} (topics: {topics})")
             self.count = sum(c.msgcount for c in connections if c.topic == topic)
         self.topic = topic
         super().__init__(f"{self.path}#{topic}")
@@ -154,7 +155,7 @@ class BagWriter:
         rb = _rosbags()
         plugins = {"sqlite3": rb.rosbag2.StoragePlugin.SQLITE3, "mcap": rb.rosbag2.StoragePlugin.MCAP}
         if storage not in plugins:
-            raise ValueError(f"storage {storage!r}: expected 'sqlite3' or 'mcap'")
+            raise InvalidArgumentError(f"storage {storage!r}: expected 'sqlite3' or 'mcap'")
         if Path(path).exists():
             raise FileExistsError(f"{path}: exists already; a bag is written to a new folder")
         self.path, self.topic, self.frame_id = Path(path), topic, frame_id
@@ -180,7 +181,7 @@ class BagWriter:
         """Appends one cloud ``(N, 3)`` or ``(N, 4+)`` (x, y, z[, intensity])."""
         a = np.asarray(points, np.float32)
         if a.ndim != 2 or a.shape[1] < 3:
-            raise ValueError(f"{self.path}: message {self.count}: expected (N, 3) or (N, 4+) points, got {a.shape}")
+            raise ParseError(f"{self.path}: message {self.count}: expected (N, 3) or (N, 4+) points, got {a.shape}")
         cloud = np.zeros((len(a), 4), "<f4")
         cloud[:, : min(a.shape[1], 4)] = a[:, :4]
         header_t = self._ts.types["std_msgs/msg/Header"]

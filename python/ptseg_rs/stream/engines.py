@@ -16,6 +16,8 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, Callable, Protocol
 
+from .._ptseg_rs import InvalidArgumentError
+
 __all__ = ["Engine", "LocalEngine", "RayEngine", "Result", "make_engine"]
 
 FrameFn = Callable[[Any], Any]
@@ -127,7 +129,7 @@ class RayEngine:
     ) -> None:
         ray = _ray()
         if cpus_per_task <= 0:
-            raise ValueError(f"--cpus-per-task: expected > 0, got {cpus_per_task}")
+            raise InvalidArgumentError(f"--cpus-per-task: expected > 0, got {cpus_per_task}")
         self._ray = ray
         self._started = False
         if not ray.is_initialized():
@@ -141,7 +143,7 @@ class RayEngine:
         cluster = float(ray.cluster_resources().get("CPU", 1.0))
         self.workers = workers if workers is not None else max(1, int(cluster // cpus_per_task))
         if self.workers < 1:
-            raise ValueError(f"--workers: expected >= 1, got {self.workers}")
+            raise InvalidArgumentError(f"--workers: expected >= 1, got {self.workers}")
         self.max_in_flight = max_in_flight if max_in_flight is not None else 2 * self.workers
         threads = str(max(1, int(cpus_per_task)))
         self._actor_options = {
@@ -272,4 +274,4 @@ def make_engine(
         return LocalEngine()
     if name == "ray":
         return RayEngine(address, num_cpus=num_cpus, cpus_per_task=cpus_per_task, workers=workers)
-    raise ValueError(f"--engine {name!r}: expected 'local' or 'ray'")
+    raise InvalidArgumentError(f"--engine {name!r}: expected 'local' or 'ray'")

@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _ptseg_rs as core
+from .._ptseg_rs import InvalidArgumentError, ParseError
 
 __all__ = ["FrameRef", "FrameSource", "LoadedFrame"]
 
@@ -75,20 +76,20 @@ class FrameRef:
             points = frame.points
             if truth:
                 if frame.labels is None:
-                    raise ValueError(f"frame {self.id} ({self.origin}): sequence {seq} has no label_02 file")
+                    raise InvalidArgumentError(f"frame {self.id} ({self.origin}): sequence {seq} has no label_02 file")
                 labels, calib = frame.labels, frame.calib
             return LoadedFrame(self.id, self.origin, points, labels, calib, dict(self.meta))
         if self.points is not None:
             points = self.points
         elif self.velodyne is not None:
-            points = _read_cloud(Path(self.velodyne))
+            points = read_cloud(Path(self.velodyne))
         else:
-            raise ValueError(f"frame {self.id}: no points and no file")
+            raise InvalidArgumentError(f"frame {self.id}: no points and no file")
         if truth:
             if not self.label or not os.path.isfile(self.label):
-                raise ValueError(f"frame {self.id} ({self.origin}): no label file {self.label or '(none)'}")
+                raise InvalidArgumentError(f"frame {self.id} ({self.origin}): no label file {self.label or '(none)'}")
             if not self.calib or not os.path.isfile(self.calib):
-                raise ValueError(f"frame {self.id} ({self.origin}): no calib file {self.calib or '(none)'}")
+                raise InvalidArgumentError(f"frame {self.id} ({self.origin}): no calib file {self.calib or '(none)'}")
             labels, calib = core.read_label(self.label), core.read_calib(self.calib)
         return LoadedFrame(self.id, self.origin, points, labels, calib, dict(self.meta))
 
@@ -108,16 +109,27 @@ class LoadedFrame:
     def ground_truth(self) -> core.GroundTruth:
         """`ptseg_rs.ground_truth` of the frame (labels and calib needed)."""
         if self.labels is None or self.calib is None:
-            raise ValueError(f"frame {self.id} ({self.origin}): no labels or calib for ground truth")
+            raise InvalidArgumentError(f"frame {self.id} ({self.origin}): no labels or calib for ground truth")
         return core.ground_truth(self.points, self.labels, self.calib)
 
 
-def _read_cloud(path: Path) -> npt.NDArray[np.float32]:
+def load_npy(path: str | os.PathLike[str]) -> npt.NDArray[Any]:
+    """`numpy.load` of a plain array (no pickles), its errors as
+    `ParseError` naming the file."""
+    try:
+        return np.load(path, allow_pickle=False)
+    except (ValueError, EOFError) as e:
+        raise ParseError(f"{path}: not a readable .npy array ({e})") from None
+
+
+def read_cloud(path: Path) -> npt.NDArray[np.float32]:
+    """A cloud file as ptseg reads it: `.bin` and `.npy` as stored, every
+    other format through `read_points`."""
     suffix = path.suffix.lower()
     if suffix == ".bin":
         return core.read_bin(path)
     if suffix == ".npy":
-        return np.load(path)
+        return load_npy(path)
     return core.read_points(path)
 
 

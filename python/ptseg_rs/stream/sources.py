@@ -14,6 +14,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from .. import _ptseg_rs as core
+from .._ptseg_rs import InvalidArgumentError
 from .bags import BagSource
 from .frames import FrameRef, FrameSource, tracking_dataset
 
@@ -74,7 +75,7 @@ class KittiTrackingSource(FrameSource):
         if sequence is None:
             seqs = tracking_sequences(root)
             if len(seqs) != 1:
-                raise ValueError(f"{root}: tracking folder with sequences {seqs}: pick one with --sequence")
+                raise InvalidArgumentError(f"{root}: tracking folder with sequences {seqs}: pick one with --sequence")
             sequence = seqs[0]
         ds = tracking_dataset(str(root), str(sequence))
         self.root, self.sequence, self.frames, self.labelled = root, ds.sequence, list(ds.frames), ds.labelled
@@ -120,11 +121,13 @@ class CloudFilesSource(FrameSource):
             else:
                 raise FileNotFoundError(f"{p}: no such file or folder")
         if not paths:
-            raise ValueError(f"no {' or '.join(suffixes)} input found in {', '.join(map(str, inputs))}")
+            raise InvalidArgumentError(f"no {' or '.join(suffixes)} input found in {', '.join(map(str, inputs))}")
         seen: dict[str, Path] = {}
         for p in paths:
             if p.stem in seen:
-                raise ValueError(f"{p} and {seen[p.stem]} have the same frame id {p.stem!r} (outputs would clash)")
+                raise InvalidArgumentError(
+                    f"{p} and {seen[p.stem]} have the same frame id {p.stem!r} (outputs would clash)"
+                )
             seen[p.stem] = p
         self.paths = paths
         super().__init__(", ".join(map(str, inputs)))
@@ -166,24 +169,28 @@ def open_source(
     """
     items = [inputs] if isinstance(inputs, (str, os.PathLike)) else list(inputs)
     if not items:
-        raise ValueError("no input given")
+        raise InvalidArgumentError("no input given")
     if len(items) == 1:
         p = Path(items[0])
         if is_bag(p) and p.exists():
             return BagSource(p, topic)
         if p.is_file() and p.suffix.lower() == ".txt":
             if split is not None:
-                raise ValueError(f"{p}: a split file as input and --split {split} too: give one")
+                raise InvalidArgumentError(f"{p}: a split file as input and --split {split} too: give one")
             for root in (p.parent, p.parent / "training", p.parent.parent / "training"):
                 if (root / "velodyne").is_dir():
                     return KittiObjectSource(root, p)
-            raise ValueError(f"split file {p}: no KITTI folder (velodyne/) beside it; give the folder and --split {p}")
+            raise InvalidArgumentError(
+                f"split file {p}: no KITTI folder (velodyne/) beside it; give the folder and --split {p}"
+            )
         if p.is_dir() and (p / "velodyne").is_dir():
             if tracking_sequences(p) and not any((p / "velodyne").glob("*.bin")):
                 return KittiTrackingSource(p, sequence)
             if sequence is not None:
-                raise ValueError(f"{p}: --sequence {sequence} given, but this is a KITTI object folder")
+                raise InvalidArgumentError(f"{p}: --sequence {sequence} given, but this is a KITTI object folder")
             return KittiObjectSource(p, split)
     if split is not None:
-        raise ValueError(f"--split needs a KITTI object folder (velodyne/ inside), got {', '.join(map(str, items))}")
+        raise InvalidArgumentError(
+            f"--split needs a KITTI object folder (velodyne/ inside), got {', '.join(map(str, items))}"
+        )
     return CloudFilesSource(items, suffixes)

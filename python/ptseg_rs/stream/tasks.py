@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from .. import _ptseg_rs as core
+from .._ptseg_rs import InvalidArgumentError
 from .frames import FrameRef
 
 __all__ = [
@@ -24,14 +25,15 @@ __all__ = [
     "EvalStats",
     "EvalTask",
     "EvalTotals",
-    "SegmentOptions",
+    "SegmentTaskOptions",
     "SegmentTask",
     "SimItem",
     "SimulateTask",
 ]
 
 BASELINES = ("ec", "oracle", "gt-min", "gt-avg")
-OURS = ("min", "avg", "avg-exact", "sum")
+#: The searches of `segment` (its objectives), as methods.
+OURS: tuple[str, ...] = tuple(core.OBJECTIVES)
 NAMES = {"oracle": "EC(all)*", "gt-min": "min (GT objectness)", "gt-avg": "avg (GT objectness)"}
 
 
@@ -46,7 +48,7 @@ def resolve_model(model: str | None, sweep: bool = False) -> Any:
 @dataclass(frozen=True)
 class EvalOptions:
     methods: tuple[str, ...]
-    eps: tuple[float, ...] = (2.0, 1.0, 0.5, 0.25)
+    eps: tuple[float, ...] = core.DEFAULT_EPS
     model: str | None = None
     seed: int = 0
     detections: str | None = None
@@ -55,7 +57,7 @@ class EvalOptions:
     def __post_init__(self) -> None:
         unknown = [m for m in self.methods if m not in BASELINES + OURS]
         if unknown:
-            raise ValueError(f"unknown method(s) {unknown}: expected some of {list(BASELINES + OURS)}")
+            raise InvalidArgumentError(f"unknown method(s) {unknown}: expected some of {list(BASELINES + OURS)}")
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -180,7 +182,7 @@ class EvalTask:
 
 
 @dataclass(frozen=True)
-class SegmentOptions:
+class SegmentTaskOptions:
     model: str | None = None
     objective: str = "avg"
     seed: int = 0
@@ -233,7 +235,7 @@ class SegmentTask:
     "stages": ...}``: ``ID.label`` (uint32), ``ID.npy`` and ``ID.json``, for
     the driver to write atomically."""
 
-    def __init__(self, options: SegmentOptions) -> None:
+    def __init__(self, options: SegmentTaskOptions) -> None:
         self.options = options
 
     def __call__(self) -> Any:
@@ -340,3 +342,16 @@ class SimulateTask:
             return {"files": files, "stages": stages}
 
         return run
+
+
+def __getattr__(name: str) -> Any:
+    # Renamed in 0.2 (it collided with the Rust core's `SegmentOptions`);
+    # the old name stays for one release.
+    if name == "SegmentOptions":
+        import warnings
+
+        warnings.warn(
+            "ptseg_rs.stream.tasks.SegmentOptions is renamed SegmentTaskOptions", DeprecationWarning, stacklevel=2
+        )
+        return SegmentTaskOptions
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -15,21 +15,9 @@
 //! pair that neither its representatives nor its boxes settle descends to
 //! the finest cells near the other block. Coarser levels are seeded with
 //! the finest components and labelled per finest component.
-//! Per build of the default hierarchy on the raw scan 000001, single
-//! thread, about 180 million instructions remain (callgrind; 198 M when
-//! every coarser level gathered its points into block order): ~60 M in the
-//! finest scan (slab walks, root finds, pair tests), ~60 M in the three
-//! coarser ones (their walks are as long, though most candidates are in the
-//! seeded set), ~13 M building their blocks, ~27 M sorting the finest grid,
-//! ~11 M for the finest labels and the tree's grouping of the points.
-//! Gathering a slab's z-near candidates without a branch costs instructions
-//! but saves more in mispredictions (-7 % CPU time). Tried and dropped:
-//! unchecked float-to-int casts in the key; packing key and point index
-//! into one word for the radix sort, its digit counts taken with the keys
-//! (more instructions and slower); f32 box filters in the block descent
-//! (no change: it is rare); twice as many scan chunks as threads, and
-//! splitting the finest sort's per-point passes over the threads (neither
-//! measurably faster on two shared cores).
+//!
+//! Where the instructions go, and what was tried and dropped, is in
+//! `benches/README.md`.
 
 // Axis loops `for a in 0..3` index several arrays in step; clearer than zips.
 #![allow(clippy::needless_range_loop)]

@@ -1,42 +1,58 @@
-"""A dependency-free progress bar for the command line (stderr, TTY-aware)."""
+"""The command line's progress bar: tqdm on stderr, with rate and ETA."""
 
 from __future__ import annotations
 
 import sys
-import time
 from typing import TextIO
+
+from tqdm import tqdm
+
+
+def _isatty(stream: TextIO) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):
+        return False
 
 
 class Progress:
-    """`Progress(total, "simulate")` then `.update(done)`; `.close()` ends the line.
+    """`Progress(total, "segment")` then `.update(done)`; `.close()` ends the bar.
 
-    On a terminal the bar redraws in place; elsewhere (CI logs, pipes) it
-    prints a line at every 10 % so logs stay short.
+    Shown on a terminal only, unless `enabled` says otherwise (``True``:
+    also into a log or pipe, where it is redrawn at most every 10 % of the
+    frames; ``False``: never). The text is tqdm's: ``segment:  50%|####  |
+    12/24 [00:03<00:03,  3.90 frames/s]``: elapsed, then the time left.
     """
 
-    def __init__(self, total: int, label: str, stream: TextIO | None = None) -> None:
-        self.total = max(total, 1)
-        self.label = label
+    def __init__(self, total: int, label: str, stream: TextIO | None = None, *, enabled: bool | None = None) -> None:
         self.stream = stream if stream is not None else sys.stderr
-        self.tty = self.stream.isatty()
-        self.start = time.perf_counter()
-        self._last_decile = -1
+        self.tty = _isatty(self.stream)
+        on = self.tty if enabled is None else enabled
+        self._bar = tqdm(
+            total=max(total, 0),
+            desc=label,
+            unit=" frames",
+            unit_scale=False,
+            file=self.stream,
+            disable=not on,
+            leave=True,
+            ascii=not self.tty,
+            dynamic_ncols=self.tty,
+            ncols=None if self.tty else 80,
+            mininterval=0.1 if self.tty else 0.0,
+            miniters=None if self.tty else max(1, total // 10),
+            # tqdm's default, with the rate always in frames/s (never s/frame).
+            bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining}, {rate_noinv_fmt}{postfix}]",
+        )
 
-    def update(self, done: int, _total: int | None = None) -> None:
-        frac = min(done / self.total, 1.0)
-        elapsed = time.perf_counter() - self.start
-        rate = done / elapsed if elapsed > 0 else 0.0
-        text = f"{self.label}: {done}/{self.total} ({rate:.1f}/s)"
-        if self.tty:
-            width = 30
-            fill = int(frac * width)
-            self.stream.write(f"\r{self.label}: [{'#' * fill}{'.' * (width - fill)}] {text[len(self.label) + 2 :]}")
-            self.stream.flush()
-        elif int(frac * 10) > self._last_decile:
-            self._last_decile = int(frac * 10)
-            self.stream.write(text + "\n")
+    @property
+    def enabled(self) -> bool:
+        return not self._bar.disable
+
+    def update(self, done: int) -> None:
+        """Moves the bar to `done` frames."""
+        if done > self._bar.n:
+            self._bar.update(done - self._bar.n)
 
     def close(self) -> None:
-        if self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
+        self._bar.close()

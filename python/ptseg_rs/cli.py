@@ -78,6 +78,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             store=store,
             on_result=keep,
             on_skip=skip,
+            progress=args.progress,
+            done_as="written",
         )
     if bag is not None:
         print(f"wrote {bag.count} PointCloud2 messages on {args.topic} to {args.bag}")
@@ -234,6 +236,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             truth_digest=True,
             on_result=keep,
             on_skip=skip,
+            progress=args.progress,
         )
     tables, extra, ap_results = totals.tables, totals.extra(), totals.ap_results()
     model = "embedded default model" if args.model is None else args.model
@@ -272,9 +275,24 @@ def _cmd_segment(args: argparse.Namespace) -> int:
         store.commit(ref.id, digest, res.value["files"])
 
     with _engine(args) as engine:
-        summary = run_frames("segment", source, len(source), SegmentTask(opts), engine, store=store, on_result=keep)
-    done = summary.computed - len(summary.failed) + summary.skipped
-    print(f"wrote labels (.label, .npy) and segments (.json) for {done} clouds to {args.out}")
+        summary = run_frames(
+            "segment",
+            source,
+            len(source),
+            SegmentTask(opts),
+            engine,
+            store=store,
+            on_result=keep,
+            progress=args.progress,
+            done_as="written",
+        )
+    if summary.done:
+        line = f"wrote labels (.label, .npy) and segments (.json) for {summary.done} clouds to {args.out}"
+        if summary.skipped:
+            line += f" ({summary.skipped} more there already, skipped)"
+        print(line)
+    elif summary.skipped:
+        print(f"{args.out}: all {summary.skipped} clouds already done, nothing written")
     return _finish(summary, args)
 
 
@@ -292,6 +310,12 @@ def _stream_args(s: argparse.ArgumentParser, inputs: bool = True) -> None:
     g.add_argument("--cpus-per-task", type=float, default=1.0, help="CPUs each Ray worker reserves (default 1)")
     g.add_argument("--workers", type=int, default=None, help="Ray workers (default: cluster CPUs / cpus-per-task)")
     g.add_argument("--stats", default=None, help="write the throughput summary (frames/s, stages) as JSON here")
+    g.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="a progress bar with ETA on stderr (default: on a terminal only)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:

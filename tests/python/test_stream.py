@@ -170,17 +170,17 @@ def test_rerun_skips_by_content(sim: Path, tmp_path: Path, capsys) -> None:  # t
     # An output damaged since, and an input changed under the same name, both re-run.
     (out / "000002.npy").write_bytes(b"junk")
     assert main(args) == 0
-    assert "1 done, 3 skipped" in capsys.readouterr().err
+    assert "1 written, 3 skipped" in capsys.readouterr().err
     assert _outputs(out) == first
     other = tmp_path / "in"
     shutil.copytree(sim / "velodyne", other)
     pts = ptseg_rs.read_bin(other / "000003.bin")
     ptseg_rs.write_bin(other / "000003.bin", pts[::-1])
     assert main(["segment", str(other), "--out", str(out), "--model", "geometric"]) == 0
-    assert "1 done, 3 skipped" in capsys.readouterr().err
+    assert "1 written, 3 skipped" in capsys.readouterr().err
     # Other options are other outputs.
     assert main([*args, "--objective", "min"]) == 0
-    assert "4 done, 0 skipped" in capsys.readouterr().err
+    assert "4 written, 0 skipped" in capsys.readouterr().err
 
 
 def test_killed_run_leaves_no_partial_file_and_resumes(tmp_path: Path) -> None:
@@ -367,3 +367,97 @@ def test_ray_engine_stops_when_workers_cannot_start(ray_local) -> None:  # type:
     ray_local.cloudpickle.register_pickle_by_value(sys.modules[__name__])
     with pytest.raises(RuntimeError, match="workers keep dying"):
         list(RayEngine(workers=2).map(broken, [SimItem(str(i), i, 0) for i in range(20)]))
+
+
+def test_summary_says_written_skipped_failed_and_speedup_only_for_several_workers() -> None:
+    from ptseg_rs.stream import RunSummary
+
+    s = RunSummary("segment", "local", 1, total=24, computed=3, done=2, skipped=20, done_as="written")
+    s.failed = [("000003", "ParseError: bad")]
+    s.wall_s, s.busy_s, s.stages = 2.0, 1.5, {"load_s": 0.002, "ground_s": 0.01}
+    text = s.text()
+    assert text.splitlines()[0].startswith(
+        "segment: 24 frames: 2 written, 20 skipped (already done), 1 failed, 1 not read; 2.00 s, 1.5 frames/s"
+    )
+    assert "per frame (mean ms): load 1.0, ground 5.0" in text
+    assert "one process" not in text and s.speedup is None and s.to_dict()["speedup_over_one_process"] is None
+    assert s.to_dict()["written"] == 2 and s.to_dict()["not_read"] == 1
+    ray = RunSummary("eval", "ray", 2, total=3, computed=3, done=3, wall_s=1.0, busy_s=1.8)
+    assert "worker time 1.80 s over 1.00 s wall: 1.80x one process" in ray.text()
+    assert "3 done, 0 skipped (already done), 0 failed;" in ray.text()
+    many = RunSummary("eval", "local", 1, total=30, failed=[(f"{k:06d}", "x") for k in range(30)])
+    assert many.text().count("failed: frame") == 20 and "... and 10 more failed frames" in many.text()
+
+
+def test_a_source_that_stops_midway_still_gives_the_summary(sim: Path, tmp_path: Path) -> None:
+    from ptseg_rs.stream import FrameRef
+
+    src = open_source(sim / "velodyne")
+
+    def refs():  # type: ignore[no-untyped-def]
+        it = iter(src)
+        yield next(it)
+        yield FrameRef("000001", "bag#/p@1", error="bag#/p@1: damaged")
+        yield next(it)
+        raise ptseg_rs.ParseError("drive.bag: index damaged")
+
+    from ptseg_rs.stream import SegmentTask, SegmentTaskOptions
+
+    seen: list[str] = []
+    summary = run_frames(
+        "segment",
+        refs(),
+        len(src),
+        SegmentTask(SegmentTaskOptions(model="geometric")),
+        LocalEngine(),
+        on_result=lambda ref, res, digest: seen.append(ref.id),
+        progress=False,
+    )
+    assert seen == ["000000", "000001"] and summary.done == 2 and summary.computed == 2
+    assert summary.failed == [
+        ("000001", "ParseError: bag#/p@1: damaged"),
+        ("source", "reading stopped: ParseError: drive.bag: index damaged"),
+    ]
+    assert summary.not_read == 0 and "2 done, 0 skipped (already done), 2 failed;" in summary.text()
+
+
+def test_progress_bar_is_tqdm_with_eta(monkeypatch: pytest.MonkeyPatch) -> None:
+    import io
+
+    import tqdm.std
+
+    from ptseg_rs._progress import Progress
+
+    # tqdm's clock, stepped by hand: the text is then exact.
+    now = [100.0]
+    monkeypatch.setattr(tqdm.std, "time", lambda: now[0])
+    out = io.StringIO()
+    bar = Progress(4, "segment", out, enabled=True)
+    for done in range(1, 5):
+        now[0] += 1.5
+        bar.update(done)
+    bar.close()
+    lines = out.getvalue().split("\r")
+    assert lines[3] == "segment:  50%|###############5               | 2/4 [00:03<00:02,  0.67 frames/s]"
+    assert lines[-1] == "segment: 100%|###############################| 4/4 [00:06<00:00,  0.67 frames/s]\n"
+    # Not a terminal and not asked for: nothing.
+    quiet = io.StringIO()
+    bar = Progress(4, "segment", quiet)
+    bar.update(4)
+    bar.close()
+    assert quiet.getvalue() == "" and not bar.enabled
+
+
+def test_cli_progress_and_ground_stage(sim: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    args = ["segment", str(sim / "velodyne"), "--raw", "--model", "geometric", "--out", str(tmp_path / "o")]
+    assert main([*args, "--progress"]) == 0
+    err = capsys.readouterr().err
+    assert "segment: 100%|" in err and "| 4/4 [" in err and " frames/s]" in err
+    assert "segment: 4 frames: 4 written, 0 skipped (already done), 0 failed;" in err
+    stages = next(line for line in err.splitlines() if "per frame (mean ms)" in line)
+    assert "load " in stages and "ground " in stages and "hierarchy " in stages
+    assert "one process" not in err
+    assert main(args) == 0
+    captured = capsys.readouterr()
+    assert "%|" not in captured.err and "4 skipped (already done)" in captured.err
+    assert f"{tmp_path / 'o'}: all 4 clouds already done, nothing written" in captured.out

@@ -25,7 +25,10 @@ __all__ = ["FrameRef", "FrameSource", "LoadedFrame"]
 class FrameRef:
     """Where one frame lives. Small and picklable: this is what travels to
     workers. Exactly one of ``velodyne`` (a cloud file), ``tracking`` (root,
-    sequence, frame number) and ``points`` (decoded from a recording) is set.
+    sequence, frame number) and ``points`` (decoded from a recording) is set,
+    unless ``error`` says why the frame could not be read (a damaged message
+    of a recording): the runner then reports it as failed without running
+    it, and `load` raises that error.
     """
 
     id: str
@@ -37,6 +40,7 @@ class FrameRef:
     tracking: tuple[str, str, int] | None = None
     points: npt.NDArray[np.float32] | None = None
     meta: dict[str, Any] = field(default_factory=dict)
+    error: str | None = None
 
     def input_files(self, truth: bool) -> list[str]:
         """The files this frame is read from (labels and calib with `truth`)."""
@@ -69,6 +73,8 @@ class FrameRef:
     def load(self, truth: bool = False) -> LoadedFrame:
         """Reads the frame; with `truth`, its labels and calib as well (an
         error naming the frame when it has none)."""
+        if self.error is not None:
+            raise ParseError(self.error)
         labels = calib = None
         if self.tracking is not None:
             root, seq, number = self.tracking

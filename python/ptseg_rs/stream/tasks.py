@@ -233,7 +233,10 @@ def _npy_bytes(a: np.ndarray) -> bytes:
 class SegmentTask:
     """`ptseg segment` on one frame; returns ``{"files": {name: bytes},
     "stages": ...}``: ``ID.label`` (uint32), ``ID.npy`` and ``ID.json``, for
-    the driver to write atomically."""
+    the driver to write atomically. Stages (seconds): ``load_s``, with
+    ``raw`` ``ground_s`` (re-centring, crops, ground removal), then the
+    search's ``hierarchy_s``, ``preprocess_s``, ``scoring_s``, ``search_s``,
+    and ``total_s``."""
 
     def __init__(self, options: SegmentTaskOptions) -> None:
         self.options = options
@@ -277,6 +280,8 @@ class SegmentTask:
                     }
                 )
                 seg_stats = res.segmentation.stats
+                # Re-centring, crops and ground removal (segment_scan's prepare_s).
+                stages["ground_s"] = float(res.stats["prepare_s"])
             else:
                 seg = segment(points, model, objective=opts.objective, seed=opts.seed)
                 labels = seg.labels.astype(np.uint32)

@@ -1,13 +1,22 @@
 """Recordings: PointCloud2 topics of ROS 1 bags, ROS 2 bags and MCAP files,
-read and written with `rosbags` (pure Python; no ROS install needed)."""
+read and written with `rosbags` (pure Python; no ROS install needed).
+
+Reading is per message: a message that cannot be decoded becomes a frame
+whose `FrameRef.error` says why (the run reports it as failed and goes on);
+a recording that cannot be opened, or whose index is damaged, is one
+`ParseError` naming the file.
+"""
 
 from __future__ import annotations
 
+import bisect
 import contextlib
+import heapq
 import os
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
+from functools import lru_cache
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -15,11 +24,13 @@ import numpy.typing as npt
 from .._ptseg_rs import InvalidArgumentError, ParseError
 from .frames import FrameRef, FrameSource
 
-__all__ = ["BagSource", "BagWriter", "pointcloud2_to_array", "write_bag"]
+__all__ = ["BagSource", "BagWriter", "bag_storage", "pointcloud2_to_array", "typestore", "write_bag"]
 
 # sensor_msgs/PointField datatypes.
 _DTYPES = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}
 _INTENSITY = ("intensity", "reflectance", "i")
+
+_POINTCLOUD2 = "sensor_msgs/msg/PointCloud2"
 
 
 def _rosbags() -> Any:
@@ -30,10 +41,18 @@ def _rosbags() -> Any:
             "reading or writing ROS bags and MCAP files needs the 'rosbags' package: pip install 'ptseg-rs[bag]'"
         ) from None
     import rosbags.highlevel
+    import rosbags.rosbag1
     import rosbags.rosbag2
     import rosbags.typesys
 
     return rosbags
+
+
+@lru_cache(maxsize=1)
+def typestore() -> Any:
+    """The rosbags typestore messages are read and written with: ROS 2 Humble's."""
+    rb = _rosbags()
+    return rb.typesys.get_typestore(rb.typesys.Stores.ROS2_HUMBLE)
 
 
 def pointcloud2_to_array(msg: Any, where: str = "PointCloud2") -> tuple[npt.NDArray[np.float32], int]:
@@ -41,11 +60,14 @@ def pointcloud2_to_array(msg: Any, where: str = "PointCloud2") -> tuple[npt.NDAr
     (intensity 0 when the cloud has none) and how many points were dropped
     for a NaN or infinite coordinate (unorganised drivers mark lost returns
     so). Honours ``point_step``, ``row_step``, field offsets and datatypes,
-    and ``is_bigendian``; any other field is ignored."""
+    and ``is_bigendian``; any other field is ignored. Every size the message
+    claims is checked against its data before anything is allocated, so a
+    damaged message is a `ParseError`, never a large allocation."""
     fields = {f.name: f for f in msg.fields}
     missing = [c for c in "xyz" if c not in fields]
     if missing:
         raise ParseError(f"{where}: no field {', '.join(missing)} (fields: {', '.join(fields)})")
+    h, w, step, row = int(msg.height), int(msg.width), int(msg.point_step), int(msg.row_step)
     order = ">" if msg.is_bigendian else "<"
     names, formats, offsets = [], [], []
     for name in ("x", "y", "z", *_INTENSITY):
@@ -54,14 +76,16 @@ def pointcloud2_to_array(msg: Any, where: str = "PointCloud2") -> tuple[npt.NDAr
             continue
         if f.datatype not in _DTYPES:
             raise ParseError(f"{where}: field {name} has unknown datatype {f.datatype}")
+        fmt = np.dtype(order + _DTYPES[f.datatype])
+        if int(f.offset) + fmt.itemsize > step:
+            raise ParseError(f"{where}: field {name} at offset {f.offset} does not fit a point of {step} bytes")
         names.append(name if name in "xyz" else "w")
-        formats.append(order + _DTYPES[f.datatype])
-        offsets.append(f.offset)
-    dtype = np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": msg.point_step})
+        formats.append(fmt)
+        offsets.append(int(f.offset))
     data = np.frombuffer(bytes(msg.data) if not isinstance(msg.data, np.ndarray) else msg.data, np.uint8)
-    h, w, step, row = int(msg.height), int(msg.width), int(msg.point_step), int(msg.row_step)
     if row < w * step or len(data) < h * row:
         raise ParseError(f"{where}: {len(data)} bytes of data for {h} rows of {row} bytes ({w} points of {step})")
+    dtype = np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": step})
     # Rows may be padded past width * point_step: cut each row to its points.
     rows = data[: h * row].reshape(h, row)[:, : w * step]
     pts = np.ascontiguousarray(rows).reshape(-1).view(dtype)
@@ -74,36 +98,97 @@ def pointcloud2_to_array(msg: Any, where: str = "PointCloud2") -> tuple[npt.NDAr
     return (np.ascontiguousarray(out[finite]) if dropped else out), dropped
 
 
-@contextlib.contextmanager
-def _open_bag(path: Path) -> Iterator[tuple[list[Any], Callable[..., Iterator[Any]], Callable[[bytes, str], Any]]]:
-    """(connections, messages, deserialize) of a recording. ROS 2 bags
-    (folders, ``.db3``, ``.mcap``) through the rosbag2 reader: `AnyReader`
-    takes any path named ``*.bag`` for ROS 1, folders too."""
-    rb = _rosbags()
-    ts = _typestore()
-    if path.is_file() and path.suffix.lower() == ".bag":
-        with rb.highlevel.AnyReader([path], default_typestore=ts) as r:
-            yield r.connections, r.messages, r.deserialize
-        return
-    with rb.rosbag2.Reader(path) as r:
-        yield list(r.connections), r.messages, ts.deserialize_cdr
+def bag_storage(path: str | os.PathLike[str]) -> str:
+    """What a recording is stored as: ``"rosbag1"`` (a ``.bag`` file),
+    ``"mcap"`` (an ``.mcap`` file or a ROS 2 folder of them) or
+    ``"sqlite3"`` (a ``.db3`` file or a ROS 2 folder of them)."""
+    p = Path(path)
+    if p.is_file():
+        suffix = p.suffix.lower()
+        return {".bag": "rosbag1", ".mcap": "mcap", ".db3": "sqlite3"}.get(suffix, "sqlite3")
+    return "mcap" if any(p.glob("*.mcap")) else "sqlite3"
+
+
+_KIND = {"rosbag1": "ROS 1 bag", "sqlite3": "ROS 2 bag", "mcap": "MCAP recording"}
+
+
+def _unreadable(path: Path, e: BaseException) -> ParseError:
+    kind = _KIND[bag_storage(path)] if path.exists() else "recording"
+    text = str(e) or type(e).__name__
+    return ParseError(f"{path}: cannot read the {kind}: {text}")
+
+
+class _Recording:
+    """An open recording; every error of the reader (rosbags raises its own
+    errors, and also `AssertionError`, `MemoryError`, `struct.error`, ... on
+    damaged files) comes out as one `ParseError` naming the file."""
+
+    def __init__(self, path: Path) -> None:
+        rb = _rosbags()
+        self.path = path
+        self.storage = bag_storage(path)
+        try:
+            if self.storage == "rosbag1" and path.is_file():
+                self._reader: Any = rb.highlevel.AnyReader([path], default_typestore=typestore())
+                self._reader.open()
+                self.deserialize = self._reader.deserialize
+            else:
+                self._reader = rb.rosbag2.Reader(path)
+                self._reader.open()
+                self.deserialize = typestore().deserialize_cdr
+            self.connections = list(self._reader.connections)
+        except (FileNotFoundError, PermissionError):
+            raise
+        except Exception as e:
+            raise _unreadable(path, e) from None
+
+    def close(self) -> None:
+        with contextlib.suppress(Exception):
+            self._reader.close()
+
+    def __enter__(self) -> _Recording:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def messages(self, connections: Sequence[Any], start: int | None = None) -> Iterator[Any]:
+        return iter(self._reader.messages(connections=connections, start=start))
+
+    def index_times(self, connections: Sequence[Any]) -> list[int] | None:
+        """The log times of `connections`' messages in reading order, when the
+        file's index lists them (ROS 1); else None."""
+        readers = getattr(self._reader, "readers", None)
+        if self.storage != "rosbag1" or not readers:
+            return None
+        try:
+            indexes = readers[0].indexes
+            return [entry.time for entry in heapq.merge(*(indexes[c.id] for c in connections))]
+        except (AttributeError, KeyError, TypeError):
+            return None
 
 
 class BagSource(FrameSource):
     """The PointCloud2 messages of one topic of a recording, in log order;
-    frame ``k`` has id ``f"{k:06d}"`` and its stamp in ``meta``. No labels."""
+    frame ``k`` has id ``f"{k:06d}"``, and in ``meta`` its log time
+    (``stamp_ns``), its header's stamp (``header_stamp_ns``) and frame id.
+    No labels.
+
+    A message that cannot be decoded is a frame with ``error`` set, and the
+    ones after it are read on. Where the reader itself fails mid-file (a
+    damaged chunk), a ROS 1 bag is read on past the damaged messages (its
+    index says where each one is); a ROS 2 bag or MCAP file stops there, the
+    rest counted as one failed frame."""
 
     kind = "bag"
     labelled = False
 
     def __init__(self, path: str | os.PathLike[str], topic: str | None = None) -> None:
         self.path = Path(path)
-        with _open_bag(self.path) as (connections, _, _):
-            clouds = {
-                c.topic: c
-                for c in connections
-                if c.msgtype in ("sensor_msgs/msg/PointCloud2", "sensor_msgs/PointCloud2")
-            }
+        with _Recording(self.path) as rec:
+            self.storage = rec.storage
+            connections = rec.connections
+            clouds = {c.topic: c for c in connections if c.msgtype in (_POINTCLOUD2, "sensor_msgs/PointCloud2")}
             if topic is None:
                 if len(clouds) != 1:
                     found = ", ".join(sorted(clouds)) or "none"
@@ -112,27 +197,78 @@ class BagSource(FrameSource):
             if topic not in clouds:
                 topics = ", ".join(f"{c.topic} ({c.msgtype})" for c in connections)
                 raise InvalidArgumentError(f"{self.path}: no PointCloud2 topic {topic!r} (topics: {topics})")
-            self.count = sum(c.msgcount for c in connections if c.topic == topic)
+            self.count = sum(int(c.msgcount) for c in connections if c.topic == topic)
         self.topic = topic
         super().__init__(f"{self.path}#{topic}")
 
     def __len__(self) -> int:
         return self.count
 
+    def _where(self, k: int) -> str:
+        return f"{self.path}#{self.topic}@{k}"
+
+    def _decode(self, rec: _Recording, k: int, conn: Any, stamp: int, raw: Any) -> FrameRef:
+        where = self._where(k)
+        try:
+            msg = rec.deserialize(raw, conn.msgtype)
+            points, dropped = pointcloud2_to_array(msg, where)
+            header = msg.header
+            header_ns = int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+            frame_id = str(header.frame_id)
+        except ParseError as e:
+            return FrameRef(f"{k:06d}", where, error=str(e))
+        except Exception as e:
+            return FrameRef(f"{k:06d}", where, error=f"{where}: not a readable PointCloud2 message: {_text(e)}")
+        meta = {"stamp_ns": int(stamp), "header_stamp_ns": header_ns, "frame_id": frame_id}
+        meta["dropped_nonfinite"] = dropped
+        return FrameRef(f"{k:06d}", where, points=points, meta=meta)
+
     def __iter__(self) -> Iterator[FrameRef]:
-        with _open_bag(self.path) as (connections, messages, deserialize):
-            conns = [c for c in connections if c.topic == self.topic]
-            for k, (conn, stamp, raw) in enumerate(messages(connections=conns)):
-                where = f"{self.path}#{self.topic}@{k}"
-                msg = deserialize(raw, conn.msgtype)
-                points, dropped = pointcloud2_to_array(msg, where)
-                meta = {"stamp_ns": int(stamp), "frame_id": msg.header.frame_id, "dropped_nonfinite": dropped}
-                yield FrameRef(f"{k:06d}", where, points=points, meta=meta)
+        with _Recording(self.path) as rec:
+            conns = [c for c in rec.connections if c.topic == self.topic]
+            times = rec.index_times(conns)
+            k, start = 0, None
+            while True:
+                try:
+                    messages = rec.messages(conns, start)
+                except Exception as e:
+                    raise _unreadable(self.path, e) from None
+                failure: Exception | None = None
+                while True:
+                    try:
+                        conn, stamp, raw = next(messages)
+                    except StopIteration:
+                        break
+                    except Exception as e:
+                        failure = e
+                        break
+                    yield self._decode(rec, k, conn, stamp, raw)
+                    k += 1
+                if failure is None:
+                    break
+                err = f"{self._where(k)}: damaged recording: {_text(failure)}"
+                if times is None or k >= len(times):
+                    rest = max(self.count - k - 1, 0)
+                    stop = f"{err}; reading stopped here, the {rest} messages after it not read"
+                    yield FrameRef(f"{k:06d}", self._where(k), error=stop)
+                    return
+                # Every message logged at the damaged one's time is lost;
+                # the reader resumes after it.
+                t = times[k]
+                end = bisect.bisect_right(times, t, lo=k)
+                for i in range(k, end):
+                    yield FrameRef(f"{i:06d}", self._where(i), error=err)
+                k, start = end, t + 1
+            if k < self.count:
+                yield FrameRef(
+                    f"{k:06d}",
+                    self._where(k),
+                    error=f"{self.path}: the recording ends after {k} of the {self.count} messages its index lists",
+                )
 
 
-def _typestore() -> Any:
-    rb = _rosbags()
-    return rb.typesys.get_typestore(rb.typesys.Stores.ROS2_HUMBLE)
+def _text(e: BaseException) -> str:
+    return f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
 
 
 class BagWriter:
@@ -160,8 +296,8 @@ class BagWriter:
             raise FileExistsError(f"{path}: exists already; a bag is written to a new folder")
         self.path, self.topic, self.frame_id = Path(path), topic, frame_id
         self.period_ns, self.start_ns, self.count = period_ns, start_ns, 0
-        self._ts = _typestore()
-        self._msg_t = self._ts.types["sensor_msgs/msg/PointCloud2"]
+        self._ts = typestore()
+        self._msg_t = self._ts.types[_POINTCLOUD2]
         field_t = self._ts.types["sensor_msgs/msg/PointField"]
         self._fields = [
             field_t(name=n, offset=4 * k, datatype=7, count=1) for k, n in enumerate(("x", "y", "z", "intensity"))

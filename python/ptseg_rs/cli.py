@@ -255,6 +255,17 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     return _finish(summary, args)
 
 
+def _write_segmented(writer: Any, ref: Any, npy: bytes, doc: bytes) -> None:
+    """One frame of `ptseg segment --out-bag`, from the frame's .npy and
+    .json (computed now, or read back from --out for a skipped frame)."""
+    import io
+
+    labels = np.load(io.BytesIO(npy), allow_pickle=False)
+    meta = ref.meta
+    segments = json.loads(doc)["segments"]
+    writer.write(meta["stamp_ns"], meta["header_stamp_ns"], meta["frame_id"], ref.points, labels, segments)
+
+
 def _cmd_segment(args: argparse.Namespace) -> int:
     from .stream import FrameStore, SegmentTask, SegmentTaskOptions, run_frames
     from .stream.sources import CLOUD_SUFFIXES, RAW_SUFFIXES
@@ -268,13 +279,35 @@ def _cmd_segment(args: argparse.Namespace) -> int:
         min_range=args.min_range,
         max_range=args.max_range,
     )
+    if args.out_storage and not args.out_bag:
+        raise InvalidArgumentError("--out-storage is the storage of --out-bag: give --out-bag too")
     source = _source(args, args.inputs, RAW_SUFFIXES if args.raw else CLOUD_SUFFIXES)
-    store = FrameStore(args.out, {"segment": opts.as_dict()})
+    with contextlib.ExitStack() as stack:
+        bag = None
+        if args.out_bag:
+            from .stream.bags import BagSource, SegmentedBagWriter
 
-    def keep(ref: Any, res: Any, digest: str) -> None:
-        store.commit(ref.id, digest, res.value["files"])
+            if not isinstance(source, BagSource):
+                raise InvalidArgumentError(
+                    f"--out-bag needs a recording as input (a ROS 1 .bag, a ROS 2 bag folder or an .mcap file), "
+                    f"got {source.description}"
+                )
+            storage = args.out_storage or source.storage
+            bag = stack.enter_context(SegmentedBagWriter(args.out_bag, source.topic, storage=storage))
+        store = FrameStore(args.out, {"segment": opts.as_dict()})
 
-    with _engine(args) as engine:
+        def keep(ref: Any, res: Any, digest: str) -> None:
+            files = res.value["files"]
+            store.commit(ref.id, digest, files)
+            if bag is not None:
+                _write_segmented(bag, ref, files[f"{ref.id}.npy"], files[f"{ref.id}.json"])
+
+        def skip(ref: Any) -> None:
+            if bag is not None:
+                out = Path(args.out)
+                _write_segmented(bag, ref, (out / f"{ref.id}.npy").read_bytes(), (out / f"{ref.id}.json").read_bytes())
+
+        engine = stack.enter_context(_engine(args))
         summary = run_frames(
             "segment",
             source,
@@ -283,6 +316,7 @@ def _cmd_segment(args: argparse.Namespace) -> int:
             engine,
             store=store,
             on_result=keep,
+            on_skip=skip,
             progress=args.progress,
             done_as="written",
         )
@@ -293,6 +327,9 @@ def _cmd_segment(args: argparse.Namespace) -> int:
         print(line)
     elif summary.skipped:
         print(f"{args.out}: all {summary.skipped} clouds already done, nothing written")
+    if bag is not None:
+        topics = ", ".join(f"{t} ({m.split('/')[-1]})" for t, m in bag.topics.items())
+        print(f"wrote {bag.count} segmented messages to {args.out_bag} ({bag.storage}): {topics}")
     return _finish(summary, args)
 
 
@@ -347,6 +384,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--objective", default="avg", choices=list(OURS))
     s.add_argument("--out", default="ptseg-out", help="output folder (a re-run skips frames already done)")
+    s.add_argument(
+        "--out-bag",
+        default=None,
+        help="a recording input: also write a new recording here, per input message a labelled PointCloud2 "
+        "(<topic>/segmented), a MarkerArray (<topic>/segments/markers) and a vision_msgs Detection3DArray "
+        "(<topic>/segments/detections), each with the input's stamp and frame id",
+    )
+    s.add_argument(
+        "--out-storage",
+        default=None,
+        choices=["rosbag1", "sqlite3", "mcap"],
+        help="--out-bag: a ROS 1 .bag, or a ROS 2 bag folder in sqlite3 or mcap (default: as the input)",
+    )
     s.add_argument("--seed", type=int, default=0)
     _stream_args(s)
     s.set_defaults(func=_cmd_segment)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .bags import BagSource, BagWriter, pointcloud2_to_array, write_bag
+from .bags import BagSource, BagWriter, SegmentedBagWriter, pointcloud2_to_array, write_bag
 from .engines import LocalEngine, RayEngine, Result, make_engine
 from .frames import FrameRef, FrameSource, LoadedFrame
 from .outputs import FrameStore, atomic_write, options_digest
@@ -38,6 +38,7 @@ __all__ = [
     "RayEngine",
     "Result",
     "RunSummary",
+    "SegmentedBagWriter",
     "SegmentTaskOptions",
     "SegmentTask",
     "SimItem",

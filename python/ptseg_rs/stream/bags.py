@@ -4,7 +4,9 @@ read and written with `rosbags` (pure Python; no ROS install needed).
 Reading is per message: a message that cannot be decoded becomes a frame
 whose `FrameRef.error` says why (the run reports it as failed and goes on);
 a recording that cannot be opened, or whose index is damaged, is one
-`ParseError` naming the file.
+`ParseError` naming the file. `SegmentedBagWriter` writes what `ptseg
+segment --out-bag` produces: a labelled PointCloud2, a MarkerArray and a
+vision_msgs Detection3DArray per input message, each with the input's header.
 """
 
 from __future__ import annotations
@@ -12,8 +14,10 @@ from __future__ import annotations
 import bisect
 import contextlib
 import heapq
+import math
 import os
-from collections.abc import Iterable, Iterator, Sequence
+import shutil
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -24,13 +28,59 @@ import numpy.typing as npt
 from .._ptseg_rs import InvalidArgumentError, ParseError
 from .frames import FrameRef, FrameSource
 
-__all__ = ["BagSource", "BagWriter", "bag_storage", "pointcloud2_to_array", "typestore", "write_bag"]
+__all__ = [
+    "STORAGES",
+    "VISION_MSGS",
+    "BagSource",
+    "BagWriter",
+    "SegmentedBagWriter",
+    "bag_storage",
+    "pointcloud2_to_array",
+    "segmented_topics",
+    "typestore",
+    "write_bag",
+]
+
+#: Output storages: a ROS 1 ``.bag`` file, or a ROS 2 bag folder in SQLite 3
+#: or MCAP.
+STORAGES = ("rosbag1", "sqlite3", "mcap")
 
 # sensor_msgs/PointField datatypes.
 _DTYPES = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}
 _INTENSITY = ("intensity", "reflectance", "i")
+_FLOAT32, _INT32 = 7, 5
+
+#: The vision_msgs types `--out-bag` writes, as in ROS 2 Humble's vision_msgs
+#: 4.x (rosbags ships no vision_msgs). Registered in the output's typestore;
+#: a ROS 1 bag carries these definitions and the md5sums computed from them
+#: (its ``std_msgs/Header`` is ROS 1's, with ``seq``).
+VISION_MSGS: dict[str, str] = {
+    "vision_msgs/msg/ObjectHypothesis": ("# The class and its probability.\nstring class_id\nfloat64 score\n"),
+    "vision_msgs/msg/ObjectHypothesisWithPose": (
+        "# A class hypothesis with the pose of the object.\n"
+        "vision_msgs/ObjectHypothesis hypothesis\n"
+        "geometry_msgs/PoseWithCovariance pose\n"
+    ),
+    "vision_msgs/msg/BoundingBox3D": (
+        "# A 3D box: its centre and orientation, and its size along its own axes (m).\n"
+        "geometry_msgs/Pose center\n"
+        "geometry_msgs/Vector3 size\n"
+    ),
+    "vision_msgs/msg/Detection3D": (
+        "# One 3D detection.\n"
+        "std_msgs/Header header\n"
+        "vision_msgs/ObjectHypothesisWithPose[] results\n"
+        "vision_msgs/BoundingBox3D bbox\n"
+        "string id\n"
+    ),
+    "vision_msgs/msg/Detection3DArray": (
+        "# The 3D detections of one input.\nstd_msgs/Header header\nvision_msgs/Detection3D[] detections\n"
+    ),
+}
 
 _POINTCLOUD2 = "sensor_msgs/msg/PointCloud2"
+_MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
+_DETECTIONS = "vision_msgs/msg/Detection3DArray"
 
 
 def _rosbags() -> Any:
@@ -48,11 +98,62 @@ def _rosbags() -> Any:
     return rosbags
 
 
-@lru_cache(maxsize=1)
-def typestore() -> Any:
-    """The rosbags typestore messages are read and written with: ROS 2 Humble's."""
+@lru_cache(maxsize=2)
+def typestore(ros1: bool = False) -> Any:
+    """The rosbags typestore messages are written with: ROS 2 Humble's (or,
+    with `ros1`, ROS 1 Noetic's) and the `VISION_MSGS` types."""
     rb = _rosbags()
-    return rb.typesys.get_typestore(rb.typesys.Stores.ROS2_HUMBLE)
+    ts = rb.typesys.get_typestore(rb.typesys.Stores.ROS1_NOETIC if ros1 else rb.typesys.Stores.ROS2_HUMBLE)
+    types: dict[str, Any] = {}
+    for name, text in VISION_MSGS.items():
+        types.update(rb.typesys.get_types_from_msg(text, name))
+    ts.register(types)
+    return ts
+
+
+_BASE_DTYPES = {
+    "bool": np.bool_,
+    "byte": np.uint8,
+    "char": np.uint8,
+    "int8": np.int8,
+    "uint8": np.uint8,
+    "int16": np.int16,
+    "uint16": np.uint16,
+    "int32": np.int32,
+    "uint32": np.uint32,
+    "int64": np.int64,
+    "uint64": np.uint64,
+    "float32": np.float32,
+    "float64": np.float64,
+}
+
+
+def _default(ts: Any, desc: tuple[int, Any]) -> Any:
+    kind, arg = int(desc[0]), desc[1]
+    if kind == 1:  # a base type
+        name = arg[0]
+        if name in ("string", "bounded_string"):
+            return ""
+        return False if name == "bool" else 0.0 if name.startswith("float") else 0
+    if kind == 2:  # a message
+        return _message(ts, arg)
+    (sub_kind, sub), count = arg
+    if int(sub_kind) == 1 and sub[0] in _BASE_DTYPES:
+        return np.zeros(count if kind == 3 else 0, _BASE_DTYPES[sub[0]])
+    return [_default(ts, (sub_kind, sub)) for _ in range(count if kind == 3 else 0)]
+
+
+def _message(ts: Any, typename: str, **values: Any) -> Any:
+    """A `typename` message of `ts` with `values`, every other field at its
+    zero value: the same call builds a Marker of ROS 1 and of ROS 2 (whose
+    fields differ), a Header with or without ``seq``."""
+    fields = ts.fielddefs[typename][1]
+    names = {name for name, _ in fields}
+    unknown = set(values) - names
+    if unknown:
+        raise InvalidArgumentError(f"{typename} has no field {', '.join(sorted(unknown))}")
+    args = {name: values[name] if name in values else _default(ts, desc) for name, desc in fields}
+    return ts.types[typename](**args)
 
 
 def pointcloud2_to_array(msg: Any, where: str = "PointCloud2") -> tuple[npt.NDArray[np.float32], int]:
@@ -353,3 +454,225 @@ def write_bag(
         for pts in frames:
             w.write(pts)
         return w.count
+
+
+def segmented_topics(topic: str) -> dict[str, str]:
+    """The output topics of input `topic`, with their message types:
+    ``<topic>/segmented`` (PointCloud2), ``<topic>/segments/markers``
+    (MarkerArray), ``<topic>/segments/detections`` (Detection3DArray)."""
+    base = topic.rstrip("/") or ""
+    return {
+        f"{base}/segmented": _POINTCLOUD2,
+        f"{base}/segments/markers": _MARKER_ARRAY,
+        f"{base}/segments/detections": _DETECTIONS,
+    }
+
+
+def _yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    return 0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)
+
+
+class SegmentedBagWriter:
+    """A new recording of segmentations, one input message at a time
+    (`write`): on ``<topic>/segmented`` the cloud as a PointCloud2 with
+    float32 x, y, z, intensity and int32 label (a segment's index, or
+    ``GROUND_LABEL`` -1 and ``CROPPED_LABEL`` -2 for ground and cropped
+    points of a raw sweep); on ``<topic>/segments/markers`` a MarkerArray: a
+    DELETEALL (so RViz drops the previous frame's boxes), then one CUBE per
+    segment (its oriented box, the segment's colour, ``marker_lifetime_s``);
+    on ``<topic>/segments/detections`` a vision_msgs Detection3DArray: per
+    segment the box (centre pose with the yaw as a quaternion, size), one
+    result with ``score`` = its objectness (class ``"object"``), and ``id``
+    = its label. Every message has the input's header stamp and frame id,
+    and is logged at the input's log time.
+
+    ``storage``: ``"rosbag1"`` (a ``.bag`` file) or ``"sqlite3"`` /
+    ``"mcap"`` (a ROS 2 bag folder). The recording is written under a
+    temporary name beside `path` and moved there by `close`, so a run that
+    stops half-way leaves no partial recording under the final name. A
+    context manager; `path` must not exist.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        topic: str,
+        *,
+        storage: str = "sqlite3",
+        marker_lifetime_s: float = 1.0,
+    ) -> None:
+        rb = _rosbags()
+        if storage not in STORAGES:
+            raise InvalidArgumentError(f"--out-storage {storage!r}: expected one of {', '.join(STORAGES)}")
+        self.path, self.storage = Path(path), storage
+        if self.path.exists():
+            raise FileExistsError(f"{self.path}: exists already; a recording is written to a new path")
+        self.topics = segmented_topics(topic)
+        self.count = 0
+        self.ros1 = storage == "rosbag1"
+        self._ts = typestore(ros1=self.ros1)
+        self._lifetime = (int(marker_lifetime_s), int(round((marker_lifetime_s % 1) * 1e9)))
+        self._tmp = self.path.parent / f".{self.path.name}.{os.getpid()}.ptseg-tmp"
+        shutil.rmtree(self._tmp, ignore_errors=True)
+        self._tmp.mkdir(parents=True)
+        inner = self._tmp / self.path.name
+        if self.ros1:
+            self._writer: Any = rb.rosbag1.Writer(inner)
+        else:
+            plugin = rb.rosbag2.StoragePlugin.MCAP if storage == "mcap" else rb.rosbag2.StoragePlugin.SQLITE3
+            self._writer = rb.rosbag2.Writer(inner, version=9, storage_plugin=plugin)
+        self._inner = inner
+        try:
+            self._writer.open()
+            self._conns = {t: self._writer.add_connection(t, m, typestore=self._ts) for t, m in self.topics.items()}
+        except BaseException:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+            raise
+        self._open = True
+
+    def __enter__(self) -> SegmentedBagWriter:
+        return self
+
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+    def close(self) -> None:
+        """Finishes the recording and moves it to `path`."""
+        if not self._open:
+            return
+        self._open = False
+        try:
+            self._writer.close()
+            os.replace(self._inner, self.path)
+        finally:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+
+    def abort(self) -> None:
+        """Drops the recording: nothing is left at `path`."""
+        if not self._open:
+            return
+        self._open = False
+        with contextlib.suppress(Exception):
+            self._writer.close()
+        shutil.rmtree(self._tmp, ignore_errors=True)
+
+    def _serialize(self, msg: Any, typename: str) -> Any:
+        return self._ts.serialize_ros1(msg, typename) if self.ros1 else self._ts.serialize_cdr(msg, typename)
+
+    def _header(self, stamp_ns: int, frame_id: str) -> Any:
+        ts = self._ts
+        stamp = _message(ts, "builtin_interfaces/msg/Time", sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9)
+        values: dict[str, Any] = {"stamp": stamp, "frame_id": frame_id}
+        if self.ros1:
+            values["seq"] = self.count & 0xFFFFFFFF
+        return _message(ts, "std_msgs/msg/Header", **values)
+
+    def _pose(self, center: Sequence[float], yaw: float) -> Any:
+        ts = self._ts
+        qx, qy, qz, qw = _yaw_quaternion(yaw)
+        cx, cy, cz = (float(v) for v in center)
+        return _message(
+            ts,
+            "geometry_msgs/msg/Pose",
+            position=_message(ts, "geometry_msgs/msg/Point", x=cx, y=cy, z=cz),
+            orientation=_message(ts, "geometry_msgs/msg/Quaternion", x=qx, y=qy, z=qz, w=qw),
+        )
+
+    def write(
+        self,
+        log_ns: int,
+        header_stamp_ns: int,
+        frame_id: str,
+        points: npt.ArrayLike,
+        labels: npt.ArrayLike,
+        segments: Sequence[Mapping[str, Any]],
+    ) -> None:
+        """Writes one input message's segmentation: its points ``(N, 3+)``,
+        their labels ``(N,)``, and the segments as `ptseg segment` writes
+        them in its JSON (``label``, ``score``, ``box``: ``center``, ``size``,
+        ``yaw``), logged at `log_ns` with header (`header_stamp_ns`,
+        `frame_id`)."""
+        if not self._open:
+            raise InvalidArgumentError(f"{self.path}: the recording is closed")
+        ts = self._ts
+        pts = np.asarray(points, np.float32)
+        lab = np.asarray(labels, np.int64)
+        if pts.ndim != 2 or pts.shape[1] < 3 or lab.shape != (len(pts),):
+            raise InvalidArgumentError(f"{self.path}: {lab.shape} labels for points {pts.shape}")
+        header = self._header(int(header_stamp_ns), frame_id)
+        cloud_topic, markers_topic, detections_topic = list(self.topics)
+        cloud = np.zeros(len(pts), np.dtype([("xyzi", "<f4", 4), ("label", "<i4")]))
+        cloud["xyzi"][:, : min(pts.shape[1], 4)] = pts[:, :4]
+        cloud["label"] = lab.astype(np.int32)
+        field = ts.types["sensor_msgs/msg/PointField"]
+        names = ("x", "y", "z", "intensity", "label")
+        fields = [
+            field(name=n, offset=4 * k, datatype=_INT32 if n == "label" else _FLOAT32, count=1)
+            for k, n in enumerate(names)
+        ]
+        msg = _message(
+            ts,
+            _POINTCLOUD2,
+            header=header,
+            height=1,
+            width=len(cloud),
+            fields=fields,
+            is_bigendian=False,
+            point_step=cloud.itemsize,
+            row_step=cloud.itemsize * len(cloud),
+            data=cloud.view(np.uint8).reshape(-1),
+            is_dense=True,
+        )
+        self._writer.write(self._conns[cloud_topic], int(log_ns), self._serialize(msg, _POINTCLOUD2))
+
+        from .._ptseg_rs import label_colors
+
+        colors = label_colors(np.array([int(s["label"]) for s in segments], np.int64)).astype(np.float64) / 255.0
+        lifetime = _message(ts, "builtin_interfaces/msg/Duration", sec=self._lifetime[0], nanosec=self._lifetime[1])
+        marker_t = "visualization_msgs/msg/Marker"
+        markers = [_message(ts, marker_t, header=header, ns="ptseg", id=0, action=3)]
+        detections = []
+        for s, rgb in zip(segments, colors):
+            box, label = s["box"], int(s["label"])
+            pose = self._pose(box["center"], float(box["yaw"]))
+            size = [float(v) for v in box["size"]]
+            markers.append(
+                _message(
+                    ts,
+                    marker_t,
+                    header=header,
+                    ns="ptseg",
+                    id=label,
+                    type=1,
+                    action=0,
+                    pose=pose,
+                    # RViz rejects a zero-size cube: flat segments are drawn 1 cm thick.
+                    scale=_message(ts, "geometry_msgs/msg/Vector3", **dict(zip("xyz", (max(v, 0.01) for v in size)))),
+                    color=_message(ts, "std_msgs/msg/ColorRGBA", r=rgb[0], g=rgb[1], b=rgb[2], a=0.5),
+                    lifetime=lifetime,
+                )
+            )
+            hypothesis = _message(ts, "vision_msgs/msg/ObjectHypothesis", class_id="object", score=float(s["score"]))
+            result = _message(
+                ts,
+                "vision_msgs/msg/ObjectHypothesisWithPose",
+                hypothesis=hypothesis,
+                pose=_message(ts, "geometry_msgs/msg/PoseWithCovariance", pose=pose),
+            )
+            bbox = _message(
+                ts,
+                "vision_msgs/msg/BoundingBox3D",
+                center=pose,
+                size=_message(ts, "geometry_msgs/msg/Vector3", **dict(zip("xyz", size))),
+            )
+            detections.append(
+                _message(ts, "vision_msgs/msg/Detection3D", header=header, results=[result], bbox=bbox, id=str(label))
+            )
+        array = _message(ts, _MARKER_ARRAY, markers=markers)
+        self._writer.write(self._conns[markers_topic], int(log_ns), self._serialize(array, _MARKER_ARRAY))
+        dets = _message(ts, _DETECTIONS, header=header, detections=detections)
+        self._writer.write(self._conns[detections_topic], int(log_ns), self._serialize(dets, _DETECTIONS))
+        self.count += 1

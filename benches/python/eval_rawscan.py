@@ -53,7 +53,7 @@ def floor_points(points: np.ndarray, truth: ptseg_rs.GroundTruth, calib: ptseg_r
     """Mask of points inside a box and within FLOOR of its bottom face."""
     rect = calib.velo_to_rect(points[:, :3])
     mask = np.zeros(len(points), bool)
-    for box, idx in zip(truth.boxes, truth.box_points):
+    for box, idx in zip(truth.boxes, truth.box_points, strict=True):
         idx = idx.astype(np.int64)
         # Camera y points down; the box spans y in [loc_y - h, loc_y].
         mask[idx[rect[idx, 1] > box.location[1] - FLOOR]] = True

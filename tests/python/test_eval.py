@@ -121,7 +121,7 @@ def test_node_objectness_against_numpy() -> None:
 def test_ap_accumulator() -> None:
     f = ptseg_rs.simulate(1)
     points, truth, _ = ptseg_rs.ground_truth(f.points, f.labels, f.calib).foreground()
-    perfect = [np.asarray(b, np.int64) for b, e in zip(truth.box_points, truth.empty) if not e]
+    perfect = [np.asarray(b, np.int64) for b, e in zip(truth.box_points, truth.empty, strict=True) if not e]
     acc = ptseg_rs.APAccumulator()
     acc.add_frame(truth, perfect, [0.5] * len(perfect))
     r = acc.result()

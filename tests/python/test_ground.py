@@ -25,7 +25,7 @@ def test_recall_and_precision_on_sloped_streets(seed: int, slope: float) -> None
     keys_bg, z_bg = key[bg][order], pts[bg, 2][order]
     uniq, first = np.unique(keys_bg, return_index=True)
     low = np.minimum.reduceat(z_bg, first)
-    low_of = dict(zip(uniq.tolist(), low.tolist()))
+    low_of = dict(zip(uniq.tolist(), low.tolist(), strict=True))
     base = np.array([low_of.get(k, np.inf) for k in key.tolist()])
     truth = bg & (pts[:, 2] < base + 0.3)
     recall = (g.mask & truth).sum() / truth.sum()

@@ -54,7 +54,7 @@ def _check_foreground(points: np.ndarray, gt: ptseg_rs.GroundTruth) -> None:
     assert fg.num_points == len(idx) == gt.num_foreground
     np.testing.assert_array_equal(fg.point_instance, inst[idx])
     assert (fg.point_instance >= 0).all()
-    for k, (orig, sub) in enumerate(zip(gt.box_points, fg.box_points)):
+    for k, (orig, sub) in enumerate(zip(gt.box_points, fg.box_points, strict=True)):
         np.testing.assert_array_equal(idx[sub], orig, err_msg=f"box {k}")
     np.testing.assert_array_equal(idx[fg.shared], gt.shared)
     np.testing.assert_array_equal(fg.overlapping, gt.overlapping)
@@ -87,7 +87,7 @@ def test_counts_match_numpy_object_frames(kitti_dir: Path, fid: str) -> None:
     gt = ptseg_rs.ground_truth(points, labels, ptseg_rs.read_calib(kitti_dir / "calib" / f"{fid}.txt"))
     assert gt.num_points == len(points) and gt.num_boxes == len(expected)
     assert [len(p) for p in gt.box_points] == [len(e) for e in expected]
-    for k, (got, exp) in enumerate(zip(gt.box_points, expected)):
+    for k, (got, exp) in enumerate(zip(gt.box_points, expected, strict=True)):
         assert got.dtype == np.uint32
         np.testing.assert_array_equal(got, exp, err_msg=f"{fid} box {k}")
     assert [b.type for b in gt.boxes] == [f[0] for f in lines if f[0] != "DontCare"]
@@ -109,7 +109,7 @@ def test_counts_match_numpy_tracking(tracking_dir: Path) -> None:
         expected = _numpy_box_points(points, m, _boxes(by_frame.get(int(frame.id), [])))
         gt = frame.ground_truth()
         assert [len(p) for p in gt.box_points] == [len(e) for e in expected], frame.id
-        for got, exp in zip(gt.box_points, expected):
+        for got, exp in zip(gt.box_points, expected, strict=True):
             np.testing.assert_array_equal(got, exp)
         _check_derived(gt)
         _check_foreground(points, gt)

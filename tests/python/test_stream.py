@@ -227,7 +227,7 @@ def test_simulate_streams_the_same_files_and_a_bag(tmp_path: Path, capsys) -> No
         assert _outputs(tmp_path / "ref" / sub) == _outputs(tmp_path / "s" / sub)
     src = open_source(bag)
     assert len(src) == 3
-    for ref, frame in zip(src, ptseg_rs.KittiDataset(tmp_path / "ref")):
+    for ref, frame in zip(src, ptseg_rs.KittiDataset(tmp_path / "ref"), strict=True):
         np.testing.assert_array_equal(ref.points, frame.points)
     capsys.readouterr()
     assert main(["simulate", "--frames", "3", "--seed", "4", "--out", str(tmp_path / "s")]) == 0
@@ -247,7 +247,7 @@ def test_bag_round_trip_then_segment(storage: str, tmp_path: Path) -> None:
         src = open_source(path)
         refs = list(src)
         assert [r.id for r in refs] == ["000000", "000001"]
-        for r, s in zip(refs, scans):
+        for r, s in zip(refs, scans, strict=True):
             np.testing.assert_array_equal(r.points, s)
             assert r.meta["dropped_nonfinite"] == 0
     out = tmp_path / "out"

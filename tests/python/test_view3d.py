@@ -38,7 +38,7 @@ def test_page_holds_the_cloud_its_colourings_and_boxes(tmp_path: Path) -> None:
     assert d["count"] == len(f.points)
     np.testing.assert_array_equal(_decode(d["points"], np.float32, 3), f.points[:, :3])
     assert [layer["name"] for layer in d["layers"]] == ["ec", "truth"]
-    for layer, lab in zip(d["layers"], (seg, truth)):
+    for layer, lab in zip(d["layers"], (seg, truth), strict=True):
         np.testing.assert_array_equal(_decode(layer["colors"], np.uint8, 3), ptseg_rs.label_colors(lab))
         assert layer["segments"] == len(np.unique(lab[lab >= 0]))
     # Twelve edges per box; every object's points lie within its box's extent.
@@ -55,7 +55,7 @@ def test_colours_are_the_pictures_colours() -> None:
     colors = ptseg_rs.label_colors(labels)
     assert colors.shape == (5, 3) and colors.dtype == np.uint8
     assert len({tuple(c) for c in colors}) == 5
-    for lab, color in zip(labels, colors):
+    for lab, color in zip(labels, colors, strict=True):
         img = ptseg_rs.render_bev_image(np.array([[5.0, 3.0, 0.0]]), np.array([lab]), size=41, extent=10.0)
         blank = ptseg_rs.render_bev_image(np.zeros((0, 3)), size=41, extent=10.0)
         drawn = {tuple(p) for p in img[(img != blank).any(axis=2)]}

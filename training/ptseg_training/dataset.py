@@ -99,7 +99,7 @@ class CachedFrame:
         return len(self.targets)
 
     def segments(self) -> list[np.ndarray]:
-        return [self.order[s:e] for s, e in zip(self.starts, self.ends)]
+        return [self.order[s:e] for s, e in zip(self.starts, self.ends, strict=True)]
 
 
 def _in_camera_view(points: np.ndarray, calib: ptseg_rs.Calib) -> np.ndarray:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 from dataclasses import asdict, dataclass, field
+from itertools import pairwise
 
 import torch
 from torch import nn
@@ -157,11 +158,11 @@ class Mlp(nn.Module):
 
     def __init__(self, channels: tuple[int, ...], batchnorm: bool = True) -> None:
         super().__init__()
-        self.linears = nn.ModuleList(nn.Linear(a, b, bias=not batchnorm) for a, b in zip(channels, channels[1:]))
+        self.linears = nn.ModuleList(nn.Linear(a, b, bias=not batchnorm) for a, b in pairwise(channels))
         self.norms = nn.ModuleList((nn.BatchNorm1d(b) if batchnorm else nn.Identity()) for b in channels[1:])
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        for lin, bn in zip(self.linears, self.norms):
+        for lin, bn in zip(self.linears, self.norms, strict=True):
             x = lin(x)
             if isinstance(bn, nn.BatchNorm1d):
                 x = batchnorm_last(bn, x)
@@ -199,7 +200,7 @@ class SALevel(nn.Module):
     ) -> tuple[torch.Tensor, torch.Tensor]:
         centres = gather(xyz, fps)  # (B, S, 3)
         outs = []
-        for mlp, idx in zip(self.mlps, groups):
+        for mlp, idx in zip(self.mlps, groups, strict=True):
             local = gather(xyz, idx) - centres.unsqueeze(2)  # (B, S, K, 3)
             if feats is not None:
                 local = torch.cat([local, gather(feats, idx)], dim=-1)
@@ -233,7 +234,7 @@ class PointNet2(nn.Module):
     def forward(self, points: torch.Tensor, *indices: torch.Tensor) -> torch.Tensor:
         xyz, feats = points, None
         at = 0
-        for cfg, level in zip(self.preset.levels, self.levels):
+        for cfg, level in zip(self.preset.levels, self.levels, strict=True):
             fps = indices[at]
             groups = list(indices[at + 1 : at + 1 + len(cfg.samples)])
             at += 1 + len(cfg.samples)
@@ -287,13 +288,13 @@ def count_macs(preset: Preset) -> int:
     total, c = 0, 0
     for lv in preset.levels:
         out = 0
-        for k, m in zip(lv.samples, lv.mlps):
+        for k, m in zip(lv.samples, lv.mlps, strict=True):
             chans = (c + 3, *m)
-            total += lv.centres * k * sum(a * b for a, b in zip(chans, chans[1:]))
+            total += lv.centres * k * sum(a * b for a, b in pairwise(chans))
             out += m[-1]
         c = out
     chans = (c + 3, *preset.global_mlp)
-    total += preset.levels[-1].centres * sum(a * b for a, b in zip(chans, chans[1:]))
+    total += preset.levels[-1].centres * sum(a * b for a, b in pairwise(chans))
     chans = (preset.global_mlp[-1], *preset.fc, 1)
-    total += sum(a * b for a, b in zip(chans, chans[1:]))
+    total += sum(a * b for a, b in pairwise(chans))
     return total

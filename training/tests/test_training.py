@@ -202,7 +202,7 @@ def test_augmentation_is_seeded_and_off_by_default(sim_cache):
 
     segs = frames[0].segments()
     thin = _thinned(segs, (0.4, 1.0), np.random.default_rng(0))
-    for a, b in zip(segs, thin):
+    for a, b in zip(segs, thin, strict=True):
         assert min(len(a), 10) <= len(b) <= len(a) and np.isin(b, a).all()
 
 

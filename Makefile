@@ -4,7 +4,8 @@ VENV ?= .venv
 VPY := $(VENV)/bin/python
 SHARED ?= ../shared
 
-.PHONY: all install install-test install-training demo test test-rust test-python test-training lint format bench bench-python bench-model clean
+.PHONY: all install install-test install-training demo test test-rust test-python test-training test-wheel test-sdist \
+	dist-tools wheel sdist check-crate msrv lint lint-workflows format bench bench-python bench-model clean
 
 all: format lint test
 
@@ -22,7 +23,7 @@ install-test: $(VPY)
 demo: install
 	$(VENV)/bin/ptseg demo
 
-test: test-rust test-python test-training
+test: test-rust test-python test-training test-wheel
 
 test-rust:
 	cargo test
@@ -38,7 +39,7 @@ install-training: install-test
 test-training: install-training
 	cd training && ../$(VPY) -m pytest -q tests
 
-lint: install-test
+lint: install-test lint-workflows msrv
 	cargo fmt --check
 	cargo clippy --all-targets -- -D warnings
 	cargo clippy --all-targets --features python -- -D warnings
@@ -46,6 +47,15 @@ lint: install-test
 	$(VPY) -m ruff format --check python tests benches training
 	$(VPY) -m mypy.stubtest --ignore-positional-only --ignore-disjoint-bases \
 		--allowlist python/stubtest-allowlist.txt ptseg_rs._ptseg_rs
+
+# actionlint (pinned in requirements-dist.txt) on .github/workflows/; it runs
+# shellcheck on the `run:` scripts when shellcheck is on PATH.
+lint-workflows: dist-tools
+	$(DIST_BIN)/actionlint -no-color
+
+# rust-version in Cargo.toml against what the locked dependencies declare.
+msrv:
+	$(PYTHON) scripts/msrv.py --check
 
 format:
 	cargo fmt
@@ -67,6 +77,55 @@ bench-python:
 	@ldconfig -p | grep -q libusb-1.0 || echo "note: open3d needs libusb-1.0 (apt-get install libusb-1.0-0); it is skipped without it"
 	$(BENCH_VENV)/bin/python benches/python/bench_hierarchy.py
 
+# Distribution: one abi3 wheel for every CPython >= 3.10, and the sdist,
+# built with the pinned tools of requirements-dist.txt in $(DIST_VENV).
+DIST_VENV ?= .venv-dist
+DIST_BIN := $(abspath $(DIST_VENV))/bin
+DIST ?= dist
+# glibc >= 2.28: RHEL/Alma/Rocky 8, Debian 10, Ubuntu 20.04 and later.
+MANYLINUX ?= manylinux_2_28
+
+$(DIST_VENV)/.installed: requirements-dist.txt
+	test -x $(DIST_VENV)/bin/python || $(PYTHON) -m venv $(DIST_VENV)
+	$(DIST_VENV)/bin/python -m pip install --quiet -r requirements-dist.txt
+	touch $@
+
+dist-tools: $(DIST_VENV)/.installed
+
+# zig (the ziglang package) links the extension against glibc 2.28's symbol
+# versions, so the wheel needs no newer glibc than its tag says; maturin checks
+# the symbols against the tag and auditwheel reports what it finds.
+wheel: dist-tools
+	rm -f $(DIST)/ptseg_rs-*.whl
+	PATH="$(DIST_BIN):$$PATH" maturin build --release --locked --zig --compatibility $(MANYLINUX) --out $(DIST)
+	$(DIST_BIN)/auditwheel show $(DIST)/ptseg_rs-*.whl
+
+sdist: dist-tools
+	rm -f $(DIST)/ptseg_rs-*.tar.gz
+	$(DIST_BIN)/maturin sdist --out $(DIST)
+
+# The wheel in a fresh venv per supported CPython (tests/python/test_wheel.py).
+test-wheel: wheel install-test
+	PTSEG_WHEEL="$$(ls $(DIST)/ptseg_rs-*-abi3-*.whl)" PTSEG_AUDITWHEEL="$(DIST_BIN)/auditwheel" \
+		$(VPY) -m pytest -v -s -p no:cacheprovider tests/python/test_wheel.py
+
+# pip building the sdist from the file in a fresh venv (a full release build
+# of the crate, several minutes: not part of `make test`), then the smoke test.
+SDIST_VENV ?= $(DIST)/.venv-sdist
+test-sdist: sdist
+	rm -rf $(SDIST_VENV)
+	$(PYTHON) -m venv $(SDIST_VENV)
+	start=$$(date +%s); $(SDIST_VENV)/bin/python -m pip install --quiet --no-cache-dir $(DIST)/ptseg_rs-*.tar.gz && \
+		echo "sdist built and installed in $$(( $$(date +%s) - start )) s"
+	cd $(DIST) && $(abspath $(SDIST_VENV))/bin/python $(abspath tests/python/wheel_smoke.py)
+
+# The crate as crates.io gets it: sources, README and licences only.
+check-crate:
+	mkdir -p target && cargo package --list --locked > target/package-list.txt
+	@if grep -E '^(python|training|tests|benches|examples|scripts|\.ci|\.github)/|\.onnx$$|^pyproject' target/package-list.txt; then \
+		echo "the crate would ship the files above" >&2; exit 1; fi
+	cargo publish --dry-run --locked
+
 clean:
 	cargo clean
-	rm -rf $(VENV)
+	rm -rf $(VENV) $(DIST_VENV) $(DIST)

@@ -13,12 +13,15 @@ $(VPY):
 	$(PYTHON) -m venv $(VENV)
 	$(VPY) -m pip install --quiet --upgrade pip
 
-# The wheel as users get it (release build through maturin).
-install: $(VPY)
-	$(VPY) -m pip install --quiet .
+# The wheel as users get it: the one `make wheel` builds (a release build
+# through maturin), so the whole suite runs on the file that is distributed.
+# Reinstalled on every call: a rebuilt wheel keeps its version number.
+install: $(VPY) wheel
+	$(VPY) -m pip install --quiet --force-reinstall --no-deps $(WHEEL)
+	$(VPY) -m pip install --quiet $(WHEEL)
 
-install-test: $(VPY)
-	$(VPY) -m pip install --quiet ".[test]"
+install-test: install
+	$(VPY) -m pip install --quiet "$$(ls $(WHEEL))[test]"
 
 demo: install
 	$(VENV)/bin/ptseg demo
@@ -43,8 +46,8 @@ lint: install-test lint-workflows msrv
 	cargo fmt --check
 	cargo clippy --all-targets -- -D warnings
 	cargo clippy --all-targets --features python -- -D warnings
-	$(VPY) -m ruff check python tests benches training
-	$(VPY) -m ruff format --check python tests benches training
+	$(VPY) -m ruff check python tests benches training scripts
+	$(VPY) -m ruff format --check python tests benches training scripts
 	$(VPY) -m mypy.stubtest --ignore-positional-only --ignore-disjoint-bases \
 		--allowlist python/stubtest-allowlist.txt ptseg_rs._ptseg_rs
 
@@ -59,7 +62,7 @@ msrv:
 
 format:
 	cargo fmt
-	$(VPY) -m ruff format python tests benches training
+	$(VPY) -m ruff format python tests benches training scripts
 
 bench:
 	cargo bench
@@ -84,6 +87,10 @@ DIST_BIN := $(abspath $(DIST_VENV))/bin
 DIST ?= dist
 # glibc >= 2.28: RHEL/Alma/Rocky 8, Debian 10, Ubuntu 20.04 and later.
 MANYLINUX ?= manylinux_2_28
+WHEEL := $(DIST)/ptseg_rs-*-abi3-*.whl
+ifeq ($(shell uname -s),Linux)
+WHEEL_ARGS ?= --zig --compatibility $(MANYLINUX)
+endif
 
 $(DIST_VENV)/.installed: requirements-dist.txt
 	test -x $(DIST_VENV)/bin/python || $(PYTHON) -m venv $(DIST_VENV)
@@ -97,8 +104,8 @@ dist-tools: $(DIST_VENV)/.installed
 # the symbols against the tag and auditwheel reports what it finds.
 wheel: dist-tools
 	rm -f $(DIST)/ptseg_rs-*.whl
-	PATH="$(DIST_BIN):$$PATH" maturin build --release --locked --zig --compatibility $(MANYLINUX) --out $(DIST)
-	$(DIST_BIN)/auditwheel show $(DIST)/ptseg_rs-*.whl
+	PATH="$(DIST_BIN):$$PATH" maturin build --release --locked $(WHEEL_ARGS) --out $(DIST)
+	@if [ -n "$(WHEEL_ARGS)" ]; then echo "$(DIST_BIN)/auditwheel show" $(WHEEL); $(DIST_BIN)/auditwheel show $(WHEEL); fi
 
 sdist: dist-tools
 	rm -f $(DIST)/ptseg_rs-*.tar.gz
@@ -106,7 +113,7 @@ sdist: dist-tools
 
 # The wheel in a fresh venv per supported CPython (tests/python/test_wheel.py).
 test-wheel: wheel install-test
-	PTSEG_WHEEL="$$(ls $(DIST)/ptseg_rs-*-abi3-*.whl)" PTSEG_AUDITWHEEL="$(DIST_BIN)/auditwheel" \
+	PTSEG_WHEEL="$$(ls $(WHEEL))" PTSEG_AUDITWHEEL="$(DIST_BIN)/auditwheel" \
 		$(VPY) -m pytest -v -s -p no:cacheprovider tests/python/test_wheel.py
 
 # pip building the sdist from the file in a fresh venv (a full release build

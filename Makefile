@@ -5,8 +5,9 @@ VPY := $(VENV)/bin/python
 SHARED ?= ../shared
 MATURIN := "maturin>=1.9,<2"
 
-.PHONY: all install install-test dev demo test test-rust test-python test-training test-slow install-training \
-	lint lint-rust lint-python doc format format-check bench bench-python bench-model clean
+.PHONY: all install install-test dev demo test test-rust test-python test-training test-slow test-wheel test-sdist \
+	install-training lint lint-rust lint-python lint-workflows msrv doc format format-check bench bench-python \
+	bench-model dist-tools wheel sdist check-crate clean
 
 all: format lint test
 
@@ -14,7 +15,7 @@ $(VPY):
 	$(PYTHON) -m venv $(VENV)
 	$(VPY) -m pip install --quiet --upgrade pip
 
-# The wheel as users get it (release build through maturin).
+# The package as users get it (a release build through maturin).
 install: $(VPY)
 	$(VPY) -m pip install --quiet .
 
@@ -30,7 +31,7 @@ dev: $(VPY)
 demo: install
 	$(VENV)/bin/ptseg demo
 
-test: test-rust test-python test-training
+test: test-rust test-python test-training test-wheel
 
 test-rust:
 	cargo test
@@ -51,7 +52,7 @@ install-training: dev
 test-training: install-training
 	cd training && ../$(VPY) -m pytest -q tests
 
-lint: lint-rust lint-python
+lint: lint-rust lint-python lint-workflows msrv
 
 lint-rust:
 	cargo fmt --check
@@ -59,8 +60,8 @@ lint-rust:
 	cargo clippy --all-targets --features python -- -D warnings
 
 lint-python: dev
-	$(VPY) -m ruff check python tests benches training
-	$(VPY) -m ruff format --check python tests benches training
+	$(VPY) -m ruff check python tests benches training scripts
+	$(VPY) -m ruff format --check python tests benches training scripts
 	$(VPY) -m mypy.stubtest --ignore-positional-only --ignore-disjoint-bases \
 		--allowlist python/stubtest-allowlist.txt ptseg_rs._ptseg_rs
 
@@ -68,13 +69,22 @@ lint-python: dev
 doc:
 	RUSTDOCFLAGS="-D warnings" cargo doc --no-deps
 
+# actionlint (pinned in requirements-dist.txt) on .github/workflows/; it runs
+# shellcheck on the `run:` scripts when shellcheck is on PATH.
+lint-workflows: dist-tools
+	$(DIST_BIN)/actionlint -no-color
+
+# rust-version in Cargo.toml against what the locked dependencies declare.
+msrv:
+	$(PYTHON) scripts/msrv.py --check
+
 format:
 	cargo fmt
-	$(VPY) -m ruff format python tests benches training
+	$(VPY) -m ruff format python tests benches training scripts
 
 format-check:
 	cargo fmt --check
-	$(VPY) -m ruff format --check python tests benches training
+	$(VPY) -m ruff format --check python tests benches training scripts
 
 bench:
 	cargo bench
@@ -92,6 +102,59 @@ bench-python:
 	@ldconfig -p | grep -q libusb-1.0 || echo "note: open3d needs libusb-1.0 (apt-get install libusb-1.0-0); it is skipped without it"
 	$(BENCH_VENV)/bin/python benches/python/bench_hierarchy.py
 
+# Distribution: one abi3 wheel for every CPython >= 3.10, and the sdist,
+# built with the pinned tools of requirements-dist.txt in $(DIST_VENV).
+DIST_VENV ?= .venv-dist
+DIST_BIN := $(abspath $(DIST_VENV))/bin
+DIST ?= dist
+# glibc >= 2.28: RHEL/Alma/Rocky 8, Debian 10, Ubuntu 20.04 and later.
+MANYLINUX ?= manylinux_2_28
+WHEEL := $(DIST)/ptseg_rs-*-abi3-*.whl
+ifeq ($(shell uname -s),Linux)
+WHEEL_ARGS ?= --zig --compatibility $(MANYLINUX)
+endif
+
+$(DIST_VENV)/.installed: requirements-dist.txt
+	test -x $(DIST_VENV)/bin/python || $(PYTHON) -m venv $(DIST_VENV)
+	$(DIST_VENV)/bin/python -m pip install --quiet -r requirements-dist.txt
+	touch $@
+
+dist-tools: $(DIST_VENV)/.installed
+
+# zig (the ziglang package) links the extension against glibc 2.28's symbol
+# versions, so the wheel needs no newer glibc than its tag says; maturin checks
+# the symbols against the tag and auditwheel reports what it finds.
+wheel: dist-tools
+	rm -f $(DIST)/ptseg_rs-*.whl
+	PATH="$(DIST_BIN):$$PATH" maturin build --release --locked $(WHEEL_ARGS) --out $(DIST)
+	@if [ -n "$(WHEEL_ARGS)" ]; then echo "$(DIST_BIN)/auditwheel show" $(WHEEL); $(DIST_BIN)/auditwheel show $(WHEEL); fi
+
+sdist: dist-tools
+	rm -f $(DIST)/ptseg_rs-*.tar.gz
+	$(DIST_BIN)/maturin sdist --out $(DIST)
+
+# The wheel in a fresh venv per supported CPython (tests/python/test_wheel.py).
+test-wheel: wheel dev
+	PTSEG_WHEEL="$$(ls $(WHEEL))" PTSEG_AUDITWHEEL="$(DIST_BIN)/auditwheel" \
+		$(VPY) -m pytest -v -s -p no:cacheprovider tests/python/test_wheel.py
+
+# pip building the sdist from the file in a fresh venv (a full release build
+# of the crate, several minutes: not part of `make test`), then the smoke test.
+SDIST_VENV ?= $(DIST)/.venv-sdist
+test-sdist: sdist
+	rm -rf $(SDIST_VENV)
+	$(PYTHON) -m venv $(SDIST_VENV)
+	start=$$(date +%s); $(SDIST_VENV)/bin/python -m pip install --quiet --no-cache-dir $(DIST)/ptseg_rs-*.tar.gz && \
+		echo "sdist built and installed in $$(( $$(date +%s) - start )) s"
+	cd $(DIST) && $(abspath $(SDIST_VENV))/bin/python $(abspath tests/python/wheel_smoke.py)
+
+# The crate as crates.io gets it: sources, README and licences only.
+check-crate:
+	mkdir -p target && cargo package --list --locked > target/package-list.txt
+	@if grep -E '^(python|training|tests|benches|examples|scripts|\.ci|\.github)/|\.onnx$$|^pyproject' target/package-list.txt; then \
+		echo "the crate would ship the files above" >&2; exit 1; fi
+	cargo publish --dry-run --locked
+
 clean:
 	cargo clean
-	rm -rf $(VENV)
+	rm -rf $(VENV) $(DIST_VENV) $(DIST)

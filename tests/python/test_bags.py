@@ -185,7 +185,7 @@ def test_out_bag_has_a_labelled_cloud_and_boxes_per_input_message(storage: str, 
         assert markers.markers[0].action == 3
         cubes = markers.markers[1:]
         assert len(cubes) == len(dets.detections) == len(segments) >= 3
-        for cube, det, seg in zip(cubes, dets.detections, segments):
+        for cube, det, seg in zip(cubes, dets.detections, segments, strict=True):
             box = seg["box"]
             assert cube.type == 1 and cube.action == 0 and cube.id == seg["label"] and cube.ns == "ptseg"
             assert cube.lifetime.sec == 1 and 0 < cube.color.a < 1

@@ -635,7 +635,7 @@ class SegmentedBagWriter:
         marker_t = "visualization_msgs/msg/Marker"
         markers = [_message(ts, marker_t, header=header, ns="ptseg", id=0, action=3)]
         detections = []
-        for s, rgb in zip(segments, colors):
+        for s, rgb in zip(segments, colors, strict=True):
             box, label = s["box"], int(s["label"])
             pose = self._pose(box["center"], float(box["yaw"]))
             size = [float(v) for v in box["size"]]
@@ -650,7 +650,9 @@ class SegmentedBagWriter:
                     action=0,
                     pose=pose,
                     # RViz rejects a zero-size cube: flat segments are drawn 1 cm thick.
-                    scale=_message(ts, "geometry_msgs/msg/Vector3", **dict(zip("xyz", (max(v, 0.01) for v in size)))),
+                    scale=_message(
+                        ts, "geometry_msgs/msg/Vector3", **dict(zip("xyz", (max(v, 0.01) for v in size), strict=True))
+                    ),
                     color=_message(ts, "std_msgs/msg/ColorRGBA", r=rgb[0], g=rgb[1], b=rgb[2], a=0.5),
                     lifetime=lifetime,
                 )
@@ -666,7 +668,7 @@ class SegmentedBagWriter:
                 ts,
                 "vision_msgs/msg/BoundingBox3D",
                 center=pose,
-                size=_message(ts, "geometry_msgs/msg/Vector3", **dict(zip("xyz", size))),
+                size=_message(ts, "geometry_msgs/msg/Vector3", **dict(zip("xyz", size, strict=True))),
             )
             detections.append(
                 _message(ts, "vision_msgs/msg/Detection3D", header=header, results=[result], bbox=bbox, id=str(label))

@@ -66,8 +66,8 @@ pub use rng::Rng;
 
 // --- io: KITTI files and point-cloud formats ---------------------------------
 pub use io::formats::{
-    npy_bytes, parse_npy, parse_pcd, parse_ply, pcd_bytes, ply_bytes, read_points, write_npy, write_pcd, write_ply,
-    write_points, RawCloud, WriteOptions,
+    npy_bytes, parse_npy, parse_pcd, parse_ply, pcd_bytes, ply_bytes, read_fields, read_points, write_npy, write_pcd,
+    write_ply, write_points, write_points_with, Column, Field, PointFields, RawCloud, WriteOptions,
 };
 #[cfg(feature = "las")]
 pub use io::formats::{read_las, write_las};
@@ -86,7 +86,7 @@ pub use scan::boxes::{
 pub use scan::ground::{remove_ground, BinStatus, GroundBin, GroundConfig, GroundModel, GroundSegmentation, Plane};
 pub use scan::prepare::{
     default_origin, prepare_scan, segment_scan, Crop, PreparedScan, ScanOptions, ScanSegmentation, StageCounts,
-    CROPPED_LABEL, GROUND_LABEL, SENSOR_FRAME_RADIUS,
+    CROPPED_LABEL, GROUND_LABEL, INVALID_LABEL, SENSOR_FRAME_RADIUS,
 };
 
 // --- segment: hierarchy, tree, scoring, search --------------------------------

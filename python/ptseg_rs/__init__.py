@@ -15,6 +15,7 @@ from . import _ptseg_rs
 from ._ptseg_rs import (
     CROPPED_LABEL,
     GROUND_LABEL,
+    INVALID_LABEL,
     APAccumulator,
     Calib,
     ErrorTable,
@@ -84,6 +85,7 @@ if hasattr(_os, "register_at_fork"):
 __all__ = [
     "CROPPED_LABEL",
     "GROUND_LABEL",
+    "INVALID_LABEL",
     "APAccumulator",
     "Calib",
     "ErrorTable",

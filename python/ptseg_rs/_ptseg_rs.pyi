@@ -6,7 +6,7 @@ import os
 from collections.abc import Callable, Iterator, Sequence
 from os import PathLike
 from pathlib import Path
-from typing import Literal, TypedDict, final
+from typing import Literal, TypedDict, final, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -767,33 +767,96 @@ def segment(
 
 # --- raw scans ---------------------------------------------------------------
 
-def read_points(path: str | os.PathLike[str]) -> npt.NDArray[np.float64]:
-    """A point cloud file as float64, shape (N, 4) (x, y, z, intensity) or
-    (N, 3) when the file has no intensity field.
+@overload
+def read_points(path: str | os.PathLike[str], fields: None = None) -> npt.NDArray[np.float64]: ...
+@overload
+def read_points(
+    path: str | os.PathLike[str], fields: Literal["all"] | Sequence[str]
+) -> dict[str, npt.NDArray[np.generic]]: ...
+def read_points(
+    path: str | os.PathLike[str], fields: Literal["all"] | Sequence[str] | None = None
+) -> npt.NDArray[np.float64] | dict[str, npt.NDArray[np.generic]]:
+    """A point cloud file: every row of the file, in file order.
+
+    With ``fields=None``: a float64 array of shape (N, 4) (x, y, z,
+    intensity) or (N, 3) when the file has no intensity field. Rows with a
+    NaN or infinite coordinate (the missing returns of an organised cloud)
+    are kept where they are, so anything computed per point lines up with
+    the file (`segment_scan` labels them INVALID_LABEL).
+
+    With ``fields="all"`` (or a list of names): a dict of every field (or
+    those named) as numpy arrays of the field's own dtype, shape (N,), or
+    (N, count) for a PCD field of COUNT > 1; for an organised cloud (PCD
+    with HEIGHT > 1, an (H, W, C) .npy) shape (H, W) (or (H, W, count)).
+    Fields: PCD fields as declared (padding "_" left out), PLY vertex
+    properties, LAS dimensions (x, y, z, intensity, return_number,
+    number_of_returns, classification, user_data, synthetic, key_point,
+    withheld, scan_angle, point_source_id, gps_time, red, green, blue,
+    nir as the point format has them) and extra bytes by name,
+    .npy columns as x, y, z, intensity, c4, c5, ..., .bin as x, y, z,
+    intensity (float32).
 
     The format follows the extension: .bin (KITTI), .npy, .pcd (ascii,
     binary, binary_compressed), .ply (ascii, binary little/big endian),
-    .las/.laz (through the `las` crate; intensity is the raw 16-bit count,
-    coordinates are stored to the millimetre). Rows with NaN or infinite coordinates are skipped with a
-    RuntimeWarning that says how many. Errors name the file: ParseError for
-    malformed content, InvalidArgumentError for an unknown extension,
-    FileNotFoundError for a missing file.
+    .las/.laz (through the `las` crate; coordinates are stored to the
+    millimetre).
+
+    Intensity, in every format, is a float as the sensor reports it
+    (KITTI reflectance in [0, 1]); PCD, PLY and .npy store it as given,
+    LAS stores a 16-bit count and is read as count / 65535 (see
+    `write_points`).
+
+    Every count a file states is checked against the file's size before
+    anything is allocated. Errors name the file: ParseError for malformed
+    content (a header whose counts the file cannot hold included),
+    InvalidArgumentError for an unknown extension or field name,
+    FileNotFoundError for a missing file, MemoryError for a file too large
+    to hold in memory.
     """
 
 def write_points(
     path: str | os.PathLike[str],
     points: npt.ArrayLike,
     *,
+    labels: npt.ArrayLike | None = None,
+    fields: dict[str, npt.ArrayLike] | None = None,
     binary: bool = True,
     double: bool = False,
     intensity: bool = True,
     compressed: bool = False,
 ) -> None:
-    """Writes an (N, 3) or (N, 4+) array in the format of the extension
-    (.bin is always float32 with intensity); `double` stores float64
-    coordinates, `binary=False` writes ascii PCD/PLY, `compressed=True`
-    writes PCD as `DATA binary_compressed` (LZF, as PCL does; other formats
-    ignore it)."""
+    """Writes an (N, 3), (N, 4+) or organised (H, W, 3|4+) array in the
+    format of the extension, atomically (a temporary file renamed into
+    place: never half a file under the name).
+
+    Columns: x, y, z, intensity, then any further column as a float field
+    c4, c5, ... `labels` (one int per point, int32 range) is written as a
+    field named ``label`` (PCD ``I 4``, PLY ``int label``, LAS 1.4 extra
+    bytes ``label`` int32), `fields` as further named fields (name -> one
+    value per point, any integer, bool or float dtype; in PCD also (N, k)
+    for COUNT k; PLY has no 64-bit integers); CloudCompare, Open3D,
+    pypcd4 and laspy read them back by name. An organised array is written
+    WIDTH x HEIGHT in PCD and as (H, W, C) in .npy, flat in PLY and LAS.
+    NaN rows are written as they are (LAS, which stores scaled integers,
+    refuses them with NonFiniteError).
+
+    .npy writes the plain float array (labels and named fields are refused
+    with InvalidArgumentError: save them with numpy, or pick .pcd, .ply,
+    .las); .bin is always float32 x, y, z, intensity.
+
+    `double` stores float64 coordinates (a value past float32's range
+    without it is an InvalidArgumentError, not an inf), `binary=False`
+    writes ascii PCD/PLY, `compressed=True` writes PCD as `DATA
+    binary_compressed` (LZF, as PCL does; other formats ignore it).
+
+    LAS intensity: when every intensity lies in [0, 1] it is scaled to
+    round(i * 65535); otherwise the values are taken for raw counts and
+    written rounded and clipped to [0, 65535], unscaled (read back as
+    count / 65535). A [0, 1] reflectance survives a round trip within
+    1 / 65535. LAS coordinates are stored at millimetre scale from an offset
+    at the cloud's minimum, at a coarser power-of-ten scale for clouds wider
+    than about 2,147 km.
+    """
 
 @final
 class GroundResult:
@@ -936,6 +999,8 @@ GROUND_LABEL: int
 """Label of ground points in a raw-scan segmentation (-1)."""
 CROPPED_LABEL: int
 """Label of points removed by the range or height crop (-2)."""
+INVALID_LABEL: int
+"""Label of points with a NaN or infinite coordinate (-3): missing returns."""
 
 @final
 class PreparedScan:
@@ -946,7 +1011,7 @@ class PreparedScan:
         """The subtracted origin (the sensor position in the input frame)."""
     @property
     def labels(self) -> npt.NDArray[np.int64]:
-        """(N,) GROUND_LABEL, CROPPED_LABEL, or 0 for kept points."""
+        """(N,) INVALID_LABEL, GROUND_LABEL, CROPPED_LABEL, or 0 for kept points."""
     @property
     def kept(self) -> npt.NDArray[np.int64]:
         """(K,) indices of the kept points, ascending."""
@@ -955,7 +1020,8 @@ class PreparedScan:
         """(K, 3) the kept points, re-centred (origin subtracted)."""
     @property
     def counts(self) -> dict[str, int]:
-        """input, skipped, cropped_range, cropped_height, ground, kept."""
+        """input, invalid, cropped_range, cropped_height, ground, kept (input is
+        their sum)."""
     @property
     def ground_s(self) -> float:
         """Seconds spent re-centring, cropping and removing the ground."""
@@ -973,5 +1039,6 @@ def prepare_scan(
 ) -> PreparedScan:
     """Re-centres `points` on `origin` in float64, crops them, and removes
     the ground (zone-wise model with the given overrides; see
-    `remove_ground`). Every point is counted in exactly one stage. Unknown
-    options raise InvalidArgumentError naming them."""
+    `remove_ground`). Rows with a NaN or infinite coordinate are labelled
+    INVALID_LABEL and take no part. Every point is counted in exactly one
+    stage. Unknown options raise InvalidArgumentError naming them."""

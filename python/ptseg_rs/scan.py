@@ -12,12 +12,14 @@ import numpy.typing as npt
 
 from . import _ptseg_rs
 
-__all__ = ["CROPPED_LABEL", "GROUND_LABEL", "ScanSegmentation", "segment_scan"]
+__all__ = ["CROPPED_LABEL", "GROUND_LABEL", "INVALID_LABEL", "ScanSegmentation", "segment_scan"]
 
 #: Label of ground points in `ScanSegmentation.labels`.
 GROUND_LABEL: int = _ptseg_rs.GROUND_LABEL
 #: Label of points removed by the range or height crop.
 CROPPED_LABEL: int = _ptseg_rs.CROPPED_LABEL
+#: Label of invalid points: a NaN or infinite coordinate (a missing return).
+INVALID_LABEL: int = _ptseg_rs.INVALID_LABEL
 
 Model = Union[str, "os.PathLike[str]", Callable[[npt.NDArray[np.float32]], Any], None]
 
@@ -26,28 +28,32 @@ class ScanSegmentation:
     """The result of `segment_scan`: every input point has a label.
 
     Attributes:
-        labels: ``(N,)`` int64; ``k >= 0`` for segment ``k``,
-            ``GROUND_LABEL`` (-1) for ground, ``CROPPED_LABEL`` (-2) for
-            points outside the range/height crop.
+        labels: int64, one per input point in input order: ``(N,)`` for an
+            ``(N, C)`` input, ``(H, W)`` for an organised ``(H, W, C)`` one;
+            ``k >= 0`` for segment ``k``, ``GROUND_LABEL`` (-1) for ground,
+            ``CROPPED_LABEL`` (-2) for points outside the range/height crop,
+            ``INVALID_LABEL`` (-3) for points with a NaN or infinite
+            coordinate.
         segments: per segment, the ``int64`` indices of its points in the
-            input.
+            input (flat indices for an organised input:
+            ``np.unravel_index(segment, labels.shape)`` gives the pixels).
         scores: ``(S,)`` float32 objectness of each segment.
         origin: the sensor position subtracted before any float32 work.
-        stats: per-stage point counts (``input``, ``skipped``,
+        stats: per-stage point counts (``input``, ``invalid``,
             ``cropped_range``, ``cropped_height``, ``ground``, ``kept``,
-            ``segments``; ``input == cropped_range + cropped_height + ground
-            + kept``) and timings in seconds (``prepare_s`` for re-centring,
+            ``segments``; ``input == invalid + cropped_range +
+            cropped_height + ground + kept``) and timings in seconds (``prepare_s`` for re-centring,
             crop and ground removal, the search's ``hierarchy_s``,
             ``preprocess_s``, ``scoring_s``, ``search_s``, and ``total_s``
             for the whole call), plus the search's node counters.
         segmentation: the search's own `Segmentation` of the kept points.
     """
 
-    def __init__(self, prepared: Any, seg: Any, total_s: float) -> None:
+    def __init__(self, prepared: Any, seg: Any, total_s: float, shape: tuple[int, ...] | None = None) -> None:
         kept = prepared.kept
         labels = np.array(prepared.labels, dtype=np.int64)
         labels[kept] = np.asarray(seg.labels, dtype=np.int64)
-        self.labels: npt.NDArray[np.int64] = labels
+        self.labels: npt.NDArray[np.int64] = labels if shape is None else labels.reshape(shape)
         self.segments: list[npt.NDArray[np.int64]] = [kept[np.asarray(s, dtype=np.int64)] for s in seg.segments]
         self.scores: npt.NDArray[np.float32] = np.asarray(seg.scores, dtype=np.float32)
         self.origin: tuple[float, float, float] = prepared.origin
@@ -101,7 +107,9 @@ def segment_scan(
     Args:
         points: ``(N, 3)`` or ``(N, 4+)`` array, float32 or float64 (use
             float64 for map-frame coordinates: they are re-centred in float64
-            before anything is narrowed to float32).
+            before anything is narrowed to float32), or an organised
+            ``(H, W, 3|4+)`` one (labels come back ``(H, W)``). Rows with a
+            NaN or infinite coordinate are labelled ``INVALID_LABEL``.
         model: ``None`` for the embedded sweep model (``sweep.onnx``,
             trained on ground-removed sweeps as well as on segment clouds;
             see MODEL_CARD.md), else as for `segment`: ``"geometric"``, an
@@ -119,15 +127,21 @@ def segment_scan(
             ``min_points``, ...).
 
     Returns:
-        A `ScanSegmentation`; ground points are labelled ``GROUND_LABEL``
-        (-1), cropped points ``CROPPED_LABEL`` (-2), and ``stats`` says how
-        many points each stage removed.
+        A `ScanSegmentation`, one label per input point in input order;
+        ground points are labelled ``GROUND_LABEL`` (-1), cropped points
+        ``CROPPED_LABEL`` (-2), invalid ones ``INVALID_LABEL`` (-3), and
+        ``stats`` says how many points each stage removed.
     """
     from .segment import load_model, segment
 
     t0 = time.perf_counter()
+    shape = None
+    arr = np.asarray(points)
+    if arr.ndim == 3:
+        shape = arr.shape[:2]
+        arr = arr.reshape(-1, arr.shape[2])
     prepared = _ptseg_rs.prepare_scan(
-        points,
+        arr,
         origin=None if origin is None else tuple(float(v) for v in origin),
         ground=ground,
         min_range=min_range,
@@ -139,4 +153,4 @@ def segment_scan(
         max_step=max_step,
     )
     seg = segment(prepared.kept_points, load_model(model, "sweep"), **segment_options)
-    return ScanSegmentation(prepared, seg, time.perf_counter() - t0)
+    return ScanSegmentation(prepared, seg, time.perf_counter() - t0, shape)

@@ -35,8 +35,21 @@ pub fn points_array<'py, T: numpy::Element>(
         let msg = format!("expected shape (N, 3) or (N, 4), got ({}, {})", shape[0], shape[1]);
         return Err(Error::invalid(argument, msg).into());
     }
+    if shape[0] <= TRANSPOSED_ROWS && shape[1] > TRANSPOSED_COLS {
+        let msg = format!(
+            "shape ({}, {}) looks transposed: expected (N, 3) or (N, 4+), one row per point (pass points.T)",
+            shape[0], shape[1]
+        );
+        return Err(Error::invalid(argument, msg).into());
+    }
     Ok(arr)
 }
+
+/// Arrays of at most this many rows and more than [`TRANSPOSED_COLS`]
+/// columns are taken for a transposed `(C, N)` cloud and refused.
+pub const TRANSPOSED_ROWS: usize = 4;
+/// See [`TRANSPOSED_ROWS`].
+pub const TRANSPOSED_COLS: usize = 8;
 
 /// Per-point segment labels from any 1-d integer array-like, converted
 /// through `numpy.asarray(obj, "int64")`; errors name `argument`.
@@ -93,22 +106,53 @@ pub fn cloud_to_array(py: Python<'_>, cloud: PointCloud) -> PyResult<Bound<'_, P
 
 /// `RawCloud` from an `(N, 3)` or `(N, 4+)` float array, kept in float64 so
 /// far-away coordinates survive until re-centring. Copied, so nothing the
-/// caller does while Rust runs can change it.
+/// caller does while Rust runs can change it. A NaN or infinite coordinate
+/// is a `NonFiniteError`.
 pub fn raw_from_array(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<RawCloud> {
+    let raw = raw_from_array_with_invalid(obj, argument)?;
+    if let Some(k) = (0..raw.len()).find(|&k| !raw.is_valid(k)) {
+        let value = raw.xyz[k].iter().copied().find(|v| !v.is_finite()).unwrap_or(f64::NAN) as f32;
+        return Err(Error::NonFinite { what: argument.into(), index: k, value }.into());
+    }
+    Ok(raw)
+}
+
+/// Like [`raw_from_array`], but rows with a NaN or infinite coordinate are
+/// kept (invalid rows: see [`RawCloud::is_valid`]). An intensity that does
+/// not fit float32 is an `InvalidArgumentError`.
+pub fn raw_from_array_with_invalid(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<RawCloud> {
     let arr = points_array::<f64>(obj, argument, "float64")?;
     let (n, cols) = (arr.shape()[0], arr.shape()[1]);
     let view = arr.as_array();
     let mut xyz = Vec::with_capacity(n);
     let mut intensity = (cols > 3).then(|| Vec::with_capacity(n));
     for (k, row) in view.rows().into_iter().enumerate() {
-        let p = [row[0], row[1], row[2]];
-        if let Some(v) = p.iter().find(|v| !v.is_finite()) {
-            return Err(Error::NonFinite { what: argument.into(), index: k, value: *v as f32 }.into());
-        }
-        xyz.push(p);
+        xyz.push([row[0], row[1], row[2]]);
         if let Some(i) = &mut intensity {
-            i.push(row[3] as f32);
+            let v = row[3];
+            if v.is_finite() && !(v as f32).is_finite() {
+                let msg = format!("point {k}: intensity {v:e} does not fit float32");
+                return Err(Error::invalid(argument, msg).into());
+            }
+            i.push(v as f32);
         }
     }
-    Ok(RawCloud { xyz, intensity, skipped: 0 })
+    Ok(RawCloud::new(xyz, intensity))
+}
+
+/// [`cloud_from_array`] for `segment`, which takes foreground clouds (the
+/// paper's protocol): its NaN error points to `segment_scan`.
+pub fn foreground_cloud(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<PointCloud> {
+    let py = obj.py();
+    cloud_from_array(obj, argument).map_err(|e| {
+        if e.is_instance_of::<super::errors::NonFiniteError>(py) {
+            super::errors::NonFiniteError::new_err(format!(
+                "{}; segment takes a cloud without invalid returns: segment_scan takes whole sweeps and labels \
+                 rows with NaN or infinite coordinates INVALID_LABEL (-3)",
+                e.value(py)
+            ))
+        } else {
+            e
+        }
+    })
 }

@@ -4,7 +4,7 @@
 //! a missing file is a `FileNotFoundError` (what Python users catch for it),
 //! and a Python scorer's own exception is re-raised unchanged.
 
-use pyo3::exceptions::{PyException, PyFileNotFoundError, PyOSError};
+use pyo3::exceptions::{PyException, PyFileNotFoundError, PyMemoryError, PyOSError};
 use pyo3::prelude::*;
 
 use crate::Error;
@@ -43,6 +43,8 @@ impl From<Error> for PyErr {
             Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
                 PyFileNotFoundError::new_err(msg)
             }
+            // A file too large for memory, found before allocating for it.
+            Error::Io { source, .. } if source.kind() == std::io::ErrorKind::OutOfMemory => PyMemoryError::new_err(msg),
             Error::Io { .. } => PyOSError::new_err(msg),
             Error::Parse { .. } => ParseError::new_err(msg),
             Error::InvalidArgument { .. } => InvalidArgumentError::new_err(msg),

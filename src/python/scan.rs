@@ -5,7 +5,7 @@ use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::arrays::{raw_from_array, vec_to_array1, vec_to_array2};
+use super::arrays::{raw_from_array, raw_from_array_with_invalid, vec_to_array1, vec_to_array2};
 use super::options;
 use crate::io::formats::RawCloud;
 use crate::scan::ground::{remove_ground as rust_remove_ground, GroundConfig, GroundSegmentation};
@@ -215,7 +215,7 @@ fn prepare_scan<'py>(
     max_z: f32,
     ground_options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<PyPreparedScan> {
-    let raw = raw_from_array(points, "points")?;
+    let raw = raw_from_array_with_invalid(points, "points")?;
     let ground = if ground { Some(ground_config(ground_options)?) } else { None };
     let options = ScanOptions { origin, crop: Crop { min_range, max_range, min_z, max_z }, ground };
     let (p, secs) = py.detach(|| {
@@ -236,7 +236,7 @@ fn prepare_scan<'py>(
 pub fn counts_dict<'py>(py: Python<'py>, c: &StageCounts) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("input", c.input)?;
-    d.set_item("skipped", c.skipped)?;
+    d.set_item("invalid", c.invalid)?;
     d.set_item("cropped_range", c.cropped_range)?;
     d.set_item("cropped_height", c.cropped_height)?;
     d.set_item("ground", c.ground)?;
@@ -250,6 +250,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(prepare_scan, m)?)?;
     m.add("GROUND_LABEL", crate::scan::prepare::GROUND_LABEL)?;
     m.add("CROPPED_LABEL", crate::scan::prepare::CROPPED_LABEL)?;
+    m.add("INVALID_LABEL", crate::scan::prepare::INVALID_LABEL)?;
     m.add_function(wrap_pyfunction!(remove_ground, m)?)?;
     m.add_function(wrap_pyfunction!(crop_mask, m)?)?;
     Ok(())

@@ -162,7 +162,7 @@ fn segment(
     scorer_num_points: Option<usize>,
 ) -> PyResult<PySegmentation> {
     let objective: Objective = objective.parse()?;
-    let xyz = cloud_from_array(points, "points")?.xyz_vec();
+    let xyz = super::arrays::foreground_cloud(points, "points")?.xyz_vec();
     let mut options = SegmentOptions {
         objective,
         min_points,

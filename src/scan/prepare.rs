@@ -10,8 +10,10 @@
 //! 1.4 GB (the `#[ignore]` tests in `tests/rust/segment_scan.rs`).
 //!
 //! Every point ends in exactly one bucket, counted in [`StageCounts`]:
-//! skipped by the reader (non-finite), cropped by range, cropped by height,
-//! ground, or kept for segmentation. Nothing disappears without a number.
+//! invalid (a NaN or infinite coordinate: a missing return), cropped by
+//! range, cropped by height, ground, or kept for segmentation. Nothing
+//! disappears, and every label array has one entry per input row, in
+//! input order.
 
 use crate::cloud::PointCloud;
 use crate::error::{Error, Result};
@@ -26,6 +28,9 @@ use crate::segment::segmentation::Segmentation;
 pub const GROUND_LABEL: i64 = -1;
 /// Label of points removed by the range or height crop.
 pub const CROPPED_LABEL: i64 = -2;
+/// Label of invalid points: rows with a NaN or infinite coordinate (the
+/// missing returns of an organised cloud).
+pub const INVALID_LABEL: i64 = -3;
 
 /// Clouds whose bounding-box centre lies within this distance (m) of the
 /// origin are taken to be in the sensor frame already.
@@ -90,7 +95,7 @@ impl Crop {
 
 /// The re-centring origin for `xyz`: zero for a cloud near the origin
 /// (already in the sensor frame), else its bounding-box centre rounded to
-/// whole metres. Rounding makes the origin of a cloud shifted by whole
+/// whole metres (rows with a NaN or infinite coordinate are ignored). Rounding makes the origin of a cloud shifted by whole
 /// metres shift by exactly as much, so results do not depend on the shift.
 /// For a map-frame cloud, pass the sensor position instead: ground removal
 /// needs the sensor at the origin.
@@ -100,11 +105,14 @@ pub fn default_origin(xyz: &[[f64; 3]]) -> [f64; 3] {
     }
     let mut lo = [f64::MAX; 3];
     let mut hi = [f64::MIN; 3];
-    for p in xyz {
+    for p in xyz.iter().filter(|p| p.iter().all(|v| v.is_finite())) {
         for a in 0..3 {
             lo[a] = lo[a].min(p[a]);
             hi[a] = hi[a].max(p[a]);
         }
+    }
+    if lo[0] > hi[0] {
+        return [0.0; 3];
     }
     let c: [f64; 3] = std::array::from_fn(|a| (lo[a] + hi[a]) / 2.0);
     if c.iter().map(|v| v * v).sum::<f64>().sqrt() <= SENSOR_FRAME_RADIUS {
@@ -135,10 +143,11 @@ impl ScanOptions {
 /// How many points each stage removed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct StageCounts {
-    /// Points handed in (after the reader's skipped rows).
+    /// Points handed in, invalid ones included: `input == invalid +
+    /// cropped_range + cropped_height + ground + kept`.
     pub input: usize,
-    /// Rows the reader skipped (non-finite coordinates).
-    pub skipped: usize,
+    /// Rows with a NaN or infinite coordinate, labelled [`INVALID_LABEL`].
+    pub invalid: usize,
     /// Removed by the range crop.
     pub cropped_range: usize,
     /// Removed by the height crop.
@@ -154,9 +163,10 @@ pub struct StageCounts {
 pub struct PreparedScan {
     /// The origin that was subtracted (add it back for input coordinates).
     pub origin: [f64; 3],
-    /// All points, re-centred, in input order.
+    /// All points, re-centred, in input order; invalid rows are zeros here.
     pub cloud: PointCloud,
-    /// Per point: [`GROUND_LABEL`], [`CROPPED_LABEL`] or 0 (kept).
+    /// Per point: [`INVALID_LABEL`], [`GROUND_LABEL`], [`CROPPED_LABEL`]
+    /// or 0 (kept).
     pub class: Vec<i64>,
     /// Indices of the kept points, ascending.
     pub kept: Vec<u32>,
@@ -176,7 +186,8 @@ impl PreparedScan {
     }
 }
 
-/// Re-centres, crops and removes the ground of `raw`.
+/// Re-centres, crops and removes the ground of `raw`. Rows with a NaN or
+/// infinite coordinate are labelled [`INVALID_LABEL`] and take no part.
 pub fn prepare_scan(raw: &RawCloud, options: &ScanOptions) -> Result<PreparedScan> {
     options.crop.validate()?;
     if let Some(g) = &options.ground {
@@ -186,13 +197,18 @@ pub fn prepare_scan(raw: &RawCloud, options: &ScanOptions) -> Result<PreparedSca
     if origin.iter().any(|v| !v.is_finite()) {
         return Err(Error::invalid("origin", format!("expected finite coordinates, got {origin:?}")));
     }
-    let cloud = raw.recentred(origin)?;
+    let (cloud, valid) = raw.recentred_keeping_invalid(origin)?;
     let xyz = cloud.xyz_vec();
     let crop = options.crop.classify(&xyz);
     let mut class = vec![0i64; xyz.len()];
-    let mut counts = StageCounts { input: xyz.len(), skipped: raw.skipped, ..StageCounts::default() };
+    let mut counts = StageCounts { input: xyz.len(), ..StageCounts::default() };
     let mut cropped_kept = Vec::with_capacity(xyz.len());
     for (i, &c) in crop.iter().enumerate() {
+        if !valid[i] {
+            class[i] = INVALID_LABEL;
+            counts.invalid += 1;
+            continue;
+        }
         match c {
             0 => cropped_kept.push(i as u32),
             1 => counts.cropped_range += 1,
@@ -229,7 +245,8 @@ pub fn prepare_scan(raw: &RawCloud, options: &ScanOptions) -> Result<PreparedSca
 /// A raw sweep segmented by [`segment_scan`]: every input point labelled.
 #[derive(Debug, Clone)]
 pub struct ScanSegmentation {
-    /// Per input point: the segment index, [`GROUND_LABEL`] or [`CROPPED_LABEL`].
+    /// Per input point, in input order: the segment index,
+    /// [`GROUND_LABEL`], [`CROPPED_LABEL`] or [`INVALID_LABEL`].
     pub labels: Vec<i64>,
     /// Per segment, the indices of its points in the input, ascending.
     pub segments: Vec<Vec<u32>>,
@@ -264,7 +281,8 @@ impl ScanSegmentation {
 /// A raw sweep to segments: [`prepare_scan`] (re-centring, crops, ground
 /// removal), then [`crate::segment::pipeline::segment`] (hierarchy, objectness,
 /// search) on the kept points. Ground points are labelled [`GROUND_LABEL`],
-/// cropped points [`CROPPED_LABEL`]; the counts say how many each stage took.
+/// cropped points [`CROPPED_LABEL`], invalid rows (NaN or infinite
+/// coordinates) [`INVALID_LABEL`]; the counts say how many each stage took.
 pub fn segment_scan(
     raw: &RawCloud,
     scorer: &mut dyn Objectness,
@@ -302,11 +320,10 @@ mod tests {
 
     #[test]
     fn crop_counts_every_point() {
-        let raw = RawCloud {
-            xyz: vec![[1.0, 0.0, 0.0], [10.0, 0.0, 0.0], [5.0, 0.0, 9.0], [5.0, 0.0, 0.0]],
-            intensity: None,
-            skipped: 2,
-        };
+        let raw = RawCloud::new(
+            vec![[1.0, 0.0, 0.0], [f64::NAN, 0.0, 0.0], [10.0, 0.0, 0.0], [5.0, 0.0, 9.0], [5.0, 0.0, 0.0]],
+            None,
+        );
         let opts = ScanOptions {
             crop: Crop { min_range: 2.0, max_range: 8.0, min_z: -3.0, max_z: 3.0 },
             ..ScanOptions::default()
@@ -314,9 +331,9 @@ mod tests {
         let p = prepare_scan(&raw, &opts).unwrap();
         assert_eq!(
             p.counts,
-            StageCounts { input: 4, skipped: 2, cropped_range: 2, cropped_height: 1, ground: 0, kept: 1 }
+            StageCounts { input: 5, invalid: 1, cropped_range: 2, cropped_height: 1, ground: 0, kept: 1 }
         );
-        assert_eq!(p.kept, vec![3]);
-        assert_eq!(p.class, vec![CROPPED_LABEL, CROPPED_LABEL, CROPPED_LABEL, 0]);
+        assert_eq!(p.kept, vec![4]);
+        assert_eq!(p.class, vec![CROPPED_LABEL, INVALID_LABEL, CROPPED_LABEL, CROPPED_LABEL, 0]);
     }
 }

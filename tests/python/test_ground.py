@@ -96,7 +96,7 @@ def test_prepare_scan_counts_every_point() -> None:
     pts = frame.points[:, :3].astype(np.float64) + shift
     p = ptseg_rs.prepare_scan(pts, origin=tuple(shift), max_range=50.0, max_z=0.5)
     c = p.counts
-    assert c["input"] == len(pts) and c["skipped"] == 0
+    assert c["input"] == len(pts) and c["invalid"] == 0
     assert c["cropped_range"] + c["cropped_height"] + c["ground"] + c["kept"] == len(pts)
     assert min(c["cropped_range"], c["cropped_height"], c["ground"], c["kept"]) > 0
     assert (p.labels == ptseg_rs.GROUND_LABEL).sum() == c["ground"]

@@ -3,7 +3,10 @@
 use std::path::{Path, PathBuf};
 
 use ptseg_rs::Error;
-use ptseg_rs::{parse_npy, parse_pcd, parse_ply, read_points, write_points, RawCloud, WriteOptions};
+use ptseg_rs::{
+    parse_npy, parse_pcd, parse_ply, read_fields, read_points, write_points, write_points_with, Column, Field,
+    RawCloud, WriteOptions,
+};
 
 fn tmp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("ptseg-formats-{}", std::process::id()));
@@ -18,7 +21,7 @@ fn sample(intensity: bool) -> RawCloud {
         .map(|_| [4e5 + rng.unit_f64() * 100.0, -3e5 + rng.unit_f64() * 100.0, rng.unit_f64() * 10.0 - 2.0])
         .collect();
     let i = intensity.then(|| (0..xyz.len()).map(|k| (k % 100) as f32 / 100.0).collect());
-    RawCloud { xyz, intensity: i, skipped: 0 }
+    RawCloud::new(xyz, i)
 }
 
 #[test]
@@ -57,15 +60,16 @@ fn every_format_round_trips() {
 #[cfg(feature = "las")]
 #[test]
 fn las_and_laz_round_trip_to_the_millimetre() {
-    let mut cloud = sample(true);
-    // LAS intensity is a raw 16-bit count.
-    cloud.intensity = Some((0..cloud.len()).map(|k| (k * 100) as f32).collect());
+    let cloud = sample(true);
     for ext in ["las", "laz"] {
         let path = tmp(&format!("rt.{ext}"));
         write_points(&path, &cloud, WriteOptions::default()).unwrap();
         let back = read_points(&path).unwrap();
         assert_eq!(back.len(), cloud.len(), "{ext}");
-        assert_eq!(back.intensity, cloud.intensity, "{ext}");
+        // [0, 1] reflectance survives within 1/65535.
+        for (a, b) in back.intensity.as_ref().unwrap().iter().zip(cloud.intensity.as_ref().unwrap()) {
+            assert!((a - b).abs() <= 0.5 / 65535.0 + 1e-7, "{ext}: {a} vs {b}");
+        }
         for (a, b) in back.xyz.iter().zip(&cloud.xyz) {
             for k in 0..3 {
                 assert!((a[k] - b[k]).abs() <= 0.0005 + 1e-9, "{ext}: {} vs {}", a[k], b[k]);
@@ -93,9 +97,14 @@ fn kitti_bin_dispatches_and_upper_case_extensions_work() {
 fn pcl_style_files_with_extra_fields_and_nan_rows() {
     let text = "# .PCD v.7 - Point Cloud Data file format\nVERSION .7\nFIELDS x y z rgb ring\nSIZE 4 4 4 4 2\nTYPE F F F F U\nCOUNT 1 1 1 1 1\nWIDTH 3\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 3\nDATA ascii\n1 2 3 4.2e6 5\nnan nan nan 0 0\n7 8 9 1 2\n";
     let c = parse_pcd(text.as_bytes(), Path::new("x.pcd")).unwrap();
-    assert_eq!(c.xyz, vec![[1.0, 2.0, 3.0], [7.0, 8.0, 9.0]]);
-    assert_eq!(c.skipped, 1);
+    // The NaN row stays in place, so per-point results line up with the file.
+    assert_eq!(c.len(), 3);
+    assert_eq!((c.xyz[0], c.xyz[2]), ([1.0, 2.0, 3.0], [7.0, 8.0, 9.0]));
+    assert!(!c.is_valid(1) && c.is_valid(0) && c.invalid_count() == 1);
     assert!(c.intensity.is_none());
+    let f = read_fields_of(text.as_bytes(), "x.pcd");
+    assert_eq!(f.get("ring").unwrap().values, Column::U16(vec![5, 0, 2]));
+    assert_eq!(f.get("rgb").unwrap().values.dtype(), "float32");
     // Binary with a u8 intensity and a padding field of count 3.
     let mut bytes = b"VERSION 0.7\nFIELDS x y z _ intensity\nSIZE 8 8 8 4 1\nTYPE F F F F U\nCOUNT 1 1 1 3 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA binary\n".to_vec();
     for (p, i) in [([1.5f64, 2.5, 3.5], 7u8), ([4e5, -1.0, 0.25], 200)] {
@@ -173,6 +182,13 @@ fn npy_fortran_order_and_big_endian() {
     assert_eq!(c.xyz, vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]);
 }
 
+/// Every field of `bytes` written to a file named `name`.
+fn read_fields_of(bytes: &[u8], name: &str) -> ptseg_rs::PointFields {
+    let path = tmp(name);
+    std::fs::write(&path, bytes).unwrap();
+    read_fields(&path).unwrap()
+}
+
 /// The message of `err`, which must name `file`.
 fn names(err: Error, file: &str) -> String {
     let msg = err.to_string();
@@ -231,5 +247,191 @@ fn bad_input_gives_clear_errors_naming_the_file() {
         let path = tmp(&format!("garbage.{ext}"));
         std::fs::write(&path, b"hello world\n").unwrap();
         names(read_points(&path).unwrap_err(), &format!("garbage.{ext}"));
+    }
+}
+
+/// A cloud with NaN rows, organised 4 x 8, with labels and a ring field.
+fn organised() -> (RawCloud, Vec<Field>) {
+    let mut cloud = sample(true);
+    cloud.xyz.truncate(32);
+    cloud.intensity.as_mut().unwrap().truncate(32);
+    for k in [3, 9, 10, 31] {
+        cloud.xyz[k] = [f64::NAN; 3];
+    }
+    cloud.shape = Some([4, 8]);
+    let labels: Vec<i64> = (0..32).map(|k| if k % 5 == 0 { -3 } else { k % 4 }).collect();
+    let ring = Field::new("ring", Column::U16((0..32).map(|k| (k / 8) as u16).collect()));
+    (cloud, vec![Field::labels(&labels).unwrap(), ring])
+}
+
+#[test]
+fn labelled_files_round_trip_with_every_field() {
+    let (cloud, extra) = organised();
+    let mut cases = vec![];
+    for (binary, compressed) in [(false, false), (true, false), (true, true)] {
+        cases.push(("pcd", WriteOptions { binary, compressed, double: true, ..WriteOptions::default() }));
+    }
+    for binary in [false, true] {
+        cases.push(("ply", WriteOptions { binary, double: true, ..WriteOptions::default() }));
+    }
+    for (ext, options) in cases {
+        let path = tmp(&format!("lab-{}-{}.{ext}", options.binary, options.compressed));
+        write_points_with(&path, &cloud, &extra, options).unwrap();
+        let f = read_fields(&path).unwrap();
+        let what = format!("{ext} {options:?}");
+        assert_eq!(f.get("label").unwrap().values, extra[0].values, "{what}");
+        assert_eq!(f.get("ring").unwrap().values, extra[1].values, "{what}");
+        let back = f.to_raw(&path).unwrap();
+        assert_eq!(back.len(), 32, "{what}");
+        for k in 0..32 {
+            assert_eq!(back.is_valid(k), cloud.is_valid(k), "{what} row {k}");
+            if cloud.is_valid(k) {
+                assert_eq!(back.xyz[k], cloud.xyz[k], "{what} row {k}");
+            }
+        }
+        // PCD keeps the organised shape.
+        assert_eq!(back.shape, if ext == "pcd" { Some([4, 8]) } else { None }, "{what}");
+    }
+    // LAS cannot store NaN: the valid rows, with labels as extra bytes.
+    let keep: Vec<usize> = (0..32).filter(|&k| cloud.is_valid(k)).collect();
+    let valid = RawCloud::new(
+        keep.iter().map(|&k| cloud.xyz[k]).collect(),
+        Some(keep.iter().map(|&k| cloud.intensity.as_ref().unwrap()[k]).collect()),
+    );
+    let pick = |f: &Field| match &f.values {
+        Column::I32(v) => Field::new(f.name.clone(), Column::I32(keep.iter().map(|&k| v[k]).collect())),
+        Column::U16(v) => Field::new(f.name.clone(), Column::U16(keep.iter().map(|&k| v[k]).collect())),
+        _ => unreachable!(),
+    };
+    let extra: Vec<Field> = extra.iter().map(pick).collect();
+    for ext in ["las", "laz"] {
+        let path = tmp(&format!("lab.{ext}"));
+        write_points_with(&path, &valid, &extra, WriteOptions::default()).unwrap();
+        let f = read_fields(&path).unwrap();
+        assert_eq!(f.get("label").unwrap().values, extra[0].values, "{ext}");
+        assert_eq!(f.get("ring").unwrap().values, extra[1].values, "{ext}");
+        assert_eq!(f.get("classification").unwrap().values.dtype(), "uint8", "{ext}");
+        let err = write_points_with(tmp(&format!("nan.{ext}")), &cloud, &[], WriteOptions::default()).unwrap_err();
+        assert!(matches!(err, Error::NonFinite { index: 3, .. }), "{err}");
+        assert!(!tmp(&format!("nan.{ext}")).exists());
+    }
+    // npy and bin hold plain arrays: no named fields.
+    for ext in ["npy", "bin"] {
+        let err = write_points_with(tmp(&format!("lab.{ext}")), &valid, &extra, WriteOptions::default()).unwrap_err();
+        assert!(err.to_string().contains(".pcd, .ply or .las"), "{err}");
+    }
+    // An organised npy keeps its shape too.
+    let path = tmp("org.npy");
+    write_points(&path, &cloud, WriteOptions { double: true, ..WriteOptions::default() }).unwrap();
+    let back = read_points(&path).unwrap();
+    assert_eq!((back.shape, back.len(), back.invalid_count()), (Some([4, 8]), 32, 4));
+}
+
+#[cfg(feature = "las")]
+#[test]
+fn las_intensity_convention_and_wide_clouds() {
+    // Raw counts (anything above 1) are stored unscaled and read back as a
+    // fraction of the 16-bit range.
+    let counts = RawCloud::new(vec![[0.0; 3], [1.0; 3], [2.0; 3]], Some(vec![0.0, 255.0, 70000.0]));
+    let path = tmp("counts.las");
+    write_points(&path, &counts, WriteOptions::default()).unwrap();
+    let back = read_points(&path).unwrap();
+    assert_eq!(back.intensity, Some(vec![0.0, 255.0 / 65535.0, 1.0]));
+    // Coordinates of 1e8 (a cloud 2e8 m wide) fit at a coarser scale.
+    let wide = RawCloud::new(vec![[-1e8, 0.0, 1.0], [1e8, 5.0, 2.0]], None);
+    let path = tmp("wide.laz");
+    write_points(&path, &wide, WriteOptions::default()).unwrap();
+    let back = read_points(&path).unwrap();
+    for (a, b) in back.xyz.iter().zip(&wide.xyz) {
+        for k in 0..3 {
+            assert!((a[k] - b[k]).abs() <= 0.05, "{a:?} vs {b:?}");
+        }
+    }
+}
+
+/// Regressions of issue 18: lying counts are errors, found before anything
+/// is allocated for them, and in bounded time.
+#[test]
+fn r18_lying_headers_are_clear_errors() {
+    let expect = |name: &str, bytes: &[u8], want: &str| {
+        let path = tmp(name);
+        std::fs::write(&path, bytes).unwrap();
+        let t = std::time::Instant::now();
+        let msg = names(read_points(&path).unwrap_err(), name);
+        assert!(msg.contains(want), "{name}: {msg}");
+        assert!(t.elapsed().as_secs_f64() < 2.0, "{name}: {:?}", t.elapsed());
+    };
+    let head = |count: &str, data: &str, points: u64| {
+        format!(
+            "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT {count}\nWIDTH {points}\nHEIGHT 1\nPOINTS {points}\nDATA {data}\n"
+        )
+    };
+    for data in ["ascii", "binary", "binary_compressed"] {
+        let mut b = head("1 1 0", data, 1).into_bytes();
+        b.extend_from_slice(&[0u8; 24]);
+        expect(&format!("count0-{data}.pcd"), &b, "COUNT 0");
+        expect(
+            &format!("countmax-{data}.pcd"),
+            head("1 1 18446744073709551615", data, 1).as_bytes(),
+            "COUNT 18446744073709551615",
+        );
+    }
+    let text = "FIELDS x y z w\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1000000000000\nPOINTS 1\nDATA ascii\n1 2 3 4\n";
+    expect("counthuge.pcd", text.as_bytes(), "truncated");
+    // binary_compressed sizes that lie, and a tiny file claiming 10^8 points.
+    let mut b = head("1 1 1", "binary_compressed", 100_000_000).into_bytes();
+    b.extend_from_slice(&16u32.to_le_bytes());
+    b.extend_from_slice(&1_200_000_000u32.to_le_bytes());
+    b.extend_from_slice(&[0u8; 16]);
+    expect("lzfbomb.pcd", &b, "cannot expand");
+    for data in ["ascii", "binary"] {
+        expect(&format!("points-{data}.pcd"), head("1 1 1", data, 100_000_000).as_bytes(), "truncated");
+    }
+    // PLY: 10^18 rows of nothing before the vertices.
+    let ply = b"ply\nformat binary_little_endian 1.0\nelement junk 1000000000000000000\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n\0\0\0\0\0\0\0\0\0\0\0\0";
+    let path = tmp("junk.ply");
+    std::fs::write(&path, ply).unwrap();
+    let t = std::time::Instant::now();
+    assert_eq!(read_points(&path).unwrap().len(), 1);
+    assert!(t.elapsed().as_secs_f64() < 1.0);
+    let ply = b"ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+    expect("vertices.ply", ply, "truncated");
+    // npy: a transposed-looking (3, N) array.
+    let header = "{'descr': '<f4', 'fortran_order': False, 'shape': (3, 100), }";
+    let mut b = b"\x93NUMPY\x01\x00".to_vec();
+    b.extend_from_slice(&(header.len() as u16).to_le_bytes());
+    b.extend_from_slice(header.as_bytes());
+    b.extend_from_slice(&[0u8; 1200]);
+    expect("t.npy", &b, "looks transposed");
+    #[cfg(feature = "las")]
+    {
+        let path = tmp("count.las");
+        write_points(&path, &sample(true), WriteOptions::default()).unwrap();
+        let mut b = std::fs::read(&path).unwrap();
+        b[107..111].copy_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
+        expect("count.las", &b, "truncated");
+        let path = tmp("count.laz");
+        write_points(&path, &sample(true), WriteOptions::default()).unwrap();
+        let mut b = std::fs::read(&path).unwrap();
+        b[107..111].copy_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
+        let path = tmp("count2.laz");
+        std::fs::write(&path, &b).unwrap();
+        assert!(read_points(&path).is_err());
+    }
+}
+
+/// Regressions of issue 18: writers refuse what they cannot store.
+#[test]
+fn r18_writers_refuse_values_past_float32() {
+    let cloud = RawCloud::new(vec![[1.0, 2.0, 3.0], [1e39, 0.0, 0.0]], None);
+    for ext in ["pcd", "ply", "npy", "bin"] {
+        let path = tmp(&format!("big.{ext}"));
+        let msg = write_points(&path, &cloud, WriteOptions::default()).unwrap_err().to_string();
+        assert!(msg.contains("does not fit float32") && msg.contains("point 1"), "{ext}: {msg}");
+        assert!(!path.exists());
+        if ext != "bin" {
+            write_points(&path, &cloud, WriteOptions { double: true, ..WriteOptions::default() }).unwrap();
+            assert_eq!(read_points(&path).unwrap().xyz[1][0], 1e39, "{ext}");
+        }
     }
 }

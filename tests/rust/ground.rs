@@ -167,7 +167,7 @@ fn ten_million_points_prepare() {
         }
     }
     xyz.truncate(10_000_000);
-    let raw = RawCloud { xyz, intensity: None, skipped: 0 };
+    let raw = RawCloud::new(xyz, None);
     let before = peak_rss_kb();
     let t = std::time::Instant::now();
     let p = prepare_scan(&raw, &ScanOptions { origin: Some([4e5, 3e5, 0.0]), ..ScanOptions::kitti() }).unwrap();

@@ -5,7 +5,7 @@ use ptseg_rs::sim::{simulate_frame, SceneConfig, Sensor};
 use ptseg_rs::GeometricScorer;
 use ptseg_rs::RawCloud;
 use ptseg_rs::SegmentOptions;
-use ptseg_rs::{segment_scan, Crop, ScanOptions, CROPPED_LABEL, GROUND_LABEL};
+use ptseg_rs::{segment_scan, Crop, ScanOptions, CROPPED_LABEL, GROUND_LABEL, INVALID_LABEL};
 
 fn sim_raw(seed: u64) -> RawCloud {
     let frame = simulate_frame(
@@ -119,7 +119,7 @@ fn ten_million_segment_scan() {
         pts.extend(objects.iter().map(|p| [p[0] as f64 + ox, p[1] as f64 + oy, p[2] as f64]));
     }
     pts.truncate(10_000_000);
-    let raw = RawCloud { xyz: pts, intensity: None, skipped: 0 };
+    let raw = RawCloud::new(pts, None);
     let scan = ScanOptions { origin: Some([0.0; 3]), ground: None, ..ScanOptions::default() };
     let t = std::time::Instant::now();
     let s = segment_scan(&raw, &mut GeometricScorer::default(), &scan, &SegmentOptions::default()).unwrap();
@@ -130,4 +130,33 @@ fn ten_million_segment_scan() {
         peak_rss_mb()
     );
     assert_eq!(s.segments.iter().map(Vec::len).sum::<usize>(), 10_000_000);
+}
+
+#[test]
+fn invalid_rows_keep_their_place() {
+    // Issue 17: NaN rows (missing returns) are labelled, not dropped, and
+    // the others get the labels they get without them.
+    let raw = sim_raw(5);
+    let mut holed = RawCloud::new(Vec::new(), Some(Vec::new()));
+    let mut at = Vec::new();
+    for (k, p) in raw.xyz.iter().enumerate() {
+        if k % 7 == 3 {
+            holed.xyz.push([f64::NAN, f64::NAN, f64::NAN]);
+            holed.intensity.as_mut().unwrap().push(0.0);
+        }
+        at.push(holed.len());
+        holed.xyz.push(*p);
+        holed.intensity.as_mut().unwrap().push(raw.intensity.as_ref().unwrap()[k]);
+    }
+    let opts = SegmentOptions::default();
+    let clean = segment_scan(&raw, &mut GeometricScorer::default(), &ScanOptions::kitti(), &opts).unwrap();
+    let s = segment_scan(&holed, &mut GeometricScorer::default(), &ScanOptions::kitti(), &opts).unwrap();
+    assert_eq!(s.labels.len(), holed.len());
+    let c = s.prepared.counts;
+    assert_eq!(c.invalid, holed.len() - raw.len());
+    assert_eq!(c.invalid + c.cropped_range + c.cropped_height + c.ground + c.kept, c.input);
+    assert_eq!(s.labels.iter().filter(|&&l| l == INVALID_LABEL).count(), c.invalid);
+    for (k, &i) in at.iter().enumerate() {
+        assert_eq!(s.labels[i], clean.labels[k]);
+    }
 }

@@ -260,7 +260,7 @@ class SegmentTask:
                     min_range=opts.min_range,
                     max_range=opts.max_range,
                 )
-                # uint32 .label: ground and cropped points get the two largest values.
+                # uint32 .label: ground, cropped and invalid points get the three largest values.
                 labels = res.labels.astype(np.int64).astype(np.uint32)
                 npy = res.labels
                 stats = {k: v for k, v in res.stats.items() if not isinstance(v, float) or k.endswith("_s")}
@@ -269,6 +269,7 @@ class SegmentTask:
                     {
                         "ground_label": core.GROUND_LABEL,
                         "cropped_label": core.CROPPED_LABEL,
+                        "invalid_label": core.INVALID_LABEL,
                         "origin": list(res.origin),
                         "stages": stats,
                         "segments": segment_dicts(res.geometry(), res.scores),

@@ -1,15 +1,36 @@
-//! Point-cloud files beyond KITTI's `.bin`: numpy `.npy`, PCD (ascii and
-//! binary) and PLY (ascii, binary little- and big-endian).
+//! Point-cloud files beyond KITTI's `.bin`: numpy `.npy`, PCD (ascii,
+//! binary and binary_compressed), PLY (ascii, binary little- and
+//! big-endian) and LAS/LAZ.
 //!
-//! Everything reads into [`RawCloud`], `f64` coordinates and an optional
-//! intensity: files in a map frame hold coordinates like 4e5 m that `f32`
-//! cannot carry to the centimetre, so nothing is narrowed before the caller
-//! re-centres (see [`RawCloud::recentred`]). Rows with a NaN or infinite
-//! coordinate (organised PCD files mark missing returns that way) are
-//! skipped and counted in [`RawCloud::skipped`], never dropped silently.
+//! Every reader parses into [`PointFields`], the file's fields as typed
+//! columns, one row per point of the file, in file order; [`RawCloud`] is
+//! the view the pipeline uses: `f64` coordinates and an optional intensity.
+//! Files in a map frame hold coordinates like 4e5 m that `f32` cannot carry
+//! to the centimetre, so nothing is narrowed before the caller re-centres
+//! (see [`RawCloud::recentred`]).
+//!
+//! Rows with a NaN or infinite coordinate (organised PCD files mark missing
+//! returns that way) are kept, in place: a result computed per point lines
+//! up with the file (see [`RawCloud::is_valid`]). An organised cloud (PCD
+//! `HEIGHT > 1`, an `(H, W, C)` npy) keeps its shape in
+//! [`RawCloud::shape`].
+//!
+//! Intensity is a float as the sensor reports it (KITTI reflectance in
+//! [0, 1]), read and written as stored by npy, PCD and PLY. LAS stores it
+//! as a 16-bit count normalised to the sensor's range: it is read as
+//! `count / 65535`, and written as `round(i * 65535)` when every intensity
+//! lies in [0, 1], else (raw counts, such as 0-255) rounded and clipped to
+//! [0, 65535] unscaled. A [0, 1] reflectance survives a LAS round trip
+//! within 1/65535.
+//!
+//! Every count a file states is checked against what the file's size can
+//! hold before anything is allocated, and large buffers are reserved
+//! fallibly: a lying header is a [`Error::Parse`], a cloud too large for
+//! memory an [`Error::Io`] of kind `OutOfMemory`, never an abort.
 //!
 //! LAS/LAZ (feature `las`, on by default) goes through the `las` crate.
 
+mod column;
 #[cfg(feature = "las")]
 mod las;
 mod npy;
@@ -18,8 +39,11 @@ mod ply;
 
 use std::path::Path;
 
+pub use column::{Column, Field, PointFields};
 #[cfg(feature = "las")]
 pub use las::{read_las, write_las};
+#[cfg(feature = "python")]
+pub(crate) use npy::column_name as npy_column_name;
 pub use npy::{npy_bytes, parse_npy, write_npy};
 pub use pcd::{parse_pcd, pcd_bytes, write_pcd};
 pub use ply::{parse_ply, ply_bytes, write_ply};
@@ -28,19 +52,26 @@ use crate::cloud::PointCloud;
 use crate::error::{Error, Result};
 
 /// Points as read from a file: `f64` xyz and, when the file has one, an
-/// intensity (reflectance) per point.
+/// intensity (reflectance) per point. Every row of the file is here, in
+/// file order, invalid ones (a NaN or infinite coordinate) included.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct RawCloud {
-    /// Coordinates in the file's frame.
+    /// Coordinates in the file's frame; NaN or infinite in invalid rows.
     pub xyz: Vec<[f64; 3]>,
     /// Intensity per point, if the file has a field for it.
     pub intensity: Option<Vec<f32>>,
-    /// Rows skipped because a coordinate was NaN or infinite.
-    pub skipped: usize,
+    /// `[height, width]` of an organised cloud (rows are pixels, row-major:
+    /// `xyz.len() == height * width`); `None` for an unorganised one.
+    pub shape: Option<[usize; 2]>,
 }
 
 impl RawCloud {
-    /// Number of points.
+    /// An unorganised cloud.
+    pub fn new(xyz: Vec<[f64; 3]>, intensity: Option<Vec<f32>>) -> RawCloud {
+        RawCloud { xyz, intensity, shape: None }
+    }
+
+    /// Number of points (rows), invalid ones included.
     pub fn len(&self) -> usize {
         self.xyz.len()
     }
@@ -50,19 +81,30 @@ impl RawCloud {
         self.xyz.is_empty()
     }
 
+    /// True when row `k` has three finite coordinates.
+    pub fn is_valid(&self, k: usize) -> bool {
+        self.xyz[k].iter().all(|v| v.is_finite())
+    }
+
+    /// Number of invalid rows (a NaN or infinite coordinate).
+    pub fn invalid_count(&self) -> usize {
+        (0..self.len()).filter(|&k| !self.is_valid(k)).count()
+    }
+
     /// The points of a [`PointCloud`] (reflectance becomes the intensity).
     pub fn from_cloud(cloud: &PointCloud) -> RawCloud {
         RawCloud {
             xyz: cloud.points().iter().map(|p| [p[0] as f64, p[1] as f64, p[2] as f64]).collect(),
             intensity: Some(cloud.points().iter().map(|p| p[3]).collect()),
-            skipped: 0,
+            shape: None,
         }
     }
 
     /// A [`PointCloud`] of the points minus `origin`, narrowed to `f32`
     /// after the subtraction (so far-away clouds keep their precision);
-    /// missing intensity becomes 0. Fails when a coordinate minus the
-    /// origin does not fit in `f32`.
+    /// missing intensity becomes 0. Fails with [`Error::NonFinite`] on an
+    /// invalid row, or when a coordinate minus the origin does not fit in
+    /// `f32`.
     pub fn recentred(&self, origin: [f64; 3]) -> Result<PointCloud> {
         let mut data = Vec::with_capacity(self.len() * crate::cloud::FIELDS);
         for (k, p) in self.xyz.iter().enumerate() {
@@ -71,11 +113,50 @@ impl RawCloud {
                 (p[0] - origin[0]) as f32,
                 (p[1] - origin[1]) as f32,
                 (p[2] - origin[2]) as f32,
-                i,
+                if i.is_finite() { i } else { 0.0 },
             ]);
         }
-        // Finite unless a coordinate overflowed f32: then say so.
+        // Finite unless a row was invalid or a coordinate overflowed f32.
         PointCloud::from_flat(data, "points minus origin")
+    }
+
+    /// Like [`RawCloud::recentred`], but invalid rows become `(0, 0, 0, 0)`
+    /// instead of an error, and the validity of each row comes back with
+    /// the cloud (so indices stay those of the input).
+    pub fn recentred_keeping_invalid(&self, origin: [f64; 3]) -> Result<(PointCloud, Vec<bool>)> {
+        let valid: Vec<bool> = (0..self.len()).map(|k| self.is_valid(k)).collect();
+        let mut data = Vec::with_capacity(self.len() * crate::cloud::FIELDS);
+        for (k, p) in self.xyz.iter().enumerate() {
+            if !valid[k] {
+                data.extend_from_slice(&[0.0; 4]);
+                continue;
+            }
+            let i = self.intensity.as_ref().map_or(0.0, |v| v[k]);
+            data.extend_from_slice(&[
+                (p[0] - origin[0]) as f32,
+                (p[1] - origin[1]) as f32,
+                (p[2] - origin[2]) as f32,
+                if i.is_finite() { i } else { 0.0 },
+            ]);
+        }
+        Ok((PointCloud::from_flat(data, "points minus origin")?, valid))
+    }
+
+    /// Fails when a finite coordinate or intensity would overflow `f32`
+    /// (write with `double` to keep it); `why` says what stores `f32`.
+    pub(crate) fn check_fits_f32(&self, coordinates: bool, why: &str) -> Result<()> {
+        let fits = |v: f64| !v.is_finite() || (v as f32).is_finite();
+        if coordinates {
+            for (k, p) in self.xyz.iter().enumerate() {
+                if let Some(v) = p.iter().find(|&&v| !fits(v)) {
+                    return Err(Error::invalid(
+                        "points",
+                        format!("point {k}: coordinate {v:e} does not fit float32 ({why})"),
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -102,6 +183,14 @@ impl Scalar {
             Scalar::I32 | Scalar::U32 | Scalar::F32 => 4,
             Scalar::I64 | Scalar::U64 | Scalar::F64 => 8,
         }
+    }
+
+    pub(crate) fn is_float(self) -> bool {
+        matches!(self, Scalar::F32 | Scalar::F64)
+    }
+
+    pub(crate) fn is_signed(self) -> bool {
+        matches!(self, Scalar::I8 | Scalar::I16 | Scalar::I32 | Scalar::I64)
     }
 
     /// The value at the start of `b` (at least `size()` bytes).
@@ -131,37 +220,20 @@ impl Scalar {
 /// Field names read as intensity, in order of preference.
 pub(crate) const INTENSITY_NAMES: [&str; 5] = ["intensity", "reflectance", "remission", "scalar_intensity", "i"];
 
-/// Collects rows, skipping (and counting) non-finite ones.
-pub(crate) struct Builder {
-    cloud: RawCloud,
+/// An empty `Vec` with room for `n` items, or an `OutOfMemory` I/O error
+/// naming `path` (instead of the abort a failed allocation is in Rust).
+pub(crate) fn try_vec<T>(n: usize, path: &Path, what: &str) -> Result<Vec<T>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n).map_err(|_| out_of_memory(path, n.saturating_mul(size_of::<T>()), what))?;
+    Ok(v)
 }
 
-impl Builder {
-    pub(crate) fn new(capacity: usize, intensity: bool) -> Builder {
-        let capacity = capacity.min(1 << 26);
-        Builder {
-            cloud: RawCloud {
-                xyz: Vec::with_capacity(capacity),
-                intensity: intensity.then(|| Vec::with_capacity(capacity)),
-                skipped: 0,
-            },
-        }
-    }
-
-    pub(crate) fn push(&mut self, p: [f64; 3], i: f64) {
-        if p.iter().all(|v| v.is_finite()) {
-            self.cloud.xyz.push(p);
-            if let Some(v) = &mut self.cloud.intensity {
-                v.push(if i.is_finite() { i as f32 } else { 0.0 });
-            }
-        } else {
-            self.cloud.skipped += 1;
-        }
-    }
-
-    pub(crate) fn finish(self) -> RawCloud {
-        self.cloud
-    }
+/// The error for an allocation of `bytes` that failed.
+pub(crate) fn out_of_memory(path: &Path, bytes: usize, what: &str) -> Error {
+    Error::io(
+        path,
+        std::io::Error::new(std::io::ErrorKind::OutOfMemory, format!("cannot allocate {bytes} bytes for {what}")),
+    )
 }
 
 /// Options for [`write_points`].
@@ -210,75 +282,181 @@ fn extension(path: &Path) -> Result<String> {
     }
 }
 
-/// Reads a point cloud, the format chosen by the file's extension (`.bin`,
-/// `.npy`, `.pcd`, `.ply`, and `.las`/`.laz` with the `las` feature;
-/// case-insensitive). Errors name the file.
-pub fn read_points(path: impl AsRef<Path>) -> Result<RawCloud> {
+/// The whole of a file, read with a fallible allocation.
+pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>> {
+    use std::io::Read;
+    let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let size = file.metadata().map_err(|e| Error::io(path, e))?.len();
+    let size = usize::try_from(size).map_err(|_| out_of_memory(path, usize::MAX, "the file"))?;
+    let mut bytes = try_vec::<u8>(size, path, "the file")?;
+    file.read_to_end(&mut bytes).map_err(|e| Error::io(path, e))?;
+    Ok(bytes)
+}
+
+/// Reads every field of a point-cloud file, the format chosen by the
+/// extension (as for [`read_points`]), as typed columns.
+pub fn read_fields(path: impl AsRef<Path>) -> Result<PointFields> {
     let path = path.as_ref();
     let ext = extension(path)?;
-    if ext == "bin" {
-        return Ok(RawCloud::from_cloud(&crate::io::kitti::read_bin(path)?));
-    }
     #[cfg(feature = "las")]
     if ext == "las" || ext == "laz" {
-        return read_las(path);
+        return las::read_las_fields(path);
     }
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    match ext.as_str() {
-        "npy" => parse_npy(&bytes, path),
-        "pcd" => parse_pcd(&bytes, path),
-        _ => parse_ply(&bytes, path),
+    let bytes = read_file(path)?;
+    parse_fields(&bytes, &ext, path)
+}
+
+/// Parses the bytes of a file of format `ext` (`"bin"`, `"npy"`, `"pcd"`,
+/// `"ply"`; LAS needs a file: see [`read_fields`]).
+pub(crate) fn parse_fields(bytes: &[u8], ext: &str, path: &Path) -> Result<PointFields> {
+    match ext {
+        "bin" => bin_fields(bytes, path),
+        "npy" => npy::parse_npy_fields(bytes, path),
+        "pcd" => pcd::parse_pcd_fields(bytes, path),
+        "ply" => ply::parse_ply_fields(bytes, path),
+        other => Err(Error::invalid("path", format!("{}: cannot parse {other:?} from bytes", path.display()))),
     }
 }
 
+/// A KITTI `.bin` as four float32 fields, NaN rows kept (`read_bin`, which
+/// builds a [`PointCloud`], rejects them).
+fn bin_fields(bytes: &[u8], path: &Path) -> Result<PointFields> {
+    let rows = bytes.len() / crate::io::kitti::POINT_BYTES;
+    if !bytes.len().is_multiple_of(crate::io::kitti::POINT_BYTES) {
+        return Err(Error::parse(
+            path,
+            None,
+            format!(
+                "size {} bytes is not a multiple of {} (x, y, z, reflectance as float32); \
+                 the file is truncated or not a velodyne scan",
+                bytes.len(),
+                crate::io::kitti::POINT_BYTES
+            ),
+        ));
+    }
+    let mut cols: Vec<Vec<f32>> = Vec::with_capacity(4);
+    for _ in 0..4 {
+        cols.push(try_vec(rows, path, "the points")?);
+    }
+    for row in bytes.chunks_exact(16) {
+        for (c, col) in cols.iter_mut().enumerate() {
+            let b = &row[4 * c..4 * c + 4];
+            col.push(f32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+        }
+    }
+    let fields = ["x", "y", "z", "intensity"]
+        .iter()
+        .zip(cols)
+        .map(|(n, c)| Field { name: n.to_string(), count: 1, values: Column::F32(c) })
+        .collect();
+    Ok(PointFields { len: rows, shape: None, fields })
+}
+
+/// Reads a point cloud, the format chosen by the file's extension (`.bin`,
+/// `.npy`, `.pcd`, `.ply`, and `.las`/`.laz` with the `las` feature;
+/// case-insensitive). Every row of the file comes back, in file order,
+/// invalid ones included. Errors name the file.
+pub fn read_points(path: impl AsRef<Path>) -> Result<RawCloud> {
+    let path = path.as_ref();
+    read_fields(path)?.to_raw(path)
+}
+
 /// Writes `cloud` in the format of `path`'s extension, atomically (a
-/// temporary file renamed into place; LAS/LAZ are written in place).
+/// temporary file renamed into place).
 pub fn write_points(path: impl AsRef<Path>, cloud: &RawCloud, options: WriteOptions) -> Result<()> {
+    write_points_with(path, cloud, &[], options)
+}
+
+/// Writes `cloud` and `extra` fields (per-point labels, ring numbers, ...:
+/// one value, or `count` values, per point) in the format of `path`'s
+/// extension, atomically. PCD, PLY and LAS (as LAS 1.4 extra bytes) store
+/// them as named fields; `.npy` and `.bin` hold plain arrays and refuse
+/// extra fields. `Field::labels` makes the `label` field.
+pub fn write_points_with(
+    path: impl AsRef<Path>,
+    cloud: &RawCloud,
+    extra: &[Field],
+    options: WriteOptions,
+) -> Result<()> {
     let path = path.as_ref();
     let ext = extension(path)?;
+    check_extra(cloud, extra, &ext)?;
     #[cfg(feature = "las")]
     if ext == "las" || ext == "laz" {
-        return write_las(path, cloud, options);
+        let bytes = las::las_bytes(cloud, extra, options, ext == "laz", path)?;
+        return crate::io::atomic::write_atomic(path, &bytes);
+    }
+    if ext == "bin" || !options.double {
+        let why = if ext == "bin" { "a .bin stores float32" } else { "write with double=True to keep it" };
+        cloud.check_fits_f32(true, why)?;
     }
     let bytes = match ext.as_str() {
         "bin" => crate::io::kitti::bin_bytes(&cloud.recentred([0.0; 3])?),
-        "npy" => npy_bytes(cloud, options),
-        "pcd" => pcd_bytes(cloud, options)?,
-        _ => ply_bytes(cloud, options),
+        "npy" => npy::encode(cloud, extra, options),
+        "pcd" => pcd::encode(cloud, extra, options)?,
+        _ => ply::encode(cloud, extra, options)?,
     };
     crate::io::atomic::write_atomic(path, &bytes)
 }
 
-/// Appends one point (and its intensity when given) as a binary or ascii row
-/// of a PCD or PLY body; `double_intensity` says how a binary intensity is
-/// stored.
-pub(crate) fn push_row(
-    out: &mut Vec<u8>,
-    p: &[f64; 3],
-    intensity: Option<f32>,
-    options: WriteOptions,
-    double_intensity: bool,
-) {
-    if options.binary {
-        for &v in p {
-            push_le(out, v, options.double);
-        }
-        if let Some(i) = intensity {
-            push_le(out, i as f64, double_intensity);
-        }
-        return;
+/// Extra fields must be named uniquely, not shadow the cloud's own, have a
+/// value per point, and go to a format that stores them.
+fn check_extra(cloud: &RawCloud, extra: &[Field], ext: &str) -> Result<()> {
+    if extra.is_empty() {
+        return Ok(());
     }
-    // Rust's shortest round-trip formatting: reading back is exact.
-    let line = if options.double {
-        format!("{} {} {}", p[0], p[1], p[2])
-    } else {
-        format!("{} {} {}", p[0] as f32, p[1] as f32, p[2] as f32)
-    };
-    out.extend_from_slice(line.as_bytes());
-    if let Some(i) = intensity {
-        out.extend_from_slice(format!(" {i}").as_bytes());
+    let plain_columns = extra.iter().enumerate().all(|(k, f)| f.name == format!("c{}", k + 4) && f.count == 1);
+    if (ext == "npy" && !plain_columns) || ext == "bin" {
+        let holds = if ext == "bin" { "x, y, z and reflectance only" } else { "one float array, no named fields" };
+        return Err(Error::invalid(
+            "fields",
+            format!(
+                "a .{ext} file holds {holds} (got {}); write labels and fields to .pcd, .ply or .las, \
+                 or save them with numpy",
+                extra.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", ")
+            ),
+        ));
     }
-    out.push(b'\n');
+    let mut seen: Vec<&str> = vec!["x", "y", "z"];
+    if cloud.intensity.is_some() {
+        seen.push("intensity");
+    }
+    for f in extra {
+        let ok = !f.name.is_empty()
+            && f.name.len() <= 32
+            && f.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+            && !f.name.starts_with(|c: char| c.is_ascii_digit());
+        if !ok {
+            return Err(Error::invalid(
+                "fields",
+                format!(
+                    "field name {:?}: expected 1 to 32 ASCII letters, digits or '_', not starting with a digit",
+                    f.name
+                ),
+            ));
+        }
+        if seen.contains(&f.name.as_str()) {
+            return Err(Error::invalid(
+                "fields",
+                format!("field {:?} given twice (or shadows the points' own)", f.name),
+            ));
+        }
+        seen.push(&f.name);
+        if f.count == 0 || f.values.len() != cloud.len().saturating_mul(f.count) {
+            return Err(Error::invalid(
+                "fields",
+                format!(
+                    "field {:?} has {} values, expected {} ({} points x {})",
+                    f.name,
+                    f.values.len(),
+                    cloud.len().saturating_mul(f.count),
+                    cloud.len(),
+                    f.count
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Appends the value as `f32` or `f64` little-endian bytes.
@@ -287,5 +465,96 @@ pub(crate) fn push_le(out: &mut Vec<u8>, v: f64, double: bool) {
         out.extend_from_slice(&v.to_le_bytes());
     } else {
         out.extend_from_slice(&(v as f32).to_le_bytes());
+    }
+}
+
+/// A float as text: Rust's shortest round-trip form (reading it back is
+/// exact), `nan`/`inf`/`-inf` for the others (what PCL writes and reads).
+pub(crate) fn float_text(v: f64, double: bool) -> String {
+    if v.is_nan() {
+        "nan".into()
+    } else if v.is_infinite() {
+        if v > 0.0 {
+            "inf".into()
+        } else {
+            "-inf".into()
+        }
+    } else if double {
+        format!("{v}")
+    } else {
+        format!("{}", v as f32)
+    }
+}
+
+/// Where a written field's values come from.
+pub(crate) enum Source<'a> {
+    Axis(usize),
+    Intensity(&'a [f32]),
+    Extra(&'a Field),
+}
+
+/// One field as a writer lays it out.
+pub(crate) struct OutField<'a> {
+    pub name: &'a str,
+    pub scalar: Scalar,
+    pub count: usize,
+    pub source: Source<'a>,
+}
+
+/// The fields PCD and PLY writers write: x, y, z (`f32`, or `f64` with
+/// `double`), the intensity when the cloud has one and `options.intensity`
+/// (`f64` only with `double_intensity`), then `extra`.
+pub(crate) fn out_fields<'a>(
+    cloud: &'a RawCloud,
+    extra: &'a [Field],
+    options: WriteOptions,
+    double_intensity: bool,
+) -> Vec<OutField<'a>> {
+    let coord = if options.double { Scalar::F64 } else { Scalar::F32 };
+    let mut out: Vec<OutField<'a>> = ["x", "y", "z"]
+        .into_iter()
+        .enumerate()
+        .map(|(a, name)| OutField { name, scalar: coord, count: 1, source: Source::Axis(a) })
+        .collect();
+    if let (Some(i), true) = (&cloud.intensity, options.intensity) {
+        let scalar = if double_intensity { Scalar::F64 } else { Scalar::F32 };
+        out.push(OutField { name: "intensity", scalar, count: 1, source: Source::Intensity(i) });
+    }
+    for f in extra {
+        out.push(OutField { name: &f.name, scalar: f.values.scalar(), count: f.count, source: Source::Extra(f) });
+    }
+    out
+}
+
+impl OutField<'_> {
+    /// Appends the values of point `row` as little-endian bytes.
+    pub(crate) fn write_le(&self, cloud: &RawCloud, row: usize, out: &mut Vec<u8>) {
+        match self.source {
+            Source::Axis(a) => push_le(out, cloud.xyz[row][a], self.scalar == Scalar::F64),
+            Source::Intensity(v) => push_le(out, f64::from(v[row]), self.scalar == Scalar::F64),
+            Source::Extra(f) => {
+                for k in 0..f.count {
+                    f.values.write_le(row * f.count + k, out);
+                }
+            }
+        }
+    }
+
+    /// Appends the values of point `row` as text, each after a space.
+    pub(crate) fn write_text(&self, cloud: &RawCloud, row: usize, out: &mut String) {
+        let double = self.scalar == Scalar::F64;
+        let mut push = |s: String| {
+            out.push(' ');
+            out.push_str(&s);
+        };
+        match self.source {
+            Source::Axis(a) => push(float_text(cloud.xyz[row][a], double)),
+            Source::Intensity(v) => push(float_text(f64::from(v[row]), double)),
+            Source::Extra(f) => {
+                for k in 0..f.count {
+                    push(f.values.text(row * f.count + k));
+                }
+            }
+        }
     }
 }

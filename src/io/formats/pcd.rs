@@ -1,15 +1,19 @@
 //! PCD (the Point Cloud Library's format), `DATA ascii`, `binary` and
-//! `binary_compressed`.
-//! Fields `x y z` are required, an intensity field (see `INTENSITY_NAMES`)
-//! is optional, anything else (rgb, normals, ring, padding `_`) is skipped.
-//! `DATA binary_compressed` (LZF, column-major) is read and written.
+//! `binary_compressed` (LZF, column-major), read and written.
+//! Fields `x y z` are required (one value each); every field is read
+//! (types I, U, F of sizes 1, 2, 4, 8, any `COUNT`), an intensity field
+//! (see `INTENSITY_NAMES`) becomes the cloud's intensity, and a cloud of
+//! `HEIGHT > 1` is organised (`WIDTH x HEIGHT` pixels, row by row).
 
 use std::path::Path;
 
-use super::{push_row, Builder, RawCloud, Scalar, WriteOptions, INTENSITY_NAMES};
+use super::{out_fields, try_vec, Column, Field, PointFields, RawCloud, Scalar, WriteOptions};
 use crate::error::{Error, Result};
 
-struct Field {
+/// LZF expands at most this much: a 3-byte back reference copies 264 bytes.
+const LZF_MAX_RATIO: usize = 88;
+
+struct Decl {
     name: String,
     scalar: Scalar,
     count: usize,
@@ -17,11 +21,16 @@ struct Field {
 
 /// Parses the bytes of a `.pcd` file; `path` names it in errors.
 pub fn parse_pcd(bytes: &[u8], path: &Path) -> Result<RawCloud> {
+    parse_pcd_fields(bytes, path)?.to_raw(path)
+}
+
+/// Parses every field of a `.pcd` file.
+pub(crate) fn parse_pcd_fields(bytes: &[u8], path: &Path) -> Result<PointFields> {
     let mut names: Vec<String> = Vec::new();
     let mut sizes: Vec<usize> = Vec::new();
     let mut types: Vec<char> = Vec::new();
     let mut counts: Vec<usize> = Vec::new();
-    let (mut width, mut height, mut points) = (None::<usize>, 1usize, None::<usize>);
+    let (mut width, mut height, mut points) = (None::<usize>, None::<usize>, None::<usize>);
     let mut pos = 0usize;
     let mut line_no = 0usize;
     let data_kind = loop {
@@ -41,6 +50,7 @@ pub fn parse_pcd(bytes: &[u8], path: &Path) -> Result<RawCloud> {
         let vals: Vec<&str> = it.collect();
         let bad = |what: &str| Error::parse(path, Some(line_no), format!("bad PCD {what} line {line:?}"));
         let nums = |v: &[&str]| v.iter().map(|s| s.parse::<usize>()).collect::<std::result::Result<Vec<_>, _>>();
+        let one = |what: &str| vals.first().and_then(|s| s.parse::<usize>().ok()).ok_or_else(|| bad(what));
         match key.as_str() {
             "VERSION" | "VIEWPOINT" => {}
             "FIELDS" | "COLUMNS" => names = vals.iter().map(|s| s.to_ascii_lowercase()).collect(),
@@ -49,9 +59,9 @@ pub fn parse_pcd(bytes: &[u8], path: &Path) -> Result<RawCloud> {
                 types = vals.iter().map(|s| s.chars().next().unwrap_or('?').to_ascii_uppercase()).collect();
             }
             "COUNT" => counts = nums(&vals).map_err(|_| bad("COUNT"))?,
-            "WIDTH" => width = Some(vals.first().and_then(|s| s.parse().ok()).ok_or_else(|| bad("WIDTH"))?),
-            "HEIGHT" => height = vals.first().and_then(|s| s.parse().ok()).ok_or_else(|| bad("HEIGHT"))?,
-            "POINTS" => points = Some(vals.first().and_then(|s| s.parse().ok()).ok_or_else(|| bad("POINTS"))?),
+            "WIDTH" => width = Some(one("WIDTH")?),
+            "HEIGHT" => height = Some(one("HEIGHT")?),
+            "POINTS" => points = Some(one("POINTS")?),
             "DATA" => break vals.first().map(|s| s.to_ascii_lowercase()).ok_or_else(|| bad("DATA"))?,
             _ => return Err(Error::parse(path, Some(line_no), format!("unknown PCD header key {key:?}"))),
         }
@@ -72,7 +82,7 @@ pub fn parse_pcd(bytes: &[u8], path: &Path) -> Result<RawCloud> {
             counts.len()
         )));
     }
-    let mut fields = Vec::with_capacity(names.len());
+    let mut decls = Vec::with_capacity(names.len());
     for k in 0..names.len() {
         let scalar = match (types[k], sizes[k]) {
             ('F', 4) => Scalar::F32,
@@ -87,69 +97,88 @@ pub fn parse_pcd(bytes: &[u8], path: &Path) -> Result<RawCloud> {
             ('U', 8) => Scalar::U64,
             (t, s) => return Err(header_err(format!("PCD field {:?} has unsupported TYPE {t} SIZE {s}", names[k]))),
         };
-        fields.push(Field { name: names[k].clone(), scalar, count: counts[k] });
+        if counts[k] == 0 {
+            return Err(header_err(format!("PCD field {:?} has COUNT 0 (expected at least 1)", names[k])));
+        }
+        if names[..k].contains(&names[k]) && names[k] != "_" {
+            return Err(header_err(format!("PCD field {:?} is listed twice", names[k])));
+        }
+        decls.push(Decl { name: names[k].clone(), scalar, count: counts[k] });
     }
-    let find = |name: &str| fields.iter().position(|f| f.name == name);
-    let (Some(fx), Some(fy), Some(fz)) = (find("x"), find("y"), find("z")) else {
-        return Err(header_err(format!("PCD file needs fields x, y and z, has {names:?}")));
-    };
-    let fi = INTENSITY_NAMES.iter().find_map(|n| find(n));
-    let n = match (points, width) {
-        (Some(p), _) => p,
-        (None, Some(w)) => w * height,
-        (None, None) => return Err(header_err("PCD header has neither POINTS nor WIDTH".into())),
-    };
-    // Offset of each field's first value within a row, in values and bytes.
-    let mut value_at = Vec::with_capacity(fields.len());
-    let mut byte_at = Vec::with_capacity(fields.len());
-    let (mut nv, mut nb) = (0usize, 0usize);
-    for f in &fields {
-        value_at.push(nv);
-        byte_at.push(nb);
-        nv += f.count;
-        nb += f.count * f.scalar.size();
+    for axis in ["x", "y", "z"] {
+        match decls.iter().find(|d| d.name == axis) {
+            None => return Err(header_err(format!("PCD file needs fields x, y and z, has {names:?}"))),
+            Some(d) if d.count != 1 => {
+                return Err(header_err(format!("PCD field {axis} has COUNT {} (expected 1)", d.count)));
+            }
+            Some(_) => {}
+        }
     }
-    let mut b = Builder::new(n, fi.is_some());
+    let n = match (points, width, height) {
+        (Some(p), Some(w), h) => {
+            let wh = w.checked_mul(h.unwrap_or(1));
+            if wh != Some(p) {
+                return Err(header_err(format!(
+                    "PCD header says POINTS {p} but WIDTH {w} x HEIGHT {} points",
+                    h.unwrap_or(1)
+                )));
+            }
+            p
+        }
+        (Some(p), None, _) => p,
+        (None, Some(w), h) => w
+            .checked_mul(h.unwrap_or(1))
+            .ok_or_else(|| header_err(format!("PCD WIDTH {w} x HEIGHT {} overflows", h.unwrap_or(1))))?,
+        (None, None, _) => return Err(header_err("PCD header has neither POINTS nor WIDTH".into())),
+    };
+    let shape = match (width, height) {
+        (Some(w), Some(h)) if h > 1 => Some([h, w]),
+        _ => None,
+    };
+    // Values and bytes per point (checked: counts come from the file).
+    let overflow = || header_err("PCD fields' COUNT x SIZE overflows".into());
+    let mut nv = 0usize;
+    let mut nb = 0usize;
+    for d in &decls {
+        nv = nv.checked_add(d.count).ok_or_else(overflow)?;
+        nb = nb.checked_add(d.count.checked_mul(d.scalar.size()).ok_or_else(overflow)?).ok_or_else(overflow)?;
+    }
     let body = &bytes[pos..];
+    let columns = |rows: usize| -> Result<Vec<Column>> {
+        decls.iter().map(|d| Column::with_capacity(d.scalar, rows.saturating_mul(d.count), path)).collect()
+    };
+    let mut cols: Vec<Column>;
     match data_kind.as_str() {
         "ascii" => {
+            // A value takes at least two bytes (a digit and a separator):
+            // a file this short cannot hold a point of `nv` values, and
+            // cannot hold more than this many points.
+            let fit = (body.len() / 2 + 1) / nv.max(1);
+            if n > fit {
+                return Err(header_err(format!(
+                    "truncated: the header promises {n} points of {nv} values, {} bytes of ascii data hold at most {fit}",
+                    body.len()
+                )));
+            }
+            cols = columns(n)?;
             let text = std::str::from_utf8(body).map_err(|_| header_err("PCD ascii data is not text".into()))?;
             let mut rows = 0usize;
-            let mut vals: Vec<f64> = Vec::with_capacity(nv);
             for (k, line) in text.lines().enumerate() {
+                if rows == n {
+                    break;
+                }
                 let line = line.trim();
                 if line.is_empty() {
                     continue;
                 }
-                if rows == n {
-                    break;
-                }
-                vals.clear();
-                for tok in line.split_whitespace() {
-                    // PCL writes missing values as "nan".
-                    let v = tok.parse::<f64>().map_err(|_| {
-                        Error::parse(path, Some(line_no + k + 1), format!("expected a number, got {tok:?}"))
-                    })?;
-                    vals.push(v);
-                }
-                // A float32 field written in ascii means the float32 nearest
-                // the text (what PCL itself reads).
-                for (f, field) in fields.iter().enumerate() {
-                    if field.scalar == Scalar::F32 {
-                        for v in vals.iter_mut().skip(value_at[f]).take(field.count) {
-                            *v = *v as f32 as f64;
-                        }
+                let at = |m: String| Error::parse(path, Some(line_no + k + 1), m);
+                let mut toks = line.split_whitespace();
+                for (d, col) in decls.iter().zip(cols.iter_mut()) {
+                    for _ in 0..d.count {
+                        let tok = toks.next().ok_or_else(|| at(format!("expected {nv} values per point")))?;
+                        col.push_text(tok).map_err(|m| at(format!("field {}: {m}", d.name)))?;
                     }
                 }
-                if vals.len() < nv {
-                    return Err(Error::parse(
-                        path,
-                        Some(line_no + k + 1),
-                        format!("expected {nv} values per point, got {}", vals.len()),
-                    ));
-                }
-                let i = fi.map_or(0.0, |f| vals[value_at[f]]);
-                b.push([vals[value_at[fx]], vals[value_at[fy]], vals[value_at[fz]]], i);
                 rows += 1;
             }
             if rows < n {
@@ -166,10 +195,15 @@ pub fn parse_pcd(bytes: &[u8], path: &Path) -> Result<RawCloud> {
                     body.len()
                 )));
             }
-            let get = |row: &[u8], f: usize| fields[f].scalar.read(&row[byte_at[f]..], true);
+            cols = columns(n)?;
             for row in body[..need].chunks_exact(nb.max(1)) {
-                let i = fi.map_or(0.0, |f| get(row, f));
-                b.push([get(row, fx), get(row, fy), get(row, fz)], i);
+                let mut at = 0usize;
+                for (d, col) in decls.iter().zip(cols.iter_mut()) {
+                    for _ in 0..d.count {
+                        col.push_bytes(&row[at..], true);
+                        at += d.scalar.size();
+                    }
+                }
             }
         }
         "binary_compressed" => {
@@ -191,32 +225,61 @@ pub fn parse_pcd(bytes: &[u8], path: &Path) -> Result<RawCloud> {
                     body.len().saturating_sub(8)
                 ))
             })?;
-            let raw = lzf_decompress(data, unpacked).map_err(|m| header_err(format!("binary_compressed: {m}")))?;
-            // Start of each field's column.
-            let mut col = Vec::with_capacity(fields.len());
-            let mut at = 0usize;
-            for f in &fields {
-                col.push(at);
-                at += n * f.count * f.scalar.size();
+            if unpacked > packed.saturating_mul(LZF_MAX_RATIO) {
+                return Err(header_err(format!(
+                    "binary_compressed: {packed} bytes of LZF data cannot expand to the {unpacked} bytes the header says"
+                )));
             }
-            let get = |row: usize, f: usize| {
-                let sz = fields[f].scalar.size();
-                fields[f].scalar.read(&raw[col[f] + row * fields[f].count * sz..], true)
-            };
-            for row in 0..n {
-                let i = fi.map_or(0.0, |f| get(row, f));
-                b.push([get(row, fx), get(row, fy), get(row, fz)], i);
+            let raw = lzf_decompress(data, unpacked, path).map_err(|e| match e {
+                LzfError::Memory(e) => e,
+                LzfError::Data(m) => header_err(format!("binary_compressed: {m}")),
+            })?;
+            cols = columns(n)?;
+            let mut at = 0usize;
+            for (d, col) in decls.iter().zip(cols.iter_mut()) {
+                let sz = d.scalar.size();
+                for chunk in raw[at..at + n * d.count * sz].chunks_exact(sz) {
+                    col.push_bytes(chunk, true);
+                }
+                at += n * d.count * sz;
             }
         }
-        other => return Err(header_err(format!("unknown PCD DATA kind {other:?} (expected ascii or binary)"))),
+        other => {
+            return Err(header_err(format!(
+                "unknown PCD DATA kind {other:?} (expected ascii, binary or binary_compressed)"
+            )))
+        }
     }
-    Ok(b.finish())
+    let fields = decls
+        .into_iter()
+        .zip(cols)
+        .filter(|(d, _)| d.name != "_")
+        .map(|(d, values)| Field { name: d.name, count: d.count, values })
+        .collect();
+    Ok(PointFields { len: n, shape, fields })
+}
+
+pub(crate) enum LzfError {
+    Data(String),
+    Memory(Error),
+}
+
+impl From<&str> for LzfError {
+    fn from(m: &str) -> Self {
+        LzfError::Data(m.to_string())
+    }
+}
+
+impl From<String> for LzfError {
+    fn from(m: String) -> Self {
+        LzfError::Data(m)
+    }
 }
 
 /// Expands LZF data (liblzf's format, what PCL uses) to exactly `expected`
-/// bytes.
-pub(crate) fn lzf_decompress(input: &[u8], expected: usize) -> std::result::Result<Vec<u8>, String> {
-    let mut out: Vec<u8> = Vec::with_capacity(expected);
+/// bytes (reserved up front: the caller bounds it by the input's size).
+pub(crate) fn lzf_decompress(input: &[u8], expected: usize, path: &Path) -> std::result::Result<Vec<u8>, LzfError> {
+    let mut out: Vec<u8> = try_vec(expected, path, "binary_compressed data").map_err(LzfError::Memory)?;
     let mut ip = 0usize;
     while ip < input.len() {
         let ctrl = input[ip] as usize;
@@ -244,11 +307,11 @@ pub(crate) fn lzf_decompress(input: &[u8], expected: usize) -> std::result::Resu
             }
         }
         if out.len() > expected {
-            return Err(format!("expands past the {expected} bytes the header promises"));
+            return Err(format!("expands past the {expected} bytes the header promises").into());
         }
     }
     if out.len() != expected {
-        return Err(format!("expands to {} bytes, the header promises {expected}", out.len()));
+        return Err(format!("expands to {} bytes, the header promises {expected}", out.len()).into());
     }
     Ok(out)
 }
@@ -310,38 +373,53 @@ pub(crate) fn lzf_compress(input: &[u8]) -> Vec<u8> {
 }
 
 /// The bytes of a PCD v0.7 file with fields `x y z [intensity]`. Fails only
-/// for `binary_compressed` data past the format's 4 GiB (u32 sizes).
+/// for `binary_compressed` data past the format's 4 GiB (u32 sizes) and for
+/// clouds whose shape disagrees with their length.
 pub fn pcd_bytes(cloud: &RawCloud, options: WriteOptions) -> Result<Vec<u8>> {
-    let with_i = options.intensity && cloud.intensity.is_some();
-    let (size, nfields) = (if options.double { 8 } else { 4 }, if with_i { 4 } else { 3 });
-    let list = |v: &str| vec![v; nfields].join(" ");
+    encode(cloud, &[], options)
+}
+
+/// The bytes of a PCD file with fields `x y z [intensity]` and `extra`; an
+/// organised cloud is written `WIDTH x HEIGHT`.
+pub(crate) fn encode(cloud: &RawCloud, extra: &[Field], options: WriteOptions) -> Result<Vec<u8>> {
+    let fields = out_fields(cloud, extra, options, options.double);
+    let list = |f: &dyn Fn(&super::OutField) -> String| fields.iter().map(f).collect::<Vec<_>>().join(" ");
+    let kind = |s: Scalar| {
+        if s.is_float() {
+            "F"
+        } else if s.is_signed() {
+            "I"
+        } else {
+            "U"
+        }
+    };
     let data = match (options.compressed, options.binary) {
         (true, _) => "binary_compressed",
         (false, true) => "binary",
         (false, false) => "ascii",
     };
+    let (width, height) = match cloud.shape {
+        Some([h, w]) if h.checked_mul(w) == Some(cloud.len()) => (w, h),
+        Some([h, w]) => {
+            return Err(Error::invalid("points", format!("shape ({h}, {w}) does not hold {} points", cloud.len())))
+        }
+        None => (cloud.len(), 1),
+    };
     let header = format!(
-        "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z{}\nSIZE {}\nTYPE {}\nCOUNT {}\nWIDTH {}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {}\nDATA {data}\n",
-        if with_i { " intensity" } else { "" },
-        list(&size.to_string()),
-        list("F"),
-        list("1"),
-        cloud.len(),
+        "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS {}\nSIZE {}\nTYPE {}\nCOUNT {}\nWIDTH {width}\nHEIGHT {height}\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {}\nDATA {data}\n",
+        list(&|f| f.name.to_string()),
+        list(&|f| f.scalar.size().to_string()),
+        list(&|f| kind(f.scalar).to_string()),
+        list(&|f| f.count.to_string()),
         cloud.len(),
     );
     let mut out = header.into_bytes();
-    let intensity = |k: usize| cloud.intensity.as_ref().map_or(0.0, |v| v[k]);
     if options.compressed {
-        // Column-major: all x, all y, all z, then all intensities.
-        let mut raw = Vec::with_capacity(cloud.len() * nfields * size);
-        for axis in 0..3 {
-            for p in &cloud.xyz {
-                super::push_le(&mut raw, p[axis], options.double);
-            }
-        }
-        if with_i {
-            for k in 0..cloud.len() {
-                super::push_le(&mut raw, f64::from(intensity(k)), options.double);
+        // Column-major: all values of the first field, then the next.
+        let mut raw = Vec::new();
+        for f in &fields {
+            for row in 0..cloud.len() {
+                f.write_le(cloud, row, &mut raw);
             }
         }
         let packed = lzf_compress(&raw);
@@ -352,14 +430,29 @@ pub fn pcd_bytes(cloud: &RawCloud, options: WriteOptions) -> Result<Vec<u8>> {
         out.extend_from_slice(&packed);
         return Ok(out);
     }
-    for (k, p) in cloud.xyz.iter().enumerate() {
-        push_row(&mut out, p, with_i.then_some(intensity(k)), options, options.double);
+    let mut line = String::new();
+    for row in 0..cloud.len() {
+        if options.binary {
+            for f in &fields {
+                f.write_le(cloud, row, &mut out);
+            }
+        } else {
+            line.clear();
+            for f in &fields {
+                f.write_text(cloud, row, &mut line);
+            }
+            out.extend_from_slice(line[1..].as_bytes());
+            out.push(b'\n');
+        }
     }
     Ok(out)
 }
 
 /// Writes `cloud` as PCD (atomically).
 pub fn write_pcd(path: impl AsRef<Path>, cloud: &RawCloud, options: WriteOptions) -> Result<()> {
+    if !options.double {
+        cloud.check_fits_f32(true, "write with double=True to keep it")?;
+    }
     crate::io::atomic::write_atomic(path.as_ref(), &pcd_bytes(cloud, options)?)
 }
 
@@ -370,7 +463,7 @@ mod tests {
 
     fn round_trip(data: &[u8]) -> Vec<u8> {
         let packed = lzf_compress(data);
-        assert_eq!(lzf_decompress(&packed, data.len()).unwrap(), data);
+        assert!(matches!(lzf_decompress(&packed, data.len(), Path::new("t")), Ok(ref v) if v == data));
         packed
     }
 
@@ -402,7 +495,7 @@ mod tests {
         let xyz: Vec<[f64; 3]> =
             (0..3_000).map(|k| [f64::from(rng.uniform(-50.0, 50.0)), f64::from(k % 40) * 0.25, -1.5]).collect();
         let intensity = Some((0..3_000).map(|k| (k % 7) as f32 / 7.0).collect());
-        let cloud = RawCloud { xyz, intensity, skipped: 0 };
+        let cloud = RawCloud::new(xyz, intensity);
         let path = Path::new("mem.pcd");
         for double in [false, true] {
             let plain = pcd_bytes(&cloud, WriteOptions { double, ..WriteOptions::default() }).unwrap();

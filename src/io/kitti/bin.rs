@@ -26,7 +26,9 @@ pub fn read_bin(path: impl AsRef<Path>) -> Result<PointCloud> {
     let size =
         usize::try_from(size).map_err(|_| Error::parse(path, None, format!("file of {size} bytes is too large")))?;
     check_size(size, path)?;
-    let mut data = vec![0f32; size / 4];
+    // Reserved fallibly: a huge (say sparse) file is an error, not an abort.
+    let mut data: Vec<f32> = crate::io::formats::try_vec(size / 4, path, "the points")?;
+    data.resize(size / 4, 0.0);
     // SAFETY: the byte view covers exactly the Vec's initialised storage, u8
     // has no alignment requirement, and every bit pattern is a valid f32, so
     // whatever the read writes leaves `data` valid.

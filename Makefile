@@ -6,7 +6,7 @@ SHARED ?= ../shared
 MATURIN := "maturin>=1.9,<2"
 
 .PHONY: all install install-test dev demo test test-rust test-python test-training test-slow install-training \
-	lint lint-rust lint-python doc format bench bench-python bench-model clean
+	lint lint-rust lint-python doc format bench bench-python bench-model test-open3d clean
 
 all: format lint test
 
@@ -63,6 +63,17 @@ lint-python: dev
 	$(VPY) -m ruff format --check python tests benches training
 	$(VPY) -m mypy.stubtest --ignore-positional-only --ignore-disjoint-bases \
 		--allowlist python/stubtest-allowlist.txt ptseg_rs._ptseg_rs
+
+# Open3D reading our labelled PCD/PLY (tests/python/test_open3d.py, which
+# skips elsewhere): its own venv, as open3d is ~400 MB and its dash plugin
+# breaks the suite's warning policy; it needs libusb-1.0 at import.
+O3D_VENV ?= .venv-open3d
+test-open3d:
+	test -x $(O3D_VENV)/bin/python || $(PYTHON) -m venv $(O3D_VENV)
+	$(O3D_VENV)/bin/python -m pip install --quiet --upgrade pip $(MATURIN) "open3d>=0.17" "pytest>=7"
+	@ldconfig -p | grep -q libusb-1.0 || echo "note: open3d needs libusb-1.0 (apt-get install libusb-1.0-0); the tests skip without it"
+	VIRTUAL_ENV=$(abspath $(O3D_VENV)) $(O3D_VENV)/bin/maturin develop --quiet --profile dev-python
+	$(O3D_VENV)/bin/python -m pytest -q -p no:dash -p no:cacheprovider tests/python/test_open3d.py
 
 # The crate's API docs, warnings as errors (broken or private links).
 doc:

@@ -768,14 +768,14 @@ def segment(
 # --- raw scans ---------------------------------------------------------------
 
 @overload
-def read_points(path: str | os.PathLike[str], fields: None = None) -> npt.NDArray[np.float64]: ...
+def read_points(path: str | os.PathLike[str], fields: None = None) -> npt.NDArray[np.float64]:
+    """A point cloud file: every row of the file, in file order (see the
+    overload with `fields` for the details)."""
+
 @overload
 def read_points(
     path: str | os.PathLike[str], fields: Literal["all"] | Sequence[str]
-) -> dict[str, npt.NDArray[np.generic]]: ...
-def read_points(
-    path: str | os.PathLike[str], fields: Literal["all"] | Sequence[str] | None = None
-) -> npt.NDArray[np.float64] | dict[str, npt.NDArray[np.generic]]:
+) -> dict[str, npt.NDArray[np.generic]]:
     """A point cloud file: every row of the file, in file order.
 
     With ``fields=None``: a float64 array of shape (N, 4) (x, y, z,

@@ -1,7 +1,7 @@
 //! Python bindings for the point-cloud formats: `read_points` and
 //! `write_points`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use numpy::{IntoPyArray, PyReadonlyArray1, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -41,7 +41,7 @@ fn fields_dict<'py>(
     py: Python<'py>,
     pf: PointFields,
     wanted: Option<Vec<String>>,
-    path: &PathBuf,
+    path: &Path,
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let names: Vec<String> = pf.fields.iter().map(|f| f.name.clone()).collect();
@@ -117,7 +117,7 @@ fn field_from_array(name: &str, obj: &Bound<'_, PyAny>, n: usize) -> PyResult<Fi
     if ndim == 0 || (n == 0 && total != 0) || (n > 0 && !total.is_multiple_of(n)) || (n > 0 && total == 0) {
         return Err(bad(format!("expected one value (or a row of values) per point, {n} points, got {total} values")));
     }
-    let count = if n == 0 { 1 } else { total / n };
+    let count = total.checked_div(n).unwrap_or(1);
     let native = match (kind.as_str(), size) {
         ("b", 1) | ("u", 1) => "uint8",
         ("i", 1) => "int8",

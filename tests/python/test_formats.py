@@ -391,3 +391,28 @@ def test_round_trips_keep_every_row_and_field(
         np.testing.assert_array_equal(f["label"], labels)
         np.testing.assert_array_equal(f["ring"], fields["ring"])
         np.testing.assert_array_equal(f["t"], fields["t"])
+
+
+@pytest.mark.parametrize("ext", ["las", "laz", "pcd", "ply", "npy", "bin"])
+def test_full_disk_leaves_no_file(tmp_path: Path, ext: str) -> None:
+    """A write that fails (a full disk, here a file-size limit) raises OSError
+    naming the file and leaves neither it nor a temporary file behind."""
+    import subprocess
+    import sys
+
+    code = (
+        "import resource, signal, sys\n"
+        "import numpy as np, ptseg_rs\n"
+        "signal.signal(signal.SIGXFSZ, signal.SIG_IGN)\n"
+        "resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))\n"
+        "pts = np.random.default_rng(0).random((5000, 4))\n"
+        "try:\n"
+        "    ptseg_rs.write_points(sys.argv[1], pts)\n"
+        "except OSError as e:\n"
+        "    print('OSError', e)\n"
+    )
+    path = tmp_path / f"c.{ext}"
+    r = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("OSError") and path.name in r.stdout, r.stdout
+    assert list(tmp_path.iterdir()) == []

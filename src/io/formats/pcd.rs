@@ -441,7 +441,7 @@ pub(crate) fn encode(cloud: &RawCloud, extra: &[Field], options: WriteOptions) -
             for f in &fields {
                 f.write_text(cloud, row, &mut line);
             }
-            out.extend_from_slice(line[1..].as_bytes());
+            out.extend_from_slice(&line.as_bytes()[1..]);
             out.push(b'\n');
         }
     }

@@ -6,7 +6,7 @@ SHARED ?= ../shared
 MATURIN := "maturin>=1.9,<2"
 
 .PHONY: all install install-test dev demo test test-rust test-python test-training test-slow install-training \
-	lint lint-rust lint-python doc format bench bench-python bench-model test-open3d clean
+	lint lint-rust lint-python doc format bench bench-python bench-model fuzz test-open3d clean
 
 all: format lint test
 
@@ -63,6 +63,15 @@ lint-python: dev
 	$(VPY) -m ruff format --check python tests benches training
 	$(VPY) -m mypy.stubtest --ignore-positional-only --ignore-disjoint-bases \
 		--allowlist python/stubtest-allowlist.txt ptseg_rs._ptseg_rs
+
+# Every file reader on 10,000 seeded mutants per format (bit flips, byte
+# sets, truncation, chunk duplication, header counts set to 0, huge or
+# negative), each in a worker under a 2 GiB address-space limit and a
+# timeout; `make test` runs 300 per format (tests/python/test_fuzz.py).
+# FUZZ_ARGS="--seed 1 --save fuzz-out" varies the run and keeps bad mutants.
+FUZZ_MUTANTS ?= 10000
+fuzz: dev
+	$(VPY) tests/fuzz/fuzz_readers.py --per-format $(FUZZ_MUTANTS) $(FUZZ_ARGS)
 
 # Open3D reading our labelled PCD/PLY (tests/python/test_open3d.py, which
 # skips elsewhere): its own venv, as open3d is ~400 MB and its dash plugin

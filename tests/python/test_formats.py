@@ -416,3 +416,52 @@ def test_full_disk_leaves_no_file(tmp_path: Path, ext: str) -> None:
     assert r.returncode == 0, r.stderr
     assert r.stdout.startswith("OSError") and path.name in r.stdout, r.stdout
     assert list(tmp_path.iterdir()) == []
+
+
+def _pcd_head(count: str, data: str, points: int, fields: str = "x y z") -> bytes:
+    k = len(fields.split())
+    return (
+        f"VERSION 0.7\nFIELDS {fields}\nSIZE {' '.join(['4'] * k)}\nTYPE {' '.join(['F'] * k)}\nCOUNT {count}\n"
+        f"WIDTH {points}\nHEIGHT 1\nPOINTS {points}\nDATA {data}\n"
+    ).encode()
+
+
+def _r18_cases(tmp_path: Path) -> list[tuple[str, bytes, str]]:
+    las = tmp_path / "seed.las"
+    ptseg_rs.write_points(las, _cloud(True))
+    lying = bytearray(las.read_bytes())
+    lying[107:111] = (0xFFFFFFF0).to_bytes(4, "little")
+    cases = [("count.las", bytes(lying), "promises 4294967280 points")]
+    for data in ("ascii", "binary", "binary_compressed"):
+        cases.append((f"count0-{data}.pcd", _pcd_head("1 1 0", data, 1) + bytes(24), "COUNT 0"))
+        cases.append((f"countmax-{data}.pcd", _pcd_head("1 1 18446744073709551615", data, 1), "COUNT"))
+    huge = _pcd_head("1 1 1 1000000000000", "ascii", 1, "x y z w") + b"1 2 3 4\n"
+    cases.append(("counthuge.pcd", huge, "truncated"))
+    lzf = _pcd_head("1 1 1", "binary_compressed", 100_000_000) + (16).to_bytes(4, "little")
+    lzf += (1_200_000_000).to_bytes(4, "little") + bytes(16)
+    cases.append(("lzf.pcd", lzf, "cannot expand"))
+    cases.append(("points.pcd", _pcd_head("1 1 1", "binary", 100_000_000), "truncated"))
+    return cases
+
+
+def test_r18_lying_headers_are_parse_errors(tmp_path: Path) -> None:
+    """Issue 18: each header that used to abort, panic or over-allocate is a
+    ParseError naming the file, found in bounded time."""
+    import time
+
+    for name, data, want in _r18_cases(tmp_path):
+        path = tmp_path / name
+        path.write_bytes(data)
+        t = time.perf_counter()
+        with pytest.raises(ptseg_rs.ParseError, match=rf"{name}.*{want}"):
+            ptseg_rs.read_points(path)
+        assert time.perf_counter() - t < 2.0, name
+    # PLY: 10^18 rows of an element without properties are skipped at once.
+    ply = tmp_path / "junk.ply"
+    ply.write_bytes(
+        b"ply\nformat binary_little_endian 1.0\nelement junk 1000000000000000000\nelement vertex 1\n"
+        b"property float x\nproperty float y\nproperty float z\nend_header\n" + bytes(12)
+    )
+    t = time.perf_counter()
+    assert ptseg_rs.read_points(ply).shape == (1, 3)
+    assert time.perf_counter() - t < 1.0

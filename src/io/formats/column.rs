@@ -187,6 +187,10 @@ impl PointFields {
     /// `remission`, `scalar_intensity`, `i`). `path` names the file in
     /// errors.
     pub fn to_raw(&self, path: &Path) -> Result<RawCloud> {
+        if let Some(f) = self.fields.iter().find(|f| f.values.len() != self.len.saturating_mul(f.count)) {
+            let msg = format!("field {} has {} values for {} points of {}", f.name, f.values.len(), self.len, f.count);
+            return Err(Error::invalid("fields", msg));
+        }
         let coord = |name: &str| match self.get(name) {
             Some(f) if f.count == 1 => Ok(&f.values),
             Some(f) => {

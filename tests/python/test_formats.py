@@ -329,7 +329,7 @@ def test_huge_sparse_bin_is_a_clear_error(tmp_path: Path) -> None:
         "import resource, sys\n"
         "resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))\n"
         "import ptseg_rs\n"
-        "for read in (ptseg_rs.read_bin, ptseg_rs.read_points):\n"
+        "for read in (ptseg_rs.read_bin, ptseg_rs.read_points, ptseg_rs.read_label, ptseg_rs.read_calib):\n"
         "    try:\n"
         "        read(sys.argv[1])\n"
         "    except MemoryError as e:\n"
@@ -338,7 +338,8 @@ def test_huge_sparse_bin_is_a_clear_error(tmp_path: Path) -> None:
     r = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
-    assert len(lines) == 2 and all("sparse.bin" in line and "cannot allocate" in line for line in lines), r.stdout
+    assert len(lines) == 4 and all("sparse.bin" in line for line in lines), r.stdout
+    assert all("cannot allocate" in line for line in lines[:2]), r.stdout
 
 
 _FORMATS = [

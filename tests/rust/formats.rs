@@ -435,3 +435,12 @@ fn r18_writers_refuse_values_past_float32() {
         }
     }
 }
+
+#[test]
+fn bin_refuses_invalid_rows_by_name() {
+    let cloud = RawCloud::new(vec![[1.0, 2.0, 3.0], [f64::NAN, 0.0, 0.0]], None);
+    let path = tmp("nan.bin");
+    let err = write_points(&path, &cloud, WriteOptions::default()).unwrap_err();
+    assert!(matches!(err, Error::NonFinite { index: 1, .. }) && err.to_string().contains("nan.bin"), "{err}");
+    assert!(!path.exists());
+}

@@ -386,6 +386,11 @@ pub fn write_points_with(
         let bytes = las::las_bytes(cloud, extra, options, ext == "laz", path)?;
         return crate::io::atomic::write_atomic(path, &bytes);
     }
+    if let Some(k) = (0..cloud.len()).find(|&k| ext == "bin" && !cloud.is_valid(k)) {
+        let value = cloud.xyz[k].iter().copied().find(|v| !v.is_finite()).unwrap_or(f64::NAN) as f32;
+        let what = format!("points for {} (a KITTI .bin has no invalid rows: drop them first)", path.display());
+        return Err(Error::NonFinite { what, index: k, value });
+    }
     if ext == "bin" || !options.double {
         let why = if ext == "bin" { "a .bin stores float32" } else { "write with double=True to keep it" };
         cloud.check_fits_f32(true, why)?;

@@ -178,6 +178,17 @@ def test_labelled_pcd_read_by_pypcd4(tmp_path: Path, mode: str) -> None:
     assert ours["label"].dtype == np.int32 and ours["ring"].dtype == np.uint16
     np.testing.assert_array_equal(ours["label"], labels)
     np.testing.assert_array_equal(ours["time"], fields["time"])
+    # And what pypcd4 writes, read here.
+    theirs = tmp_path / "theirs.pcd"
+    cols = [*pts.T.astype(np.float32), labels.astype(np.uint32), fields["ring"]]
+    out = pypcd4.PointCloud.from_points(
+        cols, ("x", "y", "z", "intensity", "label", "ring"), (np.float32,) * 4 + (np.uint32, np.uint16)
+    )
+    out.save(theirs, encoding=pypcd4.Encoding(mode))
+    back = ptseg_rs.read_points(theirs, fields="all")
+    np.testing.assert_array_equal(back["label"], labels.astype(np.uint32))
+    np.testing.assert_array_equal(back["ring"], fields["ring"])
+    np.testing.assert_array_equal(ptseg_rs.read_points(theirs), pts.astype(np.float32).astype(np.float64))
 
 
 @pytest.mark.parametrize("ext", ["las", "laz"])

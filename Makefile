@@ -7,7 +7,7 @@ MATURIN := "maturin>=1.9,<2"
 
 .PHONY: all install install-test dev demo test test-rust test-python test-training test-slow test-wheel test-sdist \
 	install-training lint lint-rust lint-python lint-workflows msrv doc format format-check bench bench-python \
-	bench-model dist-tools wheel sdist check-crate clean
+	bench-model dist-tools wheel sdist check-crate fuzz test-open3d clean
 
 all: format lint test
 
@@ -26,6 +26,9 @@ install-test: $(VPY)
 # incremental) into .venv; Python edits need no rebuild, Rust edits a re-run.
 dev: $(VPY)
 	$(VPY) -m pip install --quiet $(MATURIN)
+	@# The build is abi3 (_ptseg_rs.abi3.so); an older per-version build left
+	@# in the tree would shadow it on import.
+	rm -f python/ptseg_rs/_ptseg_rs.cpython-*.so
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --quiet --profile dev-python --extras test
 
 demo: install
@@ -64,6 +67,26 @@ lint-python: dev
 	$(VPY) -m ruff format --check python tests benches training scripts
 	$(VPY) -m mypy.stubtest --ignore-positional-only --ignore-disjoint-bases \
 		--allowlist python/stubtest-allowlist.txt ptseg_rs._ptseg_rs
+
+# Every file reader on 10,000 seeded mutants per format (bit flips, byte
+# sets, truncation, chunk duplication, header counts set to 0, huge or
+# negative), each in a worker under a 2 GiB address-space limit and a
+# timeout; `make test` runs 300 per format (tests/python/test_fuzz.py).
+# FUZZ_ARGS="--seed 1 --save fuzz-out" varies the run and keeps bad mutants.
+FUZZ_MUTANTS ?= 10000
+fuzz: dev
+	$(VPY) tests/fuzz/fuzz_readers.py --per-format $(FUZZ_MUTANTS) $(FUZZ_ARGS)
+
+# Open3D reading our labelled PCD/PLY (tests/python/test_open3d.py, which
+# skips elsewhere): its own venv, as open3d is ~400 MB and its dash plugin
+# breaks the suite's warning policy; it needs libusb-1.0 at import.
+O3D_VENV ?= .venv-open3d
+test-open3d:
+	test -x $(O3D_VENV)/bin/python || $(PYTHON) -m venv $(O3D_VENV)
+	$(O3D_VENV)/bin/python -m pip install --quiet --upgrade pip $(MATURIN) "open3d>=0.17" "pytest>=7"
+	@ldconfig -p | grep -q libusb-1.0 || echo "note: open3d needs libusb-1.0 (apt-get install libusb-1.0-0); the tests skip without it"
+	VIRTUAL_ENV=$(abspath $(O3D_VENV)) $(O3D_VENV)/bin/maturin develop --quiet --profile dev-python
+	$(O3D_VENV)/bin/python -m pytest -q -p no:dash -p no:cacheprovider tests/python/test_open3d.py
 
 # The crate's API docs, warnings as errors (broken or private links).
 doc:

@@ -21,7 +21,7 @@
 //! are made with `type()` because PyO3's static exception types take a
 //! single base.
 
-use pyo3::exceptions::{PyException, PyFileNotFoundError, PyOSError, PyValueError};
+use pyo3::exceptions::{PyException, PyFileNotFoundError, PyMemoryError, PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyTuple, PyType};
@@ -96,6 +96,16 @@ fn raise(py: Python<'_>, pick: impl Fn(&Classes) -> &Py<PyType>, msg: String) ->
     }
 }
 
+/// Whether `err` is a `NonFiniteError`.
+pub fn is_non_finite(py: Python<'_>, err: &PyErr) -> bool {
+    classes(py).is_ok_and(|c| err.get_type(py).is_subclass(c.non_finite.bind(py)).unwrap_or(false))
+}
+
+/// A `NonFiniteError` with `msg`.
+pub fn non_finite(py: Python<'_>, msg: String) -> PyErr {
+    raise(py, |c| &c.non_finite, msg)
+}
+
 impl From<Error> for PyErr {
     fn from(err: Error) -> PyErr {
         let msg = err.to_string();
@@ -104,6 +114,8 @@ impl From<Error> for PyErr {
             Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
                 PyFileNotFoundError::new_err(msg)
             }
+            // A file too large for memory, found before allocating for it.
+            Error::Io { source, .. } if source.kind() == std::io::ErrorKind::OutOfMemory => PyMemoryError::new_err(msg),
             Error::Io { .. } => PyOSError::new_err(msg),
             Error::Parse { .. } => raise(py, |c| &c.parse, msg),
             Error::InvalidArgument { .. } => raise(py, |c| &c.invalid, msg),

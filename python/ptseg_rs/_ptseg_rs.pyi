@@ -869,9 +869,10 @@ def remove_ground(
     seed_margin 0.125 m, uprightness 0.707, max_step 0.25 m.
 
     `points` is (N, 3) or (N, 4+), float32 or float64, with the sensor at
-    `origin` (default: (0, 0, 0) for clouds within 1 km of the origin, else
-    their bounding-box centre rounded to metres; pass the sensor position
-    for map-frame clouds). Coordinates are re-centred in float64 first.
+    `origin` (default: (0, 0, 0) for clouds whose per-axis median point is
+    within 1 km of the origin, else that median rounded to metres, so one
+    stray far point moves nothing; pass the sensor position for map-frame
+    clouds). Coordinates are re-centred in float64 first.
     """
 
 def crop_mask(

@@ -107,9 +107,10 @@ def segment_scan(
             see MODEL_CARD.md), else as for `segment`: ``"geometric"``, an
             ``.onnx`` path or a callable.
         origin: the sensor position in the input frame. Default: ``(0, 0,
-            0)`` for clouds within 1 km of the origin, else the bounding-box
-            centre rounded to metres (pass the sensor position for map-frame
-            clouds: ground removal assumes the sensor at the origin).
+            0)`` for clouds whose per-axis median point is within 1 km of the
+            origin, else that median rounded to metres, so a stray far point
+            moves nothing (pass the sensor position for map-frame clouds:
+            ground removal assumes the sensor at the origin).
         ground: remove the ground (zone-wise model, see `remove_ground`).
         sensor_height, ground_distance, max_step: ground-model overrides
             (defaults 1.73 m, 0.125 m, 0.25 m).

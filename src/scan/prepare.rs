@@ -24,8 +24,8 @@ pub const GROUND_LABEL: i64 = -1;
 /// Label of points removed by the range or height crop.
 pub const CROPPED_LABEL: i64 = -2;
 
-/// Clouds whose bounding-box centre lies within this distance (m) of the
-/// origin are taken to be in the sensor frame already.
+/// Clouds whose median point (per axis) lies within this distance (m) of
+/// the origin are taken to be in the sensor frame already.
 pub const SENSOR_FRAME_RADIUS: f64 = 1000.0;
 
 /// Range and height limits; points outside are cropped. All in the
@@ -86,24 +86,24 @@ impl Crop {
 }
 
 /// The re-centring origin for `xyz`: zero for a cloud near the origin
-/// (already in the sensor frame), else its bounding-box centre rounded to
-/// whole metres. Rounding makes the origin of a cloud shifted by whole
-/// metres shift by exactly as much, so results do not depend on the shift.
-/// For a map-frame cloud, pass the sensor position instead: ground removal
-/// needs the sensor at the origin.
+/// (already in the sensor frame), else its median point (per axis) rounded
+/// to whole metres. The median, not the bounding box: one stray point far
+/// out (a corrupt return at 1e8 m) must neither move the origin nor cost
+/// the other points their float32 precision. The median is one of the
+/// coordinates (the upper one for an even count) and is rounded, so the
+/// origin of a cloud shifted by whole metres shifts by exactly as much and
+/// results do not depend on the shift. For a map-frame cloud, pass the
+/// sensor position instead: ground removal needs the sensor at the origin.
 pub fn default_origin(xyz: &[[f64; 3]]) -> [f64; 3] {
     if xyz.is_empty() {
         return [0.0; 3];
     }
-    let mut lo = [f64::MAX; 3];
-    let mut hi = [f64::MIN; 3];
-    for p in xyz {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
-    let c: [f64; 3] = std::array::from_fn(|a| (lo[a] + hi[a]) / 2.0);
+    let median = |a: usize| {
+        let mut v: Vec<f64> = xyz.iter().map(|p| p[a]).collect();
+        let k = v.len() / 2;
+        *v.select_nth_unstable_by(k, f64::total_cmp).1
+    };
+    let c = [median(0), median(1), median(2)];
     if c.iter().map(|v| v * v).sum::<f64>().sqrt() <= SENSOR_FRAME_RADIUS {
         [0.0; 3]
     } else {
@@ -294,7 +294,11 @@ mod tests {
     #[test]
     fn origin_is_zero_near_and_rounded_far() {
         assert_eq!(default_origin(&[[1.0, 2.0, 3.0], [50.0, -3.0, 1.0]]), [0.0; 3]);
-        assert_eq!(default_origin(&[[4e5 + 0.4, 2.0, 3.0], [4e5 + 1.0, 2.0, 3.0]]), [400001.0, 2.0, 3.0]);
+        assert_eq!(default_origin(&[[4e5 + 0.4, 2.0, 3.0], [4e5 + 1.7, 2.0, 3.0]]), [400002.0, 2.0, 3.0]);
+        // One far point moves neither a sensor-frame origin nor a far one.
+        assert_eq!(default_origin(&[[1.0, 2.0, 3.0], [50.0, -3.0, 1.0], [2e8, 0.0, 0.0]]), [0.0; 3]);
+        let far = [[4e5, 3e5, 1.0], [4e5 + 1.0, 3e5, 2.0], [4e5 + 2.0, 3e5 + 1.0, 2.0], [1e12, 0.0, 1e12]];
+        assert_eq!(default_origin(&far), [400002.0, 300000.0, 2.0]);
     }
 
     #[test]

@@ -44,7 +44,7 @@ def test_far_from_origin_is_the_same_segmentation(frame: ptseg_rs.SimulatedFrame
     np.testing.assert_array_equal(near.labels, far.labels)
     np.testing.assert_array_equal(near.scores, far.scores)
     np.testing.assert_allclose(far.geometry().box_center - shift, near.geometry().box_center, atol=1e-6)
-    # Without the origin, the cloud is re-centred on its rounded box centre:
+    # Without the origin, the cloud is re-centred on its rounded median:
     # still float64-exact, but ground removal needs the sensor at the origin.
     assert far.origin == tuple(shift)
 

@@ -183,6 +183,56 @@ fn methods_build_the_same_tree() {
     assert_eq!(grid, bvh);
 }
 
+/// Seconds `f` takes (the best of two runs: one scheduler hiccup on a
+/// loaded machine must not fail a timing comparison).
+fn seconds<R>(mut f: impl FnMut() -> R) -> f64 {
+    (0..2)
+        .map(|_| {
+            let t = std::time::Instant::now();
+            std::hint::black_box(f());
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn r18_one_far_point_keeps_clustering_fast() {
+    // One point at 1e9 m used to widen every BVH query (the grid's fallback)
+    // to ~10 km, so every point met every other: 40k points went from 0.01 s
+    // to 10-40 s. Now the far point costs about as much as any other.
+    let near = data::synthetic(40_000, 30, 3);
+    let mut far = near.clone();
+    far.push([1e9, 0.0, 0.0]);
+    let labels = euclidean_clusters_with(&far, 0.25, ClusterMethod::Grid).unwrap();
+    let want = euclidean_clusters_with(&near, 0.25, ClusterMethod::Grid).unwrap();
+    assert_eq!(labels[..near.len()], want[..]);
+    assert_eq!(labels[near.len()] as usize, *want.iter().max().unwrap() as usize + 1);
+    let t_near = seconds(|| euclidean_clusters_with(&near, 0.25, ClusterMethod::Grid).unwrap());
+    let t_far = seconds(|| euclidean_clusters_with(&far, 0.25, ClusterMethod::Grid).unwrap());
+    assert!(t_far < 10.0 * t_near + 0.5, "grid: {t_far:.3} s with the far point, {t_near:.3} s without");
+    let t_near = seconds(|| Hierarchy::build(&near).unwrap());
+    let t_far = seconds(|| Hierarchy::build(&far).unwrap());
+    assert!(t_far < 10.0 * t_near + 0.5, "hierarchy: {t_far:.3} s with the far point, {t_near:.3} s without");
+    // The BVH itself widens each query by its own point's magnitude.
+    let (near, far) = (&near[..5000], [&near[..5000], &[[1e9, 0.0, 0.0]]].concat());
+    let t_near = seconds(|| euclidean_clusters_with(near, 0.25, ClusterMethod::ParryBvh).unwrap());
+    let t_far = seconds(|| euclidean_clusters_with(&far, 0.25, ClusterMethod::ParryBvh).unwrap());
+    assert!(t_far < 10.0 * t_near + 0.5, "bvh: {t_far:.3} s with the far point, {t_near:.3} s without");
+    assert_eq!(
+        HierarchyBuilder::new().method(ClusterMethod::ParryBvh).build(&far).unwrap(),
+        HierarchyBuilder::new().method(ClusterMethod::Grid).build(&far).unwrap()
+    );
+}
+
+#[test]
+fn far_points_hierarchies_match_brute_force() {
+    let mut xyz = random_cloud(500, 5.0, 41);
+    xyz.extend([[2e9, 0.0, 0.0], [2e9, 0.25, 0.0], [0.0, -1e9, 0.0], [4.0, 3e8, 9e8]]);
+    for eps in [&DEFAULT_EPS[..], &[0.9, 0.3]] {
+        check_hierarchy(&xyz, eps, brute_force_clusters);
+    }
+}
+
 #[test]
 fn deterministic_across_runs() {
     let xyz = data::synthetic(20_000, 30, 8);

@@ -76,6 +76,31 @@ fn far_from_origin_gives_the_same_segmentation() {
     assert_ne!(bad.labels, near.labels);
 }
 
+#[test]
+fn r18_one_far_point_changes_neither_time_nor_labels() {
+    // A sweep with one return at 2e8 m: the bounding-box origin put every
+    // other point 1e8 m out (an 8 m float32 step), and the clustering's
+    // fallback turned quadratic (0.06 s to 31 s). The median origin ignores
+    // the stray point, and the clustering cuts it off.
+    let raw = sim_raw(4);
+    let opts = SegmentOptions::default();
+    let t = std::time::Instant::now();
+    let near = segment_scan(&raw, &mut GeometricScorer::default(), &ScanOptions::kitti(), &opts).unwrap();
+    let t_near = t.elapsed().as_secs_f64();
+    let mut with_far = raw.clone();
+    with_far.xyz.push([2e8, 1.0, 0.0]);
+    if let Some(i) = with_far.intensity.as_mut() {
+        i.push(0.0);
+    }
+    let t = std::time::Instant::now();
+    let far = segment_scan(&with_far, &mut GeometricScorer::default(), &ScanOptions::kitti(), &opts).unwrap();
+    let t_far = t.elapsed().as_secs_f64();
+    assert_eq!(far.prepared.origin, [0.0; 3]);
+    assert_eq!(far.labels[..raw.len()], near.labels[..]);
+    assert_eq!(far.labels[raw.len()], near.len() as i64, "the far point is a segment of its own, last");
+    assert!(t_far < 3.0 * t_near + 0.5, "{t_far:.3} s with the far point, {t_near:.3} s without");
+}
+
 /// The heap one raw KITTI sweep needs through segment_scan, at its peak.
 /// `cargo test --release --test rust one_frame_peak -- --ignored --nocapture --test-threads 1`
 #[test]

@@ -19,11 +19,6 @@ pub(super) fn bvh_clusters(xyz: &[[f32; 3]], eps: f32) -> Vec<u32> {
     }
     let v = |p: &[f32; 3]| Vector::new(p[0], p[1], p[2]);
     let bvh = Bvh::from_iter(BvhBuildStrategy::Binned, xyz.iter().enumerate().map(|(i, p)| (i, Aabb::new(v(p), v(p)))));
-    // The query box is built in f32: widen it past any rounding of p +- eps
-    // (a few ulps of the largest coordinate) so no pair within eps is
-    // missed; the exact f64 test decides.
-    let max_abs = xyz.iter().flat_map(|p| p.iter()).fold(0f32, |m, v| m.max(v.abs()));
-    let reach = eps + 1e-5 * (eps + max_abs);
     let eps2 = (eps as f64) * (eps as f64);
 
     let chunks = crate::parallel::num_threads().clamp(1, n.div_ceil(1024));
@@ -32,7 +27,8 @@ pub(super) fn bvh_clusters(xyz: &[[f32; 3]], eps: f32) -> Vec<u32> {
         let mut uf = UnionFind::new(n);
         for i in c * per..((c + 1) * per).min(n) {
             let p = &xyz[i];
-            let q = Aabb::new(v(p) - Vector::splat(reach), v(p) + Vector::splat(reach));
+            let r = reach(p, eps);
+            let q = Aabb::new(v(p) - Vector::splat(r), v(p) + Vector::splat(r));
             for j in bvh.intersect_aabb(&q) {
                 if j as usize != i && dist2(p, &xyz[j as usize]) <= eps2 {
                     uf.union(i as u32, j);
@@ -52,4 +48,16 @@ pub(super) fn bvh_clusters(xyz: &[[f32; 3]], eps: f32) -> Vec<u32> {
         }
     }
     uf.labels()
+}
+
+/// Half-side of the query box around `p`. The box is built in f32, so it is
+/// widened past any rounding of `p +- eps`: a few ulps of `p`'s own largest
+/// coordinate (1e-5 relative is ~100 ulps), so no pair within eps is missed
+/// and the exact f64 test decides. Per point, not per cloud: one far point
+/// must not widen every other point's box (at 1e9 m that was ~10 km, and
+/// the pass turned quadratic).
+#[inline]
+fn reach(p: &[f32; 3], eps: f32) -> f32 {
+    let own = p.iter().fold(0f32, |m, v| m.max(v.abs()));
+    eps + 1e-5 * (eps + own)
 }

@@ -15,7 +15,9 @@
 //!   away per axis) are joined on the first point pair found within eps,
 //!   after a bounding-box test, and a pair already in one set is never
 //!   tested. Points are sorted by cell with a radix sort on a packed cell
-//!   key; no hash map.
+//!   key; no hash map. A cloud too spread out for the key (one point
+//!   far out is enough) is first cut at gaps wider than eps along an axis,
+//!   each part on its own grid (`split.rs`).
 //! * [`ClusterMethod::ParryBvh`]: one parry3d BVH over the points, queried
 //!   once per point with its eps box, exact distance test, union-find over
 //!   points. O(N k) with k the neighbours within eps; kept as the
@@ -27,6 +29,7 @@
 
 mod bvh;
 mod grid;
+mod split;
 mod union_find;
 
 pub use union_find::UnionFind;
@@ -75,8 +78,11 @@ pub(crate) fn clusters_unchecked(xyz: &[[f32; 3]], eps: f32, method: ClusterMeth
 pub(crate) fn clusters_seeded(xyz: &[[f32; 3]], eps: f32, method: ClusterMethod, seed: Option<&[u32]>) -> Vec<u32> {
     match method {
         // Clouds so spread out that the packed cell key would overflow
-        // (kilometres at sub-millimetre eps) fall back to the BVH.
-        ClusterMethod::Grid => grid::grid_clusters(xyz, eps, seed).unwrap_or_else(|| bvh::bvh_clusters(xyz, eps)),
+        // (kilometres at sub-millimetre eps, or one point very far out)
+        // are cut at gaps wider than eps first (see `split`).
+        ClusterMethod::Grid => {
+            grid::grid_clusters(xyz, eps, seed).unwrap_or_else(|| split::split_clusters(xyz, eps, seed))
+        }
         ClusterMethod::ParryBvh => bvh::bvh_clusters(xyz, eps),
     }
 }
@@ -193,6 +199,43 @@ mod tests {
                 assert_eq!(euclidean_clusters_with(&pts, eps, m).unwrap(), want, "eps {eps} {m:?}");
             }
         }
+    }
+
+    #[test]
+    fn far_points_match_brute_force() {
+        // Far outliers overflow the grid's key: the cloud is cut at gaps and
+        // each part clustered apart. Parts far out along each axis, a far
+        // pair within eps of each other, and a far point exactly eps from a
+        // near one along a cut axis.
+        let mut rng = crate::Rng::new(5);
+        let mut pts: Vec<[f32; 3]> =
+            (0..300).map(|_| [rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0), rng.uniform(-0.5, 0.5)]).collect();
+        pts.extend([[1e9, 0.0, 0.0], [1e9, 0.2, 0.0], [0.0, -3e8, 1.0], [0.0, 0.0, 7e8], [-2e9, 5e8, -1e9]]);
+        pts.extend([[1e9 + 128.0, 0.0, 0.0], [1e9 + 256.0, 0.0, 0.0], [3.0, 1e9, 0.0], [3.25, 1e9, 0.0]]);
+        for eps in [0.1, 0.25, 1.0] {
+            let want = brute_force_clusters(&pts, eps);
+            for m in METHODS {
+                assert_eq!(euclidean_clusters_with(&pts, eps, m).unwrap(), want, "eps {eps} {m:?}");
+            }
+            assert!(grid::grid_clusters(&pts, eps, None).is_none(), "the grid must overflow for this test");
+        }
+        // A part cut along one axis whose grid still overflows along
+        // another is cut again: a chain along x, one point far out in y and
+        // one far out in z.
+        let mut chain: Vec<[f32; 3]> = (0..200).map(|k| [k as f32 * 0.2, 0.0, 0.0]).collect();
+        chain.extend([[1.0, 4e9, 0.0], [2.0, 0.0, 4e9]]);
+        assert_eq!(euclidean_clusters(&chain, 0.25).unwrap(), brute_force_clusters(&chain, 0.25));
+    }
+
+    #[test]
+    fn split_respects_a_seed() {
+        let mut rng = crate::Rng::new(8);
+        let mut pts: Vec<[f32; 3]> =
+            (0..400).map(|_| [rng.uniform(-4.0, 4.0), rng.uniform(-4.0, 4.0), rng.uniform(-0.5, 0.5)]).collect();
+        pts.push([5e8, 0.0, 0.0]);
+        let fine = clusters_unchecked(&pts, 0.2, ClusterMethod::Grid);
+        let coarse = clusters_seeded(&pts, 0.7, ClusterMethod::Grid, Some(&fine));
+        assert_eq!(coarse, brute_force_clusters(&pts, 0.7));
     }
 
     #[test]

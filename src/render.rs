@@ -31,25 +31,35 @@ impl Image {
         }
     }
 
-    /// A straight line (Bresenham), clipped to the image.
+    /// A straight line: Bresenham's pixels from `a` to `b`, clipped to the
+    /// image. Only the steps inside the image are visited (each pixel of the
+    /// line is computed directly from its step), so the cost is bounded by
+    /// the image's side however far outside the ends lie, and the pixels
+    /// drawn are those the whole line would put inside.
     pub fn line(&mut self, a: [i64; 2], b: [i64; 2], color: [u8; 3]) {
-        let (dx, dy) = ((b[0] - a[0]).abs(), -(b[1] - a[1]).abs());
-        let (sx, sy) = (if a[0] < b[0] { 1 } else { -1 }, if a[1] < b[1] { 1 } else { -1 });
-        let (mut x, mut y, mut err) = (a[0], a[1], dx + dy);
-        // Bounded: a line never needs more steps than its longer side.
-        for _ in 0..=(dx.max(-dy) + 1) {
-            self.put(x, y, color);
-            if x == b[0] && y == b[1] {
-                break;
-            }
-            let e2 = 2 * err;
-            if e2 >= dy {
-                err += dy;
-                x += sx;
-            }
-            if e2 <= dx {
-                err += dx;
-                y += sy;
+        let d = [b[0] as i128 - a[0] as i128, b[1] as i128 - a[1] as i128];
+        // Bresenham steps every pixel along the longer side (x on a tie);
+        // after t steps the shorter side has moved floor((2 m t + M) / 2M).
+        let major = if d[0].abs() >= d[1].abs() { 0 } else { 1 };
+        let minor = 1 - major;
+        let (big, small) = (d[major].unsigned_abs(), d[minor].unsigned_abs());
+        let sign = |v: i128| if v > 0 { 1 } else { -1 };
+        let (s_major, s_minor) = (sign(d[major]), sign(d[minor]));
+        let side = [self.width as i128, self.height as i128][major];
+        // The steps whose major coordinate lies inside the image.
+        let start = a[major] as i128;
+        let (lo, hi) = if s_major > 0 { (-start, side - 1 - start) } else { (start - (side - 1), start) };
+        let (lo, hi) = (lo.max(0), hi.min(big as i128));
+        for t in lo..=hi {
+            let t = t as u128;
+            // (2 m t + M) / 2M without overflow (m t < 2^128); 0 for a point.
+            let prod = small * t;
+            let offset = prod.checked_div(big).map_or(0, |q| (q + (2 * (prod % big) + big) / (2 * big)) as i128);
+            let mut p = [0i128; 2];
+            p[major] = start + s_major * t as i128;
+            p[minor] = a[minor] as i128 + s_minor * offset;
+            if let (Ok(x), Ok(y)) = (i64::try_from(p[0]), i64::try_from(p[1])) {
+                self.put(x, y, color);
             }
         }
     }
@@ -213,11 +223,14 @@ pub fn render_bev(xyz: &[[f32; 3]], labels: Option<&[i64]>, outlines: &[Outline]
             }
         }
     }
+    let fpx = |p: &[f32; 2]| [half - p[1] * scale, half - p[0] * scale];
     for o in outlines {
         let color = o.label.map_or(BOX, label_color);
         for (k, a) in o.corners.iter().enumerate() {
-            let b = o.corners[(k + 1) % o.corners.len()];
-            img.line(px(a[0], a[1]), px(b[0], b[1]), color);
+            let b = &o.corners[(k + 1) % o.corners.len()];
+            if let Some((a, b)) = clip_edge(fpx(a), fpx(b), view.size_px) {
+                img.line(a, b, color);
+            }
         }
     }
     // The sensor.
@@ -225,6 +238,46 @@ pub fn render_bev(xyz: &[[f32; 3]], labels: Option<&[i64]>, outlines: &[Outline]
     img.line([c - 4, c], [c + 4, c], BOX);
     img.line([c, c - 4], [c, c + 4], BOX);
     Ok(img)
+}
+
+/// Pixel coordinates beyond this are clipped before they are made integers.
+const CLIP_PX: f64 = (1u64 << 30) as f64;
+
+/// An outline edge in pixel coordinates, as integer ends for
+/// [`Image::line`] on a `size`-pixel square image: `None` when an end is not
+/// finite (NaN, or past f32 once scaled) or the edge misses the image.
+///
+/// Ends within [`CLIP_PX`] are converted as points are (truncated), so an
+/// edge there is drawn exactly as it always was. An edge with an end past
+/// it is cut to the stretch of its longer axis that crosses the image, the
+/// other coordinate computed from the line's implicit form `d_m y - d_n x =
+/// b_m a_n - b_n a_m`: its products of f32 values are exact in f64, so the
+/// position at the image stays accurate however far out the ends are (a
+/// parametric `a + t d` loses everything below the ends' ulp).
+fn clip_edge(a: [f32; 2], b: [f32; 2], size: u32) -> Option<([i64; 2], [i64; 2])> {
+    if a.iter().chain(&b).any(|v| !v.is_finite()) {
+        return None;
+    }
+    let (a, b) = (a.map(f64::from), b.map(f64::from));
+    if a.iter().chain(&b).all(|v| v.abs() <= CLIP_PX) {
+        return Some((a.map(|v| v as i64), b.map(|v| v as i64)));
+    }
+    let d = [b[0] - a[0], b[1] - a[1]];
+    let (m, n) = if d[0].abs() >= d[1].abs() { (0, 1) } else { (1, 0) };
+    // The longer axis's stretch over the image, a pixel of margin each side.
+    let lo = a[m].min(b[m]).max(-1.0).ceil();
+    let hi = a[m].max(b[m]).min(size as f64).floor();
+    if d[m] == 0.0 || lo > hi {
+        return None;
+    }
+    let c = b[m] * a[n] - b[n] * a[m];
+    let end = |x: f64| {
+        let y = ((c + d[n] * x) / d[m]).clamp(-CLIP_PX, CLIP_PX).floor();
+        let mut p = [0i64; 2];
+        (p[m], p[n]) = (x as i64, y as i64);
+        p
+    };
+    Some((end(lo), end(hi)))
 }
 
 #[cfg(test)]
@@ -248,6 +301,81 @@ mod tests {
         assert_eq!(&bytes[1..4], b"PNG");
         std::fs::remove_file(&path).unwrap();
         assert!(render_bev(&xyz, Some(&[0]), &[], &view).is_err());
+    }
+
+    /// The unclipped Bresenham `Image::line` used to run, every step
+    /// visited: the reference for the clipped one.
+    fn bresenham(img: &mut Image, a: [i64; 2], b: [i64; 2], color: [u8; 3]) {
+        let (dx, dy) = ((b[0] - a[0]).abs(), -(b[1] - a[1]).abs());
+        let (sx, sy) = (if a[0] < b[0] { 1 } else { -1 }, if a[1] < b[1] { 1 } else { -1 });
+        let (mut x, mut y, mut err) = (a[0], a[1], dx + dy);
+        loop {
+            img.put(x, y, color);
+            if x == b[0] && y == b[1] {
+                break;
+            }
+            let e2 = 2 * err;
+            if e2 >= dy {
+                err += dy;
+                x += sx;
+            }
+            if e2 <= dx {
+                err += dx;
+                y += sy;
+            }
+        }
+    }
+
+    #[test]
+    fn clipped_lines_draw_bresenhams_pixels() {
+        let mut rng = crate::Rng::new(4);
+        for k in 0..3000 {
+            // Ends inside, near and far outside a 37 x 23 image, every octant.
+            let reach = [40.0, 200.0, 5000.0][k % 3];
+            let mut end = || [rng.uniform(-reach, reach) as i64 + 18, rng.uniform(-reach, reach) as i64 + 11];
+            let (a, b) = (end(), end());
+            let (mut want, mut got) = (Image::new(37, 23, [0; 3]), Image::new(37, 23, [0; 3]));
+            bresenham(&mut want, a, b, [255; 3]);
+            got.line(a, b, [255; 3]);
+            assert!(want == got, "line {a:?} -> {b:?}");
+        }
+        // Degenerate and extreme ends: a point, and ends at the i64 limits.
+        let mut img = Image::new(5, 5, [0; 3]);
+        img.line([2, 2], [2, 2], [9; 3]);
+        assert_eq!(img.rgb.iter().filter(|&&v| v == 9).count(), 3);
+        img.line([i64::MIN, 0], [i64::MAX, 0], [7; 3]);
+        img.line([0, i64::MAX], [0, i64::MIN], [7; 3]);
+        assert!((0..5).all(|x| img.rgb[x * 3] == 7) && (0..5).all(|y| img.rgb[y * 15] == 7));
+    }
+
+    #[test]
+    fn r18_far_and_non_finite_outlines_draw_in_bounded_time() {
+        let xyz = [[10.0, 0.0, 0.0], [0.0, 10.0, 0.0]];
+        let view = BevView::default();
+        let base =
+            render_bev(&xyz, Some(&[0, 1]), &[Outline::white(&[[5.0, -1.0], [5.0, 1.0], [7.0, 1.0]])], &view).unwrap();
+        let hostile = [
+            // Outside the image, and huge: nothing of them is inside.
+            Outline::white(&[[1e30, 1e30], [1e30, 2e30], [2e30, 1e30]]),
+            Outline::white(&[[1e8, 1e8], [1e8, 2e8], [3e8, 1e8]]),
+            Outline::white(&[[f32::MAX, 0.0], [f32::MAX, 1e30]]),
+            // Every edge touches a non-finite vertex.
+            Outline::white(&[[f32::NAN, 0.0], [5.0, 5.0]]),
+            Outline::white(&[[f32::INFINITY, 3.0]]),
+        ];
+        let t = std::time::Instant::now();
+        let mut outlines = vec![Outline::white(&[[5.0, -1.0], [5.0, 1.0], [7.0, 1.0]])];
+        outlines.extend(hostile.iter().cloned());
+        let img = render_bev(&xyz, Some(&[0, 1]), &outlines, &view).unwrap();
+        assert!(img == base, "the hostile outlines changed the picture");
+        // An edge from inside to 1e30 m is drawn, and only its inside part.
+        let across = [Outline::white(&[[0.0, 0.0], [1e30, 0.0]]), Outline::white(&[[1e30, 1e30], [-1e30, -1e30]])];
+        let img = render_bev(&[], None, &across, &view).unwrap();
+        let white = |x: u32, y: u32| img.rgb[((y * 800 + x) * 3) as usize..][..3] == BOX;
+        assert!((0..=400).all(|y| white(400, y)), "the ray up from the sensor");
+        let bad: Vec<u32> = (0..800).filter(|&k| !white(k, k)).collect();
+        assert!(bad.is_empty(), "the diagonal across the image {bad:?}");
+        assert!(t.elapsed().as_secs_f64() < 5.0, "{:?}", t.elapsed());
     }
 
     #[test]

@@ -5,10 +5,14 @@ anything large is allocated, in bounded time, with nothing half-written."""
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
+import pytest
 
 import ptseg_rs
+from ptseg_rs import PtsegError
+from ptseg_rs.cli import main
 
 
 def _cloud(n: int = 300, seed: int = 0) -> np.ndarray:
@@ -44,3 +48,36 @@ def test_r18_far_point_clustering_stays_fast() -> None:
     assert time.perf_counter() - t < 10.0
     assert res.origin == (0.0, 0.0, 0.0)
     np.testing.assert_array_equal(res.labels[:-1], ptseg_rs.segment_scan(scan, "geometric").labels)
+
+
+# --- 8: drawing -----------------------------------------------------------------
+
+
+def test_r18_far_and_nan_outlines_draw_in_bounded_time() -> None:
+    pts = _cloud()
+    labels = np.arange(len(pts)) % 3
+    base = ptseg_rs.render_bev_image(pts, labels)
+    hostile = [
+        np.array([[1e30, 1e30], [1e30, 2e30], [2e30, 1e30]]),
+        np.array([[1e8, 1e8], [1e8, 2e8], [3e8, 1e8]]),
+        np.array([[np.nan, 0.0], [np.inf, 3.0], [5e38, -5e38]]),
+    ]
+    t = time.perf_counter()
+    img = ptseg_rs.render_bev_image(pts, labels, outlines=hostile)
+    assert time.perf_counter() - t < 2.0
+    np.testing.assert_array_equal(img, base)
+
+
+def test_r18_show_with_a_huge_box_is_fast(tmp_path: Path) -> None:
+    ptseg_rs.simulate_dataset(tmp_path / "sim", 1, seed=2)
+    label = tmp_path / "sim" / "label_2" / "000000.txt"
+    # A 1e8 m car 1e8 m away: its outline took 4.8 s to draw (26 s under load).
+    label.write_text(label.read_text() + "Car 0.00 0 0.0 0 0 50 50 1.5 1e8 1e8 1e8 2.0 1e8 0.0\n")
+    try:
+        ptseg_rs.read_label(label)
+    except PtsegError as e:  # a reader that refuses such a box is fine too
+        pytest.skip(f"the label reader refuses the box: {e}")
+    bin_path = tmp_path / "sim" / "velodyne" / "000000.bin"
+    t = time.perf_counter()
+    assert main(["show", str(bin_path), "--out", str(tmp_path / "f.png")]) == 0
+    assert time.perf_counter() - t < 3.0

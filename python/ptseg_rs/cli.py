@@ -45,6 +45,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     if args.out is None and args.bag is None:
         raise InvalidArgumentError("give --out (KITTI layout) or --bag (ROS 2 bag), or both")
+    if args.frames < 1:
+        raise InvalidArgumentError(f"--frames: expected at least 1 frame, got {args.frames}")
+    if args.crowds < 0:
+        raise InvalidArgumentError(f"--crowds: expected a non-negative count, got {args.crowds}")
     options: dict[str, Any] = {"clutter": args.clutter}
     if args.crowds:
         options["crowds"] = args.crowds

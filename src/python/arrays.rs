@@ -38,13 +38,51 @@ pub fn points_array<'py, T: numpy::Element>(
     Ok(arr)
 }
 
-/// Per-point segment labels from any 1-d integer array-like, converted
-/// through `numpy.asarray(obj, "int64")`; errors name `argument`.
+/// Per-point segment labels from any 1-d integer array-like; errors name
+/// `argument`. See [`int_vec`].
 pub fn labels_vec(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<Vec<i64>> {
+    int_vec(obj, argument, "one label per point")
+}
+
+/// A 1-d array-like of integers as `i64`: an integer or bool array, or a
+/// float array whose values are all whole numbers. A fractional, NaN or
+/// out-of-range value is an error naming `argument` and the value's index
+/// (numpy's own conversion would truncate 0.5 to 0 or wrap 2^63 around);
+/// `what` says what the array holds.
+pub fn int_vec(obj: &Bound<'_, PyAny>, argument: &str, what: &str) -> PyResult<Vec<i64>> {
+    let expected = || format!("expected a 1-d integer array, {what}");
     let np = obj.py().import("numpy")?;
-    let arr = np.call_method1("asarray", (obj, "int64"))?;
-    let arr: numpy::PyReadonlyArray1<'_, i64> =
-        arr.extract().map_err(|_| Error::invalid(argument, "expected a 1-d integer array, one label per point"))?;
+    let arr =
+        np.call_method1("asarray", (obj,)).map_err(|e| Error::invalid(argument, format!("{}, got {e}", expected())))?;
+    let ndim: usize = arr.getattr("ndim")?.extract()?;
+    let dtype = arr.getattr("dtype")?;
+    let kind: String = dtype.getattr("kind")?.extract()?;
+    if ndim != 1 {
+        let shape = arr.getattr("shape")?.to_string();
+        return Err(Error::invalid(argument, format!("{}, got shape {shape}", expected())).into());
+    }
+    let bad =
+        |k: usize, v: String| Error::invalid(argument, format!("{}; value {k} is {v}, not an integer", expected()));
+    match kind.as_str() {
+        "i" | "b" => {}
+        "u" if dtype.getattr("itemsize")?.extract::<usize>()? < 8 => {}
+        "u" => {
+            let wide: numpy::PyReadonlyArray1<'_, u64> = arr.call_method1("astype", ("uint64",))?.extract()?;
+            if let Some(k) = wide.as_array().iter().position(|&v| v > i64::MAX as u64) {
+                return Err(bad(k, wide.as_array()[k].to_string()).into());
+            }
+        }
+        "f" => {
+            let wide: numpy::PyReadonlyArray1<'_, f64> = arr.call_method1("astype", ("float64",))?.extract()?;
+            // Whole numbers below 2^63 in magnitude convert exactly.
+            let limit = 2f64.powi(63);
+            if let Some(k) = wide.as_array().iter().position(|v| !(v.fract() == 0.0 && v.abs() < limit)) {
+                return Err(bad(k, wide.as_array()[k].to_string()).into());
+            }
+        }
+        _ => return Err(Error::invalid(argument, format!("{}, got dtype {dtype}", expected())).into()),
+    }
+    let arr: numpy::PyReadonlyArray1<'_, i64> = arr.call_method1("astype", ("int64",))?.extract()?;
     Ok(arr.as_array().to_vec())
 }
 

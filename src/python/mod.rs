@@ -3,6 +3,7 @@
 
 use pyo3::prelude::*;
 
+pub mod args;
 pub mod arrays;
 mod boxes;
 pub mod errors;

@@ -21,7 +21,7 @@ fn render_bev_image<'py>(
     boxes: Option<Vec<PyLabel>>,
     calib: Option<PyCalib>,
     outlines: Option<Vec<PyReadonlyArray2<'py, f64>>>,
-    size: u32,
+    #[pyo3(from_py_with = super::args::size)] size: u32,
     extent: f32,
 ) -> PyResult<Bound<'py, PyArray3<u8>>> {
     let cloud = cloud_from_array(points, "points")?;

@@ -19,7 +19,7 @@ use crate::Error;
 fn sampling_indices<'py>(
     py: Python<'py>,
     points: &Bound<'py, PyAny>,
-    levels: Vec<(usize, Vec<f32>, Vec<usize>)>,
+    #[pyo3(from_py_with = super::args::levels)] levels: Vec<SaLevel>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let np = py.import("numpy")?;
     let arr = np
@@ -31,9 +31,7 @@ fn sampling_indices<'py>(
         return Err(Error::invalid("points", format!("expected shape (B, P, 3) with P >= 1, got {shape:?}")).into());
     }
     let flat: Vec<f32> = arr.as_slice()?.to_vec();
-    let config = SamplingConfig {
-        levels: levels.into_iter().map(|(centres, radii, samples)| SaLevel { centres, radii, samples }).collect(),
-    };
+    let config = SamplingConfig { levels };
     let num_points = shape[1];
     let batch = py.detach(|| sample_batch(&flat, num_points, &config))?;
     let out = PyDict::new(py);

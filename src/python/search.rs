@@ -10,7 +10,8 @@ use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedA
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::python::arrays::{cloud_from_array, vec_to_array1};
+use crate::python::args;
+use crate::python::arrays::{cloud_from_array, int_vec, vec_to_array1};
 use crate::segment::features::{preprocess as rs_preprocess, FeatureConfig, Features};
 use crate::segment::pipeline::{segment as rs_segment, SegmentOptions};
 use crate::segment::score::{GeometricScorer, Objectness};
@@ -88,20 +89,12 @@ impl Scorer {
 
 /// Point index arrays from a sequence of 1-d integer array-likes.
 fn index_lists(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Vec<u32>>> {
-    let np = obj.py().import("numpy")?;
     let mut out = Vec::new();
-    for (i, item) in obj.try_iter()?.enumerate() {
-        let item = item?;
-        let arr = np
-            .call_method1("asarray", (&item, "int64"))
-            .map_err(|e| Error::invalid("segments", format!("segment {i}: expected a 1-d integer array, got {e}")))?;
-        let arr: PyReadonlyArrayDyn<'_, i64> = arr.extract()?;
-        if arr.ndim() != 1 {
-            let msg = format!("segment {i}: expected a 1-d integer array, got shape {:?}", arr.shape());
-            return Err(Error::invalid("segments", msg).into());
-        }
-        let mut v = Vec::with_capacity(arr.len());
-        for &x in arr.as_array().iter() {
+    let items = obj.try_iter().map_err(|_| Error::invalid("segments", "expected a sequence of index arrays"))?;
+    for (i, item) in items.enumerate() {
+        let idx = int_vec(&item?, "segments", &format!("segment {i}'s point indices"))?;
+        let mut v = Vec::with_capacity(idx.len());
+        for x in idx {
             let x = u32::try_from(x)
                 .map_err(|_| Error::invalid("segments", format!("segment {i} holds index {x}, not in 0..2^32")))?;
             v.push(x);
@@ -118,10 +111,10 @@ fn preprocess<'py>(
     py: Python<'py>,
     points: &Bound<'py, PyAny>,
     segments: &Bound<'py, PyAny>,
-    num_points: usize,
-    votes: usize,
-    seed: u64,
-    keys: Option<Vec<u64>>,
+    #[pyo3(from_py_with = args::num_points)] num_points: usize,
+    #[pyo3(from_py_with = args::votes)] votes: usize,
+    #[pyo3(from_py_with = args::seed)] seed: u64,
+    #[pyo3(from_py_with = args::keys)] keys: Option<Vec<u64>>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
     let xyz = cloud_from_array(points, "points")?.xyz_vec();
     let segs = index_lists(segments)?;
@@ -150,16 +143,16 @@ fn segment(
     scorer: Option<Py<PyAny>>,
     eps: Option<Vec<f32>>,
     objective: &str,
-    min_points: usize,
+    #[pyo3(from_py_with = args::min_points)] min_points: usize,
     small_score: f32,
-    num_points: usize,
-    votes: usize,
-    seed: u64,
+    #[pyo3(from_py_with = args::num_points)] num_points: usize,
+    #[pyo3(from_py_with = args::votes)] votes: usize,
+    #[pyo3(from_py_with = args::seed)] seed: u64,
     clip_scores: bool,
     compare_exact: bool,
-    batch_size: Option<usize>,
+    #[pyo3(from_py_with = args::batch_size)] batch_size: Option<usize>,
     prune: bool,
-    scorer_num_points: Option<usize>,
+    #[pyo3(from_py_with = args::scorer_num_points)] scorer_num_points: Option<usize>,
 ) -> PyResult<PySegmentation> {
     let objective: Objective = objective.parse()?;
     let xyz = cloud_from_array(points, "points")?.xyz_vec();

@@ -113,7 +113,11 @@ fn frame_to_py(py: Python<'_>, f: sim::SimFrame, seed: u64) -> PyResult<PySimula
 /// Simulates one KITTI-like sweep of a random street scene.
 #[pyfunction]
 #[pyo3(signature = (seed = 0, **options))]
-fn simulate(py: Python<'_>, seed: u64, options: Option<&Bound<'_, PyDict>>) -> PyResult<PySimulatedFrame> {
+fn simulate(
+    py: Python<'_>,
+    #[pyo3(from_py_with = super::args::seed)] seed: u64,
+    options: Option<&Bound<'_, PyDict>>,
+) -> PyResult<PySimulatedFrame> {
     let s = settings(options)?;
     let frame = py.detach(|| sim::simulate_frame(&s.scene, &s.sensor, seed));
     frame_to_py(py, frame, seed)
@@ -125,8 +129,8 @@ fn simulate(py: Python<'_>, seed: u64, options: Option<&Bound<'_, PyDict>>) -> P
 fn simulate_dataset(
     py: Python<'_>,
     out: PathBuf,
-    frames: usize,
-    seed: u64,
+    #[pyo3(from_py_with = super::args::frames)] frames: usize,
+    #[pyo3(from_py_with = super::args::seed)] seed: u64,
     progress: Option<Bound<'_, PyAny>>,
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Vec<String>> {
@@ -152,7 +156,10 @@ fn simulate_dataset(
 /// The seed `simulate_dataset` gives frame `index` of a dataset simulated
 /// with `seed`, so frames can be simulated one at a time, anywhere.
 #[pyfunction]
-fn frame_seed(seed: u64, index: u64) -> u64 {
+fn frame_seed(
+    #[pyo3(from_py_with = super::args::seed)] seed: u64,
+    #[pyo3(from_py_with = super::args::index)] index: u64,
+) -> u64 {
     sim::frame_seed(seed, index)
 }
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import ptseg_rs
-from ptseg_rs import PtsegError
+from ptseg_rs import InvalidArgumentError, PtsegError
 from ptseg_rs.cli import main
 
 
@@ -81,3 +81,62 @@ def test_r18_show_with_a_huge_box_is_fast(tmp_path: Path) -> None:
     t = time.perf_counter()
     assert main(["show", str(bin_path), "--out", str(tmp_path / "f.png")]) == 0
     assert time.perf_counter() - t < 3.0
+
+
+# --- 13: integer arguments and labels ---------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("call", "name"),
+    [
+        (lambda p: ptseg_rs.segment(p, "geometric", min_points=-1), "min_points"),
+        (lambda p: ptseg_rs.segment(p, "geometric", votes=-2), "votes"),
+        (lambda p: ptseg_rs.segment(p, "geometric", seed=-1), "seed"),
+        (lambda p: ptseg_rs.segment(p, "geometric", batch_size=-1), "batch_size"),
+        (lambda p: ptseg_rs.segment(p, "geometric", votes=1.5), "votes"),
+        (lambda p: ptseg_rs.segment(p, "geometric", seed=2**64), "seed"),
+        (lambda p: ptseg_rs.segment(p, "geometric", num_points="8"), "num_points"),
+        (lambda p: ptseg_rs.preprocess(p, [np.arange(3)], votes=-1), "votes"),
+        (lambda p: ptseg_rs.preprocess(p, [np.arange(3)], keys=[-1]), "keys"),
+        (lambda p: ptseg_rs.preprocess(p, [np.array([0.0, 0.5])]), "segments"),
+        (lambda p: ptseg_rs.preprocess(p, [np.array([-1])]), "segments"),
+        (lambda p: ptseg_rs.render_bev_image(p, size=-5), "size"),
+        (lambda p: ptseg_rs.render_bev_image(p, size=2.5), "size"),
+        (lambda p: ptseg_rs.render_bev_image(p, np.full(len(p), 0.5)), "labels"),
+        (lambda p: ptseg_rs.label_colors(np.array([0.25])), "labels"),
+        (lambda p: ptseg_rs.simulate(seed=-1), "seed"),
+        (lambda p: ptseg_rs.frame_seed(1, -3), "index"),
+        (lambda p: ptseg_rs.sampling_indices(np.zeros((1, 8, 3), np.float32), [(-2, [0.1], [4])]), "centres"),
+    ],
+)
+def test_r18_bad_integers_name_the_argument(call, name: str) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(InvalidArgumentError, match=name):
+        call(_cloud())
+
+
+def test_r18_whole_floats_are_integers() -> None:
+    pts = _cloud()
+    a = ptseg_rs.preprocess(pts, [np.arange(10)], num_points=16, votes=2)
+    b = ptseg_rs.preprocess(pts, [np.arange(10).astype(np.float64)], num_points=16.0, votes=2.0)
+    np.testing.assert_array_equal(a, b)
+    assert ptseg_rs.segment(pts, "geometric", seed=np.uint8(3)).labels.shape == (len(pts),)
+
+
+def test_r18_error_table_refuses_fractional_labels() -> None:
+    f = ptseg_rs.simulate(3)
+    pts, truth, _ = ptseg_rs.ground_truth(f.points, f.labels, f.calib).foreground()
+    labels = ptseg_rs.euclidean_clusters(pts, 1.0)
+    table = ptseg_rs.error_table(truth, labels.astype(np.float64))
+    assert table.all == ptseg_rs.error_table(truth, labels).all
+    for bad in (np.full(len(pts), 0.5), np.full(len(pts), np.nan), np.full(len(pts), -1.0)):
+        with pytest.raises(InvalidArgumentError, match="labels"):
+            ptseg_rs.error_table(truth, bad)
+
+
+def test_r18_simulate_negative_frames_is_an_error(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    assert main(["simulate", "--frames", "-5", "--out", str(tmp_path / "sim")]) == 1
+    err = capsys.readouterr().err
+    assert "--frames" in err and "-5" in err
+    assert not (tmp_path / "sim" / "velodyne").exists()
+    with pytest.raises(InvalidArgumentError, match="frames"):
+        ptseg_rs.simulate_dataset(tmp_path / "lib", -5)

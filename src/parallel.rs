@@ -83,6 +83,22 @@ where
     (0..n).map(f).collect()
 }
 
+/// `f(i, chunk)` for every `chunk_len`-long chunk `i` of `data` (the last
+/// may be shorter), on the thread pool when parallel.
+pub fn for_each_chunk_mut<T, F>(data: &mut [T], chunk_len: usize, f: F)
+where
+    T: Send,
+    F: Fn(usize, &mut [T]) + Sync + Send,
+{
+    #[cfg(feature = "parallel")]
+    if is_parallel() {
+        use rayon::prelude::*;
+        data.par_chunks_mut(chunk_len).enumerate().for_each(|(i, c)| f(i, c));
+        return;
+    }
+    data.chunks_mut(chunk_len).enumerate().for_each(|(i, c)| f(i, c));
+}
+
 /// Runs `a` and `b`, in parallel when allowed, and returns both results.
 pub fn join<A, B, RA, RB>(a: A, b: B) -> (RA, RB)
 where

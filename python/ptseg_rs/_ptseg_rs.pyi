@@ -654,14 +654,18 @@ def render_bev_image(
     boxes: list[Label] | None = None,
     calib: Calib | None = None,
     outlines: Sequence[npt.NDArray[np.float64]] | None = None,
+    outline_labels: npt.ArrayLike | None = None,
     size: int = 800,
     extent: float = 40.0,
 ) -> npt.NDArray[np.uint8]:
     """A top-down picture (x up, y left; `extent` metres each side of the
     sensor) as an (size, size, 3) uint8 array. Points are coloured by label
     (negative labels grey); `boxes` (with `calib`) are outlined in white;
-    `outlines[k]`, a (K, 2) polygon in velodyne x, y (e.g. segment k's
-    footprint from `segment_geometry`), is drawn in segment k's colour."""
+    `outlines[k]`, a (K, 2) polygon in velodyne x, y (e.g. a footprint from
+    `segment_geometry`), is drawn in the colour of the points labelled
+    `outline_labels[k]` (default k; negative: white). Lines are clipped to
+    the image, so an outline far outside costs no more than one inside;
+    edges with a NaN or infinite end are skipped."""
 
 def write_png(path: str | os.PathLike[str], image: npt.NDArray[np.uint8]) -> None:
     """Writes an (H, W, 3) uint8 image as PNG, atomically."""
@@ -684,6 +688,15 @@ DEFAULT_EPS: tuple[float, ...]
 DEFAULT_MIN_POINTS: int
 #: Points per preprocessed segment when the scorer does not say.
 DEFAULT_NUM_POINTS: int
+#: Most points per preprocessed segment (`num_points`, a model's P).
+MAX_NUM_POINTS: int
+#: Most resamplings per segment (`votes`).
+MAX_VOTES: int
+#: Most floats in one preprocessed batch (1 GiB): `preprocess` refuses more.
+MAX_BATCH_FLOATS: int
+#: Most floats `segment` hands a scorer in one call (48 MiB: 4096 segments
+#: of 1024 points) unless `batch_size` asks for fewer.
+SCORER_BATCH_FLOATS: int
 """Names of the search objectives: "min", "avg", "avg-exact", "sum"."""
 
 @final
@@ -740,6 +753,12 @@ def preprocess(
     of segment i. Segment i is sampled with the stream keyed by `keys[i]`
     (default: i; the pipeline uses the hierarchy node id), so the output
     depends only on (seed, key, points), never on the thread count.
+
+    `num_points` is at most `MAX_NUM_POINTS`, `votes` at most `MAX_VOTES`,
+    and the whole output at most `MAX_BATCH_FLOATS` floats and the memory
+    available: a larger request is an `InvalidArgumentError`, raised
+    before anything is allocated. Indices are integers (whole-number floats
+    are accepted, 0.5 is refused).
     """
 
 def sampling_indices(
@@ -889,8 +908,12 @@ def crop_mask(
 
 @final
 class SegmentGeometry:
-    """Per-segment geometry, in the input frame; S segments."""
+    """Per-segment geometry, in the input frame; S segments, one per
+    distinct non-negative label, in ascending order of label."""
 
+    @property
+    def labels(self) -> npt.NDArray[np.int64]:
+        """(S,) the label of each segment."""
     @property
     def num_points(self) -> npt.NDArray[np.int64]:
         """(S,) points per segment."""
@@ -930,8 +953,11 @@ def segment_geometry(
     origin: tuple[float, float, float] | None = None,
     offset: tuple[float, float, float] | None = None,
 ) -> SegmentGeometry:
-    """Boxes, footprints, centroids and ranges of the segments of `labels`
-    (segment k = the points labelled k; negative labels belong to none).
+    """Boxes, footprints, centroids and ranges of the segments of `labels`:
+    one per distinct non-negative label (its points), in ascending order of
+    label, the labels themselves in `.labels`; negative labels belong to
+    none. Labels are integers (a float array of whole numbers is accepted;
+    0.5 is an `InvalidArgumentError`).
 
     `method` "lshape" fits oriented boxes by L-shape fitting (Zhang et al.
     2017, closeness criterion over headings in 1 degree steps; what a LiDAR

@@ -100,10 +100,20 @@ def _picture(
     points: np.ndarray, labels: np.ndarray | None, boxes: object, calib: object, size: int, extent: float
 ) -> np.ndarray:
     """A bird's-eye view; with labels, each segment's footprint (convex hull) in its colour."""
-    outlines = None
+    outlines = outline_labels = None
     if labels is not None:
-        outlines = core.segment_geometry(points, np.asarray(labels, np.int64)).footprints
-    return core.render_bev_image(points, labels, boxes=boxes, calib=calib, outlines=outlines, size=size, extent=extent)
+        geo = core.segment_geometry(points, labels)
+        outlines, outline_labels = geo.footprints, geo.labels
+    return core.render_bev_image(
+        points,
+        labels,
+        boxes=boxes,
+        calib=calib,
+        outlines=outlines,
+        outline_labels=outline_labels,
+        size=size,
+        extent=extent,
+    )
 
 
 def _side_by_side(left: np.ndarray, right: np.ndarray) -> np.ndarray:

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ._ptseg_rs import InvalidArgumentError, ModelError
+from ._ptseg_rs import MAX_BATCH_FLOATS, MAX_NUM_POINTS, InvalidArgumentError, ModelError
 
 __all__ = ["OnnxScorer"]
 
@@ -20,6 +20,9 @@ def _dim(d: Any) -> int | str | None:
 
 #: Segments per onnxruntime call for a model with a dynamic batch.
 DEFAULT_CHUNK = 64
+
+#: The element types a model's input and output may have.
+_FLOAT_TYPES = ("tensor(float)", "tensor(float16)", "tensor(double)")
 
 
 def _positive_or_none(name: str, value: int | None) -> int | None:
@@ -129,16 +132,30 @@ class OnnxScorer:
             inp = self._sampling_inputs(inputs, found)
         out = outputs[0]
         shape = [_dim(d) for d in inp.shape]
-        if inp.type not in ("tensor(float)", "tensor(float16)", "tensor(double)"):
+        if inp.type not in _FLOAT_TYPES:
             raise ModelError(f"{self.path}: {expected}; the input is {inp.type}")
         if len(shape) != 3 or shape[2] != 3 or not isinstance(shape[1], int):
             raise ModelError(f"{self.path}: {expected} with P fixed; the input has shape {inp.shape}")
+        if not 1 <= shape[1] <= MAX_NUM_POINTS:
+            raise ModelError(
+                f"{self.path}: the model takes P = {shape[1]} points per segment, "
+                f"expected 1 to MAX_NUM_POINTS = {MAX_NUM_POINTS}"
+            )
         oshape = [_dim(d) for d in out.shape]
         if len(oshape) not in (1, 2) or (len(oshape) == 2 and oshape[1] != 1):
             raise ModelError(f"{self.path}: {expected}; the output has shape {out.shape}")
+        # An integer output would truncate every score to 0 or 1.
+        if out.type not in _FLOAT_TYPES:
+            raise ModelError(f"{self.path}: {expected}; the output is {out.type}, expected float scores")
         batch, obatch = shape[0], oshape[0]
         if isinstance(batch, int) and isinstance(obatch, int) and batch != obatch:
             raise ModelError(f"{self.path}: {expected}; input batch {batch} but output batch {obatch}")
+        # A fixed batch is padded to its size: it must fit one preprocessed batch.
+        if isinstance(batch, int) and not 1 <= batch * shape[1] * 3 <= MAX_BATCH_FLOATS:
+            raise ModelError(
+                f"{self.path}: a fixed batch of {batch} x {shape[1]} points is outside 1 to "
+                f"MAX_BATCH_FLOATS = {MAX_BATCH_FLOATS} floats"
+            )
         self.num_points: int = shape[1]
         self.batch_size: int | None = batch if isinstance(batch, int) else None
         self._input, self._output = inp.name, out.name
@@ -158,6 +175,12 @@ class OnnxScorer:
             levels = [(int(c), [float(r) for r in radii], [int(k) for k in ks]) for c, radii, ks in json.loads(raw)]
         except (ValueError, TypeError) as e:
             raise ModelError(f"{self.path}: cannot read 'ptseg.sampling' = {raw!r}: {e}") from e
+        counts = [v for c, _, ks in levels for v in (c, *ks)]
+        if any(not 1 <= v <= MAX_NUM_POINTS for v in counts):
+            raise ModelError(
+                f"{self.path}: 'ptseg.sampling' = {raw!r}: expected centres and samples from 1 to "
+                f"MAX_NUM_POINTS = {MAX_NUM_POINTS}"
+            )
         want: dict[str, list[int]] = {}
         for li, (c, _, ks) in enumerate(levels, 1):
             want[f"fps{li}"] = [c]

@@ -85,15 +85,17 @@ def segment(
         num_points: points per segment ``P``; ``None`` takes the model's own
             ``num_points`` attribute when it has one, else ``DEFAULT_NUM_POINTS``
             (1024).
-        votes: resamplings per segment; the model scores each and the scores
-            are averaged.
+        votes: resamplings per segment (at most ``MAX_VOTES``); the model
+            scores each and the scores are averaged.
         seed: seed of the resampling (results depend on it, never on the
             thread count).
         clip_scores: clip model scores outside ``[0, 1]`` instead of raising
             :class:`ScorerError` (NaN always raises).
         compare_exact: for ``"avg"`` and ``"avg-exact"``, also run the other
             and fill ``exact_value`` and ``greedy_optimal``.
-        batch_size: most segments per model call (``None``: no limit).
+        batch_size: most segments per model call (``None``: as many as fit
+            in ``SCORER_BATCH_FLOATS``, 4096 of 1024 points, a limit that
+            always applies; Ctrl-C is seen between calls).
         prune: for ``"min"``, use the early exit (``False`` scores every node).
 
     Returns:

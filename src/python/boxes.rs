@@ -13,6 +13,8 @@ use crate::Error;
 #[pyclass(name = "SegmentGeometry", module = "ptseg_rs", frozen)]
 pub struct PySegmentGeometry {
     #[pyo3(get)]
+    labels: Py<PyArray1<i64>>,
+    #[pyo3(get)]
     num_points: Py<PyArray1<i64>>,
     #[pyo3(get)]
     centroid: Py<PyArray2<f64>>,
@@ -43,10 +45,12 @@ impl PySegmentGeometry {
     }
 }
 
-/// Builds the Python object from per-segment geometry (input frame).
-pub fn geometry_to_py(py: Python<'_>, geo: Vec<SegmentGeometry>) -> PyResult<PySegmentGeometry> {
+/// Builds the Python object from per-segment geometry (input frame), the
+/// segments labelled `labels`.
+fn geometry_to_py(py: Python<'_>, labels: Vec<i64>, geo: Vec<SegmentGeometry>) -> PyResult<PySegmentGeometry> {
     let flat3 = |f: &dyn Fn(&SegmentGeometry) -> [f64; 3]| geo.iter().flat_map(f).collect::<Vec<f64>>();
     Ok(PySegmentGeometry {
+        labels: vec_to_array1(py, labels).unbind(),
         num_points: vec_to_array1(py, geo.iter().map(|g| g.num_points as i64).collect()).unbind(),
         centroid: vec_to_array2(py, flat3(&|g| g.centroid), 3)?.unbind(),
         range: vec_to_array1(py, geo.iter().map(|g| g.range).collect()).unbind(),
@@ -62,17 +66,23 @@ pub fn geometry_to_py(py: Python<'_>, geo: Vec<SegmentGeometry>) -> PyResult<PyS
     })
 }
 
-/// Segments from per-point labels: segment k holds the points labelled k;
-/// negative labels (ground, cropped) belong to no segment.
-pub fn segments_from_labels(labels: &[i64]) -> Vec<Vec<u32>> {
-    let s = labels.iter().copied().max().map_or(0, |m| (m + 1).max(0) as usize);
-    let mut out = vec![Vec::new(); s];
-    for (i, &l) in labels.iter().enumerate() {
-        if l >= 0 {
-            out[l as usize].push(i as u32);
+/// Segments from per-point labels: one per distinct non-negative label, in
+/// ascending order of label, with its points in index order; negative
+/// labels (ground, cropped) belong to no segment. Sorted, not indexed by
+/// label: a labelling `[0, 10**8]` is two segments, not 10^8 rows.
+fn segments_from_labels(labels: &[i64]) -> (Vec<i64>, Vec<Vec<u32>>) {
+    let mut order: Vec<u32> = (0..labels.len() as u32).filter(|&i| labels[i as usize] >= 0).collect();
+    order.sort_by_key(|&i| labels[i as usize]);
+    let (mut ids, mut segments) = (Vec::new(), Vec::<Vec<u32>>::new());
+    for i in order {
+        let l = labels[i as usize];
+        if ids.last() != Some(&l) {
+            ids.push(l);
+            segments.push(Vec::new());
         }
+        segments.last_mut().expect("pushed").push(i);
     }
-    out
+    (ids, segments)
 }
 
 /// Geometry of every segment of a labelling (see the stub).
@@ -96,17 +106,15 @@ fn segment_geometry(
         )
         .into());
     }
-    if labels.iter().any(|&l| l > u32::MAX as i64) {
-        return Err(Error::invalid("labels", "labels above 2^32 are not supported").into());
-    }
     let o = origin_of(origin, &raw)?;
-    let geo = py.detach(|| -> crate::Result<Vec<SegmentGeometry>> {
+    let (ids, geo) = py.detach(|| -> crate::Result<(Vec<i64>, Vec<SegmentGeometry>)> {
         let cloud = raw.recentred(o)?;
-        let segs = segments_from_labels(&labels);
+        let (ids, segs) = segments_from_labels(&labels);
         let shift = offset.map_or(o, |d| [o[0] + d[0], o[1] + d[1], o[2] + d[2]]);
-        Ok(describe_segments(&cloud.xyz_vec(), &segs, method).into_iter().map(|g| g.translated(shift)).collect())
+        let geo = describe_segments(&cloud.xyz_vec(), &segs, method).into_iter().map(|g| g.translated(shift));
+        Ok((ids, geo.collect()))
     })?;
-    geometry_to_py(py, geo)
+    geometry_to_py(py, ids, geo)
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

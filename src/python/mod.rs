@@ -38,6 +38,11 @@ fn _ptseg_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DEFAULT_EPS", pyo3::types::PyTuple::new(m.py(), crate::DEFAULT_EPS.map(f64::from))?)?;
     m.add("DEFAULT_MIN_POINTS", crate::DEFAULT_MIN_POINTS)?;
     m.add("DEFAULT_NUM_POINTS", crate::DEFAULT_NUM_POINTS)?;
+    // The sizes refused before allocating (`crate::limits`).
+    m.add("MAX_NUM_POINTS", crate::MAX_NUM_POINTS)?;
+    m.add("MAX_VOTES", crate::MAX_VOTES)?;
+    m.add("MAX_BATCH_FLOATS", crate::MAX_BATCH_FLOATS)?;
+    m.add("SCORER_BATCH_FLOATS", crate::SCORER_BATCH_FLOATS)?;
     errors::register(m)?;
     m.add_function(wrap_pyfunction!(_after_fork_in_child, m)?)?;
     m.add_function(wrap_pyfunction!(num_threads, m)?)?;

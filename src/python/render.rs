@@ -12,7 +12,10 @@ use crate::Error;
 
 /// A bird's-eye picture as an `(H, W, 3)` uint8 array.
 #[pyfunction]
-#[pyo3(signature = (points, labels = None, *, boxes = None, calib = None, outlines = None, size = 800, extent = 40.0))]
+#[pyo3(signature = (
+    points, labels = None, *, boxes = None, calib = None, outlines = None, outline_labels = None, size = 800,
+    extent = 40.0
+))]
 #[allow(clippy::too_many_arguments)]
 fn render_bev_image<'py>(
     py: Python<'py>,
@@ -21,6 +24,7 @@ fn render_bev_image<'py>(
     boxes: Option<Vec<PyLabel>>,
     calib: Option<PyCalib>,
     outlines: Option<Vec<PyReadonlyArray2<'py, f64>>>,
+    outline_labels: Option<&Bound<'py, PyAny>>,
     #[pyo3(from_py_with = super::args::size)] size: u32,
     extent: f32,
 ) -> PyResult<Bound<'py, PyArray3<u8>>> {
@@ -39,7 +43,16 @@ fn render_bev_image<'py>(
             })
             .collect::<Result<Vec<_>, _>>()?,
     };
-    for (k, poly) in outlines.iter().flatten().enumerate() {
+    let outlines = outlines.unwrap_or_default();
+    let colours = match outline_labels {
+        None => (0..outlines.len() as i64).collect(),
+        Some(l) => labels_vec(l, "outline_labels")?,
+    };
+    if colours.len() != outlines.len() {
+        let msg = format!("expected one label per outline ({}), got {}", outlines.len(), colours.len());
+        return Err(Error::invalid("outline_labels", msg).into());
+    }
+    for (k, (poly, &label)) in outlines.iter().zip(&colours).enumerate() {
         let shape = poly.shape();
         if shape[1] != 2 {
             let msg = format!("expected (K, 2) polygons, got {shape:?} for outline {k}");
@@ -47,7 +60,8 @@ fn render_bev_image<'py>(
         }
         let corners: Vec<[f32; 2]> = poly.as_array().rows().into_iter().map(|r| [r[0] as f32, r[1] as f32]).collect();
         if !corners.is_empty() {
-            drawn.push(Outline { corners, label: Some(k as u32) });
+            // The colour of the points labelled `label` (as `point_color`).
+            drawn.push(Outline { corners, label: (label >= 0).then_some(label as u32) });
         }
     }
     let view = BevView { size_px: size, half_extent_m: extent };

@@ -13,6 +13,7 @@
 
 use crate::defaults::DEFAULT_NUM_POINTS;
 use crate::error::{Error, Result};
+use crate::limits::{check_alloc, check_count, MAX_BATCH_FLOATS, MAX_NUM_POINTS, MAX_VOTES};
 use crate::rng::Rng;
 
 /// How segments are turned into network input.
@@ -34,15 +35,17 @@ impl Default for FeatureConfig {
 }
 
 impl FeatureConfig {
-    /// Checks `num_points >= 1` and `votes >= 1`.
+    /// Checks `num_points` in `1..=MAX_NUM_POINTS` and `votes` in
+    /// `1..=MAX_VOTES` (see [`crate::MAX_NUM_POINTS`]).
     pub fn validate(&self) -> Result<()> {
-        if self.num_points == 0 {
-            return Err(Error::invalid("num_points", "expected at least 1 point per segment"));
-        }
-        if self.votes == 0 {
-            return Err(Error::invalid("votes", "expected at least 1 vote"));
-        }
-        Ok(())
+        check_count("num_points", self.num_points, MAX_NUM_POINTS, "point per segment")?;
+        check_count("votes", self.votes, MAX_VOTES, "vote")
+    }
+
+    /// Floats one preprocessed segment takes (`votes * num_points * 3`;
+    /// at most `3 * MAX_VOTES * MAX_NUM_POINTS` once validated).
+    pub fn segment_floats(&self) -> usize {
+        self.votes * self.num_points * 3
     }
 }
 
@@ -90,10 +93,15 @@ impl Features {
 /// Preprocesses `segments` (point indices into `xyz`), item `i` sampled with
 /// the stream keyed by `keys[i]`.
 ///
-/// Fails on an empty segment, an index outside `xyz`, or `keys` of the wrong
-/// length. Runs in parallel over segments.
+/// Fails on an empty segment, an index outside `xyz`, `keys` of the wrong
+/// length, or a batch above [`MAX_BATCH_FLOATS`] or the memory available
+/// (checked before anything is allocated). Runs in parallel over segments.
 pub fn preprocess(xyz: &[[f32; 3]], segments: &[&[u32]], keys: &[u64], config: &FeatureConfig) -> Result<Features> {
     config.validate()?;
+    let floats = segments.len().checked_mul(config.segment_floats());
+    let what =
+        format!("preprocessing {} segments x {} votes x {} points", segments.len(), config.votes, config.num_points);
+    check_alloc("segments", &what, floats, 4, MAX_BATCH_FLOATS)?;
     if keys.len() != segments.len() {
         return Err(Error::invalid("keys", format!("expected {} keys, got {}", segments.len(), keys.len())));
     }
@@ -108,27 +116,27 @@ pub fn preprocess(xyz: &[[f32; 3]], segments: &[&[u32]], keys: &[u64], config: &
             ));
         }
     }
-    let per: Vec<(Vec<f32>, [f32; 3])> =
-        crate::parallel::map_range(segments.len(), |i| one_segment(xyz, segments[i], keys[i], config));
-    let mut points = Vec::with_capacity(segments.len() * config.votes * config.num_points * 3);
-    let mut centroids = Vec::with_capacity(segments.len());
-    for (p, c) in per {
-        points.extend_from_slice(&p);
-        centroids.push(c);
+    let centroids: Vec<[f64; 3]> = crate::parallel::map(segments, |s| mean(xyz, s));
+    // Filled in place: the batch is the only copy.
+    let mut points = vec![0f32; segments.len() * config.segment_floats()];
+    if !points.is_empty() {
+        crate::parallel::for_each_chunk_mut(&mut points, config.segment_floats(), |i, out| {
+            sample_into(out, xyz, segments[i], &centroids[i], keys[i], config)
+        });
     }
     Ok(Features {
         points,
         num_points: config.num_points,
         votes: config.votes,
-        centroids,
+        centroids: centroids.iter().map(|m| m.map(|v| v as f32)).collect(),
         counts: segments.iter().map(|s| s.len() as u32).collect(),
     })
 }
 
-/// Centres, rotates and resamples one non-empty segment (indices checked).
-fn one_segment(xyz: &[[f32; 3]], idx: &[u32], key: u64, config: &FeatureConfig) -> (Vec<f32>, [f32; 3]) {
-    // f64 accumulation: a far segment's coordinates are ~80 m and it may hold
-    // tens of thousands of points, enough for f32 sums to drift.
+/// The mean of a segment's points, accumulated in f64: a far segment's
+/// coordinates are ~80 m and it may hold tens of thousands of points,
+/// enough for f32 sums to drift.
+fn mean(xyz: &[[f32; 3]], idx: &[u32]) -> [f64; 3] {
     let mut mean = [0f64; 3];
     for &i in idx {
         let p = xyz[i as usize];
@@ -137,15 +145,18 @@ fn one_segment(xyz: &[[f32; 3]], idx: &[u32], key: u64, config: &FeatureConfig) 
         }
     }
     let n = idx.len() as f64;
-    mean.iter_mut().for_each(|m| *m /= n);
+    mean.map(|m| m / n)
+}
+
+/// Centres on `mean`, rotates and resamples one non-empty segment (indices
+/// checked) into `out` (`votes * num_points * 3` floats).
+fn sample_into(out: &mut [f32], xyz: &[[f32; 3]], idx: &[u32], mean: &[f64; 3], key: u64, config: &FeatureConfig) {
     let theta = mean[1].atan2(mean[0]);
     let (s, c) = theta.sin_cos();
     let mut rng = Rng::for_item(config.seed, key);
-    let mut out = Vec::with_capacity(config.votes * config.num_points * 3);
-    for _ in 0..config.votes * config.num_points {
+    for o in out.as_chunks_mut::<3>().0 {
         let p = xyz[idx[rng.below(idx.len() as u32) as usize] as usize];
         let (x, y, z) = (p[0] as f64 - mean[0], p[1] as f64 - mean[1], p[2] as f64 - mean[2]);
-        out.extend_from_slice(&[(c * x + s * y) as f32, (-s * x + c * y) as f32, z as f32]);
+        *o = [(c * x + s * y) as f32, (-s * x + c * y) as f32, z as f32];
     }
-    (out, [mean[0] as f32, mean[1] as f32, mean[2] as f32])
 }

@@ -35,7 +35,8 @@ pub struct SegmentOptions {
     /// For avg and avg-exact, also run the other one and report whether the
     /// greedy reached the exact optimum.
     pub compare_exact: bool,
-    /// Most segments per scorer call (`None`: no limit).
+    /// Most segments per scorer call (`None`: as many as fit in
+    /// [`crate::SCORER_BATCH_FLOATS`], a limit that always applies).
     pub batch_size: Option<usize>,
     /// For min, use the early exit and score lazily (the default); `false`
     /// scores every node in one call and runs the unpruned search.
@@ -198,7 +199,10 @@ impl Scoring<'_> {
             (0..ids.len()).filter(|&k| self.tree.node(ids[k]).len() >= self.options.min_points).collect();
         self.stats.nodes_small += ids.len() - model.len();
         let votes = self.options.features.votes;
-        let chunk = self.options.batch_size.unwrap_or(usize::MAX).max(1);
+        // Calls stay under the batch size asked for and under the floats of
+        // one scorer call.
+        let fit = (crate::limits::SCORER_BATCH_FLOATS / self.options.features.segment_floats()).max(1);
+        let chunk = self.options.batch_size.unwrap_or(usize::MAX).clamp(1, fit);
         for part in model.chunks(chunk) {
             let t = Instant::now();
             let segments: Vec<&[u32]> = part.iter().map(|&k| self.tree.points(ids[k])).collect();

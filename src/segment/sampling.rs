@@ -17,6 +17,7 @@
 //! preprocessed segment and [`sample_batch`] for a batch, in parallel.
 
 use crate::error::{Error, Result};
+use crate::limits::{check_alloc, MAX_BATCH_FLOATS, MAX_NUM_POINTS};
 
 /// One set-abstraction level: `centres` sampled points, and for each radius
 /// a neighbourhood of `samples[k]` points.
@@ -40,7 +41,8 @@ pub struct SamplingConfig {
 
 impl SamplingConfig {
     /// Checks every level: at least one centre, one scale, matching
-    /// `radii`/`samples` lengths, positive finite radii and sample counts.
+    /// `radii`/`samples` lengths, positive finite radii and sample counts,
+    /// and centres and samples per ball up to [`crate::MAX_NUM_POINTS`].
     pub fn validate(&self) -> Result<()> {
         for (l, level) in self.levels.iter().enumerate() {
             if level.centres == 0 {
@@ -61,6 +63,12 @@ impl SamplingConfig {
             }
             if level.samples.contains(&0) {
                 return Err(Error::invalid("sampling", format!("level {l}: expected at least 1 sample per ball")));
+            }
+            if let Some(&big) = std::iter::once(&level.centres).chain(&level.samples).find(|&&v| v > MAX_NUM_POINTS) {
+                return Err(Error::invalid(
+                    "sampling",
+                    format!("level {l}: {big} centres or samples per ball, above the limit of {MAX_NUM_POINTS}"),
+                ));
             }
         }
         Ok(())
@@ -190,6 +198,9 @@ pub fn sample_batch(points: &[f32], num_points: usize, config: &SamplingConfig) 
         return Err(Error::NonFinite { what: "points".into(), index: k / 3, value: points[k] });
     }
     let items = points.len() / (num_points * 3);
+    let what = format!("sampling indices for {items} items");
+    // Gathered per item, then copied into the arrays: two u32 per index.
+    check_alloc("points", &what, items.checked_mul(config.item_len()), 8, MAX_BATCH_FLOATS)?;
     let per: Vec<Vec<u32>> = crate::parallel::map_range(items, |i| {
         let item = &points[i * num_points * 3..(i + 1) * num_points * 3];
         sample_item(item.as_chunks::<3>().0, config)

@@ -58,9 +58,32 @@ def test_degenerate_segments_are_finite() -> None:
     np.testing.assert_array_equal(geo.box_center[1], [5, 5, 0])
     assert geo.box_size[2, 0] == pytest.approx(np.sqrt(8)) and geo.box_size[2, 1] == pytest.approx(0)
     assert [len(f) for f in geo.footprints] == [1, 1, 2]
-    # A label with no point: an empty segment, all zeros, no NaN.
+    np.testing.assert_array_equal(geo.labels, [0, 1, 2])
+    # A label with no point has no segment: one row per label present.
     geo = ptseg_rs.segment_geometry(pts[:1], np.array([1]))
-    assert geo.num_points.tolist() == [0, 1] and np.isfinite(geo.box_size).all()
+    assert geo.labels.tolist() == [1] and geo.num_points.tolist() == [1] and np.isfinite(geo.box_size).all()
+
+
+def test_r18_sparse_huge_and_float_labels() -> None:
+    pts = _car_l(15.0, -3.0, 0.4)
+    n = len(pts)
+    # One label of 1e8 used to allocate a segment per label value (abort);
+    # segments are now the labels present, in ascending order.
+    labels = np.zeros(n, np.int64)
+    labels[: n // 2] = 10**8
+    labels[-1] = 2**62
+    geo = ptseg_rs.segment_geometry(pts, labels)
+    assert geo.labels.tolist() == [0, 10**8, 2**62] and geo.num_points.tolist() == [n - n // 2 - 1, n // 2, 1]
+    # Whole-number floats are labels; fractional ones are refused, never truncated.
+    same = ptseg_rs.segment_geometry(pts, labels.astype(np.float64) * 0 + 3.0)
+    assert same.labels.tolist() == [3] and same.num_points.tolist() == [n]
+    for bad in (0.5, np.nan, np.inf, 2.0**64):
+        with pytest.raises(ptseg_rs.InvalidArgumentError, match="labels"):
+            ptseg_rs.segment_geometry(pts, np.full(n, bad))
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match="labels"):
+        ptseg_rs.segment_geometry(pts, np.full(n, 2**63, np.uint64))
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match="labels"):
+        ptseg_rs.segment_geometry(pts, np.full(n, "a"))
 
 
 def test_far_from_origin_boxes_match() -> None:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import ptseg_rs
-from ptseg_rs import InvalidArgumentError, PtsegError
+from ptseg_rs import InvalidArgumentError, ModelError, PtsegError
 from ptseg_rs.cli import main
 
 
@@ -81,6 +81,77 @@ def test_r18_show_with_a_huge_box_is_fast(tmp_path: Path) -> None:
     t = time.perf_counter()
     assert main(["show", str(bin_path), "--out", str(tmp_path / "f.png")]) == 0
     assert time.perf_counter() - t < 3.0
+
+
+# --- 9: sizes -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda p: ptseg_rs.segment(p, "geometric", votes=10**6), "votes"),
+        (lambda p: ptseg_rs.segment(p, "geometric", num_points=2**40), "num_points"),
+        (lambda p: ptseg_rs.preprocess(p, [np.arange(10)], num_points=2**40), "num_points"),
+        (lambda p: ptseg_rs.preprocess(p, [np.arange(10)], votes=2**33), "votes"),
+        (lambda p: ptseg_rs.preprocess(p, [np.arange(10)] * 2000, num_points=2**16), "segments.*limit"),
+        (lambda p: ptseg_rs.sampling_indices(np.zeros((1, 8, 3), np.float32), [(2**31, [0.1], [4])]), "sampling"),
+    ],
+)
+def test_r18_oversized_requests_are_refused_before_allocating(call, match: str) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(InvalidArgumentError, match=match):
+        call(_cloud())
+
+
+def test_r18_segment_splits_big_batches() -> None:
+    calls: list[int] = []
+
+    def scorer(batch: np.ndarray) -> np.ndarray:
+        calls.append(len(batch))
+        return np.full(len(batch), 0.5, np.float32)
+
+    rng = np.random.default_rng(1)
+    centres = rng.uniform(-200, 200, (300, 3))
+    pts = (centres[:, None] + rng.normal(0, 0.2, (300, 12, 3))).reshape(-1, 3).astype(np.float32)
+    seg = ptseg_rs.segment(pts, scorer, num_points=2**14, eps=[1.0])
+    per_call = ptseg_rs.SCORER_BATCH_FLOATS // (3 * 2**14)
+    assert max(calls) <= per_call < sum(calls) == seg.stats["scorer_items"]
+
+
+def _model(path: Path, in_shape: list, out_type: str) -> str:
+    """Sigmoid of each segment's mean, cast to `out_type` ("FLOAT", "INT64")."""
+    onnx = pytest.importorskip("onnx")
+    from onnx import TensorProto, helper
+
+    out = getattr(TensorProto, out_type)
+    x = helper.make_tensor_value_info("x", TensorProto.FLOAT, in_shape)
+    nodes = [
+        helper.make_node("Flatten", ["x"], ["flat"], axis=1),
+        helper.make_node("ReduceMean", ["flat"], ["m"], axes=[1], keepdims=0),
+        helper.make_node("Sigmoid", ["m"], ["s"]),
+        helper.make_node("Cast", ["s"], ["y"], to=out),
+    ]
+    y = helper.make_tensor_value_info("y", out, [in_shape[0]])
+    model = helper.make_model(helper.make_graph(nodes, "m", [x], [y]), opset_imports=[helper.make_opsetid("", 13)])
+    model.ir_version = 8
+    onnx.save(model, str(path))
+    return str(path)
+
+
+@pytest.mark.parametrize(
+    ("in_shape", "out_type", "match"),
+    [
+        (["batch", 2**31, 3], "FLOAT", "MAX_NUM_POINTS"),
+        (["batch", 0, 3], "FLOAT", "MAX_NUM_POINTS"),
+        ([2**30, 1024, 3], "FLOAT", "MAX_BATCH_FLOATS"),
+        (["batch", 64, 3], "INT64", r"tensor\(int64\), expected float scores"),
+    ],
+)
+def test_r18_models_that_would_allocate_or_truncate_are_refused(
+    tmp_path: Path, in_shape: list, out_type: str, match: str
+) -> None:
+    path = _model(tmp_path / "m.onnx", in_shape, out_type)
+    with pytest.raises(ModelError, match=match):
+        ptseg_rs.OnnxScorer(path)
 
 
 # --- 13: integer arguments and labels ---------------------------------------------

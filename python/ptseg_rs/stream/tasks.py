@@ -207,8 +207,8 @@ def segment_dicts(geo: core.SegmentGeometry, scores: Sequence[float]) -> list[di
     """The JSON entries of the segments: score, counts, boxes, footprint."""
     return [
         {
-            "label": k,
-            "score": float(scores[k]),
+            "label": int(geo.labels[k]),
+            "score": float(scores[geo.labels[k]]),
             "num_points": int(geo.num_points[k]),
             "centroid": geo.centroid[k].tolist(),
             "range": float(geo.range[k]),

@@ -52,6 +52,10 @@ pub enum Error {
     /// An objectness model could not be loaded or has the wrong shape.
     #[error("model: {0}")]
     Model(String),
+    /// The caller's interruption hook fired (Ctrl-C in Python; see
+    /// [`with_interrupt_hook`](crate::with_interrupt_hook)).
+    #[error("interrupted")]
+    Interrupted,
 }
 
 /// `Result` with the library's [`Error`].

@@ -41,6 +41,7 @@
 mod cloud;
 mod defaults;
 mod error;
+mod interrupt;
 mod io;
 mod limits;
 mod parallel;
@@ -62,6 +63,7 @@ mod python;
 pub use cloud::{check_finite, PointCloud, FIELDS};
 pub use defaults::{DEFAULT_EPS, DEFAULT_MIN_POINTS, DEFAULT_NUM_POINTS};
 pub use error::{Error, Result};
+pub use interrupt::{check as check_interrupt, with_hook as with_interrupt_hook};
 pub use limits::{available_memory, MAX_BATCH_FLOATS, MAX_NUM_POINTS, MAX_VOTES, SCORER_BATCH_FLOATS};
 pub use parallel::{mark_forked, num_threads, NUM_THREADS_ENV};
 pub use rng::Rng;

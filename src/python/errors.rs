@@ -110,6 +110,10 @@ impl From<Error> for PyErr {
             Error::NonFinite { .. } => raise(py, |c| &c.non_finite, msg),
             Error::Scorer(_) => raise(py, |c| &c.scorer, msg),
             Error::Model(_) => raise(py, |c| &c.model, msg),
+            // What the signal handler raised, as Python would have raised it.
+            Error::Interrupted => {
+                super::signals::take_raised().unwrap_or_else(|| pyo3::exceptions::PyKeyboardInterrupt::new_err(msg))
+            }
         })
     }
 }

@@ -16,6 +16,7 @@ mod render;
 mod sampling;
 mod scan;
 mod search;
+mod signals;
 mod sim;
 
 /// Marks a forked child so later work stays serial (see `parallel`).

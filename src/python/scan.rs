@@ -220,7 +220,7 @@ fn prepare_scan<'py>(
     let options = ScanOptions { origin, crop: Crop { min_range, max_range, min_z, max_z }, ground };
     let (p, secs) = py.detach(|| {
         let t = std::time::Instant::now();
-        rust_prepare_scan(&raw, &options).map(|p| (p, t.elapsed().as_secs_f64()))
+        super::signals::interruptible(|| rust_prepare_scan(&raw, &options)).map(|p| (p, t.elapsed().as_secs_f64()))
     })?;
     Ok(PyPreparedScan {
         origin: (p.origin[0], p.origin[1], p.origin[2]),

@@ -12,6 +12,7 @@ use pyo3::types::PyDict;
 
 use crate::python::args;
 use crate::python::arrays::{cloud_from_array, int_vec, vec_to_array1};
+use crate::python::signals::interruptible;
 use crate::segment::features::{preprocess as rs_preprocess, FeatureConfig, Features};
 use crate::segment::pipeline::{segment as rs_segment, SegmentOptions};
 use crate::segment::score::{GeometricScorer, Objectness};
@@ -180,7 +181,7 @@ fn segment(
             Scorer::Python(PyScorer { callable, num_points: scorer_num_points, raised: None })
         }
     };
-    let result = py.detach(|| rs_segment(&xyz, scorer.as_dyn(), &options));
+    let result = py.detach(|| interruptible(|| rs_segment(&xyz, scorer.as_dyn(), &options)));
     match result {
         Ok(seg) => Ok(PySegmentation { inner: seg }),
         Err(e) => {

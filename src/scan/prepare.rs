@@ -186,6 +186,7 @@ pub fn prepare_scan(raw: &RawCloud, options: &ScanOptions) -> Result<PreparedSca
     let cloud = raw.recentred(origin)?;
     let xyz = cloud.xyz_vec();
     let crop = options.crop.classify(&xyz);
+    crate::interrupt::check()?;
     let mut class = vec![0i64; xyz.len()];
     let mut counts = StageCounts { input: xyz.len(), skipped: raw.skipped, ..StageCounts::default() };
     let mut cropped_kept = Vec::with_capacity(xyz.len());
@@ -271,6 +272,7 @@ pub fn segment_scan(
     let t0 = std::time::Instant::now();
     let prepared = prepare_scan(raw, scan)?;
     let prepare_s = t0.elapsed().as_secs_f64();
+    crate::interrupt::check()?;
     let kept_xyz = prepared.kept_xyz();
     let segmentation = segment(&kept_xyz, scorer, options)?;
     let mut labels = prepared.class.clone();

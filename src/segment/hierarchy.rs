@@ -92,6 +92,7 @@ impl HierarchyBuilder {
         validate_eps(&self.eps)?;
         check_points(xyz, "points")?;
         let levels = hierarchy_levels(xyz, &self.eps, self.method);
+        crate::interrupt::check()?;
         // A smaller radius only removes edges, so the levels nest and the
         // refinement check of `Tree::from_partitions` is not needed.
         let tree = assemble_levels(levels)?;

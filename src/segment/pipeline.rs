@@ -87,6 +87,7 @@ pub fn segment(xyz: &[[f32; 3]], scorer: &mut dyn Objectness, options: &SegmentO
     let t0 = Instant::now();
     let tree = HierarchyBuilder::new().eps(&options.eps).build(xyz)?.into_tree();
     let hierarchy_s = t0.elapsed().as_secs_f64();
+    crate::interrupt::check()?;
     let mut seg = segment_tree(xyz, &tree, scorer, options)?;
     seg.stats.hierarchy_s = hierarchy_s;
     seg.stats.total_s += hierarchy_s;
@@ -122,6 +123,7 @@ pub fn segment_tree(
         _ => {
             let all: Vec<NodeId> = stree.ids().collect();
             let scores = if all.is_empty() { Vec::new() } else { ctx.score(&all)? };
+            crate::interrupt::check()?;
             let cut = match objective {
                 Objective::Min => search_min_unpruned(&stree, &scores)?,
                 Objective::Sum => search_sum(&stree, &scores)?,
@@ -204,6 +206,7 @@ impl Scoring<'_> {
         let fit = (crate::limits::SCORER_BATCH_FLOATS / self.options.features.segment_floats()).max(1);
         let chunk = self.options.batch_size.unwrap_or(usize::MAX).clamp(1, fit);
         for part in model.chunks(chunk) {
+            crate::interrupt::check()?;
             let t = Instant::now();
             let segments: Vec<&[u32]> = part.iter().map(|&k| self.tree.points(ids[k])).collect();
             // Keyed by the hierarchy's node id: a node's sample does not
@@ -211,6 +214,7 @@ impl Scoring<'_> {
             let keys: Vec<u64> = part.iter().map(|&k| self.original[ids[k].index()].0 as u64).collect();
             let features = preprocess(self.xyz, &segments, &keys, &self.options.features)?;
             self.stats.preprocess_s += t.elapsed().as_secs_f64();
+            crate::interrupt::check()?;
             let t = Instant::now();
             let mut scores = self.scorer.score(&features)?;
             self.stats.scoring_s += t.elapsed().as_secs_f64();

@@ -4,6 +4,9 @@ anything large is allocated, in bounded time, with nothing half-written."""
 
 from __future__ import annotations
 
+import signal
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -211,3 +214,36 @@ def test_r18_simulate_negative_frames_is_an_error(tmp_path: Path, capsys) -> Non
     assert not (tmp_path / "sim" / "velodyne").exists()
     with pytest.raises(InvalidArgumentError, match="frames"):
         ptseg_rs.simulate_dataset(tmp_path / "lib", -5)
+
+
+# --- 13: Ctrl-C -----------------------------------------------------------------
+
+_LONG_CALL = """
+import sys, time
+import numpy as np
+import ptseg_rs
+rng = np.random.default_rng(0)
+centres = rng.uniform(-300, 300, (8000, 3)).astype(np.float32)
+pts = (centres[:, None, :] + rng.normal(0, 0.3, (len(centres), 40, 3))).reshape(-1, 3).astype(np.float32)
+print("start", flush=True)
+ptseg_rs.segment(pts, "geometric", num_points=4096, votes=4, objective="avg")
+print("finished", flush=True)
+"""
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGINT to a child is POSIX")
+def test_r18_ctrl_c_stops_a_long_segment_promptly(tmp_path: Path) -> None:
+    script = tmp_path / "long.py"
+    script.write_text(_LONG_CALL)
+    child = subprocess.Popen(
+        [sys.executable, str(script)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path
+    )
+    assert child.stdout is not None and child.stdout.readline().strip() == "start"
+    time.sleep(1.0)  # well inside the Rust call (uninterrupted it takes several seconds)
+    t = time.perf_counter()
+    child.send_signal(signal.SIGINT)
+    out, err = child.communicate(timeout=60)
+    delay = time.perf_counter() - t
+    assert "finished" not in out, "the call ended before the signal: make it longer"
+    assert "KeyboardInterrupt" in err and child.returncode != 0
+    assert delay < 1.5, f"{delay:.2f} s from SIGINT to exit"

@@ -207,9 +207,8 @@ def _source(args: argparse.Namespace, inputs: Any, suffixes: Sequence[str] | Non
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
-    import pickle
-
-    from .stream import EvalOptions, EvalTask, EvalTotals, FrameStore, run_frames
+    from .stream import EvalOptions, EvalTask, EvalTotals, run_frames
+    from .stream.tasks import EvalCache
 
     opts = EvalOptions(
         methods=tuple(dict.fromkeys(args.methods)),
@@ -225,17 +224,18 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             f"{source.description} has no labels: evaluation needs ground truth (label_2/, label_02/)"
         )
     totals = EvalTotals()
-    store = FrameStore(args.cache, {"eval": opts.as_dict()}) if args.cache else None
+    store = EvalCache(args.cache, {"eval": opts.as_dict()}) if args.cache else None
 
     def keep(ref: Any, res: Any, digest: str) -> None:
         stats = res.value["stats"]
         if store is not None:
-            store.commit(ref.id, digest, {f"{ref.id}.pkl": pickle.dumps(stats)})
+            store.commit_stats(ref.id, digest, stats)
         totals.merge(stats)
 
     def skip(ref: Any) -> None:
-        # A cache we wrote ourselves, verified by its sha256 in the record.
-        totals.merge(pickle.loads((Path(args.cache) / f"{ref.id}.pkl").read_bytes()))
+        # Parsed and checked when the store accepted the frame as done.
+        assert store is not None
+        totals.merge(store.cached(ref.id))
 
     with _engine(args) as engine:
         summary = run_frames(

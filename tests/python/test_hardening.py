@@ -4,6 +4,8 @@ anything large is allocated, in bounded time, with nothing half-written."""
 
 from __future__ import annotations
 
+import json
+import pickle
 import signal
 import subprocess
 import sys
@@ -247,3 +249,70 @@ def test_r18_ctrl_c_stops_a_long_segment_promptly(tmp_path: Path) -> None:
     assert "finished" not in out, "the call ended before the signal: make it longer"
     assert "KeyboardInterrupt" in err and child.returncode != 0
     assert delay < 1.5, f"{delay:.2f} s from SIGINT to exit"
+
+
+# --- 2: the evaluation cache ------------------------------------------------------
+
+
+def test_r18_eval_cache_is_json_and_a_planted_pickle_never_runs(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    ptseg_rs.simulate_dataset(tmp_path / "sim", 2, seed=5)
+    cache = tmp_path / "cache"
+    argv = ["eval", str(tmp_path / "sim"), "--methods", "ec", "gt-avg", "--format", "json", "--cache", str(cache)]
+    assert main(argv) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert sorted(p.name for p in cache.iterdir() if p.is_file()) == ["000000.stats.json", "000001.stats.json"]
+    # Plant what used to be loaded: a pickle that runs code, vouched for by
+    # a record in the same folder, and a stats entry that is not ours.
+    marker = tmp_path / "ran"
+
+    class RunsCode:
+        def __reduce__(self):  # type: ignore[no-untyped-def]
+            return (exec, (f"open({str(marker)!r}, 'w').close()",))
+
+    from ptseg_rs.stream.outputs import sha256_file
+
+    planted = cache / "000000.pkl"
+    planted.write_bytes(pickle.dumps(RunsCode()))
+    rec_path = cache / ".ptseg" / "000000.json"
+    rec = json.loads(rec_path.read_text())
+    rec["outputs"]["000000.pkl"] = sha256_file(planted)
+    rec_path.write_text(json.dumps(rec))
+    bad = cache / "000001.stats.json"
+    bad.write_text(json.dumps({"format": 1, "tables": {"EC(2)": [[1, 2], [0, 0, 0], []]}, "ap": {}}))
+    rec_path = cache / ".ptseg" / "000001.json"
+    rec = json.loads(rec_path.read_text())
+    rec["outputs"]["000001.stats.json"] = sha256_file(bad)
+    rec_path.write_text(json.dumps(rec))
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out) == first
+    assert not marker.exists()
+    # Frame 0 was skipped (its JSON entry is intact); frame 1 recomputed.
+    assert "1 done, 1 skipped" in captured.err
+    assert json.loads(bad.read_text())["tables"]["EC(2)"] != [[1, 2], [0, 0, 0], []]
+
+
+def test_r18_cache_entries_are_checked() -> None:
+    from ptseg_rs.stream.tasks import EvalStats
+
+    f = ptseg_rs.simulate(2)
+    pts, truth, _ = ptseg_rs.ground_truth(f.points, f.labels, f.calib).foreground()
+    h = ptseg_rs.build_hierarchy(pts)
+    stats = EvalStats()
+    seg = ptseg_rs.search_scores(h, ptseg_rs.node_objectness(h, truth), "avg")
+    stats.add("gt", truth, seg.labels, seg)
+    doc = json.loads(json.dumps(stats.to_json()))
+    back = EvalStats.from_json(doc)
+    assert back.tables["gt"].all == stats.tables["gt"].all and back.ap["gt"].result() == stats.ap["gt"].result()
+    for broken in (
+        [],
+        {**doc, "format": 0},
+        {**doc, "tables": {"gt": [[1, 2, -3], [0, 0, 0], []]}},
+        {**doc, "tables": {"gt": [[True, 0, 0], [0, 0, 0], []]}},
+        {**doc, "tables": {"gt": [[2**70, 0, 0], [0, 0, 0], []]}},
+        {**doc, "ap": {"gt": [False, [[], [[[0.5, 7, None]]]]]}},
+        {**doc, "ap": {"gt": [False, [[], []]]}},
+        {**doc, "worst": {"gt": "x"}},
+    ):
+        with pytest.raises(ptseg_rs.ParseError):
+            EvalStats.from_json(broken)

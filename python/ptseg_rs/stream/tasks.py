@@ -17,10 +17,12 @@ from typing import Any
 import numpy as np
 
 from .. import _ptseg_rs as core
-from .._ptseg_rs import InvalidArgumentError
+from .._ptseg_rs import InvalidArgumentError, ParseError
 from .frames import FrameRef
+from .outputs import FrameStore
 
 __all__ = [
+    "EvalCache",
     "EvalOptions",
     "EvalStats",
     "EvalTask",
@@ -90,6 +92,145 @@ class EvalStats:
             acc = core.APAccumulator()
             acc.add_frame(truth, seg.segments, list(seg.scores))
             self.ap[name] = acc
+
+    def to_json(self) -> dict[str, Any]:
+        """The statistics as plain JSON values (the `--cache` format): each
+        table's counts and each accumulator's records, nothing executable."""
+        tables = {name: _table_state(t) for name, t in self.tables.items()}
+        ap = {name: list(acc.__getstate__()) for name, acc in self.ap.items()}
+        return {"format": CACHE_FORMAT, "tables": tables, "ap": ap, "worst": self.worst, "stages": self.stages}
+
+    @classmethod
+    def from_json(cls, doc: Any) -> EvalStats:
+        """The inverse of `to_json`, for a document read from disk and so
+        untrusted: every field is checked, and anything else is a
+        `ParseError` saying what."""
+        if not isinstance(doc, dict) or doc.get("format") != CACHE_FORMAT:
+            raise ParseError(f"expected a ptseg eval cache entry of format {CACHE_FORMAT}")
+        tables, ap, worst, stages = (_mapping(doc, k) for k in ("tables", "ap", "worst", "stages"))
+        out = cls(
+            worst={k: _number(v, k) for k, v in worst.items()}, stages={k: _number(v, k) for k, v in stages.items()}
+        )
+        for name, state in tables.items():
+            all_, near, per_class = _seq(state, 3, name)
+            classes = [_seq(row, 3, name) for row in _seq(per_class, None, name)]
+            out.tables[name] = core.ErrorTable._from_state(
+                (
+                    _counts(all_, name),
+                    _counts(near, name),
+                    [(_str(c, name), _counts(a, name), _counts(n, name)) for c, a, n in classes],
+                )
+            )
+        for name, state in ap.items():
+            ignore_shared, parts = _seq(state, 2, name)
+            objects, records = _seq(parts, 2, name)
+            if not isinstance(ignore_shared, bool):
+                raise ParseError(f"{name}: expected a bool, got {ignore_shared!r}")
+            objects = [
+                (_str(c, name), _count(n, name)) for c, n in (_seq(o, 2, name) for o in _seq(objects, None, name))
+            ]
+            records = [
+                [_record(r, name) for r in _seq(per_threshold, None, name)]
+                for per_threshold in _seq(records, None, name)
+            ]
+            acc = core.APAccumulator(ignore_shared=ignore_shared)
+            try:
+                acc.__setstate__((ignore_shared, (objects, records)))
+            except core.PtsegError as e:
+                raise ParseError(f"{name}: {e}") from None
+            out.ap[name] = acc
+        return out
+
+
+#: Version of the `--cache` entries (`EvalStats.to_json`).
+CACHE_FORMAT = 1
+#: A frame's entry is a few KB; anything past this is not ours.
+MAX_CACHE_ENTRY_BYTES = 64 << 20
+
+
+def _table_state(t: core.ErrorTable) -> list[Any]:
+    _, (state,) = t.__reduce__()
+    return list(state)
+
+
+def _mapping(doc: dict[str, Any], key: str) -> dict[str, Any]:
+    v = doc.get(key)
+    if not isinstance(v, dict) or not all(isinstance(k, str) for k in v):
+        raise ParseError(f"{key}: expected an object keyed by name")
+    return v
+
+
+def _seq(v: Any, n: int | None, where: str) -> list[Any]:
+    if not isinstance(v, list) or (n is not None and len(v) != n):
+        raise ParseError(f"{where}: expected a list{'' if n is None else f' of {n}'}, got {v!r:.80}")
+    return v
+
+
+def _count(v: Any, where: str) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < 2**63:
+        raise ParseError(f"{where}: expected a count, got {v!r:.80}")
+    return v
+
+
+def _counts(v: Any, where: str) -> tuple[int, int, int]:
+    a, b, c = (_count(x, where) for x in _seq(v, 3, where))
+    return a, b, c
+
+
+def _number(v: Any, where: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ParseError(f"{where}: expected a number, got {v!r:.80}")
+    return float(v)
+
+
+def _str(v: Any, where: str) -> str:
+    if not isinstance(v, str):
+        raise ParseError(f"{where}: expected a string, got {v!r:.80}")
+    return v
+
+
+def _record(v: Any, where: str) -> tuple[float, int, str | None]:
+    score, kind, cls = _seq(v, 3, where)
+    if cls is not None:
+        cls = _str(cls, where)
+    if kind not in (0, 1, 2) or isinstance(kind, bool):
+        raise ParseError(f"{where}: expected a record outcome 0, 1 or 2, got {kind!r:.80}")
+    return _number(score, where), kind, cls
+
+
+class EvalCache(FrameStore):
+    """`ptseg eval --cache DIR`: a `FrameStore` of per-frame `EvalStats`
+    as JSON (``ID.stats.json``). A cache folder is untrusted input: an
+    entry is parsed and checked (`EvalStats.from_json`) before a frame is
+    skipped, and one that does not parse is computed again and rewritten.
+    Nothing in it is ever executed (earlier versions kept pickles; their
+    ``ID.pkl`` files are ignored, and those frames recomputed)."""
+
+    def __init__(self, out: str | os.PathLike[str], options: dict[str, Any]) -> None:
+        super().__init__(out, {**options, "cache_format": CACHE_FORMAT})
+        self._loaded: dict[str, EvalStats] = {}
+
+    def _stats_path(self, frame_id: str) -> Path:
+        return self.out / f"{frame_id}.stats.json"
+
+    def done(self, frame_id: str, input_digest: str) -> bool:
+        if not super().done(frame_id, input_digest):
+            return False
+        path = self._stats_path(frame_id)
+        try:
+            if path.stat().st_size > MAX_CACHE_ENTRY_BYTES:
+                return False
+            self._loaded[frame_id] = EvalStats.from_json(json.loads(path.read_bytes()))
+        except (OSError, ValueError, RecursionError):  # ParseError and bad JSON are ValueErrors
+            return False
+        return True
+
+    def cached(self, frame_id: str) -> EvalStats:
+        """The statistics of a frame `done` accepted."""
+        return self._loaded.pop(frame_id)
+
+    def commit_stats(self, frame_id: str, input_digest: str, stats: EvalStats) -> None:
+        self.commit(frame_id, input_digest, {self._stats_path(frame_id).name: json.dumps(stats.to_json()).encode()})
 
 
 class EvalTotals:

@@ -11,6 +11,7 @@ import base64
 import html
 import json
 import os
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -74,8 +75,11 @@ def write_html(
     xyz = np.ascontiguousarray(xyz[:, :3])
     if len(xyz) == 0:
         raise InvalidArgumentError("points: the cloud is empty")
-    if not np.isfinite(xyz).all():
-        raise InvalidArgumentError(f"points: {int((~np.isfinite(xyz).any(axis=1)).sum())} points are not finite")
+    bad = ~np.isfinite(xyz).all(axis=1)
+    if bad.any():
+        raise InvalidArgumentError(
+            f"points: {int(bad.sum())} of {len(xyz)} points are not finite (the first is row {int(np.argmax(bad))})"
+        )
     layers = _layers(labels, len(xyz))
     edges = np.zeros((0, 3), np.float32)
     if boxes:
@@ -95,8 +99,20 @@ def write_html(
         "edges": _b64(edges),
         "boxes": len(edges) // 24,
     }
-    # "</" inside the JSON would end its script element early.
     template = (Path(__file__).parent / "view3d.html").read_text(encoding="utf-8")
-    page = template.replace("__TITLE__", html.escape(title)).replace("__DATA__", json.dumps(data).replace("</", "<\\/"))
+    fills = {"__TITLE__": html.escape(title), "__DATA__": _script_json(data)}
+    # One pass over the template: a title holding "__DATA__" stays text.
+    page = re.sub("__TITLE__|__DATA__", lambda m: fills[m.group(0)], template)
     atomic_write(path, page.encode("utf-8"))
     return Path(path)
+
+
+def _script_json(data: object) -> str:
+    """`data` as JSON that is inert inside a ``<script>`` element: ``<``,
+    ``>`` and ``&`` are written as ``\\u003c``-style escapes (so neither
+    ``</script>`` nor ``<!--`` can end or change the element, whatever a
+    title or layer name holds), and ``ensure_ascii`` escapes U+2028 and
+    U+2029 with every other non-ASCII character. JSON.parse reads the
+    escapes back as the same characters."""
+    text = json.dumps(data, ensure_ascii=True)
+    return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import pickle
+import shutil
 import signal
 import subprocess
 import sys
@@ -18,6 +19,8 @@ import pytest
 import ptseg_rs
 from ptseg_rs import InvalidArgumentError, ModelError, PtsegError
 from ptseg_rs.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _cloud(n: int = 300, seed: int = 0) -> np.ndarray:
@@ -316,3 +319,48 @@ def test_r18_cache_entries_are_checked() -> None:
     ):
         with pytest.raises(ptseg_rs.ParseError):
             EvalStats.from_json(broken)
+
+
+# --- 11: the 3-D view -------------------------------------------------------------
+
+
+def test_r18_hostile_titles_and_layer_names_cannot_break_the_page(tmp_path: Path) -> None:
+    from ptseg_rs.view3d import write_html
+
+    hostile = "<!--<script>alert(1)</script>--></script>&amp;\u2028\u2029__DATA__"
+    n = 5
+    out = write_html(
+        tmp_path / "v.html", _cloud(n), {hostile: np.arange(n), "b</script>": np.zeros(n, int)}, title=hostile
+    )
+    page = out.read_text(encoding="utf-8")
+    head, rest = page.split('<script id="data" type="application/json">', 1)
+    data, rest = rest.split("</script>", 1)
+    assert not any(c in data for c in "<>&\u2028\u2029")
+    doc = json.loads(data)
+    assert doc["title"] == hostile and [la["name"] for la in doc["layers"]] == [hostile, "b</script>"]
+    # The page's own script follows, intact, and the title is text.
+    template = (ROOT / "python" / "ptseg_rs" / "view3d.html").read_text(encoding="utf-8")
+    assert rest == template.split("__DATA__</script>", 1)[1]
+    assert "<" not in head.split("<title>", 1)[1].split("</title>", 1)[0]
+    node = shutil.which("node")
+    if node is None:
+        pytest.skip("node not installed: the data is not parsed by a JavaScript engine")
+    (tmp_path / "data.json").write_text(data, encoding="utf-8")
+    js = "const d = JSON.parse(require('fs').readFileSync(process.argv[1], 'utf8'));"
+    js += "console.log(JSON.stringify(d.title))"
+    r = subprocess.run([node, "-e", js, str(tmp_path / "data.json")], capture_output=True, text=True, check=True)
+    assert json.loads(r.stdout) == hostile
+    script = rest.split("<script>", 1)[1].split("</script>", 1)[0]
+    (tmp_path / "view.js").write_text(script, encoding="utf-8")
+    subprocess.run([node, "--check", str(tmp_path / "view.js")], check=True)
+
+
+def test_r18_one_nan_row_is_counted(tmp_path: Path) -> None:
+    from ptseg_rs.view3d import write_html
+
+    pts = _cloud(10).astype(np.float64)
+    pts[3, 1] = np.nan
+    pts[7] = np.inf
+    with pytest.raises(InvalidArgumentError, match=r"2 of 10 points are not finite \(the first is row 3\)"):
+        write_html(tmp_path / "v.html", pts)
+    assert not list(tmp_path.iterdir())

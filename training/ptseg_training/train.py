@@ -180,7 +180,11 @@ def train(
 
 
 def load_checkpoint(path: str | os.PathLike[str], device: str = "cpu") -> PointNet2:
-    ckpt = torch.load(path, map_location=device, weights_only=False)
+    """The model of a checkpoint `train` wrote. Loaded with
+    ``weights_only=True``: a checkpoint is plain tensors, dicts, lists and
+    numbers, and one that needs anything else to unpickle (a received file
+    that would run code) is refused with `pickle.UnpicklingError`."""
+    ckpt = torch.load(path, map_location=device, weights_only=True)
     model = build_model(Preset.from_dict(ckpt["preset"]))
     model.load_state_dict(ckpt["state_dict"])
     return model.eval()

@@ -219,3 +219,24 @@ def test_recipes_fill_only_the_options_left_out():
     _apply_recipe(args)
     assert (args.preset, args.sweep_frames, args.epochs) == ("compact", 120, 3)
     assert set(RECIPES["foreground"]) == set(RECIPES["sweep"])
+
+
+class _RunsCode:
+    """An object whose unpickling runs code: what a received checkpoint may hold."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):  # type: ignore[no-untyped-def]
+        return (exec, (f"open({str(self.marker)!r}, 'w').close()",))
+
+
+def test_r18_checkpoint_that_runs_code_is_refused(tmp_path):
+    import pickle
+
+    marker = tmp_path / "ran"
+    path = tmp_path / "evil.pt"
+    torch.save({"preset": _RunsCode(marker), "state_dict": {}}, path)
+    with pytest.raises(pickle.UnpicklingError):
+        load_checkpoint(path)
+    assert not marker.exists()

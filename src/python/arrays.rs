@@ -19,9 +19,16 @@ pub fn points_array<'py, T: numpy::Element>(
         Ok(a) => a,
         Err(_) => {
             let np = obj.py().import("numpy")?;
-            let converted = np.call_method1("asarray", (obj, dtype)).map_err(|e| {
-                Error::invalid(argument, format!("expected a float array of shape (N, 3) or (N, 4), got {e}"))
-            })?;
+            let expected = |detail: String| {
+                Error::invalid(argument, format!("expected a float array of shape (N, 3) or (N, 4), got {detail}"))
+            };
+            let converted = np.call_method1("asarray", (obj,)).map_err(|e| expected(e.to_string()))?;
+            // Numbers only: numpy would parse strings and drop imaginary parts.
+            let dtype_of = converted.getattr("dtype")?;
+            if !"fiu".contains(dtype_of.getattr("kind")?.extract::<String>()?.as_str()) {
+                return Err(expected(format!("dtype {dtype_of}")).into());
+            }
+            let converted = converted.call_method1("astype", (dtype,)).map_err(|e| expected(e.to_string()))?;
             converted.extract::<PyReadonlyArray2<'py, T>>().map_err(|_| {
                 Error::invalid(
                     argument,

@@ -193,6 +193,15 @@ def test_r18_bad_integers_name_the_argument(call, name: str) -> None:  # type: i
         call(_cloud())
 
 
+@pytest.mark.parametrize("dtype", [np.complex64, str, bool, object])
+def test_r18_points_must_be_numbers(dtype: type) -> None:
+    # numpy would parse strings and drop imaginary parts without a word.
+    pts = _cloud(20).astype(dtype)
+    for call in (lambda: ptseg_rs.build_hierarchy(pts), lambda: ptseg_rs.remove_ground(pts)):
+        with pytest.raises(InvalidArgumentError, match="points: expected a float array"):
+            call()
+
+
 def test_r18_whole_floats_are_integers() -> None:
     pts = _cloud()
     a = ptseg_rs.preprocess(pts, [np.arange(10)], num_points=16, votes=2)

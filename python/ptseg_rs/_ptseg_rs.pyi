@@ -39,6 +39,9 @@ def num_threads() -> int:
     """Number of worker threads Rust work uses (`PTSEG_NUM_THREADS` caps it)."""
 
 def _after_fork_in_child() -> None: ...
+def _panic_for_tests(site: str) -> None:
+    """Panics on purpose ("here", "detached" or "pool"), for the tests of
+    the panic boundary: raises InternalError. Not part of the API."""
 
 # --- KITTI I/O and ground truth ---------------------------------------------
 

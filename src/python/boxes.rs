@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 
 use super::arrays::{labels_vec, raw_from_array, vec_to_array1, vec_to_array2};
 use super::scan::origin_of;
+use crate::python::errors::guard;
 use crate::scan::boxes::{describe_segments, BoxMethod, SegmentGeometry};
 use crate::Error;
 
@@ -36,12 +37,12 @@ pub struct PySegmentGeometry {
 
 #[pymethods]
 impl PySegmentGeometry {
-    fn __len__(&self) -> usize {
-        self.footprints.len()
+    fn __len__(&self) -> PyResult<usize> {
+        guard(|| Ok(self.footprints.len()))
     }
 
-    fn __repr__(&self) -> String {
-        format!("SegmentGeometry(segments={})", self.footprints.len())
+    fn __repr__(&self) -> PyResult<String> {
+        guard(|| Ok(format!("SegmentGeometry(segments={})", self.footprints.len())))
     }
 }
 
@@ -96,25 +97,27 @@ fn segment_geometry(
     origin: Option<[f64; 3]>,
     offset: Option<[f64; 3]>,
 ) -> PyResult<PySegmentGeometry> {
-    let raw = raw_from_array(points, "points")?;
-    let method = BoxMethod::from_name(method)?;
-    let labels = labels_vec(labels, "labels")?;
-    if labels.len() != raw.len() {
-        return Err(Error::invalid(
-            "labels",
-            format!("expected one label per point ({}), got {}", raw.len(), labels.len()),
-        )
-        .into());
-    }
-    let o = origin_of(origin, &raw)?;
-    let (ids, geo) = py.detach(|| -> crate::Result<(Vec<i64>, Vec<SegmentGeometry>)> {
-        let cloud = raw.recentred(o)?;
-        let (ids, segs) = segments_from_labels(&labels);
-        let shift = offset.map_or(o, |d| [o[0] + d[0], o[1] + d[1], o[2] + d[2]]);
-        let geo = describe_segments(&cloud.xyz_vec(), &segs, method).into_iter().map(|g| g.translated(shift));
-        Ok((ids, geo.collect()))
-    })?;
-    geometry_to_py(py, ids, geo)
+    guard(|| {
+        let raw = raw_from_array(points, "points")?;
+        let method = BoxMethod::from_name(method)?;
+        let labels = labels_vec(labels, "labels")?;
+        if labels.len() != raw.len() {
+            return Err(Error::invalid(
+                "labels",
+                format!("expected one label per point ({}), got {}", raw.len(), labels.len()),
+            )
+            .into());
+        }
+        let o = origin_of(origin, &raw)?;
+        let (ids, geo) = py.detach(|| -> crate::Result<(Vec<i64>, Vec<SegmentGeometry>)> {
+            let cloud = raw.recentred(o)?;
+            let (ids, segs) = segments_from_labels(&labels);
+            let shift = offset.map_or(o, |d| [o[0] + d[0], o[1] + d[1], o[2] + d[2]]);
+            let geo = describe_segments(&cloud.xyz_vec(), &segs, method).into_iter().map(|g| g.translated(shift));
+            Ok((ids, geo.collect()))
+        })?;
+        geometry_to_py(py, ids, geo)
+    })
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

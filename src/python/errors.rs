@@ -130,3 +130,22 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("InternalError", &c.internal)?;
     Ok(())
 }
+
+/// Runs a binding's body, a Rust panic in it (on this thread, inside
+/// `py.detach`, or in a pool thread, which re-raises it here) becoming an
+/// `InternalError`. Without it PyO3 raises `PanicException`, a
+/// `BaseException` that escapes `except Exception`. The last line of
+/// defence: every `#[pyfunction]` and `#[pymethods]` body is
+/// `guard(|| ...)` (checked by `tests/python/test_hardening.py`), and no
+/// panic is expected to reach it.
+pub fn guard<T>(body: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(body)).unwrap_or_else(|payload| {
+        let what = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("a panic without a message");
+        let msg = format!("ptseg_rs panicked, a bug: please report it with this message: {what}");
+        Err(Python::attach(|py| raise(py, |c| &c.internal, msg)))
+    })
+}

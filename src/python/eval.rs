@@ -14,6 +14,7 @@ use crate::eval::{
     worst_case_iou as rs_worst_case_iou, ApAccumulator, ApParts, Counts, ErrorTable, GtObject, Leftovers,
     OverlapPolicy,
 };
+use crate::python::errors::guard;
 use crate::segment::search::{search, Objective};
 use crate::segment::segmentation::Segmentation;
 use crate::Error;
@@ -51,74 +52,91 @@ fn counts_from((objects, under, over): CountsTuple) -> Counts {
 impl PyErrorTable {
     /// An empty table, to merge frames into.
     #[new]
-    fn new() -> Self {
-        PyErrorTable { inner: ErrorTable::default() }
+    fn new() -> PyResult<Self> {
+        guard(|| Ok(PyErrorTable { inner: ErrorTable::default() }))
     }
 
     /// `{"objects", "under", "over", "total"}` (percent) over all objects.
     #[getter]
     fn all<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        counts_dict(py, &self.inner.all)
+        guard(|| counts_dict(py, &self.inner.all))
     }
 
     /// The same for objects within 15 m.
     #[getter]
     fn near<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        counts_dict(py, &self.inner.near)
+        guard(|| counts_dict(py, &self.inner.near))
     }
 
     /// `{class: {"all": {...}, "near": {...}}}`.
     #[getter]
     fn per_class<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(py);
-        for (k, (all, near)) in &self.inner.per_class {
-            let row = PyDict::new(py);
-            row.set_item("all", counts_dict(py, all)?)?;
-            row.set_item("near", counts_dict(py, near)?)?;
-            d.set_item(k, row)?;
-        }
-        Ok(d)
+        guard(|| {
+            let d = PyDict::new(py);
+            for (k, (all, near)) in &self.inner.per_class {
+                let row = PyDict::new(py);
+                row.set_item("all", counts_dict(py, all)?)?;
+                row.set_item("near", counts_dict(py, near)?)?;
+                d.set_item(k, row)?;
+            }
+            Ok(d)
+        })
     }
 
     /// Mean total error over the classes present: `(all, near)`.
     #[getter]
-    fn class_mean_total(&self) -> (f64, f64) {
-        self.inner.class_mean_total()
+    fn class_mean_total(&self) -> PyResult<(f64, f64)> {
+        guard(|| Ok(self.inner.class_mean_total()))
     }
 
     /// A new table holding both (frames are summed, never averaged).
-    fn merged(&self, other: &PyErrorTable) -> PyErrorTable {
-        let mut inner = self.inner.clone();
-        inner.merge(&other.inner);
-        PyErrorTable { inner }
+    fn merged(&self, other: &PyErrorTable) -> PyResult<PyErrorTable> {
+        guard(|| {
+            Ok({
+                let mut inner = self.inner.clone();
+                inner.merge(&other.inner);
+                PyErrorTable { inner }
+            })
+        })
     }
 
     /// Pickling: the table is frozen, so it is rebuilt from its counts by
     /// `_from_state` rather than mutated by `__setstate__`.
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (ErrorTableState,))> {
-        let ctor = py.get_type::<PyErrorTable>().getattr("_from_state")?;
-        let t = &self.inner;
-        let per_class = t.per_class.iter().map(|(c, (a, n))| (c.clone(), counts_tuple(a), counts_tuple(n))).collect();
-        Ok((ctor, ((counts_tuple(&t.all), counts_tuple(&t.near), per_class),)))
+        guard(|| {
+            let ctor = py.get_type::<PyErrorTable>().getattr("_from_state")?;
+            let t = &self.inner;
+            let per_class =
+                t.per_class.iter().map(|(c, (a, n))| (c.clone(), counts_tuple(a), counts_tuple(n))).collect();
+            Ok((ctor, ((counts_tuple(&t.all), counts_tuple(&t.near), per_class),)))
+        })
     }
 
     /// The inverse of `__reduce__`.
     #[classmethod]
-    fn _from_state(_cls: &Bound<'_, pyo3::types::PyType>, state: ErrorTableState) -> PyErrorTable {
-        let (all, near, per_class) = state;
-        let per_class = per_class.into_iter().map(|(c, a, n)| (c, (counts_from(a), counts_from(n)))).collect();
-        PyErrorTable { inner: ErrorTable { all: counts_from(all), near: counts_from(near), per_class } }
+    fn _from_state(_cls: &Bound<'_, pyo3::types::PyType>, state: ErrorTableState) -> PyResult<PyErrorTable> {
+        guard(|| {
+            Ok({
+                let (all, near, per_class) = state;
+                let per_class = per_class.into_iter().map(|(c, a, n)| (c, (counts_from(a), counts_from(n)))).collect();
+                PyErrorTable { inner: ErrorTable { all: counts_from(all), near: counts_from(near), per_class } }
+            })
+        })
     }
 
-    fn __repr__(&self) -> String {
-        let a = &self.inner.all;
-        format!(
-            "ErrorTable(objects={}, under={:.1}%, over={:.1}%, total={:.1}%)",
-            a.objects,
-            a.under_pct(),
-            a.over_pct(),
-            a.total_pct()
-        )
+    fn __repr__(&self) -> PyResult<String> {
+        guard(|| {
+            Ok({
+                let a = &self.inner.all;
+                format!(
+                    "ErrorTable(objects={}, under={:.1}%, over={:.1}%, total={:.1}%)",
+                    a.objects,
+                    a.under_pct(),
+                    a.over_pct(),
+                    a.total_pct()
+                )
+            })
+        })
     }
 }
 
@@ -141,14 +159,16 @@ fn error_table(
     labels: &Bound<'_, PyAny>,
     ignore_shared: bool,
 ) -> PyResult<PyErrorTable> {
-    let labels = segment_labels(labels)?;
-    let (gt, cloud) = truth.rust();
-    let policy = if ignore_shared { OverlapPolicy::IgnoreSharedPoints } else { OverlapPolicy::SkipObject };
-    let inner = py.detach(|| {
-        let xyz = cloud.xyz_vec();
-        evaluate(&labels, &xyz, &GtObject::from_truth(gt), policy).map(|o| ErrorTable::from_outcomes(&o))
-    })?;
-    Ok(PyErrorTable { inner })
+    guard(|| {
+        let labels = segment_labels(labels)?;
+        let (gt, cloud) = truth.rust();
+        let policy = if ignore_shared { OverlapPolicy::IgnoreSharedPoints } else { OverlapPolicy::SkipObject };
+        let inner = py.detach(|| {
+            let xyz = cloud.xyz_vec();
+            evaluate(&labels, &xyz, &GtObject::from_truth(gt), policy).map(|o| ErrorTable::from_outcomes(&o))
+        })?;
+        Ok(PyErrorTable { inner })
+    })
 }
 
 /// Per-object verdicts: a list of dicts with `object`, `class`, `range`,
@@ -161,26 +181,28 @@ fn evaluate_objects<'py>(
     labels: &Bound<'py, PyAny>,
     ignore_shared: bool,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    let labels = segment_labels(labels)?;
-    let (gt, cloud) = truth.rust();
-    let policy = if ignore_shared { OverlapPolicy::IgnoreSharedPoints } else { OverlapPolicy::SkipObject };
-    let outcomes = py.detach(|| evaluate(&labels, &cloud.xyz_vec(), &GtObject::from_truth(gt), policy))?;
-    outcomes
-        .into_iter()
-        .map(|o| {
-            let d = PyDict::new(py);
-            d.set_item("object", o.object)?;
-            d.set_item("class", o.class)?;
-            d.set_item("range", o.range)?;
-            d.set_item("segment", o.segment)?;
-            d.set_item("intersection", o.intersection)?;
-            d.set_item("segment_size", o.segment_size)?;
-            d.set_item("object_size", o.object_size)?;
-            d.set_item("under", o.under)?;
-            d.set_item("over", o.over)?;
-            Ok(d)
-        })
-        .collect()
+    guard(|| {
+        let labels = segment_labels(labels)?;
+        let (gt, cloud) = truth.rust();
+        let policy = if ignore_shared { OverlapPolicy::IgnoreSharedPoints } else { OverlapPolicy::SkipObject };
+        let outcomes = py.detach(|| evaluate(&labels, &cloud.xyz_vec(), &GtObject::from_truth(gt), policy))?;
+        outcomes
+            .into_iter()
+            .map(|o| {
+                let d = PyDict::new(py);
+                d.set_item("object", o.object)?;
+                d.set_item("class", o.class)?;
+                d.set_item("range", o.range)?;
+                d.set_item("segment", o.segment)?;
+                d.set_item("intersection", o.intersection)?;
+                d.set_item("segment_size", o.segment_size)?;
+                d.set_item("object_size", o.object_size)?;
+                d.set_item("under", o.under)?;
+                d.set_item("over", o.over)?;
+                Ok(d)
+            })
+            .collect()
+    })
 }
 
 fn policy(ignore_shared: bool) -> OverlapPolicy {
@@ -210,12 +232,14 @@ fn node_objectness<'py>(
     truth: &PyGroundTruth,
     weighted: bool,
 ) -> PyResult<Bound<'py, PyArray1<f32>>> {
-    check_same_cloud(hierarchy, truth)?;
-    let (gt, cloud) = truth.rust();
-    let scores = py.detach(|| {
-        rs_node_objectness(hierarchy.rust().tree(), &cloud.xyz_vec(), &GtObject::from_truth(gt), weighted)
-    })?;
-    Ok(vec_to_array1(py, scores))
+    guard(|| {
+        check_same_cloud(hierarchy, truth)?;
+        let (gt, cloud) = truth.rust();
+        let scores = py.detach(|| {
+            rs_node_objectness(hierarchy.rust().tree(), &cloud.xyz_vec(), &GtObject::from_truth(gt), weighted)
+        })?;
+        Ok(vec_to_array1(py, scores))
+    })
 }
 
 /// The EC(all)* oracle's error table: every object matched against the
@@ -228,28 +252,32 @@ fn oracle_table(
     truth: &PyGroundTruth,
     ignore_shared: bool,
 ) -> PyResult<PyErrorTable> {
-    check_same_cloud(hierarchy, truth)?;
-    let (gt, cloud) = truth.rust();
-    let out = py.detach(|| {
-        oracle_outcomes(hierarchy.rust().tree(), &cloud.xyz_vec(), &GtObject::from_truth(gt), policy(ignore_shared))
-    })?;
-    Ok(PyErrorTable { inner: ErrorTable::from_outcomes(&out) })
+    guard(|| {
+        check_same_cloud(hierarchy, truth)?;
+        let (gt, cloud) = truth.rust();
+        let out = py.detach(|| {
+            oracle_outcomes(hierarchy.rust().tree(), &cloud.xyz_vec(), &GtObject::from_truth(gt), policy(ignore_shared))
+        })?;
+        Ok(PyErrorTable { inner: ErrorTable::from_outcomes(&out) })
+    })
 }
 
 /// The worst-case IoU of one frame (Eq. 11 before the mean over frames):
 /// the smallest best-IoU of any segment; None without segments.
 #[pyfunction]
 fn worst_case_iou(truth: &PyGroundTruth, labels: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
-    let labels = segment_labels(labels)?;
-    let (gt, cloud) = truth.rust();
-    if labels.len() != cloud.len() {
-        return Err(Error::invalid(
-            "labels",
-            format!("expected one label per point ({}), got {}", cloud.len(), labels.len()),
-        )
-        .into());
-    }
-    Ok(rs_worst_case_iou(&labels, &GtObject::from_truth(gt))?)
+    guard(|| {
+        let labels = segment_labels(labels)?;
+        let (gt, cloud) = truth.rust();
+        if labels.len() != cloud.len() {
+            return Err(Error::invalid(
+                "labels",
+                format!("expected one label per point ({}), got {}", cloud.len(), labels.len()),
+            )
+            .into());
+        }
+        Ok(rs_worst_case_iou(&labels, &GtObject::from_truth(gt))?)
+    })
 }
 
 /// Searches `hierarchy` with given per-node `scores` (e.g. from
@@ -262,16 +290,18 @@ fn search_scores(
     scores: PyReadonlyArray1<'_, f32>,
     objective: &str,
 ) -> PyResult<PySegmentation> {
-    let objective: Objective = objective.parse()?;
-    let scores = scores.as_array().to_vec();
-    if let Some(s) = scores.iter().find(|s| !(0.0..=1.0).contains(*s)) {
-        return Err(Error::invalid("scores", format!("expected scores in [0, 1], got {s}")).into());
-    }
-    let tree = hierarchy.rust().tree();
-    let seg = py.detach(|| {
-        search(tree, &scores, objective).map(|cut| Segmentation::from_cut(tree, &cut, &scores, objective))
-    })?;
-    Ok(PySegmentation::from_rust(seg))
+    guard(|| {
+        let objective: Objective = objective.parse()?;
+        let scores = scores.as_array().to_vec();
+        if let Some(s) = scores.iter().find(|s| !(0.0..=1.0).contains(*s)) {
+            return Err(Error::invalid("scores", format!("expected scores in [0, 1], got {s}")).into());
+        }
+        let tree = hierarchy.rust().tree();
+        let seg = py.detach(|| {
+            search(tree, &scores, objective).map(|cut| Segmentation::from_cut(tree, &cut, &scores, objective))
+        })?;
+        Ok(PySegmentation::from_rust(seg))
+    })
 }
 
 /// Instance-segmentation AP over IoU 0.5:0.05:0.95, accumulated frame by
@@ -286,8 +316,8 @@ pub struct PyApAccumulator {
 impl PyApAccumulator {
     #[new]
     #[pyo3(signature = (*, ignore_shared = false))]
-    fn new(ignore_shared: bool) -> Self {
-        PyApAccumulator { inner: ApAccumulator::new(), ignore_shared }
+    fn new(ignore_shared: bool) -> PyResult<Self> {
+        guard(|| Ok(PyApAccumulator { inner: ApAccumulator::new(), ignore_shared }))
     }
 
     /// Adds one frame's segments (point-index arrays) with their scores.
@@ -297,62 +327,70 @@ impl PyApAccumulator {
         segments: Vec<PyReadonlyArray1<'_, i64>>,
         scores: Vec<f32>,
     ) -> PyResult<()> {
-        if segments.len() != scores.len() {
-            return Err(Error::invalid(
-                "scores",
-                format!("expected one score per segment ({}), got {}", segments.len(), scores.len()),
-            )
-            .into());
-        }
-        let mut segs = Vec::with_capacity(segments.len());
-        for (s, score) in segments.iter().zip(scores) {
-            let idx: Result<Vec<u32>, _> = s.as_array().iter().map(|&p| u32::try_from(p)).collect();
-            let idx = idx.map_err(|_| Error::invalid("segments", "expected non-negative point indices"))?;
-            segs.push((idx, score));
-        }
-        let (gt, cloud) = truth.rust();
-        self.inner.add_frame(&segs, &GtObject::from_truth(gt), cloud.len(), policy(self.ignore_shared))?;
-        Ok(())
+        guard(|| {
+            if segments.len() != scores.len() {
+                return Err(Error::invalid(
+                    "scores",
+                    format!("expected one score per segment ({}), got {}", segments.len(), scores.len()),
+                )
+                .into());
+            }
+            let mut segs = Vec::with_capacity(segments.len());
+            for (s, score) in segments.iter().zip(scores) {
+                let idx: Result<Vec<u32>, _> = s.as_array().iter().map(|&p| u32::try_from(p)).collect();
+                let idx = idx.map_err(|_| Error::invalid("segments", "expected non-negative point indices"))?;
+                segs.push((idx, score));
+            }
+            let (gt, cloud) = truth.rust();
+            self.inner.add_frame(&segs, &GtObject::from_truth(gt), cloud.len(), policy(self.ignore_shared))?;
+            Ok(())
+        })
     }
 
     /// Appends `other`'s frames after this one's (frames evaluated apart
     /// merge into the AP of the whole set, identical to adding them here in
     /// that order).
     fn merge(&mut self, other: &PyApAccumulator) -> PyResult<()> {
-        if other.ignore_shared != self.ignore_shared {
-            return Err(Error::invalid("other", "expected an accumulator with the same ignore_shared").into());
-        }
-        self.inner.merge(&other.inner);
-        Ok(())
+        guard(|| {
+            if other.ignore_shared != self.ignore_shared {
+                return Err(Error::invalid("other", "expected an accumulator with the same ignore_shared").into());
+            }
+            self.inner.merge(&other.inner);
+            Ok(())
+        })
     }
 
-    fn __getstate__(&self) -> (bool, ApParts) {
-        (self.ignore_shared, self.inner.to_parts())
+    fn __getstate__(&self) -> PyResult<(bool, ApParts)> {
+        guard(|| Ok((self.ignore_shared, self.inner.to_parts())))
     }
 
     fn __setstate__(&mut self, state: (bool, ApParts)) -> PyResult<()> {
-        let (ignore_shared, parts) = state;
-        self.inner = ApAccumulator::from_parts(parts)?;
-        self.ignore_shared = ignore_shared;
-        Ok(())
+        guard(|| {
+            let (ignore_shared, parts) = state;
+            self.inner = ApAccumulator::from_parts(parts)?;
+            self.ignore_shared = ignore_shared;
+            Ok(())
+        })
     }
 
     /// `{"ap": float, "per_threshold": {thr: ap}, "per_class": {class: ap}}`, percent.
     fn result<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let r = self.inner.result();
-        let d = PyDict::new(py);
-        d.set_item("ap", r.ap)?;
-        let per = PyDict::new(py);
-        for (t, ap) in r.per_threshold {
-            per.set_item((t * 100.0).round() / 100.0, ap)?;
-        }
-        d.set_item("per_threshold", per)?;
-        let per_class = PyDict::new(py);
-        for (class, ap) in r.per_class {
-            per_class.set_item(class, ap)?;
-        }
-        d.set_item("per_class", per_class)?;
-        Ok(d)
+        guard(|| {
+            let r = self.inner.result();
+            let d = PyDict::new(py);
+            d.set_item("ap", r.ap)?;
+            let per = PyDict::new(py);
+            for (t, ap) in r.per_threshold {
+                per.set_item((t * 100.0).round() / 100.0, ap)?;
+            }
+            d.set_item("per_threshold", per)?;
+            let per_class = PyDict::new(py);
+            for (class, ap) in r.per_class {
+                per_class.set_item(class, ap)?;
+            }
+            d.set_item("per_class", per_class)?;
+            Ok(d)
+        })
     }
 }
 
@@ -368,11 +406,13 @@ fn detection_labels<'py>(
     plus: bool,
     eps: f32,
 ) -> PyResult<Bound<'py, PyArray1<i64>>> {
-    let cloud = cloud_from_array(points, "points")?;
-    let dets: Vec<_> = detections.iter().map(|d| d.rust().clone()).collect();
-    let leftovers = if plus { Leftovers::Cluster { eps } } else { Leftovers::OneSegment };
-    let labels = py.detach(|| rs_detection_labels(&cloud, &dets, calib.rust(), leftovers))?;
-    Ok(vec_to_array1(py, labels.into_iter().map(i64::from).collect()))
+    guard(|| {
+        let cloud = cloud_from_array(points, "points")?;
+        let dets: Vec<_> = detections.iter().map(|d| d.rust().clone()).collect();
+        let leftovers = if plus { Leftovers::Cluster { eps } } else { Leftovers::OneSegment };
+        let labels = py.detach(|| rs_detection_labels(&cloud, &dets, calib.rust(), leftovers))?;
+        Ok(vec_to_array1(py, labels.into_iter().map(i64::from).collect()))
+    })
 }
 
 /// Adds this part's classes and functions to the module.

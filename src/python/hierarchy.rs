@@ -8,6 +8,7 @@ use pyo3::types::{PySlice, PyTuple};
 
 use super::arrays::{cloud_from_array, vec_to_array1};
 use crate::defaults::DEFAULT_EPS;
+use crate::python::errors::guard;
 use crate::segment::cluster::{euclidean_clusters_with, ClusterMethod};
 use crate::segment::hierarchy::{Hierarchy, HierarchyBuilder};
 use crate::segment::tree::NodeId;
@@ -87,87 +88,95 @@ impl PyHierarchy {
 impl PyHierarchy {
     /// Number of nodes (segment candidates).
     #[getter]
-    fn num_nodes(&self) -> usize {
-        self.inner.tree().len()
+    fn num_nodes(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.tree().len()))
     }
 
     /// Number of points of the cloud.
     #[getter]
-    fn num_points(&self) -> usize {
-        self.inner.tree().num_points()
+    fn num_points(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.tree().num_points()))
     }
 
     /// The thresholds, one per level, in metres (descending).
     #[getter]
     fn eps<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        PyTuple::new(py, self.inner.eps().iter().map(|&e| e as f64))
+        guard(|| PyTuple::new(py, self.inner.eps().iter().map(|&e| e as f64)))
     }
 
     /// The permutation of point indices (read-only uint32, shape (N,)) in
     /// which every node is the contiguous range ``starts[k]:ends[k]``.
     #[getter]
-    fn order(&self, py: Python<'_>) -> Py<PyArray1<u32>> {
-        self.order.clone_ref(py)
+    fn order(&self, py: Python<'_>) -> PyResult<Py<PyArray1<u32>>> {
+        guard(|| Ok(self.order.clone_ref(py)))
     }
 
     /// First position of each node's points in ``order`` (uint32, shape (num_nodes,)).
     #[getter]
-    fn starts(&self, py: Python<'_>) -> Py<PyArray1<u32>> {
-        self.node_field(py, |n| n.start)
+    fn starts(&self, py: Python<'_>) -> PyResult<Py<PyArray1<u32>>> {
+        guard(|| Ok(self.node_field(py, |n| n.start)))
     }
 
     /// One past the last position of each node's points (uint32).
     #[getter]
-    fn ends(&self, py: Python<'_>) -> Py<PyArray1<u32>> {
-        self.node_field(py, |n| n.end)
+    fn ends(&self, py: Python<'_>) -> PyResult<Py<PyArray1<u32>>> {
+        guard(|| Ok(self.node_field(py, |n| n.end)))
     }
 
     /// Number of points of each node, ``ends - starts`` (uint32).
     #[getter]
-    fn sizes(&self, py: Python<'_>) -> Py<PyArray1<u32>> {
-        self.node_field(py, |n| n.end - n.start)
+    fn sizes(&self, py: Python<'_>) -> PyResult<Py<PyArray1<u32>>> {
+        guard(|| Ok(self.node_field(py, |n| n.end - n.start)))
     }
 
     /// Parent of each node, -1 for a root (int64).
     #[getter]
-    fn parents(&self, py: Python<'_>) -> Py<PyArray1<i64>> {
-        self.node_field(py, |n| n.parent.map_or(-1, |p| p.0 as i64))
+    fn parents(&self, py: Python<'_>) -> PyResult<Py<PyArray1<i64>>> {
+        guard(|| Ok(self.node_field(py, |n| n.parent.map_or(-1, |p| p.0 as i64))))
     }
 
     /// First level (index into ``eps``) at which each node is a component (uint8).
     #[getter]
-    fn first_levels(&self, py: Python<'_>) -> Py<PyArray1<u8>> {
-        self.node_field(py, |n| n.first_level)
+    fn first_levels(&self, py: Python<'_>) -> PyResult<Py<PyArray1<u8>>> {
+        guard(|| Ok(self.node_field(py, |n| n.first_level)))
     }
 
     /// Last level at which each node's point set is still a component (uint8).
     #[getter]
-    fn last_levels(&self, py: Python<'_>) -> Py<PyArray1<u8>> {
-        self.node_field(py, |n| n.last_level)
+    fn last_levels(&self, py: Python<'_>) -> PyResult<Py<PyArray1<u8>>> {
+        guard(|| Ok(self.node_field(py, |n| n.last_level)))
     }
 
     /// The root nodes, in order of position (uint32).
     #[getter]
-    fn roots(&self, py: Python<'_>) -> Py<PyArray1<u32>> {
-        let v: Vec<u32> = self.inner.tree().roots().iter().map(|r| r.0).collect();
-        vec_to_array1(py, v).unbind()
+    fn roots(&self, py: Python<'_>) -> PyResult<Py<PyArray1<u32>>> {
+        guard(|| {
+            Ok({
+                let v: Vec<u32> = self.inner.tree().roots().iter().map(|r| r.0).collect();
+                vec_to_array1(py, v).unbind()
+            })
+        })
     }
 
     /// The children of ``node``, in order of position (uint32; empty for a
     /// leaf). Raises IndexError for a node out of range.
     fn children(&self, py: Python<'_>, node: i64) -> PyResult<Py<PyArray1<u32>>> {
-        let id = self.node_id(node)?;
-        let v: Vec<u32> = self.inner.tree().children(id).iter().map(|c| c.0).collect();
-        Ok(vec_to_array1(py, v).unbind())
+        guard(|| {
+            let id = self.node_id(node)?;
+            let v: Vec<u32> = self.inner.tree().children(id).iter().map(|c| c.0).collect();
+            Ok(vec_to_array1(py, v).unbind())
+        })
     }
 
     /// The point indices of ``node``: a read-only uint32 view into
     /// ``order`` (no copy). Raises IndexError for a node out of range.
     fn points<'py>(&self, py: Python<'py>, node: i64) -> PyResult<Bound<'py, PyAny>> {
-        let id = self.node_id(node)?;
-        let n = self.inner.tree().node(id);
-        let slice = PySlice::new(py, n.start as isize, n.end as isize, 1);
-        self.order.bind(py).get_item(slice)
+        guard(|| {
+            let id = self.node_id(node)?;
+            let n = self.inner.tree().node(id);
+            let slice = PySlice::new(py, n.start as isize, n.end as isize, 1);
+            self.order.bind(py).get_item(slice)
+        })
     }
 
     /// Per-point labels at ``level`` (uint32, shape (N,)): each point gets
@@ -175,28 +184,34 @@ impl PyHierarchy {
     /// leaf that ends above ``level`` keep that leaf. Raises IndexError for a
     /// level outside ``0..len(eps)``.
     fn labels(&self, py: Python<'_>, level: i64) -> PyResult<Py<PyArray1<u32>>> {
-        let levels = self.inner.eps().len();
-        if level < 0 || level as u64 >= levels as u64 {
-            return Err(PyIndexError::new_err(format!("level {level} out of range for {levels} levels")));
-        }
-        let tree = self.inner.tree();
-        let labels = py.detach(|| tree.labels_at_level(level as u8));
-        Ok(vec_to_array1(py, labels).unbind())
+        guard(|| {
+            let levels = self.inner.eps().len();
+            if level < 0 || level as u64 >= levels as u64 {
+                return Err(PyIndexError::new_err(format!("level {level} out of range for {levels} levels")));
+            }
+            let tree = self.inner.tree();
+            let labels = py.detach(|| tree.labels_at_level(level as u8));
+            Ok(vec_to_array1(py, labels).unbind())
+        })
     }
 
-    fn __len__(&self) -> usize {
-        self.inner.tree().len()
+    fn __len__(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.tree().len()))
     }
 
-    fn __repr__(&self) -> String {
-        let eps: Vec<String> = self.inner.eps().iter().map(|e| format!("{e}")).collect();
-        format!(
-            "Hierarchy(num_points={}, num_nodes={}, eps=({}{}))",
-            self.inner.tree().num_points(),
-            self.inner.tree().len(),
-            eps.join(", "),
-            if eps.len() == 1 { "," } else { "" }
-        )
+    fn __repr__(&self) -> PyResult<String> {
+        guard(|| {
+            Ok({
+                let eps: Vec<String> = self.inner.eps().iter().map(|e| format!("{e}")).collect();
+                format!(
+                    "Hierarchy(num_points={}, num_nodes={}, eps=({}{}))",
+                    self.inner.tree().num_points(),
+                    self.inner.tree().len(),
+                    eps.join(", "),
+                    if eps.len() == 1 { "," } else { "" }
+                )
+            })
+        })
     }
 }
 
@@ -215,11 +230,13 @@ impl PyHierarchy {
 #[pyfunction]
 #[pyo3(signature = (points, eps = DEFAULT_EPS.to_vec(), *, method = "grid"))]
 fn build_hierarchy(py: Python<'_>, points: &Bound<'_, PyAny>, eps: Vec<f32>, method: &str) -> PyResult<PyHierarchy> {
-    let method = parse_method(method)?;
-    let xyz = xyz_of(points)?;
-    let builder = HierarchyBuilder::new().eps(&eps).method(method);
-    let h = py.detach(|| builder.build(&xyz))?;
-    PyHierarchy::new(py, h)
+    guard(|| {
+        let method = parse_method(method)?;
+        let xyz = xyz_of(points)?;
+        let builder = HierarchyBuilder::new().eps(&eps).method(method);
+        let h = py.detach(|| builder.build(&xyz))?;
+        PyHierarchy::new(py, h)
+    })
 }
 
 /// Euclidean clustering at one threshold: the connected components of the
@@ -236,8 +253,10 @@ fn euclidean_clusters<'py>(
     eps: f32,
     method: &str,
 ) -> PyResult<Bound<'py, PyArray1<u32>>> {
-    let method = parse_method(method)?;
-    let xyz = xyz_of(points)?;
-    let labels = py.detach(|| euclidean_clusters_with(&xyz, eps, method))?;
-    Ok(vec_to_array1(py, labels))
+    guard(|| {
+        let method = parse_method(method)?;
+        let xyz = xyz_of(points)?;
+        let labels = py.detach(|| euclidean_clusters_with(&xyz, eps, method))?;
+        Ok(vec_to_array1(py, labels))
+    })
 }

@@ -14,6 +14,7 @@ use pyo3::types::{PyList, PyTuple};
 use super::arrays::{cloud_from_array, cloud_to_array, points_array, vec_to_array1, vec_to_array2};
 use crate::eval::GroundTruth;
 use crate::io::kitti::{self, Calib, CalibLayout, KittiDataset, KittiTrackingDataset, Label};
+use crate::python::errors::guard;
 use crate::{Error, PointCloud};
 
 fn finite(argument: &str, values: &[f64]) -> PyResult<()> {
@@ -50,155 +51,195 @@ impl PyLabel {
         score: Option<f64>,
         track_id: Option<i64>,
     ) -> PyResult<Self> {
-        if r#type.is_empty() || r#type.contains(char::is_whitespace) {
-            return Err(Error::invalid("type", format!("expected one word, got {type:?}")).into());
-        }
-        finite("truncated", &[truncated])?;
-        finite("alpha", &[alpha])?;
-        finite("bbox", &bbox)?;
-        finite("dimensions", &dimensions)?;
-        finite("location", &location)?;
-        finite("rotation_y", &[rotation_y])?;
-        finite("score", score.as_slice())?;
-        let inner = Label {
-            class: r#type,
-            truncated,
-            occluded,
-            alpha,
-            bbox,
-            dimensions,
-            location,
-            rotation_y,
-            score,
-            track_id,
-        };
-        Ok(PyLabel { inner })
+        guard(|| {
+            if r#type.is_empty() || r#type.contains(char::is_whitespace) {
+                return Err(Error::invalid("type", format!("expected one word, got {type:?}")).into());
+            }
+            finite("truncated", &[truncated])?;
+            finite("alpha", &[alpha])?;
+            finite("bbox", &bbox)?;
+            finite("dimensions", &dimensions)?;
+            finite("location", &location)?;
+            finite("rotation_y", &[rotation_y])?;
+            finite("score", score.as_slice())?;
+            let inner = Label {
+                class: r#type,
+                truncated,
+                occluded,
+                alpha,
+                bbox,
+                dimensions,
+                location,
+                rotation_y,
+                score,
+                track_id,
+            };
+            Ok(PyLabel { inner })
+        })
     }
 
     #[getter(r#type)]
-    fn get_type(&self) -> &str {
-        &self.inner.class
+    fn get_type(&self) -> PyResult<&str> {
+        guard(|| Ok(self.inner.class.as_str()))
     }
     #[setter(r#type)]
     fn set_type(&mut self, v: String) -> PyResult<()> {
-        if v.is_empty() || v.contains(char::is_whitespace) {
-            return Err(Error::invalid("type", format!("expected one word, got {v:?}")).into());
-        }
-        self.inner.class = v;
-        Ok(())
+        guard(|| {
+            if v.is_empty() || v.contains(char::is_whitespace) {
+                return Err(Error::invalid("type", format!("expected one word, got {v:?}")).into());
+            }
+            self.inner.class = v;
+            Ok(())
+        })
     }
     #[getter]
-    fn truncated(&self) -> f64 {
-        self.inner.truncated
+    fn truncated(&self) -> PyResult<f64> {
+        guard(|| Ok(self.inner.truncated))
     }
     #[setter]
     fn set_truncated(&mut self, v: f64) -> PyResult<()> {
-        finite("truncated", &[v])?;
-        self.inner.truncated = v;
-        Ok(())
+        guard(|| {
+            finite("truncated", &[v])?;
+            self.inner.truncated = v;
+            Ok(())
+        })
     }
     #[getter]
-    fn occluded(&self) -> i32 {
-        self.inner.occluded
+    fn occluded(&self) -> PyResult<i32> {
+        guard(|| Ok(self.inner.occluded))
     }
     #[setter]
-    fn set_occluded(&mut self, v: i32) {
-        self.inner.occluded = v;
+    fn set_occluded(&mut self, v: i32) -> PyResult<()> {
+        guard(|| {
+            self.inner.occluded = v;
+            Ok(())
+        })
     }
     #[getter]
-    fn alpha(&self) -> f64 {
-        self.inner.alpha
+    fn alpha(&self) -> PyResult<f64> {
+        guard(|| Ok(self.inner.alpha))
     }
     #[setter]
     fn set_alpha(&mut self, v: f64) -> PyResult<()> {
-        finite("alpha", &[v])?;
-        self.inner.alpha = v;
-        Ok(())
+        guard(|| {
+            finite("alpha", &[v])?;
+            self.inner.alpha = v;
+            Ok(())
+        })
     }
     #[getter]
-    fn bbox(&self) -> (f64, f64, f64, f64) {
-        let b = self.inner.bbox;
-        (b[0], b[1], b[2], b[3])
+    fn bbox(&self) -> PyResult<(f64, f64, f64, f64)> {
+        guard(|| {
+            Ok({
+                let b = self.inner.bbox;
+                (b[0], b[1], b[2], b[3])
+            })
+        })
     }
     #[setter]
     fn set_bbox(&mut self, v: [f64; 4]) -> PyResult<()> {
-        finite("bbox", &v)?;
-        self.inner.bbox = v;
-        Ok(())
+        guard(|| {
+            finite("bbox", &v)?;
+            self.inner.bbox = v;
+            Ok(())
+        })
     }
     #[getter]
-    fn dimensions(&self) -> (f64, f64, f64) {
-        let d = self.inner.dimensions;
-        (d[0], d[1], d[2])
+    fn dimensions(&self) -> PyResult<(f64, f64, f64)> {
+        guard(|| {
+            Ok({
+                let d = self.inner.dimensions;
+                (d[0], d[1], d[2])
+            })
+        })
     }
     #[setter]
     fn set_dimensions(&mut self, v: [f64; 3]) -> PyResult<()> {
-        finite("dimensions", &v)?;
-        self.inner.dimensions = v;
-        Ok(())
+        guard(|| {
+            finite("dimensions", &v)?;
+            self.inner.dimensions = v;
+            Ok(())
+        })
     }
     #[getter]
-    fn location(&self) -> (f64, f64, f64) {
-        let l = self.inner.location;
-        (l[0], l[1], l[2])
+    fn location(&self) -> PyResult<(f64, f64, f64)> {
+        guard(|| {
+            Ok({
+                let l = self.inner.location;
+                (l[0], l[1], l[2])
+            })
+        })
     }
     #[setter]
     fn set_location(&mut self, v: [f64; 3]) -> PyResult<()> {
-        finite("location", &v)?;
-        self.inner.location = v;
-        Ok(())
+        guard(|| {
+            finite("location", &v)?;
+            self.inner.location = v;
+            Ok(())
+        })
     }
     #[getter]
-    fn rotation_y(&self) -> f64 {
-        self.inner.rotation_y
+    fn rotation_y(&self) -> PyResult<f64> {
+        guard(|| Ok(self.inner.rotation_y))
     }
     #[setter]
     fn set_rotation_y(&mut self, v: f64) -> PyResult<()> {
-        finite("rotation_y", &[v])?;
-        self.inner.rotation_y = v;
-        Ok(())
+        guard(|| {
+            finite("rotation_y", &[v])?;
+            self.inner.rotation_y = v;
+            Ok(())
+        })
     }
     #[getter]
-    fn score(&self) -> Option<f64> {
-        self.inner.score
+    fn score(&self) -> PyResult<Option<f64>> {
+        guard(|| Ok(self.inner.score))
     }
     #[setter]
     fn set_score(&mut self, v: Option<f64>) -> PyResult<()> {
-        finite("score", v.as_slice())?;
-        self.inner.score = v;
-        Ok(())
+        guard(|| {
+            finite("score", v.as_slice())?;
+            self.inner.score = v;
+            Ok(())
+        })
     }
     #[getter]
-    fn track_id(&self) -> Option<i64> {
-        self.inner.track_id
+    fn track_id(&self) -> PyResult<Option<i64>> {
+        guard(|| Ok(self.inner.track_id))
     }
     #[setter]
-    fn set_track_id(&mut self, v: Option<i64>) {
-        self.inner.track_id = v;
+    fn set_track_id(&mut self, v: Option<i64>) -> PyResult<()> {
+        guard(|| {
+            self.inner.track_id = v;
+            Ok(())
+        })
     }
     #[getter]
-    fn is_dontcare(&self) -> bool {
-        self.inner.is_dontcare()
+    fn is_dontcare(&self) -> PyResult<bool> {
+        guard(|| Ok(self.inner.is_dontcare()))
     }
 
     /// The label as one line of a `label_2` file.
-    fn to_line(&self) -> String {
-        kitti::format_label(&self.inner)
+    fn to_line(&self) -> PyResult<String> {
+        guard(|| Ok(kitti::format_label(&self.inner)))
     }
 
-    fn __repr__(&self) -> String {
-        let l = &self.inner;
-        let mut s = format!(
-            "Label(type={:?}, dimensions={:?}, location={:?}, rotation_y={}",
-            l.class, l.dimensions, l.location, l.rotation_y
-        );
-        if let Some(score) = l.score {
-            s.push_str(&format!(", score={score}"));
-        }
-        if let Some(t) = l.track_id {
-            s.push_str(&format!(", track_id={t}"));
-        }
-        s + ")"
+    fn __repr__(&self) -> PyResult<String> {
+        guard(|| {
+            Ok({
+                let l = &self.inner;
+                let mut s = format!(
+                    "Label(type={:?}, dimensions={:?}, location={:?}, rotation_y={}",
+                    l.class, l.dimensions, l.location, l.rotation_y
+                );
+                if let Some(score) = l.score {
+                    s.push_str(&format!(", score={score}"));
+                }
+                if let Some(t) = l.track_id {
+                    s.push_str(&format!(", track_id={t}"));
+                }
+                s + ")"
+            })
+        })
     }
 }
 
@@ -262,58 +303,64 @@ fn xyz_from_array(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<Vec<[f64; 
 impl PyCalib {
     #[getter(P0)]
     fn p0<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        matrix_array(py, &self.inner.p[0])
+        guard(|| matrix_array(py, &self.inner.p[0]))
     }
     #[getter(P1)]
     fn p1<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        matrix_array(py, &self.inner.p[1])
+        guard(|| matrix_array(py, &self.inner.p[1]))
     }
     #[getter(P2)]
     fn p2<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        matrix_array(py, &self.inner.p[2])
+        guard(|| matrix_array(py, &self.inner.p[2]))
     }
     #[getter(P3)]
     fn p3<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        matrix_array(py, &self.inner.p[3])
+        guard(|| matrix_array(py, &self.inner.p[3]))
     }
     #[getter(R0_rect)]
     fn r0_rect<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        matrix_array(py, &self.inner.r0_rect)
+        guard(|| matrix_array(py, &self.inner.r0_rect))
     }
     #[getter(Tr_velo_to_cam)]
     fn tr_velo_to_cam<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        matrix_array(py, &self.inner.tr_velo_to_cam)
+        guard(|| matrix_array(py, &self.inner.tr_velo_to_cam))
     }
     #[getter(Tr_imu_to_velo)]
     fn tr_imu_to_velo<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        matrix_array(py, &self.inner.tr_imu_to_velo)
+        guard(|| matrix_array(py, &self.inner.tr_imu_to_velo))
     }
     #[getter]
-    fn layout(&self) -> &'static str {
-        match self.inner.layout {
-            CalibLayout::Object => "object",
-            CalibLayout::Tracking => "tracking",
-        }
+    fn layout(&self) -> PyResult<&'static str> {
+        guard(|| {
+            Ok({
+                match self.inner.layout {
+                    CalibLayout::Object => "object",
+                    CalibLayout::Tracking => "tracking",
+                }
+            })
+        })
     }
     #[getter]
     fn velo_to_rect_matrix<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        matrix_array(py, &self.inner.velo_to_rect_matrix())
+        guard(|| matrix_array(py, &self.inner.velo_to_rect_matrix()))
     }
 
     /// Velodyne points to rectified camera coordinates, `(N, 3)` float64.
     fn velo_to_rect<'py>(&self, py: Python<'py>, points: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let xyz = xyz_from_array(points, "points")?;
-        let m = self.inner.velo_to_rect_matrix();
-        let out: Vec<f64> = py.detach(|| xyz.iter().flat_map(|&p| kitti::apply_transform(&m, p)).collect());
-        vec_to_array2(py, out, 3)
+        guard(|| {
+            let xyz = xyz_from_array(points, "points")?;
+            let m = self.inner.velo_to_rect_matrix();
+            let out: Vec<f64> = py.detach(|| xyz.iter().flat_map(|&p| kitti::apply_transform(&m, p)).collect());
+            vec_to_array2(py, out, 3)
+        })
     }
 
-    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
-        other.cast::<PyCalib>().is_ok_and(|o| o.get().inner == self.inner)
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> PyResult<bool> {
+        guard(|| Ok(other.cast::<PyCalib>().is_ok_and(|o| o.get().inner == self.inner)))
     }
 
-    fn __repr__(&self) -> String {
-        format!("Calib(layout={:?})", self.layout())
+    fn __repr__(&self) -> PyResult<String> {
+        guard(|| Ok(format!("Calib(layout={:?})", self.layout())))
     }
 }
 
@@ -328,75 +375,81 @@ pub struct PyGroundTruth {
 #[pymethods]
 impl PyGroundTruth {
     #[getter]
-    fn boxes(&self) -> Vec<PyLabel> {
-        wrap_labels(self.inner.boxes.clone())
+    fn boxes(&self) -> PyResult<Vec<PyLabel>> {
+        guard(|| Ok(wrap_labels(self.inner.boxes.clone())))
     }
     #[getter]
-    fn label_index<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u32>> {
-        vec_to_array1(py, self.inner.label_index.clone())
+    fn label_index<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<u32>>> {
+        guard(|| Ok(vec_to_array1(py, self.inner.label_index.clone())))
     }
     #[getter]
     fn box_points<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
-        PyList::new(py, self.inner.box_points.iter().map(|p| vec_to_array1(py, p.clone())))
+        guard(|| PyList::new(py, self.inner.box_points.iter().map(|p| vec_to_array1(py, p.clone()))))
     }
     #[getter]
-    fn point_instance<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i32>> {
-        vec_to_array1(py, self.inner.point_instance.clone())
+    fn point_instance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<i32>>> {
+        guard(|| Ok(vec_to_array1(py, self.inner.point_instance.clone())))
     }
     #[getter]
-    fn shared<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u32>> {
-        vec_to_array1(py, self.inner.shared.clone())
+    fn shared<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<u32>>> {
+        guard(|| Ok(vec_to_array1(py, self.inner.shared.clone())))
     }
     #[getter]
-    fn overlapping<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
-        vec_to_array1(py, self.inner.overlapping.clone())
+    fn overlapping<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<bool>>> {
+        guard(|| Ok(vec_to_array1(py, self.inner.overlapping.clone())))
     }
     #[getter]
-    fn empty<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
-        vec_to_array1(py, self.inner.empty.clone())
+    fn empty<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<bool>>> {
+        guard(|| Ok(vec_to_array1(py, self.inner.empty.clone())))
     }
     #[getter]
-    fn evaluable(&self) -> Vec<usize> {
-        self.inner.evaluable()
+    fn evaluable(&self) -> PyResult<Vec<usize>> {
+        guard(|| Ok(self.inner.evaluable()))
     }
     #[getter]
-    fn num_points(&self) -> usize {
-        self.inner.num_points()
+    fn num_points(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.num_points()))
     }
     #[getter]
-    fn num_boxes(&self) -> usize {
-        self.inner.num_boxes()
+    fn num_boxes(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.num_boxes()))
     }
     #[getter]
-    fn num_foreground(&self) -> usize {
-        self.inner.num_foreground()
+    fn num_foreground(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.num_foreground()))
     }
     #[getter]
     fn points<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        cloud_to_array(py, self.cloud.clone())
+        guard(|| cloud_to_array(py, self.cloud.clone()))
     }
 
     /// `(points, ground_truth, indices)` of the points inside any box.
     fn foreground<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        let fg = py.detach(|| self.inner.foreground(&self.cloud))?;
-        let points = cloud_to_array(py, fg.cloud.clone())?;
-        let truth = Py::new(py, PyGroundTruth { inner: fg.truth, cloud: fg.cloud })?;
-        let indices = vec_to_array1(py, fg.indices);
-        PyTuple::new(py, [points.into_any(), truth.into_bound(py).into_any(), indices.into_any()])
+        guard(|| {
+            let fg = py.detach(|| self.inner.foreground(&self.cloud))?;
+            let points = cloud_to_array(py, fg.cloud.clone())?;
+            let truth = Py::new(py, PyGroundTruth { inner: fg.truth, cloud: fg.cloud })?;
+            let indices = vec_to_array1(py, fg.indices);
+            PyTuple::new(py, [points.into_any(), truth.into_bound(py).into_any(), indices.into_any()])
+        })
     }
 
-    fn __len__(&self) -> usize {
-        self.inner.num_boxes()
+    fn __len__(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.num_boxes()))
     }
 
-    fn __repr__(&self) -> String {
-        format!(
-            "GroundTruth(num_points={}, num_boxes={}, num_foreground={}, evaluable={})",
-            self.inner.num_points(),
-            self.inner.num_boxes(),
-            self.inner.num_foreground(),
-            self.inner.evaluable().len()
-        )
+    fn __repr__(&self) -> PyResult<String> {
+        guard(|| {
+            Ok({
+                format!(
+                    "GroundTruth(num_points={}, num_boxes={}, num_foreground={}, evaluable={})",
+                    self.inner.num_points(),
+                    self.inner.num_boxes(),
+                    self.inner.num_foreground(),
+                    self.inner.evaluable().len()
+                )
+            })
+        })
     }
 }
 
@@ -417,18 +470,24 @@ pub struct PyFrame {
 impl PyFrame {
     /// The frame's ground truth (requires labels).
     fn ground_truth(&self, py: Python<'_>) -> PyResult<PyGroundTruth> {
-        let Some(labels) = &self.labels else {
-            return Err(Error::invalid("frame", format!("frame {} has no labels", self.id)).into());
-        };
-        let labels: Vec<PyLabel> = labels.bind(py).extract()?;
-        let cloud = cloud_from_array(self.points.bind(py).as_any(), "points")?;
-        compute_gt(py, cloud, unwrap_labels(labels), self.calib.get().inner.clone())
+        guard(|| {
+            let Some(labels) = &self.labels else {
+                return Err(Error::invalid("frame", format!("frame {} has no labels", self.id)).into());
+            };
+            let labels: Vec<PyLabel> = labels.bind(py).extract()?;
+            let cloud = cloud_from_array(self.points.bind(py).as_any(), "points")?;
+            compute_gt(py, cloud, unwrap_labels(labels), self.calib.get().inner.clone())
+        })
     }
 
-    fn __repr__(&self, py: Python<'_>) -> String {
-        let n = self.points.bind(py).shape()[0];
-        let labels = self.labels.as_ref().map_or("None".to_string(), |l| l.bind(py).len().to_string());
-        format!("Frame(id={:?}, points={n}, labels={labels})", self.id)
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        guard(|| {
+            Ok({
+                let n = self.points.bind(py).shape()[0];
+                let labels = self.labels.as_ref().map_or("None".to_string(), |l| l.bind(py).len().to_string());
+                format!("Frame(id={:?}, points={n}, labels={labels})", self.id)
+            })
+        })
     }
 }
 
@@ -456,65 +515,71 @@ impl PyKittiDataset {
     #[new]
     #[pyo3(signature = (root, split = None))]
     fn new(py: Python<'_>, root: PathBuf, split: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
-        let inner = match split {
-            None => py.detach(|| KittiDataset::open(root))?,
-            Some(s) if s.is_instance_of::<PyList>() || s.is_instance_of::<PyTuple>() => {
-                let ids: Vec<String> = s.extract()?;
-                py.detach(|| KittiDataset::with_ids(root, ids))?
-            }
-            Some(s) => {
-                let path: PathBuf = s
-                    .extract()
-                    .map_err(|_| Error::invalid("split", "expected a split file path or a list of frame ids"))?;
-                py.detach(|| KittiDataset::with_split(root, path))?
-            }
-        };
-        Ok(PyKittiDataset { inner })
+        guard(|| {
+            let inner = match split {
+                None => py.detach(|| KittiDataset::open(root))?,
+                Some(s) if s.is_instance_of::<PyList>() || s.is_instance_of::<PyTuple>() => {
+                    let ids: Vec<String> = s.extract()?;
+                    py.detach(|| KittiDataset::with_ids(root, ids))?
+                }
+                Some(s) => {
+                    let path: PathBuf = s
+                        .extract()
+                        .map_err(|_| Error::invalid("split", "expected a split file path or a list of frame ids"))?;
+                    py.detach(|| KittiDataset::with_split(root, path))?
+                }
+            };
+            Ok(PyKittiDataset { inner })
+        })
     }
 
     #[getter]
-    fn root(&self) -> PathBuf {
-        self.inner.root().to_path_buf()
+    fn root(&self) -> PyResult<PathBuf> {
+        guard(|| Ok(self.inner.root().to_path_buf()))
     }
     #[getter]
-    fn ids(&self) -> Vec<String> {
-        self.inner.ids().to_vec()
+    fn ids(&self) -> PyResult<Vec<String>> {
+        guard(|| Ok(self.inner.ids().to_vec()))
     }
     #[getter]
-    fn labelled(&self) -> bool {
-        self.inner.is_labelled()
+    fn labelled(&self) -> PyResult<bool> {
+        guard(|| Ok(self.inner.is_labelled()))
     }
 
-    fn __len__(&self) -> usize {
-        self.inner.len()
+    fn __len__(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.len()))
     }
 
-    fn __contains__(&self, id: &str) -> bool {
-        self.inner.ids().iter().any(|i| i == id)
+    fn __contains__(&self, id: &str) -> PyResult<bool> {
+        guard(|| Ok(self.inner.ids().iter().any(|i| i == id)))
     }
 
     fn __getitem__(&self, py: Python<'_>, key: &Bound<'_, PyAny>) -> PyResult<PyFrame> {
-        let id = if let Ok(i) = key.extract::<isize>() {
-            let n = self.inner.len() as isize;
-            let pos = if i < 0 { i + n } else { i };
-            if !(0..n).contains(&pos) {
-                return Err(pyo3::exceptions::PyIndexError::new_err(format!("frame index {i} out of range for {n}")));
-            }
-            self.inner.ids()[pos as usize].clone()
-        } else {
-            key.extract::<String>()
-                .map_err(|_| Error::invalid("key", "expected a frame id (str) or a position (int)"))?
-        };
-        let frame = py.detach(|| self.inner.frame(&id))?;
-        to_py_frame(py, frame)
+        guard(|| {
+            let id = if let Ok(i) = key.extract::<isize>() {
+                let n = self.inner.len() as isize;
+                let pos = if i < 0 { i + n } else { i };
+                if !(0..n).contains(&pos) {
+                    return Err(pyo3::exceptions::PyIndexError::new_err(format!(
+                        "frame index {i} out of range for {n}"
+                    )));
+                }
+                self.inner.ids()[pos as usize].clone()
+            } else {
+                key.extract::<String>()
+                    .map_err(|_| Error::invalid("key", "expected a frame id (str) or a position (int)"))?
+            };
+            let frame = py.detach(|| self.inner.frame(&id))?;
+            to_py_frame(py, frame)
+        })
     }
 
-    fn __iter__(slf: Bound<'_, Self>) -> FrameIter {
-        FrameIter { source: Source::Object(slf.unbind()), pos: std::sync::atomic::AtomicUsize::new(0) }
+    fn __iter__(slf: Bound<'_, Self>) -> PyResult<FrameIter> {
+        guard(|| Ok(FrameIter { source: Source::Object(slf.unbind()), pos: std::sync::atomic::AtomicUsize::new(0) }))
     }
 
-    fn __repr__(&self) -> String {
-        format!("KittiDataset(root={:?}, frames={})", self.inner.root(), self.inner.len())
+    fn __repr__(&self) -> PyResult<String> {
+        guard(|| Ok(format!("KittiDataset(root={:?}, frames={})", self.inner.root(), self.inner.len())))
     }
 }
 
@@ -528,61 +593,65 @@ pub struct PyKittiTrackingDataset {
 impl PyKittiTrackingDataset {
     #[new]
     fn new(py: Python<'_>, root: PathBuf, sequence: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let sequence = match sequence.extract::<u32>() {
-            Ok(n) => format!("{n:04}"),
-            Err(_) => sequence
-                .extract::<String>()
-                .map_err(|_| Error::invalid("sequence", "expected a sequence id such as \"0001\" or 1"))?,
-        };
-        let inner = py.detach(|| KittiTrackingDataset::open(root, &sequence))?;
-        Ok(PyKittiTrackingDataset { inner })
+        guard(|| {
+            let sequence = match sequence.extract::<u32>() {
+                Ok(n) => format!("{n:04}"),
+                Err(_) => sequence
+                    .extract::<String>()
+                    .map_err(|_| Error::invalid("sequence", "expected a sequence id such as \"0001\" or 1"))?,
+            };
+            let inner = py.detach(|| KittiTrackingDataset::open(root, &sequence))?;
+            Ok(PyKittiTrackingDataset { inner })
+        })
     }
 
     #[getter]
-    fn root(&self) -> PathBuf {
-        self.inner.root().to_path_buf()
+    fn root(&self) -> PyResult<PathBuf> {
+        guard(|| Ok(self.inner.root().to_path_buf()))
     }
     #[getter]
-    fn sequence(&self) -> &str {
-        self.inner.sequence()
+    fn sequence(&self) -> PyResult<&str> {
+        guard(|| Ok(self.inner.sequence()))
     }
     #[getter]
-    fn frames(&self) -> Vec<u32> {
-        self.inner.frames().to_vec()
+    fn frames(&self) -> PyResult<Vec<u32>> {
+        guard(|| Ok(self.inner.frames().to_vec()))
     }
     #[getter]
-    fn calib(&self) -> PyCalib {
-        PyCalib { inner: self.inner.calib().clone() }
+    fn calib(&self) -> PyResult<PyCalib> {
+        guard(|| Ok(PyCalib { inner: self.inner.calib().clone() }))
     }
     #[getter]
-    fn labelled(&self) -> bool {
-        self.inner.is_labelled()
+    fn labelled(&self) -> PyResult<bool> {
+        guard(|| Ok(self.inner.is_labelled()))
     }
 
-    fn __len__(&self) -> usize {
-        self.inner.len()
+    fn __len__(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.len()))
     }
 
     fn __getitem__(&self, py: Python<'_>, frame: i64) -> PyResult<PyFrame> {
-        let Ok(f) = u32::try_from(frame) else {
-            return Err(pyo3::exceptions::PyIndexError::new_err(format!("no frame {frame}")));
-        };
-        if self.inner.frames().binary_search(&f).is_err() {
-            return Err(pyo3::exceptions::PyIndexError::new_err(format!(
-                "sequence {} has no frame {frame}",
-                self.inner.sequence()
-            )));
-        }
-        let frame = py.detach(|| self.inner.frame(f))?;
-        to_py_frame(py, frame)
+        guard(|| {
+            let Ok(f) = u32::try_from(frame) else {
+                return Err(pyo3::exceptions::PyIndexError::new_err(format!("no frame {frame}")));
+            };
+            if self.inner.frames().binary_search(&f).is_err() {
+                return Err(pyo3::exceptions::PyIndexError::new_err(format!(
+                    "sequence {} has no frame {frame}",
+                    self.inner.sequence()
+                )));
+            }
+            let frame = py.detach(|| self.inner.frame(f))?;
+            to_py_frame(py, frame)
+        })
     }
 
-    fn __iter__(slf: Bound<'_, Self>) -> FrameIter {
-        FrameIter { source: Source::Tracking(slf.unbind()), pos: std::sync::atomic::AtomicUsize::new(0) }
+    fn __iter__(slf: Bound<'_, Self>) -> PyResult<FrameIter> {
+        guard(|| Ok(FrameIter { source: Source::Tracking(slf.unbind()), pos: std::sync::atomic::AtomicUsize::new(0) }))
     }
 
-    fn __repr__(&self) -> String {
-        format!("KittiTrackingDataset(sequence={:?}, frames={})", self.inner.sequence(), self.inner.len())
+    fn __repr__(&self) -> PyResult<String> {
+        guard(|| Ok(format!("KittiTrackingDataset(sequence={:?}, frames={})", self.inner.sequence(), self.inner.len())))
     }
 }
 
@@ -600,25 +669,27 @@ pub struct FrameIter {
 
 #[pymethods]
 impl FrameIter {
-    fn __iter__(slf: Bound<'_, Self>) -> Bound<'_, Self> {
-        slf
+    fn __iter__(slf: Bound<'_, Self>) -> PyResult<Bound<'_, Self>> {
+        guard(|| Ok(slf))
     }
 
     fn __next__(&self, py: Python<'_>) -> PyResult<Option<PyFrame>> {
-        let pos = self.pos.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let frame = match &self.source {
-            Source::Object(ds) => {
-                let ds = &ds.get().inner;
-                let Some(id) = ds.ids().get(pos) else { return Ok(None) };
-                py.detach(|| ds.frame(id))?
-            }
-            Source::Tracking(ds) => {
-                let ds = &ds.get().inner;
-                let Some(&f) = ds.frames().get(pos) else { return Ok(None) };
-                py.detach(|| ds.frame(f))?
-            }
-        };
-        to_py_frame(py, frame).map(Some)
+        guard(|| {
+            let pos = self.pos.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let frame = match &self.source {
+                Source::Object(ds) => {
+                    let ds = &ds.get().inner;
+                    let Some(id) = ds.ids().get(pos) else { return Ok(None) };
+                    py.detach(|| ds.frame(id))?
+                }
+                Source::Tracking(ds) => {
+                    let ds = &ds.get().inner;
+                    let Some(&f) = ds.frames().get(pos) else { return Ok(None) };
+                    py.detach(|| ds.frame(f))?
+                }
+            };
+            to_py_frame(py, frame).map(Some)
+        })
     }
 }
 
@@ -630,61 +701,73 @@ fn compute_gt(py: Python<'_>, cloud: PointCloud, labels: Vec<Label>, calib: Cali
 /// Reads a velodyne `.bin` scan as an `(N, 4)` float32 array.
 #[pyfunction]
 fn read_bin<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyArray2<f32>>> {
-    let cloud = py.detach(|| kitti::read_bin(&path))?;
-    cloud_to_array(py, cloud)
+    guard(|| {
+        let cloud = py.detach(|| kitti::read_bin(&path))?;
+        cloud_to_array(py, cloud)
+    })
 }
 
 /// Reads a scan from the bytes of a `.bin` file.
 #[pyfunction]
 fn read_bin_bytes<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyArray2<f32>>> {
-    let cloud = py.detach(|| kitti::read_bin_bytes(data, "<buffer>"))?;
-    cloud_to_array(py, cloud)
+    guard(|| {
+        let cloud = py.detach(|| kitti::read_bin_bytes(data, "<buffer>"))?;
+        cloud_to_array(py, cloud)
+    })
 }
 
 /// Writes an `(N, 3|4)` array as a `.bin` scan, atomically.
 #[pyfunction]
 fn write_bin(py: Python<'_>, path: PathBuf, points: &Bound<'_, PyAny>) -> PyResult<()> {
-    let cloud = cloud_from_array(points, "points")?;
-    Ok(py.detach(|| kitti::write_bin(&path, &cloud))?)
+    guard(|| {
+        let cloud = cloud_from_array(points, "points")?;
+        Ok(py.detach(|| kitti::write_bin(&path, &cloud))?)
+    })
 }
 
 /// Reads a `label_2` file.
 #[pyfunction]
 fn read_label(py: Python<'_>, path: PathBuf) -> PyResult<Vec<PyLabel>> {
-    Ok(wrap_labels(py.detach(|| kitti::read_labels(&path))?))
+    guard(|| Ok(wrap_labels(py.detach(|| kitti::read_labels(&path))?)))
 }
 
 /// Writes a `label_2` file, atomically.
 #[pyfunction]
 fn write_label(py: Python<'_>, path: PathBuf, labels: Vec<PyLabel>) -> PyResult<()> {
-    let labels = unwrap_labels(labels);
-    Ok(py.detach(|| kitti::write_labels(&path, &labels))?)
+    guard(|| {
+        let labels = unwrap_labels(labels);
+        Ok(py.detach(|| kitti::write_labels(&path, &labels))?)
+    })
 }
 
 /// Reads a tracking `label_02/SSSS.txt` file as `(frame, label)` pairs.
 #[pyfunction]
 fn read_tracking_label(py: Python<'_>, path: PathBuf) -> PyResult<Vec<(u32, PyLabel)>> {
-    let labels = py.detach(|| kitti::read_tracking_labels(&path))?;
-    Ok(labels.into_iter().map(|(f, inner)| (f, PyLabel { inner })).collect())
+    guard(|| {
+        let labels = py.detach(|| kitti::read_tracking_labels(&path))?;
+        Ok(labels.into_iter().map(|(f, inner)| (f, PyLabel { inner })).collect())
+    })
 }
 
 /// Writes a tracking label file, atomically.
 #[pyfunction]
 fn write_tracking_label(py: Python<'_>, path: PathBuf, labels: Vec<(u32, PyLabel)>) -> PyResult<()> {
-    let labels: Vec<(u32, Label)> = labels.into_iter().map(|(f, l)| (f, l.inner)).collect();
-    Ok(py.detach(|| kitti::write_tracking_labels(&path, &labels))?)
+    guard(|| {
+        let labels: Vec<(u32, Label)> = labels.into_iter().map(|(f, l)| (f, l.inner)).collect();
+        Ok(py.detach(|| kitti::write_tracking_labels(&path, &labels))?)
+    })
 }
 
 /// Reads a calib file (object or tracking layout).
 #[pyfunction]
 fn read_calib(py: Python<'_>, path: PathBuf) -> PyResult<PyCalib> {
-    Ok(PyCalib { inner: py.detach(|| kitti::read_calib(&path))? })
+    guard(|| Ok(PyCalib { inner: py.detach(|| kitti::read_calib(&path))? }))
 }
 
 /// Writes a calib file in its layout, atomically.
 #[pyfunction]
 fn write_calib(py: Python<'_>, path: PathBuf, calib: PyCalib) -> PyResult<()> {
-    Ok(py.detach(|| kitti::write_calib(&path, &calib.inner))?)
+    guard(|| Ok(py.detach(|| kitti::write_calib(&path, &calib.inner))?))
 }
 
 /// Ground truth of `points` (velodyne coordinates) for `labels`.
@@ -695,8 +778,10 @@ fn ground_truth(
     labels: Vec<PyLabel>,
     calib: PyCalib,
 ) -> PyResult<PyGroundTruth> {
-    let cloud = cloud_from_array(points, "points")?;
-    compute_gt(py, cloud, unwrap_labels(labels), calib.inner)
+    guard(|| {
+        let cloud = cloud_from_array(points, "points")?;
+        compute_gt(py, cloud, unwrap_labels(labels), calib.inner)
+    })
 }
 
 /// Adds this part's classes and functions to the module.

@@ -1,6 +1,7 @@
 //! The `ptseg_rs._ptseg_rs` extension module: the only place PyO3 and numpy
 //! are used. One file per core module; this file is the export list.
 
+use crate::python::errors::guard;
 use pyo3::prelude::*;
 
 pub mod args;
@@ -21,14 +22,35 @@ mod sim;
 
 /// Marks a forked child so later work stays serial (see `parallel`).
 #[pyfunction]
-fn _after_fork_in_child() {
-    crate::parallel::mark_forked();
+fn _after_fork_in_child() -> PyResult<()> {
+    guard(|| {
+        crate::parallel::mark_forked();
+        Ok(())
+    })
 }
 
 /// Number of worker threads Rust work uses (`PTSEG_NUM_THREADS` caps it).
 #[pyfunction]
-fn num_threads() -> usize {
-    crate::parallel::num_threads()
+fn num_threads() -> PyResult<usize> {
+    guard(|| Ok(crate::parallel::num_threads()))
+}
+
+/// Panics on purpose: the test of the panic boundary ([`guard`]), not part
+/// of the API (not in `__all__`). `site` is "here" (holding the
+/// interpreter lock), "detached" (inside `py.detach`) or "pool" (in a
+/// thread-pool task).
+#[pyfunction]
+fn _panic_for_tests(py: Python<'_>, site: &str) -> PyResult<()> {
+    guard(|| {
+        match site {
+            "detached" => py.detach(|| panic!("on purpose, without the interpreter lock")),
+            "pool" => {
+                crate::parallel::map_range(8, |i| assert!(i != 5, "on purpose, in a pool task"));
+            }
+            _ => panic!("on purpose"),
+        }
+        Ok(())
+    })
 }
 
 #[pymodule(gil_used = false)]
@@ -46,6 +68,7 @@ fn _ptseg_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SCORER_BATCH_FLOATS", crate::SCORER_BATCH_FLOATS)?;
     errors::register(m)?;
     m.add_function(wrap_pyfunction!(_after_fork_in_child, m)?)?;
+    m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
     m.add_function(wrap_pyfunction!(num_threads, m)?)?;
     kitti::register(m)?;
     hierarchy::register(m)?;

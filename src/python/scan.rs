@@ -8,6 +8,7 @@ use pyo3::types::PyDict;
 use super::arrays::{raw_from_array, vec_to_array1, vec_to_array2};
 use super::options;
 use crate::io::formats::RawCloud;
+use crate::python::errors::guard;
 use crate::scan::ground::{remove_ground as rust_remove_ground, GroundConfig, GroundSegmentation};
 use crate::scan::prepare::{default_origin, prepare_scan as rust_prepare_scan, Crop, ScanOptions, StageCounts};
 use crate::Error;
@@ -42,27 +43,29 @@ impl PyGroundResult {
     /// Per-bin model as a dict of arrays.
     #[getter]
     fn bins<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        bins_dict(py, &self.inner)
+        guard(|| bins_dict(py, &self.inner))
     }
 
     /// Ground height under each `(x, y)` (input frame), shape (M,).
     fn height_at<'py>(&self, py: Python<'py>, xy: PyReadonlyArray2<'py, f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        if xy.shape()[1] < 2 {
-            return Err(Error::invalid("xy", format!("expected shape (M, 2), got {:?}", xy.shape())).into());
-        }
-        let o = self.origin;
-        let model = &self.inner.model;
-        let out: Vec<f64> = xy
-            .as_array()
-            .rows()
-            .into_iter()
-            .map(|r| model.height_at((r[0] - o.0) as f32, (r[1] - o.1) as f32) as f64 + o.2)
-            .collect();
-        Ok(vec_to_array1(py, out))
+        guard(|| {
+            if xy.shape()[1] < 2 {
+                return Err(Error::invalid("xy", format!("expected shape (M, 2), got {:?}", xy.shape())).into());
+            }
+            let o = self.origin;
+            let model = &self.inner.model;
+            let out: Vec<f64> = xy
+                .as_array()
+                .rows()
+                .into_iter()
+                .map(|r| model.height_at((r[0] - o.0) as f32, (r[1] - o.1) as f32) as f64 + o.2)
+                .collect();
+            Ok(vec_to_array1(py, out))
+        })
     }
 
-    fn __repr__(&self) -> String {
-        format!("GroundResult(points={}, ground={})", self.inner.mask.len(), self.num_ground)
+    fn __repr__(&self) -> PyResult<String> {
+        guard(|| Ok(format!("GroundResult(points={}, ground={})", self.inner.mask.len(), self.num_ground)))
     }
 }
 
@@ -134,21 +137,23 @@ fn remove_ground(
     origin: Option<[f64; 3]>,
     ground: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<PyGroundResult> {
-    let raw = raw_from_array(points, "points")?;
-    let cfg = ground_config(ground)?;
-    let o = origin_of(origin, &raw)?;
-    let g = py.detach(|| -> crate::Result<GroundSegmentation> {
-        let cloud = raw.recentred(o)?;
-        rust_remove_ground(&cloud.xyz_vec(), &cfg)
-    })?;
-    let gp = g.model.global;
-    Ok(PyGroundResult {
-        mask: vec_to_array1(py, g.mask.clone()).unbind(),
-        height: vec_to_array1(py, g.height.clone()).unbind(),
-        origin: (o[0], o[1], o[2]),
-        num_ground: g.num_ground(),
-        global_plane: (gp.normal[0], gp.normal[1], gp.normal[2], gp.offset),
-        inner: g,
+    guard(|| {
+        let raw = raw_from_array(points, "points")?;
+        let cfg = ground_config(ground)?;
+        let o = origin_of(origin, &raw)?;
+        let g = py.detach(|| -> crate::Result<GroundSegmentation> {
+            let cloud = raw.recentred(o)?;
+            rust_remove_ground(&cloud.xyz_vec(), &cfg)
+        })?;
+        let gp = g.model.global;
+        Ok(PyGroundResult {
+            mask: vec_to_array1(py, g.mask.clone()).unbind(),
+            height: vec_to_array1(py, g.height.clone()).unbind(),
+            origin: (o[0], o[1], o[2]),
+            num_ground: g.num_ground(),
+            global_plane: (gp.normal[0], gp.normal[1], gp.normal[2], gp.offset),
+            inner: g,
+        })
     })
 }
 
@@ -164,15 +169,17 @@ fn crop_mask<'py>(
     max_z: f32,
     origin: Option<[f64; 3]>,
 ) -> PyResult<Bound<'py, PyArray1<bool>>> {
-    let raw = raw_from_array(points, "points")?;
-    let crop = Crop { min_range, max_range, min_z, max_z };
-    crop.validate()?;
-    let o = origin_of(origin, &raw)?;
-    let keep = py.detach(|| -> crate::Result<Vec<bool>> {
-        let cloud = raw.recentred(o)?;
-        Ok(crop.classify(&cloud.xyz_vec()).into_iter().map(|c| c == 0).collect())
-    })?;
-    Ok(vec_to_array1(py, keep))
+    guard(|| {
+        let raw = raw_from_array(points, "points")?;
+        let crop = Crop { min_range, max_range, min_z, max_z };
+        crop.validate()?;
+        let o = origin_of(origin, &raw)?;
+        let keep = py.detach(|| -> crate::Result<Vec<bool>> {
+            let cloud = raw.recentred(o)?;
+            Ok(crop.classify(&cloud.xyz_vec()).into_iter().map(|c| c == 0).collect())
+        })?;
+        Ok(vec_to_array1(py, keep))
+    })
 }
 
 /// A sweep after re-centring, crops and ground removal (see the stub).
@@ -194,8 +201,8 @@ pub struct PyPreparedScan {
 
 #[pymethods]
 impl PyPreparedScan {
-    fn __repr__(&self, py: Python<'_>) -> String {
-        format!("PreparedScan(points={}, kept={})", self.labels.bind(py).len(), self.kept.bind(py).len())
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        guard(|| Ok(format!("PreparedScan(points={}, kept={})", self.labels.bind(py).len(), self.kept.bind(py).len())))
     }
 }
 
@@ -215,20 +222,22 @@ fn prepare_scan<'py>(
     max_z: f32,
     ground_options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<PyPreparedScan> {
-    let raw = raw_from_array(points, "points")?;
-    let ground = if ground { Some(ground_config(ground_options)?) } else { None };
-    let options = ScanOptions { origin, crop: Crop { min_range, max_range, min_z, max_z }, ground };
-    let (p, secs) = py.detach(|| {
-        let t = std::time::Instant::now();
-        super::signals::interruptible(|| rust_prepare_scan(&raw, &options)).map(|p| (p, t.elapsed().as_secs_f64()))
-    })?;
-    Ok(PyPreparedScan {
-        origin: (p.origin[0], p.origin[1], p.origin[2]),
-        labels: vec_to_array1(py, p.class.clone()).unbind(),
-        kept: vec_to_array1(py, p.kept.iter().map(|&i| i as i64).collect()).unbind(),
-        kept_points: vec_to_array2(py, p.kept_xyz().into_iter().flatten().collect(), 3)?.unbind(),
-        counts: counts_dict(py, &p.counts)?.unbind(),
-        ground_s: secs,
+    guard(|| {
+        let raw = raw_from_array(points, "points")?;
+        let ground = if ground { Some(ground_config(ground_options)?) } else { None };
+        let options = ScanOptions { origin, crop: Crop { min_range, max_range, min_z, max_z }, ground };
+        let (p, secs) = py.detach(|| {
+            let t = std::time::Instant::now();
+            super::signals::interruptible(|| rust_prepare_scan(&raw, &options)).map(|p| (p, t.elapsed().as_secs_f64()))
+        })?;
+        Ok(PyPreparedScan {
+            origin: (p.origin[0], p.origin[1], p.origin[2]),
+            labels: vec_to_array1(py, p.class.clone()).unbind(),
+            kept: vec_to_array1(py, p.kept.iter().map(|&i| i as i64).collect()).unbind(),
+            kept_points: vec_to_array2(py, p.kept_xyz().into_iter().flatten().collect(), 3)?.unbind(),
+            counts: counts_dict(py, &p.counts)?.unbind(),
+            ground_s: secs,
+        })
     })
 }
 

@@ -12,6 +12,7 @@ use pyo3::types::PyDict;
 
 use crate::python::args;
 use crate::python::arrays::{cloud_from_array, int_vec, vec_to_array1};
+use crate::python::errors::guard;
 use crate::python::signals::interruptible;
 use crate::segment::features::{preprocess as rs_preprocess, FeatureConfig, Features};
 use crate::segment::pipeline::{segment as rs_segment, SegmentOptions};
@@ -117,16 +118,18 @@ fn preprocess<'py>(
     #[pyo3(from_py_with = args::seed)] seed: u64,
     #[pyo3(from_py_with = args::keys)] keys: Option<Vec<u64>>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
-    let xyz = cloud_from_array(points, "points")?.xyz_vec();
-    let segs = index_lists(segments)?;
-    let keys = keys.unwrap_or_else(|| (0..segs.len() as u64).collect());
-    let config = FeatureConfig { num_points, votes, seed };
-    let features = py.detach(|| {
-        let refs: Vec<&[u32]> = segs.iter().map(|s| s.as_slice()).collect();
-        rs_preprocess(&xyz, &refs, &keys, &config)
-    })?;
-    let items = features.num_items();
-    vec_to_array1(py, features.points).reshape(vec![items, num_points, 3])
+    guard(|| {
+        let xyz = cloud_from_array(points, "points")?.xyz_vec();
+        let segs = index_lists(segments)?;
+        let keys = keys.unwrap_or_else(|| (0..segs.len() as u64).collect());
+        let config = FeatureConfig { num_points, votes, seed };
+        let features = py.detach(|| {
+            let refs: Vec<&[u32]> = segs.iter().map(|s| s.as_slice()).collect();
+            rs_preprocess(&xyz, &refs, &keys, &config)
+        })?;
+        let items = features.num_items();
+        vec_to_array1(py, features.points).reshape(vec![items, num_points, 3])
+    })
 }
 
 /// Segments a point cloud (see `ptseg_rs.segment` for the documented
@@ -155,42 +158,44 @@ fn segment(
     prune: bool,
     #[pyo3(from_py_with = args::scorer_num_points)] scorer_num_points: Option<usize>,
 ) -> PyResult<PySegmentation> {
-    let objective: Objective = objective.parse()?;
-    let xyz = cloud_from_array(points, "points")?.xyz_vec();
-    let mut options = SegmentOptions {
-        objective,
-        min_points,
-        small_score,
-        features: FeatureConfig { num_points, votes, seed },
-        clip_scores,
-        compare_exact,
-        batch_size,
-        prune,
-        ..SegmentOptions::default()
-    };
-    if let Some(eps) = eps {
-        options.eps = eps;
-    }
-    let mut scorer = match scorer {
-        None => Scorer::Geometric(GeometricScorer::default()),
-        Some(callable) => {
-            if !callable.bind(py).is_callable() {
-                let t = callable.bind(py).get_type().name()?.to_string();
-                return Err(Error::invalid("model", format!("expected a callable scorer, got {t}")).into());
-            }
-            Scorer::Python(PyScorer { callable, num_points: scorer_num_points, raised: None })
+    guard(|| {
+        let objective: Objective = objective.parse()?;
+        let xyz = cloud_from_array(points, "points")?.xyz_vec();
+        let mut options = SegmentOptions {
+            objective,
+            min_points,
+            small_score,
+            features: FeatureConfig { num_points, votes, seed },
+            clip_scores,
+            compare_exact,
+            batch_size,
+            prune,
+            ..SegmentOptions::default()
+        };
+        if let Some(eps) = eps {
+            options.eps = eps;
         }
-    };
-    let result = py.detach(|| interruptible(|| rs_segment(&xyz, scorer.as_dyn(), &options)));
-    match result {
-        Ok(seg) => Ok(PySegmentation { inner: seg }),
-        Err(e) => {
-            if let Scorer::Python(PyScorer { raised: Some(raised), .. }) = scorer {
-                return Err(raised);
+        let mut scorer = match scorer {
+            None => Scorer::Geometric(GeometricScorer::default()),
+            Some(callable) => {
+                if !callable.bind(py).is_callable() {
+                    let t = callable.bind(py).get_type().name()?.to_string();
+                    return Err(Error::invalid("model", format!("expected a callable scorer, got {t}")).into());
+                }
+                Scorer::Python(PyScorer { callable, num_points: scorer_num_points, raised: None })
             }
-            Err(e.into())
+        };
+        let result = py.detach(|| interruptible(|| rs_segment(&xyz, scorer.as_dyn(), &options)));
+        match result {
+            Ok(seg) => Ok(PySegmentation { inner: seg }),
+            Err(e) => {
+                if let Scorer::Python(PyScorer { raised: Some(raised), .. }) = scorer {
+                    return Err(raised);
+                }
+                Err(e.into())
+            }
         }
-    }
+    })
 }
 
 /// The result of `segment`: every point in exactly one segment.
@@ -210,86 +215,96 @@ impl PySegmentation {
 impl PySegmentation {
     /// Per-point segment index, shape (N,), int64.
     #[getter]
-    fn labels<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        vec_to_array1(py, self.inner.labels.iter().map(|&l| l as i64).collect())
+    fn labels<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<i64>>> {
+        guard(|| Ok(vec_to_array1(py, self.inner.labels.iter().map(|&l| l as i64).collect())))
     }
 
     /// The point indices of each segment (int64 arrays), in label order.
     #[getter]
-    fn segments<'py>(&self, py: Python<'py>) -> Vec<Bound<'py, PyArray1<i64>>> {
-        (0..self.inner.len())
-            .map(|k| vec_to_array1(py, self.inner.segment(k).iter().map(|&p| p as i64).collect()))
-            .collect()
+    fn segments<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyArray1<i64>>>> {
+        guard(|| {
+            Ok({
+                (0..self.inner.len())
+                    .map(|k| vec_to_array1(py, self.inner.segment(k).iter().map(|&p| p as i64).collect()))
+                    .collect()
+            })
+        })
     }
 
     /// The hierarchy node id of each segment, shape (S,), int64.
     #[getter]
-    fn node_ids<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
-        vec_to_array1(py, self.inner.nodes.iter().map(|n| n.0 as i64).collect())
+    fn node_ids<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<i64>>> {
+        guard(|| Ok(vec_to_array1(py, self.inner.nodes.iter().map(|n| n.0 as i64).collect())))
     }
 
     /// The objectness of each segment, shape (S,), float32.
     #[getter]
-    fn scores<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f32>> {
-        vec_to_array1(py, self.inner.scores.clone())
+    fn scores<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        guard(|| Ok(vec_to_array1(py, self.inner.scores.clone())))
     }
 
     /// The objective's name.
     #[getter]
-    fn objective(&self) -> &'static str {
-        self.inner.objective.name()
+    fn objective(&self) -> PyResult<&'static str> {
+        guard(|| Ok(self.inner.objective.name()))
     }
 
     /// The objective's value on this segmentation.
     #[getter]
-    fn objective_value(&self) -> f64 {
-        self.inner.objective_value
+    fn objective_value(&self) -> PyResult<f64> {
+        guard(|| Ok(self.inner.objective_value))
     }
 
     /// For avg/avg-exact with compare_exact: the exact optimum of the mean.
     #[getter]
-    fn exact_value(&self) -> Option<f64> {
-        self.inner.exact_value
+    fn exact_value(&self) -> PyResult<Option<f64>> {
+        guard(|| Ok(self.inner.exact_value))
     }
 
     /// For avg/avg-exact with compare_exact: whether the greedy is optimal.
     #[getter]
-    fn greedy_optimal(&self) -> Option<bool> {
-        self.inner.greedy_optimal
+    fn greedy_optimal(&self) -> PyResult<Option<bool>> {
+        guard(|| Ok(self.inner.greedy_optimal))
     }
 
     /// Counters and timings as a dict.
     #[getter]
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let s = &self.inner.stats;
-        let d = PyDict::new(py);
-        d.set_item("nodes", s.nodes)?;
-        d.set_item("nodes_searched", s.nodes_searched)?;
-        d.set_item("nodes_scored", s.nodes_scored)?;
-        d.set_item("nodes_pruned", s.nodes_pruned)?;
-        d.set_item("nodes_small", s.nodes_small)?;
-        d.set_item("scorer_calls", s.scorer_calls)?;
-        d.set_item("scorer_items", s.scorer_items)?;
-        d.set_item("hierarchy_s", s.hierarchy_s)?;
-        d.set_item("preprocess_s", s.preprocess_s)?;
-        d.set_item("scoring_s", s.scoring_s)?;
-        d.set_item("search_s", s.search_s)?;
-        d.set_item("total_s", s.total_s)?;
-        Ok(d)
+        guard(|| {
+            let s = &self.inner.stats;
+            let d = PyDict::new(py);
+            d.set_item("nodes", s.nodes)?;
+            d.set_item("nodes_searched", s.nodes_searched)?;
+            d.set_item("nodes_scored", s.nodes_scored)?;
+            d.set_item("nodes_pruned", s.nodes_pruned)?;
+            d.set_item("nodes_small", s.nodes_small)?;
+            d.set_item("scorer_calls", s.scorer_calls)?;
+            d.set_item("scorer_items", s.scorer_items)?;
+            d.set_item("hierarchy_s", s.hierarchy_s)?;
+            d.set_item("preprocess_s", s.preprocess_s)?;
+            d.set_item("scoring_s", s.scoring_s)?;
+            d.set_item("search_s", s.search_s)?;
+            d.set_item("total_s", s.total_s)?;
+            Ok(d)
+        })
     }
 
-    fn __len__(&self) -> usize {
-        self.inner.len()
+    fn __len__(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.len()))
     }
 
-    fn __repr__(&self) -> String {
-        format!(
-            "Segmentation(objective='{}', segments={}, points={}, objective_value={:.4})",
-            self.inner.objective,
-            self.inner.len(),
-            self.inner.labels.len(),
-            self.inner.objective_value
-        )
+    fn __repr__(&self) -> PyResult<String> {
+        guard(|| {
+            Ok({
+                format!(
+                    "Segmentation(objective='{}', segments={}, points={}, objective_value={:.4})",
+                    self.inner.objective,
+                    self.inner.len(),
+                    self.inner.labels.len(),
+                    self.inner.objective_value
+                )
+            })
+        })
     }
 }
 

@@ -9,6 +9,7 @@ use pyo3::types::PyDict;
 use super::arrays::{cloud_to_array, vec_to_array1};
 use super::kitti::{PyCalib, PyLabel};
 use super::options;
+use crate::python::errors::guard;
 use crate::sim::{self, SceneConfig, Sensor};
 use crate::Error;
 
@@ -29,14 +30,18 @@ pub struct PySimulatedFrame {
 
 #[pymethods]
 impl PySimulatedFrame {
-    fn __repr__(&self, py: Python<'_>) -> String {
-        use numpy::PyUntypedArrayMethods;
-        format!(
-            "SimulatedFrame(points={}, objects={}, seed={})",
-            self.points.bind(py).shape()[0],
-            self.labels.len(),
-            self.seed
-        )
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        guard(|| {
+            Ok({
+                use numpy::PyUntypedArrayMethods;
+                format!(
+                    "SimulatedFrame(points={}, objects={}, seed={})",
+                    self.points.bind(py).shape()[0],
+                    self.labels.len(),
+                    self.seed
+                )
+            })
+        })
     }
 }
 
@@ -118,9 +123,11 @@ fn simulate(
     #[pyo3(from_py_with = super::args::seed)] seed: u64,
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<PySimulatedFrame> {
-    let s = settings(options)?;
-    let frame = py.detach(|| sim::simulate_frame(&s.scene, &s.sensor, seed));
-    frame_to_py(py, frame, seed)
+    guard(|| {
+        let s = settings(options)?;
+        let frame = py.detach(|| sim::simulate_frame(&s.scene, &s.sensor, seed));
+        frame_to_py(py, frame, seed)
+    })
 }
 
 /// Simulates `frames` frames into `out` in KITTI's object layout.
@@ -134,23 +141,25 @@ fn simulate_dataset(
     progress: Option<Bound<'_, PyAny>>,
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Vec<String>> {
-    let s = settings(options)?;
-    let mut ids = Vec::with_capacity(frames);
-    for i in 0..frames {
-        // One frame per GIL release keeps a progress callback (and Ctrl-C)
-        // responsive between frames.
-        let id = format!("{i:06}");
-        py.detach(|| {
-            let frame = sim::simulate_frame(&s.scene, &s.sensor, sim::frame_seed(seed, i as u64));
-            sim::write_frame(&out, &id, &frame)
-        })?;
-        ids.push(id);
-        py.check_signals()?;
-        if let Some(cb) = &progress {
-            cb.call1((i + 1, frames))?;
+    guard(|| {
+        let s = settings(options)?;
+        let mut ids = Vec::with_capacity(frames);
+        for i in 0..frames {
+            // One frame per GIL release keeps a progress callback (and Ctrl-C)
+            // responsive between frames.
+            let id = format!("{i:06}");
+            py.detach(|| {
+                let frame = sim::simulate_frame(&s.scene, &s.sensor, sim::frame_seed(seed, i as u64));
+                sim::write_frame(&out, &id, &frame)
+            })?;
+            ids.push(id);
+            py.check_signals()?;
+            if let Some(cb) = &progress {
+                cb.call1((i + 1, frames))?;
+            }
         }
-    }
-    Ok(ids)
+        Ok(ids)
+    })
 }
 
 /// The seed `simulate_dataset` gives frame `index` of a dataset simulated
@@ -159,8 +168,8 @@ fn simulate_dataset(
 fn frame_seed(
     #[pyo3(from_py_with = super::args::seed)] seed: u64,
     #[pyo3(from_py_with = super::args::index)] index: u64,
-) -> u64 {
-    sim::frame_seed(seed, index)
+) -> PyResult<u64> {
+    guard(|| Ok(sim::frame_seed(seed, index)))
 }
 
 /// Adds this part's classes and functions to the module.

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import pickle
+import re
 import shutil
 import signal
 import subprocess
@@ -373,3 +374,53 @@ def test_r18_one_nan_row_is_counted(tmp_path: Path) -> None:
     with pytest.raises(InvalidArgumentError, match=r"2 of 10 points are not finite \(the first is row 3\)"):
         write_html(tmp_path / "v.html", pts)
     assert not list(tmp_path.iterdir())
+
+
+# --- panics: the last line of defence ----------------------------------------------
+
+
+@pytest.mark.parametrize("site", ["here", "detached", "pool"])
+def test_r18_a_rust_panic_is_an_internal_error(site: str) -> None:
+    from ptseg_rs._ptseg_rs import _panic_for_tests
+
+    with pytest.raises(ptseg_rs.InternalError, match="panicked, a bug: .*on purpose"):
+        _panic_for_tests(site)
+    caught = None
+    try:
+        _panic_for_tests(site)
+    except Exception as e:  # a PanicException is a BaseException and would escape
+        caught = e
+    assert isinstance(caught, PtsegError)
+    assert ptseg_rs.num_threads() >= 1  # the module still works
+    assert "_panic_for_tests" not in ptseg_rs.__all__
+
+
+def _bindings(source: str) -> list[tuple[str, str]]:
+    """(name, first body line) of every #[pyfunction] and #[pymethods] fn."""
+    lines, out, methods, pending = source.split("\n"), [], None, False
+    for i, line in enumerate(lines):
+        s, indent = line.strip(), len(line) - len(line.lstrip())
+        if s == "#[pymethods]":
+            methods = -1
+        elif methods == -1 and s.startswith("impl "):
+            methods = indent
+        elif methods is not None and methods >= 0 and s == "}" and indent == methods:
+            methods = None
+        pending = pending or s == "#[pyfunction]"
+        m = re.match(r"(pub(\(\w+\))? )?fn (\w+)", s)
+        if m and (pending or (methods is not None and methods >= 0 and indent == methods + 4)):
+            pending = False
+            j = i
+            while not lines[j].rstrip().endswith("{"):
+                j += 1
+            out.append((m.group(3), lines[j + 1].strip()))
+    return out
+
+
+def test_r18_every_binding_is_guarded() -> None:
+    found = 0
+    for path in sorted((ROOT / "src" / "python").glob("*.rs")):
+        for name, first in _bindings(path.read_text()):
+            found += 1
+            assert first.startswith("guard(||"), f"{path.name}: {name} does not run its body under guard(|| ...)"
+    assert found > 100

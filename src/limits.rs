@@ -17,8 +17,8 @@ pub const MAX_NUM_POINTS: usize = 1 << 16;
 /// Most resamplings per segment (`votes`).
 pub const MAX_VOTES: usize = 1 << 10;
 
-/// Most floats in one preprocessed batch (1 GiB of f32). `segment` splits
-/// its scorer calls to stay under it; `preprocess` refuses more.
+/// Most floats in one preprocessed batch (1 GiB of f32): `preprocess`
+/// refuses more, and `sample_batch` as many sampling indices.
 pub const MAX_BATCH_FLOATS: usize = 1 << 28;
 
 /// Most floats `segment` hands a scorer in one call (48 MiB of f32: 4096

@@ -45,6 +45,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     if args.out is None and args.bag is None:
         raise InvalidArgumentError("give --out (KITTI layout) or --bag (ROS 2 bag), or both")
+    if args.frames < 1:
+        raise InvalidArgumentError(f"--frames: expected at least 1 frame, got {args.frames}")
+    if args.crowds < 0:
+        raise InvalidArgumentError(f"--crowds: expected a non-negative count, got {args.crowds}")
     options: dict[str, Any] = {"clutter": args.clutter}
     if args.crowds:
         options["crowds"] = args.crowds
@@ -98,10 +102,20 @@ def _picture(
     points: np.ndarray, labels: np.ndarray | None, boxes: object, calib: object, size: int, extent: float
 ) -> np.ndarray:
     """A bird's-eye view; with labels, each segment's footprint (convex hull) in its colour."""
-    outlines = None
+    outlines = outline_labels = None
     if labels is not None:
-        outlines = core.segment_geometry(points, np.asarray(labels, np.int64)).footprints
-    return core.render_bev_image(points, labels, boxes=boxes, calib=calib, outlines=outlines, size=size, extent=extent)
+        geo = core.segment_geometry(points, labels)
+        outlines, outline_labels = geo.footprints, geo.labels
+    return core.render_bev_image(
+        points,
+        labels,
+        boxes=boxes,
+        calib=calib,
+        outlines=outlines,
+        outline_labels=outline_labels,
+        size=size,
+        extent=extent,
+    )
 
 
 def _side_by_side(left: np.ndarray, right: np.ndarray) -> np.ndarray:
@@ -195,9 +209,8 @@ def _source(args: argparse.Namespace, inputs: Any, suffixes: Sequence[str] | Non
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
-    import pickle
-
-    from .stream import EvalOptions, EvalTask, EvalTotals, FrameStore, run_frames
+    from .stream import EvalOptions, EvalTask, EvalTotals, run_frames
+    from .stream.tasks import EvalCache
 
     opts = EvalOptions(
         methods=tuple(dict.fromkeys(args.methods)),
@@ -213,17 +226,18 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             f"{source.description} has no labels: evaluation needs ground truth (label_2/, label_02/)"
         )
     totals = EvalTotals()
-    store = FrameStore(args.cache, {"eval": opts.as_dict()}) if args.cache else None
+    store = EvalCache(args.cache, {"eval": opts.as_dict()}) if args.cache else None
 
     def keep(ref: Any, res: Any, digest: str) -> None:
         stats = res.value["stats"]
         if store is not None:
-            store.commit(ref.id, digest, {f"{ref.id}.pkl": pickle.dumps(stats)})
+            store.commit_stats(ref.id, digest, stats)
         totals.merge(stats)
 
     def skip(ref: Any) -> None:
-        # A cache we wrote ourselves, verified by its sha256 in the record.
-        totals.merge(pickle.loads((Path(args.cache) / f"{ref.id}.pkl").read_bytes()))
+        # Parsed and checked when the store accepted the frame as done.
+        assert store is not None
+        totals.merge(store.cached(ref.id))
 
     with _engine(args) as engine:
         summary = run_frames(

@@ -9,6 +9,7 @@ use pyo3::types::{PyDict, PyString};
 
 use super::arrays::{labels_vec, points_array, raw_from_array_with_invalid, vec_to_array2};
 use crate::io::formats::{self, Column, Field, PointFields, WriteOptions};
+use crate::python::errors::guard;
 use crate::Error;
 
 /// A column as a numpy array of its own dtype, shaped `(N,)`, `(N, count)`,
@@ -73,34 +74,36 @@ fn fields_dict<'py>(
 #[pyfunction]
 #[pyo3(signature = (path, fields = None))]
 fn read_points<'py>(py: Python<'py>, path: PathBuf, fields: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyAny>> {
-    let wanted: Option<Option<Vec<String>>> = match fields {
-        None => None,
-        Some(f) if f.is_instance_of::<PyString>() => {
-            let s: String = f.extract()?;
-            if s != "all" {
-                let msg = format!("expected None, \"all\" or a list of field names, got {s:?}");
-                return Err(Error::invalid("fields", msg).into());
+    guard(|| {
+        let wanted: Option<Option<Vec<String>>> = match fields {
+            None => None,
+            Some(f) if f.is_instance_of::<PyString>() => {
+                let s: String = f.extract()?;
+                if s != "all" {
+                    let msg = format!("expected None, \"all\" or a list of field names, got {s:?}");
+                    return Err(Error::invalid("fields", msg).into());
+                }
+                Some(None)
             }
-            Some(None)
+            Some(f) => Some(Some(
+                f.extract().map_err(|_| Error::invalid("fields", "expected None, \"all\" or a list of field names"))?,
+            )),
+        };
+        let pf = py.detach(|| formats::read_fields(&path))?;
+        if let Some(wanted) = wanted {
+            return Ok(fields_dict(py, pf, wanted, &path)?.into_any());
         }
-        Some(f) => Some(Some(
-            f.extract().map_err(|_| Error::invalid("fields", "expected None, \"all\" or a list of field names"))?,
-        )),
-    };
-    let pf = py.detach(|| formats::read_fields(&path))?;
-    if let Some(wanted) = wanted {
-        return Ok(fields_dict(py, pf, wanted, &path)?.into_any());
-    }
-    let raw = py.detach(|| pf.to_raw(&path))?;
-    let cols = if raw.intensity.is_some() { 4 } else { 3 };
-    let mut flat = Vec::with_capacity(raw.len() * cols);
-    for (k, p) in raw.xyz.iter().enumerate() {
-        flat.extend_from_slice(p);
-        if let Some(i) = &raw.intensity {
-            flat.push(i[k] as f64);
+        let raw = py.detach(|| pf.to_raw(&path))?;
+        let cols = if raw.intensity.is_some() { 4 } else { 3 };
+        let mut flat = Vec::with_capacity(raw.len() * cols);
+        for (k, p) in raw.xyz.iter().enumerate() {
+            flat.extend_from_slice(p);
+            if let Some(i) = &raw.intensity {
+                flat.push(i[k] as f64);
+            }
         }
-    }
-    Ok(vec_to_array2(py, flat, cols)?.into_any())
+        Ok(vec_to_array2(py, flat, cols)?.into_any())
+    })
 }
 
 /// A named extra field from any array of `n` values (or `n` rows of `count`
@@ -169,49 +172,55 @@ fn write_points(
     intensity: bool,
     compressed: bool,
 ) -> PyResult<()> {
-    let np = py.import("numpy")?;
-    let mut arr = np.call_method1("asarray", (points,))?;
-    let mut shape = None;
-    if arr.getattr("ndim")?.extract::<usize>()? == 3 {
-        let dims: (usize, usize, usize) = arr.getattr("shape")?.extract()?;
-        shape = Some([dims.0, dims.1]);
-        arr = arr.call_method1("reshape", ((dims.0 * dims.1, dims.2),))?;
-    }
-    let mut raw = raw_from_array_with_invalid(&arr, "points")?;
-    raw.shape = shape;
-    let n = raw.len();
-    let mut extra = Vec::new();
-    // Columns past intensity are written too, as fields c4, c5, ...
-    let view = points_array::<f64>(&arr, "points", "float64")?;
-    for c in 4..view.shape()[1] {
-        let col: Vec<f64> = view.as_array().column(c).to_vec();
-        let values = if double {
-            Column::F64(col)
-        } else {
-            if let Some((k, v)) = col.iter().enumerate().find(|(_, v)| v.is_finite() && !((**v as f32).is_finite())) {
-                let msg = format!("point {k}: column {c} value {v:e} does not fit float32 (write with double=True)");
-                return Err(Error::invalid("points", msg).into());
-            }
-            Column::F32(col.iter().map(|&v| v as f32).collect())
-        };
-        extra.push(Field::new(crate::io::formats::npy_column_name(c), values));
-    }
-    if let Some(labels) = labels {
-        let flat = np.call_method1("ravel", (labels,))?;
-        let l = labels_vec(&flat, "labels")?;
-        if l.len() != n {
-            return Err(Error::invalid("labels", format!("expected one label per point ({n}), got {}", l.len())).into());
+    guard(|| {
+        let np = py.import("numpy")?;
+        let mut arr = np.call_method1("asarray", (points,))?;
+        let mut shape = None;
+        if arr.getattr("ndim")?.extract::<usize>()? == 3 {
+            let dims: (usize, usize, usize) = arr.getattr("shape")?.extract()?;
+            shape = Some([dims.0, dims.1]);
+            arr = arr.call_method1("reshape", ((dims.0 * dims.1, dims.2),))?;
         }
-        extra.push(Field::labels(&l)?);
-    }
-    for (k, v) in fields.into_iter().flat_map(|d| d.iter()) {
-        let name: String =
-            k.extract().map_err(|_| Error::invalid("fields", "expected a dict of field names to arrays"))?;
-        extra.push(field_from_array(&name, &v, n)?);
-    }
-    let options = WriteOptions { binary, double, intensity, compressed };
-    py.detach(|| formats::write_points_with(&path, &raw, &extra, options))?;
-    Ok(())
+        let mut raw = raw_from_array_with_invalid(&arr, "points")?;
+        raw.shape = shape;
+        let n = raw.len();
+        let mut extra = Vec::new();
+        // Columns past intensity are written too, as fields c4, c5, ...
+        let view = points_array::<f64>(&arr, "points", "float64")?;
+        for c in 4..view.shape()[1] {
+            let col: Vec<f64> = view.as_array().column(c).to_vec();
+            let values = if double {
+                Column::F64(col)
+            } else {
+                if let Some((k, v)) = col.iter().enumerate().find(|(_, v)| v.is_finite() && !((**v as f32).is_finite()))
+                {
+                    let msg =
+                        format!("point {k}: column {c} value {v:e} does not fit float32 (write with double=True)");
+                    return Err(Error::invalid("points", msg).into());
+                }
+                Column::F32(col.iter().map(|&v| v as f32).collect())
+            };
+            extra.push(Field::new(crate::io::formats::npy_column_name(c), values));
+        }
+        if let Some(labels) = labels {
+            let flat = np.call_method1("ravel", (labels,))?;
+            let l = labels_vec(&flat, "labels")?;
+            if l.len() != n {
+                return Err(
+                    Error::invalid("labels", format!("expected one label per point ({n}), got {}", l.len())).into()
+                );
+            }
+            extra.push(Field::labels(&l)?);
+        }
+        for (k, v) in fields.into_iter().flat_map(|d| d.iter()) {
+            let name: String =
+                k.extract().map_err(|_| Error::invalid("fields", "expected a dict of field names to arrays"))?;
+            extra.push(field_from_array(&name, &v, n)?);
+        }
+        let options = WriteOptions { binary, double, intensity, compressed };
+        py.detach(|| formats::write_points_with(&path, &raw, &extra, options))?;
+        Ok(())
+    })
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -1,8 +1,10 @@
 //! The `ptseg_rs._ptseg_rs` extension module: the only place PyO3 and numpy
 //! are used. One file per core module; this file is the export list.
 
+use crate::python::errors::guard;
 use pyo3::prelude::*;
 
+pub mod args;
 pub mod arrays;
 mod boxes;
 pub mod errors;
@@ -15,18 +17,40 @@ mod render;
 mod sampling;
 mod scan;
 mod search;
+mod signals;
 mod sim;
 
 /// Marks a forked child so later work stays serial (see `parallel`).
 #[pyfunction]
-fn _after_fork_in_child() {
-    crate::parallel::mark_forked();
+fn _after_fork_in_child() -> PyResult<()> {
+    guard(|| {
+        crate::parallel::mark_forked();
+        Ok(())
+    })
 }
 
 /// Number of worker threads Rust work uses (`PTSEG_NUM_THREADS` caps it).
 #[pyfunction]
-fn num_threads() -> usize {
-    crate::parallel::num_threads()
+fn num_threads() -> PyResult<usize> {
+    guard(|| Ok(crate::parallel::num_threads()))
+}
+
+/// Panics on purpose: the test of the panic boundary ([`guard`]), not part
+/// of the API (not in `__all__`). `site` is "here" (holding the
+/// interpreter lock), "detached" (inside `py.detach`) or "pool" (in a
+/// thread-pool task).
+#[pyfunction]
+fn _panic_for_tests(py: Python<'_>, site: &str) -> PyResult<()> {
+    guard(|| {
+        match site {
+            "detached" => py.detach(|| panic!("on purpose, without the interpreter lock")),
+            "pool" => {
+                crate::parallel::map_range(8, |i| assert!(i != 5, "on purpose, in a pool task"));
+            }
+            _ => panic!("on purpose"),
+        }
+        Ok(())
+    })
 }
 
 #[pymodule(gil_used = false)]
@@ -37,8 +61,14 @@ fn _ptseg_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DEFAULT_EPS", pyo3::types::PyTuple::new(m.py(), crate::DEFAULT_EPS.map(f64::from))?)?;
     m.add("DEFAULT_MIN_POINTS", crate::DEFAULT_MIN_POINTS)?;
     m.add("DEFAULT_NUM_POINTS", crate::DEFAULT_NUM_POINTS)?;
+    // The sizes refused before allocating (`crate::limits`).
+    m.add("MAX_NUM_POINTS", crate::MAX_NUM_POINTS)?;
+    m.add("MAX_VOTES", crate::MAX_VOTES)?;
+    m.add("MAX_BATCH_FLOATS", crate::MAX_BATCH_FLOATS)?;
+    m.add("SCORER_BATCH_FLOATS", crate::SCORER_BATCH_FLOATS)?;
     errors::register(m)?;
     m.add_function(wrap_pyfunction!(_after_fork_in_child, m)?)?;
+    m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
     m.add_function(wrap_pyfunction!(num_threads, m)?)?;
     kitti::register(m)?;
     hierarchy::register(m)?;

@@ -35,7 +35,8 @@ pub struct SegmentOptions {
     /// For avg and avg-exact, also run the other one and report whether the
     /// greedy reached the exact optimum.
     pub compare_exact: bool,
-    /// Most segments per scorer call (`None`: no limit).
+    /// Most segments per scorer call (`None`: as many as fit in
+    /// [`crate::SCORER_BATCH_FLOATS`], a limit that always applies).
     pub batch_size: Option<usize>,
     /// For min, use the early exit and score lazily (the default); `false`
     /// scores every node in one call and runs the unpruned search.
@@ -86,6 +87,7 @@ pub fn segment(xyz: &[[f32; 3]], scorer: &mut dyn Objectness, options: &SegmentO
     let t0 = Instant::now();
     let tree = HierarchyBuilder::new().eps(&options.eps).build(xyz)?.into_tree();
     let hierarchy_s = t0.elapsed().as_secs_f64();
+    crate::interrupt::check()?;
     let mut seg = segment_tree(xyz, &tree, scorer, options)?;
     seg.stats.hierarchy_s = hierarchy_s;
     seg.stats.total_s += hierarchy_s;
@@ -121,6 +123,7 @@ pub fn segment_tree(
         _ => {
             let all: Vec<NodeId> = stree.ids().collect();
             let scores = if all.is_empty() { Vec::new() } else { ctx.score(&all)? };
+            crate::interrupt::check()?;
             let cut = match objective {
                 Objective::Min => search_min_unpruned(&stree, &scores)?,
                 Objective::Sum => search_sum(&stree, &scores)?,
@@ -198,8 +201,12 @@ impl Scoring<'_> {
             (0..ids.len()).filter(|&k| self.tree.node(ids[k]).len() >= self.options.min_points).collect();
         self.stats.nodes_small += ids.len() - model.len();
         let votes = self.options.features.votes;
-        let chunk = self.options.batch_size.unwrap_or(usize::MAX).max(1);
+        // Calls stay under the batch size asked for and under the floats of
+        // one scorer call.
+        let fit = (crate::limits::SCORER_BATCH_FLOATS / self.options.features.segment_floats()).max(1);
+        let chunk = self.options.batch_size.unwrap_or(usize::MAX).clamp(1, fit);
         for part in model.chunks(chunk) {
+            crate::interrupt::check()?;
             let t = Instant::now();
             let segments: Vec<&[u32]> = part.iter().map(|&k| self.tree.points(ids[k])).collect();
             // Keyed by the hierarchy's node id: a node's sample does not
@@ -207,6 +214,7 @@ impl Scoring<'_> {
             let keys: Vec<u64> = part.iter().map(|&k| self.original[ids[k].index()].0 as u64).collect();
             let features = preprocess(self.xyz, &segments, &keys, &self.options.features)?;
             self.stats.preprocess_s += t.elapsed().as_secs_f64();
+            crate::interrupt::check()?;
             let t = Instant::now();
             let mut scores = self.scorer.score(&features)?;
             self.stats.scoring_s += t.elapsed().as_secs_f64();

@@ -98,6 +98,10 @@ pub use segment::sampling::{
     ball_query, farthest_point_sample, sample_batch, sample_item, SaLevel, SampledBatch, SamplingConfig,
 };
 pub use segment::score::{check_scores, GeometricScorer, Objectness, SizeTemplate};
+#[cfg(feature = "onnx")]
+pub use segment::score::{
+    onnxruntime_candidates, EmbeddedModel, OnnxOptions, OnnxScorer, DEFAULT_CHUNK, ORT_DYLIB_ENV,
+};
 pub use segment::search::{
     mean_score, search, search_avg, search_avg_exact, search_min, search_min_lazy, search_min_unpruned, search_sum,
     Cut, MinStats, Objective,

@@ -13,6 +13,15 @@ mod kitti;
 mod search;
 mod segment;
 
+// --- the ONNX scorer (feature `onnx`)
+#[cfg(feature = "onnx")]
+mod onnx;
+#[cfg(not(feature = "onnx"))]
+#[test]
+fn onnx_scorer_tests_need_the_onnx_feature() {
+    eprintln!("SKIPPED: the OnnxScorer tests (tests/rust/onnx.rs) run with `cargo test --features onnx`");
+}
+
 // --- raw scans
 mod boxes;
 mod formats;

@@ -1,9 +1,14 @@
 //! The objectness scorer interface and score validation; the scorers
-//! themselves live beside it ([`GeometricScorer`]: no model).
+//! themselves: [`GeometricScorer`] (no model) and, with the `onnx` feature,
+//! `OnnxScorer` (an ONNX model run by ONNX Runtime).
 
 mod geometric;
+#[cfg(feature = "onnx")]
+mod onnx;
 
 pub use geometric::{GeometricScorer, SizeTemplate};
+#[cfg(feature = "onnx")]
+pub use onnx::{onnxruntime_candidates, EmbeddedModel, OnnxOptions, OnnxScorer, DEFAULT_CHUNK, ORT_DYLIB_ENV};
 
 use crate::error::{Error, Result};
 use crate::segment::features::Features;

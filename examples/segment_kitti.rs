@@ -29,7 +29,7 @@ use std::time::Instant;
 use ptseg_rs::eval::GroundTruth;
 use ptseg_rs::{
     describe_segments, read_calib, read_labels, read_points, segment, segment_scan, BoxMethod, Crop, GroundConfig,
-    OnnxScorer, RawCloud, ScanOptions, SegmentGeometry, SegmentOptions,
+    OnnxScorer, RawCloud, ScanOptions, ScanSegmentation, SegmentGeometry, SegmentOptions, Segmentation,
 };
 
 struct Args {
@@ -102,41 +102,66 @@ fn read_input(args: &Args) -> ptseg_rs::Result<Input> {
 }
 
 /// One result, whichever way it was made.
-struct Outcome {
-    labels: Vec<i64>,
-    geometry: Vec<SegmentGeometry>,
-    scores: Vec<f32>,
-    summary: String,
-    scoring_s: f64,
+// One value per run: the variants' sizes do not matter.
+#[allow(clippy::large_enum_variant)]
+enum Outcome {
+    Sweep(ScanSegmentation),
+    Foreground(Segmentation),
 }
 
+impl Outcome {
+    fn segmentation(&self) -> &Segmentation {
+        match self {
+            Outcome::Sweep(s) => &s.segmentation,
+            Outcome::Foreground(s) => s,
+        }
+    }
+
+    /// Per point of the input: the segment, or a negative label.
+    fn labels(&self) -> Vec<i64> {
+        match self {
+            Outcome::Sweep(s) => s.labels.clone(),
+            Outcome::Foreground(s) => s.labels.iter().map(|&l| l as i64).collect(),
+        }
+    }
+
+    /// Each segment's boxes, in the input frame.
+    fn geometry(&self, input: &Input) -> Vec<SegmentGeometry> {
+        match (self, input) {
+            (Outcome::Sweep(s), _) => s.geometry(BoxMethod::LShape),
+            (Outcome::Foreground(s), Input::Foreground { xyz, .. }) => {
+                let segments: Vec<Vec<u32>> = (0..s.len()).map(|k| s.segment(k).to_vec()).collect();
+                describe_segments(xyz, &segments, BoxMethod::LShape)
+            }
+            (Outcome::Foreground(_), Input::Sweep(_)) => {
+                unreachable!("a foreground result comes from a foreground input")
+            }
+        }
+    }
+
+    fn summary(&self, input: &Input) -> String {
+        match (self, input) {
+            (Outcome::Sweep(s), _) => {
+                let c = s.prepared.counts;
+                format!("{} points, {} ground, {} kept, {} segments", c.input, c.ground, c.kept, s.len())
+            }
+            (Outcome::Foreground(s), Input::Foreground { xyz, total }) => {
+                format!("{total} points, {} in boxes, {} segments", xyz.len(), s.len())
+            }
+            (Outcome::Foreground(s), Input::Sweep(_)) => format!("{} segments", s.len()),
+        }
+    }
+}
+
+/// The call Python makes: `segment_scan(points)` or `segment(foreground)`,
+/// with the defaults, `P` from the model.
 fn run(input: &Input, scorer: &mut OnnxScorer) -> ptseg_rs::Result<Outcome> {
     let mut options = SegmentOptions::default();
     options.features.num_points = scorer.num_points();
-    match input {
-        Input::Foreground { xyz, total } => {
-            let seg = segment(xyz, scorer, &options)?;
-            let segments: Vec<Vec<u32>> = (0..seg.len()).map(|s| seg.segment(s).to_vec()).collect();
-            Ok(Outcome {
-                labels: seg.labels.iter().map(|&l| l as i64).collect(),
-                geometry: describe_segments(xyz, &segments, BoxMethod::LShape),
-                summary: format!("{total} points, {} in boxes, {} segments", xyz.len(), seg.len()),
-                scores: seg.scores,
-                scoring_s: seg.stats.scoring_s,
-            })
-        }
-        Input::Sweep(raw) => {
-            let seg = segment_scan(raw, scorer, &python_scan_defaults(), &options)?;
-            let c = seg.prepared.counts;
-            Ok(Outcome {
-                geometry: seg.geometry(BoxMethod::LShape),
-                summary: format!("{} points, {} ground, {} kept, {} segments", c.input, c.ground, c.kept, seg.len()),
-                scores: seg.segmentation.scores.clone(),
-                scoring_s: seg.segmentation.stats.scoring_s,
-                labels: seg.labels,
-            })
-        }
-    }
+    Ok(match input {
+        Input::Foreground { xyz, .. } => Outcome::Foreground(segment(xyz, scorer, &options)?),
+        Input::Sweep(raw) => Outcome::Sweep(segment_scan(raw, scorer, &python_scan_defaults(), &options)?),
+    })
 }
 
 fn main() -> ExitCode {
@@ -170,7 +195,7 @@ fn main_with(args: &Args) -> ptseg_rs::Result<()> {
     for _ in 0..args.repeat {
         let t = Instant::now();
         let o = run(&input, &mut scorer)?;
-        runs.push((t.elapsed().as_secs_f64(), o.scoring_s));
+        runs.push((t.elapsed().as_secs_f64(), o.segmentation().stats.scoring_s));
         outcome = Some(o);
     }
     let o = outcome.expect("at least one run");
@@ -182,7 +207,7 @@ fn main_with(args: &Args) -> ptseg_rs::Result<()> {
     let mut text = format!(
         "{}: {}; model {} (P = {}, loaded in {:.0} ms); {:.1} ms per run, scoring {:.1} ms (median of {})\n",
         args.file.display(),
-        o.summary,
+        o.summary(&input),
         scorer.name(),
         scorer.num_points(),
         load_s * 1e3,
@@ -192,7 +217,7 @@ fn main_with(args: &Args) -> ptseg_rs::Result<()> {
     );
     if !args.quiet {
         text.push_str("segment points score centre_x centre_y centre_z length width height yaw\n");
-        for (k, (g, s)) in o.geometry.iter().zip(&o.scores).enumerate() {
+        for (k, (g, s)) in o.geometry(&input).iter().zip(&o.segmentation().scores).enumerate() {
             let (c, d) = (g.obb.center, g.obb.size);
             text.push_str(&format!(
                 "{k} {} {s:.4} {:.2} {:.2} {:.2} {:.2} {:.2} {:.2} {:.3}\n",
@@ -206,7 +231,7 @@ fn main_with(args: &Args) -> ptseg_rs::Result<()> {
         _ => {}
     }
     if let Some(path) = &args.labels {
-        let text: String = o.labels.iter().map(|l| format!("{l}\n")).collect();
+        let text: String = o.labels().iter().map(|l| format!("{l}\n")).collect();
         std::fs::write(path, text).map_err(|e| ptseg_rs::Error::io(path, e))?;
     }
     Ok(())

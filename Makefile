@@ -5,7 +5,7 @@ VPY := $(VENV)/bin/python
 SHARED ?= ../shared
 MATURIN := "maturin>=1.9,<2"
 
-.PHONY: all install install-test dev demo test test-rust test-python test-training test-slow install-training \
+.PHONY: all install install-test dev demo test test-rust test-onnx test-python test-training test-slow install-training \
 	lint lint-rust lint-python doc format format-check bench bench-python bench-model clean
 
 all: format lint test
@@ -30,10 +30,15 @@ dev: $(VPY)
 demo: install
 	$(VENV)/bin/ptseg demo
 
-test: test-rust test-python test-training
+test: test-rust test-onnx test-python test-training
 
 test-rust:
 	cargo test
+
+# The ONNX scorer's tests (feature onnx) run ONNX Runtime: they find the
+# library of .venv's onnxruntime, which `make dev` installs.
+test-onnx: dev
+	cargo test --features onnx --test rust -- onnx
 
 test-python: dev
 	$(VPY) -m pytest -q
@@ -57,6 +62,7 @@ lint-rust:
 	cargo fmt --check
 	cargo clippy --all-targets -- -D warnings
 	cargo clippy --all-targets --features python -- -D warnings
+	cargo clippy --all-targets --features onnx -- -D warnings
 
 lint-python: dev
 	$(VPY) -m ruff check python tests benches training
@@ -66,7 +72,7 @@ lint-python: dev
 
 # The crate's API docs, warnings as errors (broken or private links).
 doc:
-	RUSTDOCFLAGS="-D warnings" cargo doc --no-deps
+	RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --features onnx
 
 format:
 	cargo fmt

@@ -2,7 +2,7 @@
 //! line per segment: its oriented box (centre, size, yaw) and its score.
 //!
 //! ```sh
-//! export ORT_DYLIB_PATH=.venv/lib/python3.11/site-packages/onnxruntime/capi/libonnxruntime.so.1.32.0
+//! source .venv/bin/activate   # or ORT_DYLIB_PATH=.../onnxruntime/capi/libonnxruntime.so.1.x.y
 //! cargo run --release --example segment_kitti --features onnx -- velodyne/000001.bin
 //! ```
 //!

@@ -5,7 +5,7 @@ VPY := $(VENV)/bin/python
 SHARED ?= ../shared
 MATURIN := "maturin>=1.9,<2"
 
-.PHONY: all install install-test dev demo test test-rust test-python test-training test-slow test-wheel test-sdist \
+.PHONY: all install install-test dev demo test test-rust test-onnx test-python test-training test-slow test-wheel test-sdist \
 	install-training lint lint-rust lint-python lint-workflows msrv doc format format-check bench bench-python \
 	bench-model dist-tools wheel sdist check-crate fuzz test-open3d clean
 
@@ -34,10 +34,15 @@ dev: $(VPY)
 demo: install
 	$(VENV)/bin/ptseg demo
 
-test: test-rust test-python test-training test-wheel
+test: test-rust test-onnx test-python test-training test-wheel
 
 test-rust:
 	cargo test
+
+# The ONNX scorer's tests (feature onnx) run ONNX Runtime: they find the
+# library of .venv's onnxruntime, which `make dev` installs.
+test-onnx: dev
+	cargo test --features onnx --test rust -- onnx
 
 test-python: dev
 	$(VPY) -m pytest -q
@@ -61,6 +66,7 @@ lint-rust:
 	cargo fmt --check
 	cargo clippy --all-targets -- -D warnings
 	cargo clippy --all-targets --features python -- -D warnings
+	cargo clippy --all-targets --features onnx -- -D warnings
 
 lint-python: dev
 	$(VPY) -m ruff check python tests benches training scripts
@@ -90,7 +96,7 @@ test-open3d:
 
 # The crate's API docs, warnings as errors (broken or private links).
 doc:
-	RUSTDOCFLAGS="-D warnings" cargo doc --no-deps
+	RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --features onnx
 
 # actionlint (pinned in requirements-dist.txt) on .github/workflows/; it runs
 # shellcheck on the `run:` scripts when shellcheck is on PATH.
@@ -174,7 +180,9 @@ test-sdist: sdist
 # The crate as crates.io gets it: sources, README and licences only.
 check-crate:
 	mkdir -p target && cargo package --list --locked > target/package-list.txt
-	@if grep -E '^(python|training|tests|benches|examples|scripts|\.ci|\.github)/|\.onnx$$|^pyproject' target/package-list.txt; then \
+	@# Only the two models the onnx feature builds in may come from python/.
+	@if grep -vxE 'python/ptseg_rs/models/(default|sweep)\.onnx' target/package-list.txt | \
+		grep -E '^(python|training|tests|benches|examples|scripts|\.ci|\.github)/|\.onnx$$|^pyproject'; then \
 		echo "the crate would ship the files above" >&2; exit 1; fi
 	cargo publish --dry-run --locked
 

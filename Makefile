@@ -6,7 +6,7 @@ SHARED ?= ../shared
 MATURIN := "maturin>=1.9,<2"
 
 .PHONY: all install install-test dev demo test test-rust test-onnx test-python test-training test-slow test-wheel test-sdist \
-	install-training lint lint-rust lint-python lint-workflows msrv doc format format-check bench bench-python \
+	install-training lint lint-rust lint-python lint-workflows msrv doc docs format format-check bench bench-python \
 	bench-model dist-tools wheel sdist check-crate fuzz test-open3d clean
 
 all: format lint test
@@ -73,6 +73,7 @@ lint-python: dev
 	$(VPY) -m ruff format --check python tests benches training scripts
 	$(VPY) -m mypy.stubtest --ignore-positional-only --ignore-disjoint-bases \
 		--allowlist python/stubtest-allowlist.txt ptseg_rs._ptseg_rs
+	$(VPY) scripts/docstrings.py --check
 
 # Every file reader on 10,000 seeded mutants per format (bit flips, byte
 # sets, truncation, chunk duplication, header counts set to 0, huge or
@@ -93,6 +94,21 @@ test-open3d:
 	@ldconfig -p | grep -q libusb-1.0 || echo "note: open3d needs libusb-1.0 (apt-get install libusb-1.0-0); the tests skip without it"
 	VIRTUAL_ENV=$(abspath $(O3D_VENV)) $(O3D_VENV)/bin/maturin develop --quiet --profile dev-python
 	$(O3D_VENV)/bin/python -m pytest -q -p no:dash -p no:cacheprovider tests/python/test_open3d.py
+
+# A browsable API site in target/docs: the Python package (pdoc, from the
+# run-time docstrings, which equal the stub's) and the crate (cargo doc),
+# warnings as errors in both.
+DOCS ?= target/docs
+docs: dev doc
+	$(VPY) -m pip install --quiet ".[docs]"
+	rm -rf $(DOCS) && mkdir -p $(DOCS)
+	$(VPY) -W error -m pdoc ptseg_rs ptseg_rs.stream ptseg_rs.models ptseg_rs.onnx ptseg_rs.view3d \
+		--docformat google -o $(DOCS)/python
+	cp -r target/doc $(DOCS)/rust
+	printf '%s\n' '<!doctype html><meta charset="utf-8"><title>ptseg-rs API</title>' \
+		'<h1>ptseg-rs</h1><ul><li><a href="python/ptseg_rs.html">Python package <code>ptseg_rs</code></a></li>' \
+		'<li><a href="rust/ptseg_rs/index.html">Rust crate <code>ptseg_rs</code></a></li></ul>' > $(DOCS)/index.html
+	@echo "API site: $(DOCS)/index.html"
 
 # The crate's API docs, warnings as errors (broken or private links).
 doc:

@@ -28,6 +28,86 @@
 //! # Ok::<(), ptseg_rs::Error>(())
 //! ```
 //!
+//! ## Reading a file
+//!
+//! [`read_points`] reads KITTI `.bin`, `.npy`, PCD, PLY and LAS/LAZ into a
+//! [`RawCloud`] (f64 coordinates, every row kept in file order; rows with a
+//! NaN or infinite coordinate are marked invalid, not dropped);
+//! [`read_bin`] reads a KITTI scan as a [`PointCloud`] (f32).
+//!
+//! ```
+//! use ptseg_rs::{read_points, write_points, RawCloud, WriteOptions};
+//!
+//! let dir = std::env::temp_dir().join(format!("ptseg-doc-{}", std::process::id()));
+//! std::fs::create_dir_all(&dir).unwrap();
+//! let path = dir.join("two.pcd");
+//! let cloud = RawCloud::new(vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]], Some(vec![0.5, 0.25]));
+//! write_points(&path, &cloud, WriteOptions::default())?;
+//! let back = read_points(&path)?;
+//! assert_eq!(back.xyz, cloud.xyz);
+//! assert_eq!(back.intensity, cloud.intensity);
+//! # std::fs::remove_dir_all(&dir).unwrap();
+//! # Ok::<(), ptseg_rs::Error>(())
+//! ```
+//!
+//! ## A custom objectness
+//!
+//! Any [`Objectness`] scores the tree's candidate segments: a batch of
+//! preprocessed segments in ([`Features`]: centred, rotated, resampled
+//! points, and each segment's size and centroid), one score in `[0, 1]` per
+//! item out. A closure works too.
+//!
+//! ```
+//! use ptseg_rs::{segment, Features, Objectness, Objective, Result, SegmentOptions};
+//!
+//! /// Prefers segments of about `target` points.
+//! struct SizePrior {
+//!     target: f32,
+//! }
+//!
+//! impl Objectness for SizePrior {
+//!     fn score(&mut self, batch: &Features) -> Result<Vec<f32>> {
+//!         // One item per vote of every segment; counts are per segment.
+//!         let per_segment = batch.counts.iter().map(|&n| {
+//!             let r = n as f32 / self.target;
+//!             (r.min(1.0 / r)).clamp(0.0, 1.0)
+//!         });
+//!         Ok(per_segment.flat_map(|s| std::iter::repeat_n(s, batch.votes)).collect())
+//!     }
+//! }
+//!
+//! // Two blobs of 20 points, 5 m apart: the best cut keeps each whole.
+//! let xyz: Vec<[f32; 3]> = (0..40)
+//!     .map(|i| [if i < 20 { 0.0 } else { 5.0 } + 0.01 * (i % 20) as f32, 0.0, 0.0])
+//!     .collect();
+//! let options = SegmentOptions { objective: Objective::Min, ..SegmentOptions::default() };
+//! let seg = segment(&xyz, &mut SizePrior { target: 20.0 }, &options)?;
+//! assert_eq!(seg.nodes.len(), 2);
+//! # Ok::<(), ptseg_rs::Error>(())
+//! ```
+//!
+//! ## A whole sweep
+//!
+//! [`segment_scan`] takes a raw sweep: re-centring, crops, ground removal,
+//! then the search on what is left; every input point gets a label
+//! ([`GROUND_LABEL`], [`CROPPED_LABEL`], [`INVALID_LABEL`] or a segment).
+//! With the `onnx` feature, `OnnxScorer::embedded_sweep()` is the embedded
+//! sweep model that Python's `segment_scan` uses by default.
+//!
+//! ```
+//! use ptseg_rs::sim::{simulate_frame, SceneConfig, Sensor};
+//! use ptseg_rs::{segment_scan, GeometricScorer, GroundConfig, RawCloud, ScanOptions, SegmentOptions, GROUND_LABEL};
+//!
+//! let frame = simulate_frame(&SceneConfig { clutter: true, ..SceneConfig::default() }, &Sensor::hdl64e(), 3);
+//! let sweep = RawCloud::from_cloud(&frame.scan.cloud);
+//! let options = ScanOptions { ground: Some(GroundConfig::default()), ..ScanOptions::default() };
+//! let seg = segment_scan(&sweep, &mut GeometricScorer::default(), &options, &SegmentOptions::default())?;
+//! assert_eq!(seg.labels.len(), sweep.len());
+//! assert!(seg.labels.iter().any(|&l| l == GROUND_LABEL));
+//! println!("{} segments, {} ground points", seg.len(), seg.prepared.counts.ground);
+//! # Ok::<(), ptseg_rs::Error>(())
+//! ```
+//!
 //! ## The crate's plan
 //!
 //! The modules follow the data flow (see `ARCHITECTURE.md`): `io` reads

@@ -10,27 +10,39 @@ use crate::python::errors::guard;
 use crate::scan::boxes::{describe_segments, BoxMethod, SegmentGeometry};
 use crate::Error;
 
-/// Per-segment geometry as arrays (see the stub).
+/// Per-segment geometry, in the input frame; S segments, one per
+/// distinct non-negative label, in ascending order of label.
 #[pyclass(name = "SegmentGeometry", module = "ptseg_rs", frozen)]
 pub struct PySegmentGeometry {
+    /// (S,) the label of each segment.
     #[pyo3(get)]
     labels: Py<PyArray1<i64>>,
+    /// (S,) points per segment.
     #[pyo3(get)]
     num_points: Py<PyArray1<i64>>,
+    /// (S, 3) mean of the points.
     #[pyo3(get)]
     centroid: Py<PyArray2<f64>>,
+    /// (S,) distance of the centroid from the sensor (origin), 3D.
     #[pyo3(get)]
     range: Py<PyArray1<f64>>,
+    /// (S, 3) smallest x, y, z.
     #[pyo3(get)]
     aabb_min: Py<PyArray2<f64>>,
+    /// (S, 3) largest x, y, z.
     #[pyo3(get)]
     aabb_max: Py<PyArray2<f64>>,
+    /// (S, 3) centre of the oriented box.
     #[pyo3(get)]
     box_center: Py<PyArray2<f64>>,
+    /// (S, 3) length (along yaw) >= width, and height.
     #[pyo3(get)]
     box_size: Py<PyArray2<f64>>,
+    /// (S,) heading of the length axis about z, in [-pi/2, pi/2).
     #[pyo3(get)]
     box_yaw: Py<PyArray1<f64>>,
+    /// Per segment, the (K, 2) convex hull of the xy projection,
+    /// counter-clockwise (K is 1 or 2 for degenerate segments, 0 if empty).
     #[pyo3(get)]
     footprints: Vec<Py<PyArray2<f64>>>,
 }
@@ -86,7 +98,19 @@ fn segments_from_labels(labels: &[i64]) -> (Vec<i64>, Vec<Vec<u32>>) {
     (ids, segments)
 }
 
-/// Geometry of every segment of a labelling (see the stub).
+/// Boxes, footprints, centroids and ranges of the segments of `labels`:
+/// one per distinct non-negative label (its points), in ascending order of
+/// label, the labels themselves in `.labels`; negative labels belong to
+/// none. Labels are integers (a float array of whole numbers is accepted;
+/// 0.5 is an `InvalidArgumentError`).
+///
+/// `method` "lshape" fits oriented boxes by L-shape fitting (Zhang et al.
+/// 2017, closeness criterion over headings in 1 degree steps; what a LiDAR
+/// sees of a vehicle), "min_area" takes the minimum-area rectangle around
+/// the convex hull. Degenerate segments (1-3 points, duplicates, collinear)
+/// give zero-size, finite boxes. Geometry is computed after subtracting
+/// `origin` (see `remove_ground`) and reported in the input frame, shifted
+/// further by `offset` when given.
 #[pyfunction]
 #[pyo3(signature = (points, labels, *, method = "lshape", origin = None, offset = None))]
 fn segment_geometry(

@@ -19,7 +19,13 @@ use crate::segment::search::{search, Objective};
 use crate::segment::segmentation::Segmentation;
 use crate::Error;
 
-/// Under/over-segmentation counts of one or more frames (see the stub).
+/// Under/over-segmentation counts (the paper's Table I) of one or more frames.
+///
+/// An object is under-segmented when its best-matching segment C* has
+/// |C* & G| / |C*| < 2/3 and over-segmented when |C* & G| / |G| < 1; the
+/// match is the segment with the largest intersection (ties: the smaller).
+/// Percentages are of the objects judged; "near" means the object's point
+/// centroid lies within 15 m of the sensor.
 #[pyclass(name = "ErrorTable", module = "ptseg_rs", frozen)]
 #[derive(Clone)]
 pub struct PyErrorTable {
@@ -56,19 +62,19 @@ impl PyErrorTable {
         guard(|| Ok(PyErrorTable { inner: ErrorTable::default() }))
     }
 
-    /// `{"objects", "under", "over", "total"}` (percent) over all objects.
+    /// Counts and percentages over all objects.
     #[getter]
     fn all<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         guard(|| counts_dict(py, &self.inner.all))
     }
 
-    /// The same for objects within 15 m.
+    /// Counts and percentages over objects within 15 m.
     #[getter]
     fn near<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         guard(|| counts_dict(py, &self.inner.near))
     }
 
-    /// `{class: {"all": {...}, "near": {...}}}`.
+    /// The same per class name.
     #[getter]
     fn per_class<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         guard(|| {
@@ -83,13 +89,13 @@ impl PyErrorTable {
         })
     }
 
-    /// Mean total error over the classes present: `(all, near)`.
+    /// Mean total error over the classes present, (all, near).
     #[getter]
     fn class_mean_total(&self) -> PyResult<(f64, f64)> {
         guard(|| Ok(self.inner.class_mean_total()))
     }
 
-    /// A new table holding both (frames are summed, never averaged).
+    /// A new table with both tables' objects (frames are summed, not averaged).
     fn merged(&self, other: &PyErrorTable) -> PyResult<PyErrorTable> {
         guard(|| {
             Ok({
@@ -150,7 +156,12 @@ fn segment_labels(labels: &Bound<'_, PyAny>) -> PyResult<Vec<u32>> {
         .collect()
 }
 
-/// The paper's under/over-segmentation table of one segmentation.
+/// The error table of a segmentation of the cloud `truth` describes.
+///
+/// `labels` holds one non-negative segment id per point. Objects without
+/// points are skipped, and so are objects whose box shares points with
+/// another box, unless `ignore_shared` is true: then only the shared points
+/// are left out (of the objects and of the segments).
 #[pyfunction]
 #[pyo3(signature = (truth, labels, *, ignore_shared = false))]
 fn error_table(
@@ -171,8 +182,8 @@ fn error_table(
     })
 }
 
-/// Per-object verdicts: a list of dicts with `object`, `class`, `range`,
-/// `segment`, `intersection`, `segment_size`, `object_size`, `under`, `over`.
+/// Per-object verdicts: dicts with keys object, class, range, segment,
+/// intersection, segment_size, object_size, under, over.
 #[pyfunction]
 #[pyo3(signature = (truth, labels, *, ignore_shared = false))]
 fn evaluate_objects<'py>(
@@ -221,9 +232,11 @@ fn check_same_cloud(h: &PyHierarchy, truth: &PyGroundTruth) -> PyResult<()> {
     Ok(())
 }
 
-/// Ground-truth objectness of every node of `hierarchy` (built on the
-/// cloud `truth` describes): its best IoU with an object, each point
-/// weighted by its squared range when `weighted` (the paper's Eq. 9).
+/// Ground-truth objectness of every node of `hierarchy` (built on the cloud
+/// `truth` describes): the node's best IoU with an object, each point weighted
+/// by its squared range x^T x when `weighted` (the paper's Eq. 9), else counted
+/// (Eq. 8). The training target of objectness models; as scores, the ceiling
+/// of any model ("GT objectness").
 #[pyfunction]
 #[pyo3(signature = (hierarchy, truth, *, weighted = true))]
 fn node_objectness<'py>(
@@ -242,8 +255,9 @@ fn node_objectness<'py>(
     })
 }
 
-/// The EC(all)* oracle's error table: every object matched against the
-/// pool of all hierarchy nodes (an unreachable bound, not a segmentation).
+/// The EC(all)* oracle: the protocol's matching against the pool of every
+/// hierarchy node, so each object takes the smallest node holding most of it.
+/// The chosen nodes may overlap: an unreachable bound, not a segmentation.
 #[pyfunction]
 #[pyo3(signature = (hierarchy, truth, *, ignore_shared = false))]
 fn oracle_table(
@@ -263,7 +277,8 @@ fn oracle_table(
 }
 
 /// The worst-case IoU of one frame (Eq. 11 before the mean over frames):
-/// the smallest best-IoU of any segment; None without segments.
+/// the smallest, over segments, of the segment's best IoU with an object.
+/// None when there is no segment.
 #[pyfunction]
 fn worst_case_iou(truth: &PyGroundTruth, labels: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
     guard(|| {
@@ -280,8 +295,8 @@ fn worst_case_iou(truth: &PyGroundTruth, labels: &Bound<'_, PyAny>) -> PyResult<
     })
 }
 
-/// Searches `hierarchy` with given per-node `scores` (e.g. from
-/// `node_objectness`), as `segment` does with a model's.
+/// Searches `hierarchy` with given per-node scores in [0, 1] (one per node,
+/// e.g. from `node_objectness`) as `segment` does with a model's.
 #[pyfunction]
 #[pyo3(signature = (hierarchy, scores, objective = "avg"))]
 fn search_scores(
@@ -304,8 +319,16 @@ fn search_scores(
     })
 }
 
-/// Instance-segmentation AP over IoU 0.5:0.05:0.95, accumulated frame by
-/// frame (see the stub for the matching rules).
+/// Instance-segmentation AP over IoU 0.5:0.05:0.95, frame by frame.
+///
+/// Predictions of all frames are ranked by score. At each threshold a
+/// prediction is a true positive when it matches a still unmatched object
+/// with IoU >= the threshold, ignored when it instead matches an object the
+/// protocol skips (empty, or sharing points with another box), a false
+/// positive otherwise. AP is the 101-point interpolated area under the
+/// precision-recall curve (COCO), averaged over thresholds, in percent. Per
+/// class, a prediction belongs to the class of the object it shares most
+/// points with.
 #[pyclass(name = "APAccumulator", module = "ptseg_rs")]
 pub struct PyApAccumulator {
     inner: ApAccumulator,
@@ -320,7 +343,7 @@ impl PyApAccumulator {
         guard(|| Ok(PyApAccumulator { inner: ApAccumulator::new(), ignore_shared }))
     }
 
-    /// Adds one frame's segments (point-index arrays) with their scores.
+    /// Adds one frame: its segments (point-index arrays) and their scores.
     fn add_frame(
         &mut self,
         truth: &PyGroundTruth,
@@ -347,9 +370,10 @@ impl PyApAccumulator {
         })
     }
 
-    /// Appends `other`'s frames after this one's (frames evaluated apart
-    /// merge into the AP of the whole set, identical to adding them here in
-    /// that order).
+    /// Appends `other`'s frames after this one's: the same as having added
+    /// them here in that order, so frames evaluated in other processes merge
+    /// into the AP of the whole set. `InvalidArgumentError` when the two
+    /// differ in ``ignore_shared``.
     fn merge(&mut self, other: &PyApAccumulator) -> PyResult<()> {
         guard(|| {
             if other.ignore_shared != self.ignore_shared {
@@ -373,7 +397,7 @@ impl PyApAccumulator {
         })
     }
 
-    /// `{"ap": float, "per_threshold": {thr: ap}, "per_class": {class: ap}}`, percent.
+    /// AP overall, per threshold and per class, in percent.
     fn result<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         guard(|| {
             let r = self.inner.result();
@@ -394,8 +418,13 @@ impl PyApAccumulator {
     }
 }
 
-/// Per-point segment labels from 3D detections (the paper's Detector and,
-/// with `plus`, Detector++ baselines; see the stub).
+/// Per-point segment labels from 3D detections (KITTI result labels; the
+/// 16th field is the score; DontCare is ignored), the paper's "Detector"
+/// baseline: boxes claim their points in descending score order, and every
+/// leftover point goes to one more segment. With `plus` ("Detector++"), the
+/// leftovers are clustered by Euclidean clustering at `eps` and each cluster
+/// within `eps` of detected points joins the nearest detection; the others
+/// stay segments of their own. Labels are dense, detections first.
 #[pyfunction]
 #[pyo3(signature = (points, detections, calib, *, plus = false, eps = 1.0))]
 fn detection_labels<'py>(

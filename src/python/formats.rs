@@ -69,8 +69,8 @@ fn fields_dict<'py>(
     Ok(d)
 }
 
-/// Reads a point cloud (see the stub): a float64 (N, 3|4) array, or with
-/// `fields`, a dict of the file's fields.
+/// A point cloud file: every row of the file, in file order (see the
+/// overload with `fields` for the details).
 #[pyfunction]
 #[pyo3(signature = (path, fields = None))]
 fn read_points<'py>(py: Python<'py>, path: PathBuf, fields: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyAny>> {
@@ -156,7 +156,37 @@ fn field_from_array(name: &str, obj: &Bound<'_, PyAny>, n: usize) -> PyResult<Fi
     Ok(Field { name: name.to_string(), count, values })
 }
 
-/// Writes a point cloud; the format follows the extension (see the stub).
+/// Writes an (N, 3), (N, 4+) or organised (H, W, 3|4+) array in the
+/// format of the extension, atomically (a temporary file renamed into
+/// place: never half a file under the name).
+///
+/// Columns: x, y, z, intensity, then any further column as a float field
+/// c4, c5, ... `labels` (one int per point, int32 range) is written as a
+/// field named ``label`` (PCD ``I 4``, PLY ``int label``, LAS 1.4 extra
+/// bytes ``label`` int32), `fields` as further named fields (name -> one
+/// value per point, any integer, bool or float dtype; in PCD also (N, k)
+/// for COUNT k; PLY has no 64-bit integers); CloudCompare, Open3D,
+/// pypcd4 and laspy read them back by name. An organised array is written
+/// WIDTH x HEIGHT in PCD and as (H, W, C) in .npy, flat in PLY and LAS.
+/// NaN rows are written as they are (LAS, which stores scaled integers,
+/// refuses them with NonFiniteError).
+///
+/// .npy writes the plain float array (labels and named fields are refused
+/// with InvalidArgumentError: save them with numpy, or pick .pcd, .ply,
+/// .las); .bin is always float32 x, y, z, intensity.
+///
+/// `double` stores float64 coordinates (a value past float32's range
+/// without it is an InvalidArgumentError, not an inf), `binary=False`
+/// writes ascii PCD/PLY, `compressed=True` writes PCD as `DATA
+/// binary_compressed` (LZF, as PCL does; other formats ignore it).
+///
+/// LAS intensity: when every intensity lies in [0, 1] it is scaled to
+/// round(i * 65535); otherwise the values are taken for raw counts and
+/// written rounded and clipped to [0, 65535], unscaled (read back as
+/// count / 65535). A [0, 1] reflectance survives a round trip within
+/// 1 / 65535. LAS coordinates are stored at millimetre scale from an offset
+/// at the cloud's minimum, at a coarser power-of-ten scale for clouds wider
+/// than about 2,147 km.
 #[pyfunction]
 #[pyo3(signature = (path, points, *, labels = None, fields = None, binary = true, double = false, intensity = true,
     compressed = false))]

@@ -104,50 +104,50 @@ impl PyHierarchy {
         guard(|| PyTuple::new(py, self.inner.eps().iter().map(|&e| e as f64)))
     }
 
-    /// The permutation of point indices (read-only uint32, shape (N,)) in
-    /// which every node is the contiguous range ``starts[k]:ends[k]``.
+    /// The permutation of point indices (read-only, shape (N,)) in which
+    /// every node is the contiguous range ``starts[k]:ends[k]``.
     #[getter]
     fn order(&self, py: Python<'_>) -> PyResult<Py<PyArray1<u32>>> {
         guard(|| Ok(self.order.clone_ref(py)))
     }
 
-    /// First position of each node's points in ``order`` (uint32, shape (num_nodes,)).
+    /// First position of each node's points in ``order``, shape (num_nodes,).
     #[getter]
     fn starts(&self, py: Python<'_>) -> PyResult<Py<PyArray1<u32>>> {
         guard(|| Ok(self.node_field(py, |n| n.start)))
     }
 
-    /// One past the last position of each node's points (uint32).
+    /// One past the last position of each node's points.
     #[getter]
     fn ends(&self, py: Python<'_>) -> PyResult<Py<PyArray1<u32>>> {
         guard(|| Ok(self.node_field(py, |n| n.end)))
     }
 
-    /// Number of points of each node, ``ends - starts`` (uint32).
+    /// Number of points of each node, ``ends - starts``.
     #[getter]
     fn sizes(&self, py: Python<'_>) -> PyResult<Py<PyArray1<u32>>> {
         guard(|| Ok(self.node_field(py, |n| n.end - n.start)))
     }
 
-    /// Parent of each node, -1 for a root (int64).
+    /// Parent of each node, -1 for a root.
     #[getter]
     fn parents(&self, py: Python<'_>) -> PyResult<Py<PyArray1<i64>>> {
         guard(|| Ok(self.node_field(py, |n| n.parent.map_or(-1, |p| p.0 as i64))))
     }
 
-    /// First level (index into ``eps``) at which each node is a component (uint8).
+    /// First level (index into ``eps``) at which each node is a component.
     #[getter]
     fn first_levels(&self, py: Python<'_>) -> PyResult<Py<PyArray1<u8>>> {
         guard(|| Ok(self.node_field(py, |n| n.first_level)))
     }
 
-    /// Last level at which each node's point set is still a component (uint8).
+    /// Last level at which each node's point set is still a component.
     #[getter]
     fn last_levels(&self, py: Python<'_>) -> PyResult<Py<PyArray1<u8>>> {
         guard(|| Ok(self.node_field(py, |n| n.last_level)))
     }
 
-    /// The root nodes, in order of position (uint32).
+    /// The root nodes, in order of position.
     #[getter]
     fn roots(&self, py: Python<'_>) -> PyResult<Py<PyArray1<u32>>> {
         guard(|| {
@@ -158,8 +158,9 @@ impl PyHierarchy {
         })
     }
 
-    /// The children of ``node``, in order of position (uint32; empty for a
-    /// leaf). Raises IndexError for a node out of range.
+    /// The children of ``node``, in order of position (empty for a leaf).
+    ///
+    /// Raises IndexError for a node out of range.
     fn children(&self, py: Python<'_>, node: i64) -> PyResult<Py<PyArray1<u32>>> {
         guard(|| {
             let id = self.node_id(node)?;
@@ -168,8 +169,9 @@ impl PyHierarchy {
         })
     }
 
-    /// The point indices of ``node``: a read-only uint32 view into
-    /// ``order`` (no copy). Raises IndexError for a node out of range.
+    /// The point indices of ``node``: a read-only view into ``order`` (no copy).
+    ///
+    /// Raises IndexError for a node out of range.
     fn points<'py>(&self, py: Python<'py>, node: i64) -> PyResult<Bound<'py, PyAny>> {
         guard(|| {
             let id = self.node_id(node)?;
@@ -179,10 +181,11 @@ impl PyHierarchy {
         })
     }
 
-    /// Per-point labels at ``level`` (uint32, shape (N,)): each point gets
-    /// the id of the node that is its component at that level. Points of a
-    /// leaf that ends above ``level`` keep that leaf. Raises IndexError for a
-    /// level outside ``0..len(eps)``.
+    /// Per-point labels at ``level``, shape (N,): each point gets the id of
+    /// the node that is its component at that level. Points of a leaf that
+    /// ends above ``level`` keep that leaf.
+    ///
+    /// Raises IndexError for a level outside ``0..len(eps)``.
     fn labels(&self, py: Python<'_>, level: i64) -> PyResult<Py<PyArray1<u32>>> {
         guard(|| {
             let levels = self.inner.eps().len();
@@ -240,8 +243,8 @@ fn build_hierarchy(py: Python<'_>, points: &Bound<'_, PyAny>, eps: Vec<f32>, met
 }
 
 /// Euclidean clustering at one threshold: the connected components of the
-/// graph "distance <= eps", as uint32 labels of shape (N,), numbered in order
-/// of each component's first point.
+/// graph "distance <= eps", as labels of shape (N,), numbered in order of
+/// each component's first point.
 ///
 /// ``points`` as for :func:`build_hierarchy`; ``eps`` must be positive and
 /// finite. Runs without the GIL.

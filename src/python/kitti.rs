@@ -24,7 +24,13 @@ fn finite(argument: &str, values: &[f64]) -> PyResult<()> {
     }
 }
 
-/// One object of a KITTI label file (see the stub for the full docs).
+/// One object of a KITTI label file.
+///
+/// Geometry is in rectified camera coordinates (x right, y down, z forward):
+/// ``location`` is the bottom centre of the 3D box, ``dimensions`` are
+/// (height, width, length) in metres, ``rotation_y`` the yaw about the camera
+/// y axis. Setting a non-finite value raises `InvalidArgumentError`.
+/// Labels compare equal when every field is equal.
 #[pyclass(name = "Label", module = "ptseg_rs", from_py_object, eq)]
 #[derive(Clone, PartialEq)]
 pub struct PyLabel {
@@ -213,12 +219,13 @@ impl PyLabel {
             Ok(())
         })
     }
+    /// True for DontCare regions: no 3D box, not an object; ground truth skips them.
     #[getter]
     fn is_dontcare(&self) -> PyResult<bool> {
         guard(|| Ok(self.inner.is_dontcare()))
     }
 
-    /// The label as one line of a `label_2` file.
+    /// The label as one line of a `label_2` file (no newline), in KITTI's formatting.
     fn to_line(&self) -> PyResult<String> {
         guard(|| Ok(kitti::format_label(&self.inner)))
     }
@@ -277,7 +284,7 @@ impl PyGroundTruth {
     }
 }
 
-/// A frame's calibration (see the stub for the full docs).
+/// A frame's (or tracking sequence's) calibration; matrices are float64 copies.
 #[pyclass(name = "Calib", module = "ptseg_rs", frozen, from_py_object)]
 #[derive(Clone)]
 pub struct PyCalib {
@@ -301,34 +308,42 @@ fn xyz_from_array(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<Vec<[f64; 
 
 #[pymethods]
 impl PyCalib {
+    /// Camera 0 projection, (3, 4).
     #[getter(P0)]
     fn p0<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         guard(|| matrix_array(py, &self.inner.p[0]))
     }
+    /// Camera 1 projection, (3, 4).
     #[getter(P1)]
     fn p1<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         guard(|| matrix_array(py, &self.inner.p[1]))
     }
+    /// Camera 2 (left colour) projection, (3, 4).
     #[getter(P2)]
     fn p2<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         guard(|| matrix_array(py, &self.inner.p[2]))
     }
+    /// Camera 3 projection, (3, 4).
     #[getter(P3)]
     fn p3<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         guard(|| matrix_array(py, &self.inner.p[3]))
     }
+    /// Rectifying rotation, (3, 3) (``R_rect`` in tracking files).
     #[getter(R0_rect)]
     fn r0_rect<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         guard(|| matrix_array(py, &self.inner.r0_rect))
     }
+    /// Velodyne to camera 0, (3, 4) (``Tr_velo_cam`` in tracking files).
     #[getter(Tr_velo_to_cam)]
     fn tr_velo_to_cam<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         guard(|| matrix_array(py, &self.inner.tr_velo_to_cam))
     }
+    /// IMU to velodyne, (3, 4) (``Tr_imu_velo`` in tracking files).
     #[getter(Tr_imu_to_velo)]
     fn tr_imu_to_velo<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         guard(|| matrix_array(py, &self.inner.tr_imu_to_velo))
     }
+    /// Which key names the file used; `write_calib` writes the same.
     #[getter]
     fn layout(&self) -> PyResult<&'static str> {
         guard(|| {
@@ -340,12 +355,14 @@ impl PyCalib {
             })
         })
     }
+    /// ``R0_rect @ Tr_velo_to_cam`` as a homogeneous (4, 4) matrix.
     #[getter]
     fn velo_to_rect_matrix<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         guard(|| matrix_array(py, &self.inner.velo_to_rect_matrix()))
     }
 
-    /// Velodyne points to rectified camera coordinates, `(N, 3)` float64.
+    /// Velodyne points ``(N, 3)`` or ``(N, 4+)`` to rectified camera
+    /// coordinates, ``(N, 3)`` float64, computed in float64.
     fn velo_to_rect<'py>(&self, py: Python<'py>, points: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         guard(|| {
             let xyz = xyz_from_array(points, "points")?;
@@ -364,7 +381,14 @@ impl PyCalib {
     }
 }
 
-/// Ground truth of one cloud (see the stub for the full docs).
+/// Points inside each 3D box, as the paper evaluates.
+///
+/// Points are moved into rectified camera coordinates with ``R0_rect @
+/// Tr_velo_to_cam`` and into each box's frame (translate by ``location``,
+/// rotate by ``-rotation_y`` about y); a point is inside when
+/// ``|x| <= l/2``, ``|z| <= w/2`` and ``-h <= y <= 0``, all in float64.
+/// Boxes are the labels that are not DontCare, in label order. Array
+/// attributes are new arrays on every access.
 #[pyclass(name = "GroundTruth", module = "ptseg_rs", frozen)]
 pub struct PyGroundTruth {
     inner: GroundTruth,
@@ -374,56 +398,71 @@ pub struct PyGroundTruth {
 
 #[pymethods]
 impl PyGroundTruth {
+    /// The boxes (DontCare removed), in label order.
     #[getter]
     fn boxes(&self) -> PyResult<Vec<PyLabel>> {
         guard(|| Ok(wrap_labels(self.inner.boxes.clone())))
     }
+    /// For each box, its position in the labels passed in.
     #[getter]
     fn label_index<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<u32>>> {
         guard(|| Ok(vec_to_array1(py, self.inner.label_index.clone())))
     }
+    /// For each box, the ascending indices of the points inside it.
     #[getter]
     fn box_points<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         guard(|| PyList::new(py, self.inner.box_points.iter().map(|p| vec_to_array1(py, p.clone()))))
     }
+    /// For each point, its box index or -1 for background; a point inside
+    /// several boxes gets the lowest box index (see `shared`).
     #[getter]
     fn point_instance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<i32>>> {
         guard(|| Ok(vec_to_array1(py, self.inner.point_instance.clone())))
     }
+    /// Ascending indices of the points inside two or more boxes.
     #[getter]
     fn shared<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<u32>>> {
         guard(|| Ok(vec_to_array1(py, self.inner.shared.clone())))
     }
+    /// For each box, whether it shares points with another box.
     #[getter]
     fn overlapping<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<bool>>> {
         guard(|| Ok(vec_to_array1(py, self.inner.overlapping.clone())))
     }
+    /// For each box, whether it holds no point.
     #[getter]
     fn empty<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<bool>>> {
         guard(|| Ok(vec_to_array1(py, self.inner.empty.clone())))
     }
+    /// Boxes the paper protocol evaluates: not empty and not overlapping.
     #[getter]
     fn evaluable(&self) -> PyResult<Vec<usize>> {
         guard(|| Ok(self.inner.evaluable()))
     }
+    /// Points in the cloud this ground truth describes.
     #[getter]
     fn num_points(&self) -> PyResult<usize> {
         guard(|| Ok(self.inner.num_points()))
     }
+    /// Number of boxes (also ``len()``).
     #[getter]
     fn num_boxes(&self) -> PyResult<usize> {
         guard(|| Ok(self.inner.num_boxes()))
     }
+    /// Points inside at least one box.
     #[getter]
     fn num_foreground(&self) -> PyResult<usize> {
         guard(|| Ok(self.inner.num_foreground()))
     }
+    /// The ``(N, 4)`` cloud this ground truth describes (a copy).
     #[getter]
     fn points<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
         guard(|| cloud_to_array(py, self.cloud.clone()))
     }
 
-    /// `(points, ground_truth, indices)` of the points inside any box.
+    /// The points inside any box (original order), their ground truth
+    /// (box indices into the foreground cloud) and, per foreground point,
+    /// its index in the original cloud.
     fn foreground<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
         guard(|| {
             let fg = py.detach(|| self.inner.foreground(&self.cloud))?;
@@ -453,22 +492,26 @@ impl PyGroundTruth {
     }
 }
 
-/// One frame of a dataset (see the stub for the full docs).
+/// One frame of a `KittiDataset` or `KittiTrackingDataset`.
 #[pyclass(name = "Frame", module = "ptseg_rs", frozen)]
 pub struct PyFrame {
+    /// Frame id as in the file name, e.g. ``"000001"``.
     #[pyo3(get)]
     id: String,
+    /// The ``(N, 4)`` float32 scan.
     #[pyo3(get)]
     points: Py<PyArray2<f32>>,
+    /// The labels (with track ids in tracking data); None without labels.
     #[pyo3(get)]
     labels: Option<Py<PyList>>,
+    /// The calibration.
     #[pyo3(get)]
     calib: Py<PyCalib>,
 }
 
 #[pymethods]
 impl PyFrame {
-    /// The frame's ground truth (requires labels).
+    /// `ground_truth` of this frame; `InvalidArgumentError` without labels.
     fn ground_truth(&self, py: Python<'_>) -> PyResult<PyGroundTruth> {
         guard(|| {
             let Some(labels) = &self.labels else {
@@ -504,7 +547,15 @@ fn to_py_frame(py: Python<'_>, frame: kitti::Frame) -> PyResult<PyFrame> {
     })
 }
 
-/// An object-detection folder (see the stub for the full docs).
+/// An object-detection folder (``training/`` or ``testing/``):
+/// ``velodyne/NNNNNN.bin``, ``calib/NNNNNN.txt`` and, when labelled,
+/// ``label_2/NNNNNN.txt``. Frames are read when asked for.
+///
+/// ``split`` is a split file (one id per line, e.g. ``val.txt``) or a list
+/// of ids; without it, every scan in ``velodyne/`` in id order. Ids without
+/// a scan are rejected here (`ParseError` naming the split file and line,
+/// or `InvalidArgumentError` for a list). Indexing takes a frame id (str)
+/// or a position (int, negative from the end).
 #[pyclass(name = "KittiDataset", module = "ptseg_rs", frozen)]
 pub struct PyKittiDataset {
     inner: KittiDataset,
@@ -533,14 +584,17 @@ impl PyKittiDataset {
         })
     }
 
+    /// The folder.
     #[getter]
     fn root(&self) -> PyResult<PathBuf> {
         guard(|| Ok(self.inner.root().to_path_buf()))
     }
+    /// Frame ids in iteration order.
     #[getter]
     fn ids(&self) -> PyResult<Vec<String>> {
         guard(|| Ok(self.inner.ids().to_vec()))
     }
+    /// True when the folder has ``label_2/``.
     #[getter]
     fn labelled(&self) -> PyResult<bool> {
         guard(|| Ok(self.inner.is_labelled()))
@@ -583,7 +637,10 @@ impl PyKittiDataset {
     }
 }
 
-/// One tracking sequence (see the stub for the full docs).
+/// One sequence of a tracking folder: ``velodyne/SSSS/NNNNNN.bin``,
+/// ``label_02/SSSS.txt`` (optional) and ``calib/SSSS.txt`` (tracking key
+/// names). Calib and labels are read on opening, scans per frame.
+/// Indexing takes a frame number; a frame without objects has ``[]`` labels.
 #[pyclass(name = "KittiTrackingDataset", module = "ptseg_rs", frozen)]
 pub struct PyKittiTrackingDataset {
     inner: KittiTrackingDataset,
@@ -605,22 +662,27 @@ impl PyKittiTrackingDataset {
         })
     }
 
+    /// The folder.
     #[getter]
     fn root(&self) -> PyResult<PathBuf> {
         guard(|| Ok(self.inner.root().to_path_buf()))
     }
+    /// The sequence id, e.g. ``"0001"``.
     #[getter]
     fn sequence(&self) -> PyResult<&str> {
         guard(|| Ok(self.inner.sequence()))
     }
+    /// Frame numbers with a scan, ascending.
     #[getter]
     fn frames(&self) -> PyResult<Vec<u32>> {
         guard(|| Ok(self.inner.frames().to_vec()))
     }
+    /// The sequence's calibration.
     #[getter]
     fn calib(&self) -> PyResult<PyCalib> {
         guard(|| Ok(PyCalib { inner: self.inner.calib().clone() }))
     }
+    /// True when the sequence has a label file.
     #[getter]
     fn labelled(&self) -> PyResult<bool> {
         guard(|| Ok(self.inner.is_labelled()))
@@ -698,7 +760,17 @@ fn compute_gt(py: Python<'_>, cloud: PointCloud, labels: Vec<Label>, calib: Cali
     Ok(PyGroundTruth { inner, cloud })
 }
 
-/// Reads a velodyne `.bin` scan as an `(N, 4)` float32 array.
+/// Read a velodyne `.bin` scan (little-endian float32 x, y, z, reflectance).
+///
+/// Returns an ``(N, 4)`` float32, C-contiguous array that owns the buffer the
+/// file was read into (no copy is made). The GIL is released while reading.
+///
+/// Raises:
+///     FileNotFoundError: the file does not exist.
+///     ParseError: the size is not a multiple of 16 bytes (the message gives
+///         the file and the size); a cloud is never silently truncated.
+///     NonFiniteError: a value is NaN or infinite (file and point index in
+///         the message).
 #[pyfunction]
 fn read_bin<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyArray2<f32>>> {
     guard(|| {
@@ -707,7 +779,8 @@ fn read_bin<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyArray2
     })
 }
 
-/// Reads a scan from the bytes of a `.bin` file.
+/// Read a scan from the bytes of a `.bin` file; errors as `read_bin`,
+/// with ``<buffer>`` in place of the file name.
 #[pyfunction]
 fn read_bin_bytes<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyArray2<f32>>> {
     guard(|| {
@@ -716,7 +789,16 @@ fn read_bin_bytes<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyAr
     })
 }
 
-/// Writes an `(N, 3|4)` array as a `.bin` scan, atomically.
+/// Write an ``(N, 3)`` or ``(N, 4+)`` array as a `.bin` scan.
+///
+/// Values are stored as float32 (reflectance 0 for ``(N, 3)``); a scan read
+/// with `read_bin` is written back byte-identically. The file is written to
+/// a temporary name and renamed, so it is never half-written.
+///
+/// Raises:
+///     InvalidArgumentError: wrong shape or not a float array.
+///     NonFiniteError: a NaN or infinite value.
+///     OSError: the file cannot be written.
 #[pyfunction]
 fn write_bin(py: Python<'_>, path: PathBuf, points: &Bound<'_, PyAny>) -> PyResult<()> {
     guard(|| {
@@ -725,13 +807,20 @@ fn write_bin(py: Python<'_>, path: PathBuf, points: &Bound<'_, PyAny>) -> PyResu
     })
 }
 
-/// Reads a `label_2` file.
+/// Read a `label_2` file: 15 fields a line, 16 with a score. DontCare lines are kept.
+///
+/// Raises:
+///     FileNotFoundError: the file does not exist.
+///     ParseError: a line has another field count, or a field is not a
+///         (finite) number; the message starts with ``file:line:``.
 #[pyfunction]
 fn read_label(py: Python<'_>, path: PathBuf) -> PyResult<Vec<PyLabel>> {
     guard(|| Ok(wrap_labels(py.detach(|| kitti::read_labels(&path))?)))
 }
 
-/// Writes a `label_2` file, atomically.
+/// Write a `label_2` file atomically, in KITTI's formatting (``%.2f``,
+/// DontCare placeholders as integers); values that need more digits are
+/// written exactly, so `read_label` gives the same labels back.
 #[pyfunction]
 fn write_label(py: Python<'_>, path: PathBuf, labels: Vec<PyLabel>) -> PyResult<()> {
     guard(|| {
@@ -740,7 +829,9 @@ fn write_label(py: Python<'_>, path: PathBuf, labels: Vec<PyLabel>) -> PyResult<
     })
 }
 
-/// Reads a tracking `label_02/SSSS.txt` file as `(frame, label)` pairs.
+/// Read a tracking `label_02/SSSS.txt` file as ``(frame, label)`` pairs in
+/// file order; each line is ``frame track_id`` then the 15 object fields.
+/// Errors as `read_label`.
 #[pyfunction]
 fn read_tracking_label(py: Python<'_>, path: PathBuf) -> PyResult<Vec<(u32, PyLabel)>> {
     guard(|| {
@@ -749,7 +840,7 @@ fn read_tracking_label(py: Python<'_>, path: PathBuf) -> PyResult<Vec<(u32, PyLa
     })
 }
 
-/// Writes a tracking label file, atomically.
+/// Write a tracking label file atomically, in KITTI's formatting (``%f``).
 #[pyfunction]
 fn write_tracking_label(py: Python<'_>, path: PathBuf, labels: Vec<(u32, PyLabel)>) -> PyResult<()> {
     guard(|| {
@@ -758,19 +849,31 @@ fn write_tracking_label(py: Python<'_>, path: PathBuf, labels: Vec<(u32, PyLabel
     })
 }
 
-/// Reads a calib file (object or tracking layout).
+/// Read a calib file: P0-P3, R0_rect, Tr_velo_to_cam, Tr_imu_to_velo, or
+/// the tracking names (R_rect, Tr_velo_cam, Tr_imu_velo, no colon).
+///
+/// Raises:
+///     FileNotFoundError: the file does not exist.
+///     ParseError: a key is missing (file and key in the message), repeated,
+///         or has the wrong number of values or a non-number (file:line).
 #[pyfunction]
 fn read_calib(py: Python<'_>, path: PathBuf) -> PyResult<PyCalib> {
     guard(|| Ok(PyCalib { inner: py.detach(|| kitti::read_calib(&path))? }))
 }
 
-/// Writes a calib file in its layout, atomically.
+/// Write a calib file atomically in its layout (``%.12e``, as KITTI does).
 #[pyfunction]
 fn write_calib(py: Python<'_>, path: PathBuf, calib: PyCalib) -> PyResult<()> {
     guard(|| Ok(py.detach(|| kitti::write_calib(&path, &calib.inner))?))
 }
 
-/// Ground truth of `points` (velodyne coordinates) for `labels`.
+/// Ground truth of a velodyne cloud ``(N, 3)`` or ``(N, 4+)`` for `labels`.
+///
+/// The points are copied as float32; the work runs with the GIL released.
+///
+/// Raises:
+///     InvalidArgumentError: `points` has the wrong shape.
+///     NonFiniteError: `points` holds a NaN or infinity.
 #[pyfunction]
 fn ground_truth(
     py: Python<'_>,

@@ -11,7 +11,14 @@ use crate::python::errors::guard;
 use crate::render::{box_corners as corners_of, footprint, point_color, render_bev, BevView, Image, Outline};
 use crate::Error;
 
-/// A bird's-eye picture as an `(H, W, 3)` uint8 array.
+/// A top-down picture (x up, y left; `extent` metres each side of the
+/// sensor) as an (size, size, 3) uint8 array. Points are coloured by label
+/// (negative labels grey); `boxes` (with `calib`) are outlined in white;
+/// `outlines[k]`, a (K, 2) polygon in velodyne x, y (e.g. a footprint from
+/// `segment_geometry`), is drawn in the colour of the points labelled
+/// `outline_labels[k]` (default k; negative: white). Lines are clipped to
+/// the image, so an outline far outside costs no more than one inside;
+/// edges with a NaN or infinite end are skipped.
 #[pyfunction]
 #[pyo3(signature = (
     points, labels = None, *, boxes = None, calib = None, outlines = None, outline_labels = None, size = 800,
@@ -74,7 +81,7 @@ fn render_bev_image<'py>(
     })
 }
 
-/// Writes an `(H, W, 3)` uint8 array as a PNG file.
+/// Writes an (H, W, 3) uint8 image as PNG, atomically.
 #[pyfunction]
 fn write_png(py: Python<'_>, path: PathBuf, image: PyReadonlyArray3<'_, u8>) -> PyResult<()> {
     guard(|| {
@@ -89,7 +96,9 @@ fn write_png(py: Python<'_>, path: PathBuf, image: PyReadonlyArray3<'_, u8>) -> 
     })
 }
 
-/// The colour of each point's segment, as the pictures draw it: `(N, 3)` uint8.
+/// Each point's colour, (N, 3) uint8, as `render_bev_image` and the 3-D
+/// view draw it: segment ``k`` in a distinct bright hue (golden-angle
+/// steps), negative labels grey.
 #[pyfunction]
 fn label_colors<'py>(py: Python<'py>, labels: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<u8>>> {
     guard(|| {
@@ -98,8 +107,10 @@ fn label_colors<'py>(py: Python<'py>, labels: &Bound<'py, PyAny>) -> PyResult<Bo
     })
 }
 
-/// The eight corners of a label's 3D box in the velodyne frame: `(8, 3)`
-/// float32, the bottom face first, then the top face in the same order.
+/// The eight corners of `label`'s 3D box in the velodyne frame, (8, 3)
+/// float32: the bottom face first (the two front corners, then the two
+/// back ones), then the top face in the same order. `InvalidArgumentError`
+/// for a DontCare label or a singular calibration.
 #[pyfunction]
 fn box_corners<'py>(py: Python<'py>, label: PyLabel, calib: PyCalib) -> PyResult<Bound<'py, PyArray2<f32>>> {
     guard(|| {

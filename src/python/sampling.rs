@@ -9,12 +9,13 @@ use crate::python::errors::guard;
 use crate::segment::sampling::{sample_batch, SaLevel, SamplingConfig};
 use crate::Error;
 
-/// Farthest-point-sampling and ball-query indices of a preprocessed batch.
-///
-/// `levels` is a sequence of `(centres, radii, samples)`, one per
-/// set-abstraction level. Returns a dict `{name: int64 array}` with
-/// `fps{l}` of shape `(B, centres)` and `group{l}_{k}` of shape
-/// `(B, centres, samples[k])`.
+/// PointNet++ farthest-point-sampling and ball-query indices of a
+/// preprocessed batch `points` (B, P, 3), for the set-abstraction `levels`
+/// `(centres, radii, samples)`: `fps{l}` (B, centres) and `group{l}_{k}`
+/// (B, centres, samples[k]), l from 1, indices into the level's input points
+/// (level 1: the P points; level l + 1: the centres of level l). FPS starts at
+/// index 0; a ball holds the first points in index order strictly within the
+/// radius, padded with the first. Deterministic, in parallel over items.
 #[pyfunction]
 #[pyo3(signature = (points, levels))]
 fn sampling_indices<'py>(

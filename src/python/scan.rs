@@ -22,17 +22,23 @@ pub(super) fn origin_of(origin: Option<[f64; 3]>, raw: &RawCloud) -> PyResult<[f
     Ok(o)
 }
 
-/// The result of `remove_ground` (see the stub).
+/// The result of `remove_ground`.
 #[pyclass(name = "GroundResult", module = "ptseg_rs", frozen)]
 pub struct PyGroundResult {
+    /// (N,) true for ground points.
     #[pyo3(get)]
     mask: Py<PyArray1<bool>>,
+    /// (N,) signed height of each point (m) above its bin's accepted plane (or
+    /// curb layer), else above the global plane.
     #[pyo3(get)]
     height: Py<PyArray1<f32>>,
+    /// The sensor position that was subtracted before fitting.
     #[pyo3(get)]
     origin: (f64, f64, f64),
+    /// Number of ground points.
     #[pyo3(get)]
     num_ground: usize,
+    /// (nx, ny, nz, d) of the fallback plane n.p + d = 0 (sensor frame).
     #[pyo3(get)]
     global_plane: (f32, f32, f32, f32),
     inner: GroundSegmentation,
@@ -40,13 +46,17 @@ pub struct PyGroundResult {
 
 #[pymethods]
 impl PyGroundResult {
-    /// Per-bin model as a dict of arrays.
+    /// The per-bin ground model: arrays zone, ring, sector, points, ground
+    /// (int64, shape (B,)), plane and step ((B, 4) nx, ny, nz, d in the
+    /// sensor frame, NaN where none), flatness (B,), mean ((B, 3) centroid
+    /// of the plane's inliers) and status (list of "empty", "too_few",
+    /// "ground", "not_upright", "too_high", "degenerate").
     #[getter]
     fn bins<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         guard(|| bins_dict(py, &self.inner))
     }
 
-    /// Ground height under each `(x, y)` (input frame), shape (M,).
+    /// Ground height under each (x, y) row (input frame), shape (M,).
     fn height_at<'py>(&self, py: Python<'py>, xy: PyReadonlyArray2<'py, f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         guard(|| {
             if xy.shape()[1] < 2 {
@@ -128,7 +138,25 @@ pub fn ground_config(options: Option<&Bound<'_, PyDict>>) -> PyResult<GroundConf
     Ok(cfg)
 }
 
-/// Zone-wise ground removal (see the stub).
+/// Zone-wise ground removal in the spirit of Patchwork++.
+///
+/// The xy plane around the sensor is cut into concentric zones of rings and
+/// sectors; each bin fits a plane (PCA) to seeds drawn from its lowest
+/// points, and is accepted when the plane is upright and, near the sensor,
+/// low or very flat; far away, a bin must not stand more than 0.3 m above
+/// its inner neighbour unless very flat. A bin straddling a curb may add a
+/// second, higher layer (`max_step`, 0 disables it). Points outside the
+/// zones, in sparse bins, or in bins whose seeds lie on a line are judged
+/// against a global plane. Defaults are Patchwork++'s KITTI
+/// parameters with a 1.73 m sensor height: zone_edges [2.7, 12.36, 22.03,
+/// 41.35, 80], rings [2, 4, 4, 4], sectors [16, 32, 54, 32], distance and
+/// seed_margin 0.125 m, uprightness 0.707, max_step 0.25 m.
+///
+/// `points` is (N, 3) or (N, 4+), float32 or float64, with the sensor at
+/// `origin` (default: (0, 0, 0) for clouds whose per-axis median point is
+/// within 1 km of the origin, else that median rounded to metres, so one
+/// stray far point moves nothing; pass the sensor position for map-frame
+/// clouds). Coordinates are re-centred in float64 first.
 #[pyfunction]
 #[pyo3(signature = (points, *, origin = None, **ground))]
 fn remove_ground(
@@ -157,7 +185,8 @@ fn remove_ground(
     })
 }
 
-/// Range and height crop: a keep mask (see the stub).
+/// (N,) true for points kept by the crop: xy range from `origin` in
+/// [min_range, max_range] and z - origin_z in [min_z, max_z].
 #[pyfunction]
 #[pyo3(signature = (points, *, min_range = 0.0, max_range = f32::INFINITY, min_z = f32::NEG_INFINITY, max_z = f32::INFINITY, origin = None))]
 fn crop_mask<'py>(
@@ -182,19 +211,26 @@ fn crop_mask<'py>(
     })
 }
 
-/// A sweep after re-centring, crops and ground removal (see the stub).
+/// A sweep after re-centring, crops and ground removal.
 #[pyclass(name = "PreparedScan", module = "ptseg_rs", frozen)]
 pub struct PyPreparedScan {
+    /// The subtracted origin (the sensor position in the input frame).
     #[pyo3(get)]
     origin: (f64, f64, f64),
+    /// (N,) INVALID_LABEL, GROUND_LABEL, CROPPED_LABEL, or 0 for kept points.
     #[pyo3(get)]
     labels: Py<PyArray1<i64>>,
+    /// (K,) indices of the kept points, ascending.
     #[pyo3(get)]
     kept: Py<PyArray1<i64>>,
+    /// (K, 3) the kept points, re-centred (origin subtracted).
     #[pyo3(get)]
     kept_points: Py<PyArray2<f32>>,
+    /// input, invalid, cropped_range, cropped_height, ground, kept (input is
+    /// their sum).
     #[pyo3(get)]
     counts: Py<PyDict>,
+    /// Seconds spent re-centring, cropping and removing the ground.
     #[pyo3(get)]
     ground_s: f64,
 }
@@ -206,7 +242,11 @@ impl PyPreparedScan {
     }
 }
 
-/// Re-centring, crops and ground removal (see the stub).
+/// Re-centres `points` on `origin` in float64, crops them, and removes
+/// the ground (zone-wise model with the given overrides; see
+/// `remove_ground`). Rows with a NaN or infinite coordinate are labelled
+/// INVALID_LABEL and take no part. Every point is counted in exactly one
+/// stage. Unknown options raise InvalidArgumentError naming them.
 #[pyfunction]
 #[pyo3(signature = (points, *, origin = None, ground = true, min_range = 0.0, max_range = f32::INFINITY,
     min_z = f32::NEG_INFINITY, max_z = f32::INFINITY, **ground_options))]

@@ -107,6 +107,20 @@ fn index_lists(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Vec<u32>>> {
 }
 
 /// Preprocesses segments exactly as the pipeline does before scoring.
+///
+/// Each segment (a 1-d array of point indices) is centred on its mean,
+/// rotated about z by -atan2(mean_y, mean_x) and resampled with replacement
+/// to `num_points` points, `votes` times. Returns float32 of shape
+/// (len(segments) * votes, num_points, 3), item i * votes + v being vote v
+/// of segment i. Segment i is sampled with the stream keyed by `keys[i]`
+/// (default: i; the pipeline uses the hierarchy node id), so the output
+/// depends only on (seed, key, points), never on the thread count.
+///
+/// `num_points` is at most `MAX_NUM_POINTS`, `votes` at most `MAX_VOTES`,
+/// and the whole output at most `MAX_BATCH_FLOATS` floats and the memory
+/// available: a larger request is an `InvalidArgumentError`, raised
+/// before anything is allocated. Indices are integers (whole-number floats
+/// are accepted, 0.5 is refused).
 #[pyfunction]
 #[pyo3(signature = (points, segments, *, num_points = 1024, votes = 1, seed = 0, keys = None))]
 fn preprocess<'py>(
@@ -132,8 +146,8 @@ fn preprocess<'py>(
     })
 }
 
-/// Segments a point cloud (see `ptseg_rs.segment` for the documented
-/// wrapper, which also accepts ONNX paths).
+/// The pipeline behind `ptseg_rs.segment` (which documents the options);
+/// `scorer` must be a callable or None (geometric scorer).
 #[pyfunction]
 #[pyo3(signature = (
     points, scorer = None, *, eps = None, objective = "avg", min_points = 10, small_score = 0.0,
@@ -213,13 +227,13 @@ impl PySegmentation {
 
 #[pymethods]
 impl PySegmentation {
-    /// Per-point segment index, shape (N,), int64.
+    /// Per-point segment index, shape (N,); segment k is `segments[k]`.
     #[getter]
     fn labels<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<i64>>> {
         guard(|| Ok(vec_to_array1(py, self.inner.labels.iter().map(|&l| l as i64).collect())))
     }
 
-    /// The point indices of each segment (int64 arrays), in label order.
+    /// The point indices of each segment, in label order.
     #[getter]
     fn segments<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyArray1<i64>>>> {
         guard(|| {
@@ -231,25 +245,25 @@ impl PySegmentation {
         })
     }
 
-    /// The hierarchy node id of each segment, shape (S,), int64.
+    /// The hierarchy node id of each segment, shape (S,).
     #[getter]
     fn node_ids<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<i64>>> {
         guard(|| Ok(vec_to_array1(py, self.inner.nodes.iter().map(|n| n.0 as i64).collect())))
     }
 
-    /// The objectness of each segment, shape (S,), float32.
+    /// The objectness of each segment, shape (S,).
     #[getter]
     fn scores<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f32>>> {
         guard(|| Ok(vec_to_array1(py, self.inner.scores.clone())))
     }
 
-    /// The objective's name.
+    /// The objective that was optimised.
     #[getter]
     fn objective(&self) -> PyResult<&'static str> {
         guard(|| Ok(self.inner.objective.name()))
     }
 
-    /// The objective's value on this segmentation.
+    /// Its value on this segmentation (0.0 for an empty cloud).
     #[getter]
     fn objective_value(&self) -> PyResult<f64> {
         guard(|| Ok(self.inner.objective_value))
@@ -261,13 +275,15 @@ impl PySegmentation {
         guard(|| Ok(self.inner.exact_value))
     }
 
-    /// For avg/avg-exact with compare_exact: whether the greedy is optimal.
+    /// For avg/avg-exact with compare_exact: whether the greedy reached the optimum.
     #[getter]
     fn greedy_optimal(&self) -> PyResult<Option<bool>> {
         guard(|| Ok(self.inner.greedy_optimal))
     }
 
-    /// Counters and timings as a dict.
+    /// Counters (nodes, nodes_searched, nodes_scored, nodes_pruned, nodes_small,
+    /// scorer_calls, scorer_items) and timings in seconds (hierarchy_s,
+    /// preprocess_s, scoring_s, search_s, total_s).
     #[getter]
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         guard(|| {

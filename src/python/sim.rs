@@ -13,17 +13,27 @@ use crate::python::errors::guard;
 use crate::sim::{self, SceneConfig, Sensor};
 use crate::Error;
 
-/// One simulated frame (see the stub).
+/// One simulated sweep of a street scene.
+///
+/// `instance[i]` is the index into `labels` of the object point i hit, or -1
+/// for the ground and unlabelled clutter. The labels' boxes contain exactly
+/// their object's points, so `ground_truth(points, labels, calib)` recovers
+/// `instance`.
 #[pyclass(name = "SimulatedFrame", module = "ptseg_rs", frozen)]
 pub struct PySimulatedFrame {
+    /// (N, 4) x, y, z, reflectance in the velodyne frame.
     #[pyo3(get)]
     points: Py<PyArray2<f32>>,
+    /// (N,) object index per point, -1 for background.
     #[pyo3(get)]
     instance: Py<PyArray1<i32>>,
+    /// One KITTI label per object (rectified camera coordinates).
     #[pyo3(get)]
     labels: Vec<Py<PyLabel>>,
+    /// The nominal calibration the labels use.
     #[pyo3(get)]
     calib: Py<PyCalib>,
+    /// The seed the frame was simulated with.
     #[pyo3(get)]
     seed: u64,
 }
@@ -115,7 +125,11 @@ fn frame_to_py(py: Python<'_>, f: sim::SimFrame, seed: u64) -> PyResult<PySimula
     })
 }
 
-/// Simulates one KITTI-like sweep of a random street scene.
+/// Simulates one sweep of a KITTI-like 64-beam LiDAR (HDL-64E layout, 1.73 m
+/// high) over a random street: parked rows with small gaps, moving vehicles,
+/// groups of pedestrians, cyclists, seated persons and misc objects between
+/// `min_range` and `max_range`. Deterministic for a seed. Unknown or
+/// out-of-range options raise InvalidArgumentError naming the option.
 #[pyfunction]
 #[pyo3(signature = (seed = 0, **options))]
 fn simulate(
@@ -130,7 +144,10 @@ fn simulate(
     })
 }
 
-/// Simulates `frames` frames into `out` in KITTI's object layout.
+/// Simulates `frames` frames into `out` (velodyne/, label_2/, calib/; ids
+/// 000000, 000001, ...), calling `progress(done, total)` after each frame.
+/// Frame i uses a seed derived from (`seed`, i). Files are written atomically.
+/// Returns the ids.
 #[pyfunction]
 #[pyo3(signature = (out, frames, seed = 0, *, progress = None, **options))]
 fn simulate_dataset(
@@ -162,8 +179,9 @@ fn simulate_dataset(
     })
 }
 
-/// The seed `simulate_dataset` gives frame `index` of a dataset simulated
-/// with `seed`, so frames can be simulated one at a time, anywhere.
+/// The seed `simulate_dataset` uses for frame `index` of a dataset
+/// simulated with `seed`: ``simulate(frame_seed(seed, i), **options)`` is
+/// frame ``i``, so frames can be simulated one at a time, in any process.
 #[pyfunction]
 fn frame_seed(
     #[pyo3(from_py_with = super::args::seed)] seed: u64,

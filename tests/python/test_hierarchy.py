@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
@@ -264,3 +266,40 @@ def test_threads_do_not_change_the_result() -> None:
     first = build_hierarchy(xyz)
     again = build_hierarchy(xyz)
     assert np.array_equal(first.order, again.order) and np.array_equal(first.parents, again.parents)
+
+
+def brute_force(xyz: np.ndarray, eps: float) -> np.ndarray:
+    """Every pair tested, as the library's convention says: distance in
+    float64 from the float32 coordinates, joined when at most eps."""
+    p = np.asarray(xyz, np.float32).astype(np.float64)
+    e = float(np.float32(eps))
+    d2 = ((p[:, None, :] - p[None, :, :]) ** 2).sum(-1)
+    _, labels = connected_components(coo_matrix(d2 <= e * e), directed=False)
+    return canonical(labels)
+
+
+_coord = st.one_of(
+    st.floats(-20, 20, width=32),
+    # Lattice points: pairs exactly eps apart, the boundary case.
+    st.integers(-40, 40).map(lambda k: np.float32(k * 0.25)),
+)
+_clouds = st.lists(st.tuples(_coord, _coord, _coord), min_size=0, max_size=120).map(
+    lambda rows: np.array(rows, np.float32).reshape(-1, 3)
+)
+
+
+@settings(max_examples=60, deadline=None)
+@given(xyz=_clouds, eps=st.sampled_from([0.1, 0.25, 0.5, 1.0, 2.0, 3.3]), method=st.sampled_from(METHODS))
+def test_property_clusters_equal_brute_force(xyz: np.ndarray, eps: float, method: str) -> None:
+    assert np.array_equal(euclidean_clusters(xyz, eps, method=method), brute_force(xyz, eps))
+
+
+@settings(max_examples=40, deadline=None)
+@given(xyz=_clouds, far=st.sampled_from([0.0, 1e5, 1e9]))
+def test_property_hierarchy_levels_equal_brute_force(xyz: np.ndarray, far: float) -> None:
+    # With or without one far outlier (the grid then splits the cloud).
+    if far and len(xyz):
+        xyz = np.vstack([xyz, np.array([[far, 0.0, 0.0]], np.float32)])
+    h = build_hierarchy(xyz, DEFAULT_EPS)
+    for level, e in enumerate(DEFAULT_EPS):
+        assert np.array_equal(canonical(h.labels(level)), brute_force(xyz, e)), f"level {level}"

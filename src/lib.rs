@@ -82,6 +82,12 @@ pub use io::kitti::{
     Frame, KittiDataset, KittiTrackingDataset, Label, DONTCARE, POINT_BYTES,
 };
 
+pub use io::semantic::{
+    check_classes as check_semantic_classes, pack_semantic, parse_semantic_labels, read_semantic_labels,
+    semantic_class_name, semantic_label_bytes, thing_class, unpack_semantic, write_semantic_labels,
+    SEMANTIC_KITTI_CLASSES, SEMANTIC_LABEL_BYTES, THING_CLASSES,
+};
+
 // --- scan: whole sweeps ------------------------------------------------------
 pub use scan::boxes::{
     convex_hull, describe, describe_segments, min_area_rect, Aabb, BoxMethod, OrientedBox, SegmentGeometry,

@@ -103,7 +103,7 @@ pub use scan::prepare::{
 pub use segment::cluster::{euclidean_clusters, euclidean_clusters_with, ClusterMethod};
 pub use segment::features::{preprocess, FeatureConfig, Features};
 pub use segment::hierarchy::{Hierarchy, HierarchyBuilder};
-pub use segment::pipeline::{segment, segment_tree, SegmentOptions};
+pub use segment::pipeline::{segment, segment_tree, segment_with_hierarchy, SegmentOptions};
 pub use segment::sampling::{
     ball_query, farthest_point_sample, sample_batch, sample_item, SaLevel, SampledBatch, SamplingConfig,
 };

@@ -12,17 +12,28 @@
 //! ([`oracle_outcomes`], [`node_objectness`]), instance-segmentation AP
 //! ([`ApAccumulator`]), the worst-case IoU ([`worst_case_iou`]) and the
 //! detector baselines ([`detection_labels`]).
+//!
+//! Whole sweeps, where no box removes the background first, have a
+//! protocol of their own ([`SweepTruth`]): objects from boxes or per-point
+//! instances, floor-trimmed and strict, and points that a method leaves
+//! out of every segment (ground, cropped, unassigned) as a label of their
+//! own.
 
 mod ap;
 mod detections;
 mod groundtruth;
 mod nodes;
+mod sweep;
 mod worst;
 
 pub use ap::{ap_thresholds, ApAccumulator, ApParts, ApResult};
 pub use detections::{detection_labels, Leftovers};
 pub use groundtruth::{in_box, points_in_box, rectified, Foreground, GroundTruth};
 pub use nodes::{node_objectness, oracle_outcomes};
+pub use sweep::{
+    CeilingCounts, CeilingMiss, CeilingOutcome, EvalSet, JudgedObject, SweepMode, SweepObject, SweepOptions,
+    SweepOutcome, SweepTruth, FLOOR_HEIGHT, MIN_TRIMMED_POINTS,
+};
 pub use worst::worst_case_iou;
 
 use std::collections::{BTreeMap, HashMap};
@@ -168,10 +179,10 @@ pub struct Counts {
 }
 
 impl Counts {
-    fn add(&mut self, o: &Outcome) {
+    fn add(&mut self, under: bool, over: bool) {
         self.objects += 1;
-        self.under += o.under as usize;
-        self.over += o.over as usize;
+        self.under += under as usize;
+        self.over += over as usize;
     }
 
     /// Under-segmentation error in percent.
@@ -222,16 +233,22 @@ impl ErrorTable {
     pub fn from_outcomes<'a>(outcomes: impl IntoIterator<Item = &'a Outcome>) -> Self {
         let mut t = ErrorTable::default();
         for o in outcomes {
-            let near = o.range <= NEAR_RANGE;
-            t.all.add(o);
-            let e = t.per_class.entry(o.class.clone()).or_default();
-            e.0.add(o);
-            if near {
-                t.near.add(o);
-                e.1.add(o);
-            }
+            t.add(&o.class, o.range, o.under, o.over);
         }
         t
+    }
+
+    /// Counts one judged object of class `class` whose points' centroid is
+    /// `range` from the sensor.
+    pub fn add(&mut self, class: &str, range: f32, under: bool, over: bool) {
+        let near = range <= NEAR_RANGE;
+        self.all.add(under, over);
+        let e = self.per_class.entry(class.to_string()).or_default();
+        e.0.add(under, over);
+        if near {
+            self.near.add(under, over);
+            e.1.add(under, over);
+        }
     }
 
     /// Adds another table (another frame).

@@ -5,7 +5,7 @@ use std::time::Instant;
 use crate::defaults::{DEFAULT_EPS, DEFAULT_MIN_POINTS};
 use crate::error::{Error, Result};
 use crate::segment::features::{preprocess, FeatureConfig};
-use crate::segment::hierarchy::HierarchyBuilder;
+use crate::segment::hierarchy::{Hierarchy, HierarchyBuilder};
 use crate::segment::score::{check_scores, Objectness};
 use crate::segment::search::{
     search_avg, search_avg_exact, search_min_lazy, search_min_unpruned, search_sum, Objective,
@@ -83,15 +83,26 @@ impl SegmentOptions {
 /// Segments `xyz`: builds the hierarchy with `options.eps`, then
 /// [`segment_tree`]. An empty cloud gives an empty segmentation.
 pub fn segment(xyz: &[[f32; 3]], scorer: &mut dyn Objectness, options: &SegmentOptions) -> Result<Segmentation> {
+    segment_with_hierarchy(xyz, scorer, options).map(|(seg, _)| seg)
+}
+
+/// [`segment`], also returning the hierarchy it searched: the candidate
+/// set whose ceiling ([`crate::eval::SweepTruth::ceiling`]) bounds the
+/// result.
+pub fn segment_with_hierarchy(
+    xyz: &[[f32; 3]],
+    scorer: &mut dyn Objectness,
+    options: &SegmentOptions,
+) -> Result<(Segmentation, Hierarchy)> {
     options.validate(scorer)?;
     let t0 = Instant::now();
-    let tree = HierarchyBuilder::new().eps(&options.eps).build(xyz)?.into_tree();
+    let hierarchy = HierarchyBuilder::new().eps(&options.eps).build(xyz)?;
     let hierarchy_s = t0.elapsed().as_secs_f64();
     crate::interrupt::check()?;
-    let mut seg = segment_tree(xyz, &tree, scorer, options)?;
+    let mut seg = segment_tree(xyz, hierarchy.tree(), scorer, options)?;
     seg.stats.hierarchy_s = hierarchy_s;
     seg.stats.total_s += hierarchy_s;
-    Ok(seg)
+    Ok((seg, hierarchy))
 }
 
 /// Scores and searches a given hierarchy `tree` over `xyz`.

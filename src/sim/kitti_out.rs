@@ -1,14 +1,16 @@
-//! Simulated frames in KITTI layout: `velodyne/`, `label_2/`, `calib/`.
+//! Simulated frames in KITTI layout: `velodyne/`, `label_2/`, `calib/`;
+//! and per-point labels in SemanticKITTI's, `labels/`.
 
 use std::path::Path;
 
 use nalgebra::{Matrix3, Matrix3x4};
 
 use super::lidar::{scan, Scan};
-use super::scene::{generate, wrap_angle, Scene, SceneConfig, SimObject};
+use super::scene::{generate, wrap_angle, ObjectClass, Part, Scene, SceneConfig, SimObject};
 use super::sensor::Sensor;
 use crate::error::{Error, Result};
 use crate::io::kitti::{write_bin, write_calib, write_labels, Calib, CalibLayout, Label};
+use crate::io::semantic::{pack_semantic, write_semantic_labels};
 use crate::rng::Rng;
 
 /// Image size of KITTI's left colour camera, for 2D boxes.
@@ -129,6 +131,78 @@ pub fn write_frame(root: &Path, id: &str, frame: &SimFrame) -> Result<()> {
     write_calib(root.join("calib").join(format!("{id}.txt")), &frame.calib)
 }
 
+/// The SemanticKITTI class id a simulated object is labelled with: car 10,
+/// other-vehicle 20 (vans), truck 18, on-rails 16 (trams), person 30
+/// (walking or seated), bicyclist 31, other-object 99 (misc: a stuff class,
+/// so misc objects are no instances).
+pub fn semantic_class(class: ObjectClass) -> u16 {
+    match class {
+        ObjectClass::Car => 10,
+        ObjectClass::Van => 20,
+        ObjectClass::Truck => 18,
+        ObjectClass::Tram => 16,
+        ObjectClass::Pedestrian | ObjectClass::PersonSitting => 30,
+        ObjectClass::Cyclist => 31,
+        ObjectClass::Misc => 99,
+    }
+}
+
+/// The SemanticKITTI class of a clutter solid, told by its shape: a slab
+/// (thinner than it is long and wide) is sidewalk 48, any other box
+/// building 50; a thin cylinder is a pole 80, a thicker one a trunk 71; a
+/// ball a tree crown, vegetation 70, unless it is large enough to be a road
+/// bump (road 40); anything else other-structure 52.
+fn clutter_class(part: &Part) -> u16 {
+    let shape = part.shape.as_ref();
+    if let Some(c) = shape.as_cuboid() {
+        let h = c.half_extents;
+        return if h.z < h.x && h.z < h.y { 48 } else { 50 };
+    }
+    if let Some(c) = shape.as_cylinder() {
+        return if c.radius < 0.1 { 80 } else { 71 };
+    }
+    if let Some(b) = shape.as_ball() {
+        return if b.radius > 10.0 { 40 } else { 70 };
+    }
+    52
+}
+
+/// Per-point labels of `frame` in the SemanticKITTI layout (`class |
+/// instance << 16`): each object's points carry its class
+/// ([`semantic_class`]) and, for thing classes, instance id `index + 1` in
+/// scene order (capped at 65535); the ground is road (40) and clutter is
+/// classed by shape (building, sidewalk, pole, trunk, vegetation, road),
+/// with instance 0.
+pub fn semantic_labels(frame: &SimFrame) -> Vec<u32> {
+    let objects = &frame.scene.objects;
+    let clutter = &frame.scene.clutter;
+    frame
+        .scan
+        .instance
+        .iter()
+        .zip(&frame.scan.clutter)
+        .map(|(&obj, &part)| {
+            if obj >= 0 {
+                let class = semantic_class(objects[obj as usize].class);
+                let instance = if class == 99 { 0 } else { (obj as usize + 1).min(u16::MAX as usize) as u16 };
+                pack_semantic(class, instance)
+            } else if part >= 0 {
+                pack_semantic(clutter_class(&clutter[part as usize]), 0)
+            } else {
+                pack_semantic(40, 0)
+            }
+        })
+        .collect()
+}
+
+/// Writes `frame`'s per-point labels ([`semantic_labels`]) as
+/// `labels/ID.label` under `root`, creating the folder, atomically.
+pub fn write_semantic_frame(root: &Path, id: &str, frame: &SimFrame) -> Result<()> {
+    let dir = root.join("labels");
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    write_semantic_labels(dir.join(format!("{id}.label")), &semantic_labels(frame))
+}
+
 /// Simulates `frames` frames into `root` (ids `000000`, `000001`, ...),
 /// calling `progress(done)` after each; frames are independent given `seed`.
 pub fn simulate_dataset(
@@ -145,4 +219,39 @@ pub fn simulate_dataset(
         progress(i + 1);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::semantic::{read_semantic_labels, unpack_semantic};
+
+    #[test]
+    fn semantic_labels_follow_the_instances_and_the_clutter() {
+        let cfg = SceneConfig { clutter: true, curbs: true, bumps: 3, ..SceneConfig::default() };
+        let frame = simulate_frame(&cfg, &Sensor::hdl64e(), 21);
+        let labels = semantic_labels(&frame);
+        assert_eq!(labels.len(), frame.scan.cloud.len());
+        let mut seen = std::collections::BTreeSet::new();
+        for (i, &l) in labels.iter().enumerate() {
+            let (class, instance) = unpack_semantic(l);
+            seen.insert(class);
+            let obj = frame.scan.instance[i];
+            if obj >= 0 {
+                assert_eq!(class, semantic_class(frame.scene.objects[obj as usize].class));
+                assert_eq!(instance as i32, if class == 99 { 0 } else { obj + 1 });
+            } else {
+                assert_eq!(instance, 0);
+                assert!([40, 48, 50, 70, 71, 80].contains(&class), "point {i}: class {class}");
+                assert_eq!(class == 40 && frame.scan.clutter[i] < 0, frame.scan.clutter[i] < 0);
+            }
+        }
+        for class in [10, 40, 48, 50, 70, 71, 80] {
+            assert!(seen.contains(&class), "no point of class {class}: {seen:?}");
+        }
+        let dir = std::env::temp_dir().join(format!("ptseg-sim-semantic-{}", std::process::id()));
+        write_semantic_frame(&dir, "000000", &frame).unwrap();
+        assert_eq!(read_semantic_labels(dir.join("labels/000000.label"), labels.len()).unwrap(), labels);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

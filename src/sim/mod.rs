@@ -15,7 +15,8 @@ mod scene;
 mod sensor;
 
 pub use kitti_out::{
-    frame_seed, nominal_calib, object_label, simulate_dataset, simulate_frame, write_frame, SimFrame, IMAGE_SIZE,
+    frame_seed, nominal_calib, object_label, semantic_class, semantic_labels, simulate_dataset, simulate_frame,
+    write_frame, write_semantic_frame, SimFrame, IMAGE_SIZE,
 };
 
 pub use lidar::{scan, Scan};

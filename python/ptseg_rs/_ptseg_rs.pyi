@@ -520,6 +520,16 @@ class SimulatedFrame:
     def instance(self) -> npt.NDArray[np.int32]:
         """(N,) object index per point, -1 for background."""
     @property
+    def semantic(self) -> npt.NDArray[np.uint32]:
+        """(N,) the per-point labels `simulate_dataset(..., semantic=True)`
+        writes (SemanticKITTI layout, ``class | instance << 16``): car 10,
+        van as other-vehicle 20, truck 18, tram as on-rails 16, walking and
+        seated persons 30, cyclist as bicyclist 31, each with instance id
+        ``instance + 1``; misc objects other-object 99, the ground road 40,
+        clutter by shape (walls building 50, curbs' sidewalks 48, poles 80,
+        trunks 71, tree crowns vegetation 70, road bumps road 40), all with
+        instance 0."""
+    @property
     def labels(self) -> list[Label]:
         """One KITTI label per object (rectified camera coordinates)."""
     @property
@@ -528,6 +538,157 @@ class SimulatedFrame:
     @property
     def seed(self) -> int:
         """The seed the frame was simulated with."""
+
+# --- whole sweeps: the protocol beyond the paper -----------------------------
+
+#: Object points at most this high (m) above the box's bottom face (or the
+#: instance's lowest point) leave the floor-trimmed evaluation.
+FLOOR_HEIGHT: float
+#: Points an object needs after the floor trim to be judged.
+MIN_TRIMMED_POINTS: int
+
+@final
+class SweepTruth:
+    """The objects of one whole sweep under the whole-sweep protocol
+    (DESIGN.md), built by `sweep_truth`.
+
+    Two modes: floor-trimmed (the main figure; ``strict=False``): every
+    object point at most `floor` above its box's bottom face (or its
+    instance's lowest point) leaves the evaluation, on both sides (it is in
+    no object and counts in no segment's size), and an object needs
+    `min_points` points left; strict (``strict=True``): every point, objects
+    with at least one. Objects with a judged point inside another object
+    are skipped. The range of an object is that of its judged points'
+    centroid.
+    """
+
+    @property
+    def num_points(self) -> int:
+        """Points of the sweep."""
+    @property
+    def classes(self) -> list[str]:
+        """Each object's class: KITTI's name for boxes, the learning map's
+        thing class (car, bicycle, motorcycle, truck, other-vehicle, person,
+        bicyclist, motorcyclist) for instances."""
+    @property
+    def object_points(self) -> list[npt.NDArray[np.uint32]]:
+        """Each object's point indices, ascending."""
+    @property
+    def heights(self) -> list[npt.NDArray[np.float64]]:
+        """Each object's point heights above its floor (m)."""
+    @property
+    def floor(self) -> float:
+        """The floor trim (m)."""
+    @property
+    def min_points(self) -> int:
+        """Points an object needs after the trim."""
+    def judged(self, *, strict: bool = False) -> list[tuple[int, npt.NDArray[np.uint32], float]]:
+        """The objects a mode judges: (object index, judged points, range)."""
+    def in_cloud(self, *, strict: bool = False) -> npt.NDArray[np.bool_]:
+        """(N,) whether each point is in the mode's evaluation cloud."""
+    def counts(self, *, strict: bool = False) -> dict[str, int]:
+        """Objects judged and skipped: {"judged", "too_small", "overlapping"}."""
+    def __len__(self) -> int:
+        """Number of objects, judged or not."""
+
+def sweep_truth(
+    points: npt.ArrayLike,
+    *,
+    boxes: Sequence[Label] | None = None,
+    calib: Calib | None = None,
+    instances: npt.ArrayLike | None = None,
+    floor: float = 0.2,
+    min_points: int = 10,
+) -> SweepTruth:
+    """The objects of a whole sweep: KITTI `boxes` (with `calib`; each box
+    that is not DontCare, its points on the full sweep, heights above its
+    bottom face), or `instances`, per-point labels in the SemanticKITTI
+    layout (uint32 ``class | instance << 16``; every instance id above 0 of
+    a thing class, moving variants with their static class; heights above
+    the instance's lowest point). InvalidArgumentError for labels not one
+    per point or with class ids SemanticKITTI does not define."""
+
+def sweep_error_table(truth: SweepTruth, labels: npt.ArrayLike, *, strict: bool = False) -> ErrorTable:
+    """The under/over-segmentation table of a labelling of the whole sweep:
+    one label per point, ``k >= 0`` segment k, any negative label (ground -1,
+    cropped -2, invalid -3, unassigned) no segment: never an object's match,
+    never a merge, and an object losing a point to it is over-segmented.
+    Matching as `error_table`: C* has the largest intersection (ties: the
+    smaller segment, then the lower label); under when |C* & G| / |C*| < 2/3,
+    over when |C* & G| / |G| < 1; floor-trimmed unless `strict`."""
+
+def sweep_outcomes(truth: SweepTruth, labels: npt.ArrayLike, *, strict: bool = False) -> list[dict[str, object]]:
+    """Per-object verdicts of `sweep_error_table`: dicts with keys object,
+    class, range, segment (None when no judged point is in a segment),
+    intersection, segment_size, object_size, lost (judged points labelled
+    negative), under, over."""
+
+class _CeilingCounts(TypedDict):
+    objects: int
+    lost: int
+    split: int
+    impure: int
+
+class _CeilingBreakdown(TypedDict):
+    all: _CeilingCounts
+    near: _CeilingCounts
+
+@final
+class SweepCeiling:
+    """The ceiling of a candidate set on one sweep (`sweep_ceiling`)."""
+
+    @property
+    def table(self) -> ErrorTable:
+        """The ceiling as an error table, to sit beside the methods: "under"
+        counts the objects whose smallest holding node is less than 2/3
+        theirs, "over" those no node holds (lost or split); the total is the
+        ceiling."""
+    @property
+    def counts(self) -> _CeilingBreakdown:
+        """Objects out of reach by cause, all and within 15 m: lost (points
+        outside every node: ground, crop), split (under several roots),
+        impure (no node pure enough)."""
+    @property
+    def outcomes(self) -> list[dict[str, object]]:
+        """Per judged object: object, class, range, object_size, lost, node
+        (the smallest node holding it, or None), node_size (its points in the
+        evaluation cloud), reachable, miss (None, "lost", "split", "impure")."""
+    def __len__(self) -> int:
+        """Objects judged."""
+
+def sweep_ceiling(
+    truth: SweepTruth, hierarchy: Hierarchy, indices: npt.ArrayLike, *, strict: bool = False
+) -> SweepCeiling:
+    """Which objects a candidate set can reach. `hierarchy` is built over the
+    sweep points `indices` (hierarchy point j is sweep point indices[j]; the
+    rest, such as the ground, is in no node). An object is reachable when
+    some node holds all its judged points and at least 2/3 of the node's
+    points in the evaluation cloud are its own; the share of objects out of
+    reach bounds any scorer and any search on that hierarchy."""
+
+# --- SemanticKITTI labels ----------------------------------------------------
+
+#: SemanticKITTI's raw class ids and names (semantic-kitti.yaml, labels:).
+SEMANTIC_KITTI_CLASSES: dict[int, str]
+#: The learning map's thing classes, in its order (training ids 1-8).
+THING_CLASSES: tuple[str, ...]
+
+def read_semantic_label(path: str | os.PathLike[str], num_points: int) -> npt.NDArray[np.uint32]:
+    """A SemanticKITTI .label file (one little-endian uint32 per point:
+    class in the lower 16 bits, instance id in the upper 16) for a scan of
+    `num_points` points. FileNotFoundError for a missing file; ParseError
+    naming the file for a size other than 4 * num_points bytes, or for class
+    ids SemanticKITTI does not define (it lists them, the first's point and
+    the known ids)."""
+
+def write_semantic_label(path: str | os.PathLike[str], labels: npt.ArrayLike) -> None:
+    """Writes per-point labels (each in 0..2^32) as a .label file, atomically."""
+
+def thing_class(class_id: int) -> str | None:
+    """The thing class (learning-map name) of a raw SemanticKITTI class id:
+    10 and 252 car, 11 bicycle, 15 motorcycle, 18 and 258 truck, 13, 16, 20,
+    256, 257 and 259 other-vehicle, 30 and 254 person, 31 and 253 bicyclist,
+    32 and 255 motorcyclist; None for stuff and unknown ids."""
 
 def node_objectness(hierarchy: Hierarchy, truth: GroundTruth, *, weighted: bool = True) -> npt.NDArray[np.float32]:
     """Ground-truth objectness of every node of `hierarchy` (built on the cloud
@@ -638,12 +799,14 @@ def simulate_dataset(
     seed: int = 0,
     *,
     progress: Callable[[int, int], object] | None = None,
+    semantic: bool = False,
     **options: Unpack[_SimOptions],
 ) -> list[str]:
     """Simulates `frames` frames into `out` (velodyne/, label_2/, calib/; ids
     000000, 000001, ...), calling `progress(done, total)` after each frame.
-    Frame i uses a seed derived from (`seed`, i). Files are written atomically.
-    Returns the ids."""
+    With `semantic`, also labels/NNNNNN.label: per-point labels in the
+    SemanticKITTI layout (`SimulatedFrame.semantic`). Frame i uses a seed
+    derived from (`seed`, i). Files are written atomically. Returns the ids."""
 
 def frame_seed(seed: int, index: int) -> int:
     """The seed `simulate_dataset` uses for frame `index` of a dataset
@@ -712,6 +875,10 @@ class Segmentation:
     @property
     def segments(self) -> list[npt.NDArray[np.int64]]:
         """The point indices of each segment, in label order."""
+    @property
+    def hierarchy(self) -> Hierarchy | None:
+        """The hierarchy the search ran on (the candidate set), when
+        `segment` was called with ``keep_hierarchy=True``; else None."""
     @property
     def node_ids(self) -> npt.NDArray[np.int64]:
         """The hierarchy node id of each segment, shape (S,)."""
@@ -792,6 +959,7 @@ def segment(
     batch_size: int | None = None,
     prune: bool = True,
     scorer_num_points: int | None = None,
+    keep_hierarchy: bool = False,
 ) -> Segmentation:
     """The pipeline behind `ptseg_rs.segment` (which documents the options);
     `scorer` must be a callable or None (geometric scorer)."""

@@ -47,6 +47,10 @@ class ScanSegmentation:
             ``preprocess_s``, ``scoring_s``, ``search_s``, and ``total_s``
             for the whole call), plus the search's node counters.
         segmentation: the search's own `Segmentation` of the kept points.
+        kept: ``(K,)`` int64 input indices (flat) of the kept points, the
+            points the search segmented, ascending: point ``j`` of
+            ``segmentation`` (and of its ``hierarchy``) is input point
+            ``kept[j]``.
     """
 
     def __init__(self, prepared: Any, seg: Any, total_s: float, shape: tuple[int, ...] | None = None) -> None:
@@ -58,6 +62,7 @@ class ScanSegmentation:
         self.scores: npt.NDArray[np.float32] = np.asarray(seg.scores, dtype=np.float32)
         self.origin: tuple[float, float, float] = prepared.origin
         self.segmentation = seg
+        self.kept: npt.NDArray[np.int64] = np.asarray(kept, dtype=np.int64)
         self._kept_points = prepared.kept_points
         self._kept_labels = np.asarray(seg.labels, dtype=np.int64)
         stats: dict[str, float] = dict(prepared.counts)
@@ -125,7 +130,8 @@ def segment_scan(
         min_range, max_range: xy range crop around the origin (m).
         min_z, max_z: height crop (m, relative to the origin).
         **segment_options: passed to `segment` (``eps``, ``objective``,
-            ``min_points``, ...).
+            ``min_points``, ...; ``keep_hierarchy=True`` keeps the candidate
+            set as ``segmentation.hierarchy``, over the points ``kept``).
 
     Returns:
         A `ScanSegmentation`, one label per input point in input order;

@@ -57,6 +57,7 @@ def segment(
     compare_exact: bool = True,
     batch_size: int | None = None,
     prune: bool = True,
+    keep_hierarchy: bool = False,
 ) -> Segmentation:
     """Segments a point cloud: hierarchy, objectness, tree search.
 
@@ -97,6 +98,9 @@ def segment(
             in ``SCORER_BATCH_FLOATS``, 4096 of 1024 points, a limit that
             always applies; Ctrl-C is seen between calls).
         prune: for ``"min"``, use the early exit (``False`` scores every node).
+        keep_hierarchy: keep the hierarchy the search ran on, as
+            ``Segmentation.hierarchy`` (the candidate set: `sweep_ceiling`
+            measures what it can reach).
 
     Returns:
         A :class:`Segmentation`; for an empty cloud, an empty one.
@@ -132,4 +136,5 @@ def segment(
         batch_size=batch_size,
         prune=prune,
         scorer_num_points=scorer_np,
+        keep_hierarchy=keep_hierarchy,
     )

@@ -82,7 +82,7 @@ macro_rules! named_opt {
     };
 }
 
-named!(num_points: usize, votes: usize, seed: u64, min_points: usize, size: u32, frames: usize, index: u64);
+named!(num_points: usize, votes: usize, seed: u64, min_points: usize, size: u32, frames: usize, index: u64, class_id: u32);
 named_opt!(batch_size: usize, scorer_num_points: usize);
 
 /// The optional `keys` argument: `None` or a sequence of unsigned integers.

@@ -48,6 +48,13 @@ fn counts_from((objects, under, over): CountsTuple) -> Counts {
     Counts { objects, under, over }
 }
 
+impl PyErrorTable {
+    /// Wraps a computed table (for the other evaluation bindings).
+    pub(crate) fn from_rust(inner: ErrorTable) -> Self {
+        PyErrorTable { inner }
+    }
+}
+
 #[pymethods]
 impl PyErrorTable {
     /// An empty table, to merge frames into.

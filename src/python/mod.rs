@@ -17,8 +17,10 @@ mod render;
 mod sampling;
 mod scan;
 mod search;
+mod semantic;
 mod signals;
 mod sim;
+mod sweep;
 
 /// Marks a forked child so later work stays serial (see `parallel`).
 #[pyfunction]
@@ -80,5 +82,7 @@ fn _ptseg_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     scan::register(m)?;
     boxes::register(m)?;
     sampling::register(m)?;
+    semantic::register(m)?;
+    sweep::register(m)?;
     Ok(())
 }

@@ -13,9 +13,10 @@ use pyo3::types::PyDict;
 use crate::python::args;
 use crate::python::arrays::{cloud_from_array, int_vec, vec_to_array1};
 use crate::python::errors::guard;
+use crate::python::hierarchy::PyHierarchy;
 use crate::python::signals::interruptible;
 use crate::segment::features::{preprocess as rs_preprocess, FeatureConfig, Features};
-use crate::segment::pipeline::{segment as rs_segment, SegmentOptions};
+use crate::segment::pipeline::{segment_with_hierarchy, SegmentOptions};
 use crate::segment::score::{GeometricScorer, Objectness};
 use crate::segment::search::Objective;
 use crate::segment::segmentation::Segmentation;
@@ -138,7 +139,7 @@ fn preprocess<'py>(
 #[pyo3(signature = (
     points, scorer = None, *, eps = None, objective = "avg", min_points = 10, small_score = 0.0,
     num_points = 1024, votes = 1, seed = 0, clip_scores = false, compare_exact = true,
-    batch_size = None, prune = true, scorer_num_points = None
+    batch_size = None, prune = true, scorer_num_points = None, keep_hierarchy = false
 ))]
 #[allow(clippy::too_many_arguments)]
 fn segment(
@@ -157,6 +158,7 @@ fn segment(
     #[pyo3(from_py_with = args::batch_size)] batch_size: Option<usize>,
     prune: bool,
     #[pyo3(from_py_with = args::scorer_num_points)] scorer_num_points: Option<usize>,
+    keep_hierarchy: bool,
 ) -> PyResult<PySegmentation> {
     guard(|| {
         let objective: Objective = objective.parse()?;
@@ -185,9 +187,15 @@ fn segment(
                 Scorer::Python(PyScorer { callable, num_points: scorer_num_points, raised: None })
             }
         };
-        let result = py.detach(|| interruptible(|| rs_segment(&xyz, scorer.as_dyn(), &options)));
+        let result = py.detach(|| interruptible(|| segment_with_hierarchy(&xyz, scorer.as_dyn(), &options)));
         match result {
-            Ok(seg) => Ok(PySegmentation { inner: seg }),
+            Ok((seg, hierarchy)) => {
+                let hierarchy = match keep_hierarchy {
+                    true => Some(Py::new(py, PyHierarchy::new(py, hierarchy)?)?),
+                    false => None,
+                };
+                Ok(PySegmentation { inner: seg, hierarchy })
+            }
             Err(e) => {
                 if let Scorer::Python(PyScorer { raised: Some(raised), .. }) = scorer {
                     return Err(raised);
@@ -202,12 +210,14 @@ fn segment(
 #[pyclass(name = "Segmentation", module = "ptseg_rs", frozen)]
 pub struct PySegmentation {
     inner: Segmentation,
+    /// The hierarchy searched, when `segment` was asked to keep it.
+    hierarchy: Option<Py<PyHierarchy>>,
 }
 
 // For the evaluation bindings, which search nodes scored outside a model.
 impl PySegmentation {
     pub(crate) fn from_rust(inner: Segmentation) -> Self {
-        PySegmentation { inner }
+        PySegmentation { inner, hierarchy: None }
     }
 }
 
@@ -229,6 +239,13 @@ impl PySegmentation {
                     .collect()
             })
         })
+    }
+
+    /// The hierarchy searched (the candidate set), when `segment` was
+    /// called with `keep_hierarchy=True`; else `None`.
+    #[getter]
+    fn hierarchy(&self, py: Python<'_>) -> PyResult<Option<Py<PyHierarchy>>> {
+        guard(|| Ok(self.hierarchy.as_ref().map(|h| h.clone_ref(py))))
     }
 
     /// The hierarchy node id of each segment, shape (S,), int64.

@@ -21,6 +21,8 @@ pub struct PySimulatedFrame {
     #[pyo3(get)]
     instance: Py<PyArray1<i32>>,
     #[pyo3(get)]
+    semantic: Py<PyArray1<u32>>,
+    #[pyo3(get)]
     labels: Vec<Py<PyLabel>>,
     #[pyo3(get)]
     calib: Py<PyCalib>,
@@ -106,7 +108,9 @@ fn settings(options: Option<&Bound<'_, PyDict>>) -> PyResult<Settings> {
 }
 
 fn frame_to_py(py: Python<'_>, f: sim::SimFrame, seed: u64) -> PyResult<PySimulatedFrame> {
+    let semantic = vec_to_array1(py, sim::semantic_labels(&f)).unbind();
     Ok(PySimulatedFrame {
+        semantic,
         points: cloud_to_array(py, f.scan.cloud)?.unbind(),
         instance: vec_to_array1(py, f.scan.instance).unbind(),
         labels: f.labels.into_iter().map(|l| Py::new(py, PyLabel::from_rust(l))).collect::<PyResult<_>>()?,
@@ -132,13 +136,15 @@ fn simulate(
 
 /// Simulates `frames` frames into `out` in KITTI's object layout.
 #[pyfunction]
-#[pyo3(signature = (out, frames, seed = 0, *, progress = None, **options))]
+#[pyo3(signature = (out, frames, seed = 0, *, progress = None, semantic = false, **options))]
+#[allow(clippy::too_many_arguments)]
 fn simulate_dataset(
     py: Python<'_>,
     out: PathBuf,
     #[pyo3(from_py_with = super::args::frames)] frames: usize,
     #[pyo3(from_py_with = super::args::seed)] seed: u64,
     progress: Option<Bound<'_, PyAny>>,
+    semantic: bool,
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Vec<String>> {
     guard(|| {
@@ -150,7 +156,11 @@ fn simulate_dataset(
             let id = format!("{i:06}");
             py.detach(|| {
                 let frame = sim::simulate_frame(&s.scene, &s.sensor, sim::frame_seed(seed, i as u64));
-                sim::write_frame(&out, &id, &frame)
+                sim::write_frame(&out, &id, &frame)?;
+                if semantic {
+                    sim::write_semantic_frame(&out, &id, &frame)?;
+                }
+                Ok::<(), crate::Error>(())
             })?;
             ids.push(id);
             py.check_signals()?;

@@ -17,7 +17,7 @@ from .engines import LocalEngine, RayEngine, Result, make_engine
 from .frames import FrameRef, FrameSource, LoadedFrame
 from .outputs import FrameStore, atomic_write, options_digest
 from .runner import RunSummary, run_frames
-from .sources import CloudFilesSource, KittiObjectSource, KittiTrackingSource, open_source
+from .sources import CloudFilesSource, KittiObjectSource, KittiTrackingSource, SemanticKittiSource, open_source
 from .tasks import EvalOptions, EvalStats, EvalTask, EvalTotals, SegmentTask, SegmentTaskOptions, SimItem, SimulateTask
 
 __all__ = [
@@ -39,6 +39,7 @@ __all__ = [
     "Result",
     "RunSummary",
     "SegmentedBagWriter",
+    "SemanticKittiSource",
     "SegmentTaskOptions",
     "SegmentTask",
     "SimItem",

@@ -28,7 +28,9 @@ class FrameRef:
     sequence, frame number) and ``points`` (decoded from a recording) is set,
     unless ``error`` says why the frame could not be read (a damaged message
     of a recording): the runner then reports it as failed without running
-    it, and `load` raises that error.
+    it, and `load` raises that error. ``semantic`` is the frame's per-point
+    label file in the SemanticKITTI layout (``labels/NNNNNN.label``), its
+    ground truth in place of ``label`` and ``calib``.
     """
 
     id: str
@@ -41,6 +43,7 @@ class FrameRef:
     points: npt.NDArray[np.float32] | None = None
     meta: dict[str, Any] = field(default_factory=dict)
     error: str | None = None
+    semantic: str | None = None
 
     def input_files(self, truth: bool) -> list[str]:
         """The files this frame is read from (labels and calib with `truth`)."""
@@ -52,7 +55,7 @@ class FrameRef:
             return [f for f in files if f and os.path.isfile(f)]
         files = [self.velodyne] if self.velodyne else []
         if truth:
-            files += [f for f in (self.label, self.calib) if f]
+            files += [f for f in (self.label, self.calib, self.semantic) if f]
         return [f for f in files if os.path.isfile(f)]
 
     def digest(self, truth: bool = False) -> str:
@@ -91,6 +94,11 @@ class FrameRef:
             points = read_cloud(Path(self.velodyne))
         else:
             raise InvalidArgumentError(f"frame {self.id}: no points and no file")
+        if truth and self.semantic is not None:
+            if not os.path.isfile(self.semantic):
+                raise InvalidArgumentError(f"frame {self.id} ({self.origin}): no label file {self.semantic}")
+            instances = core.read_semantic_label(self.semantic, len(points))
+            return LoadedFrame(self.id, self.origin, points, None, None, dict(self.meta), instances)
         if truth:
             if not self.label or not os.path.isfile(self.label):
                 raise InvalidArgumentError(f"frame {self.id} ({self.origin}): no label file {self.label or '(none)'}")
@@ -103,7 +111,8 @@ class FrameRef:
 @dataclass
 class LoadedFrame:
     """One frame in memory; the same face as `ptseg_rs.Frame` (``id``,
-    ``points``, ``labels``, ``calib``, ``ground_truth()``)."""
+    ``points``, ``labels``, ``calib``, ``ground_truth()``). ``instances``
+    holds the per-point SemanticKITTI labels of a frame read with them."""
 
     id: str
     origin: str
@@ -111,12 +120,24 @@ class LoadedFrame:
     labels: list[core.Label] | None
     calib: core.Calib | None
     meta: dict[str, Any]
+    instances: npt.NDArray[np.uint32] | None = None
 
     def ground_truth(self) -> core.GroundTruth:
         """`ptseg_rs.ground_truth` of the frame (labels and calib needed)."""
         if self.labels is None or self.calib is None:
             raise InvalidArgumentError(f"frame {self.id} ({self.origin}): no labels or calib for ground truth")
         return core.ground_truth(self.points, self.labels, self.calib)
+
+    def sweep_truth(
+        self, floor: float = core.FLOOR_HEIGHT, min_points: int = core.MIN_TRIMMED_POINTS
+    ) -> core.SweepTruth:
+        """`ptseg_rs.sweep_truth` of the frame: its per-point instances when
+        it has them, else its boxes (labels and calib needed)."""
+        if self.instances is not None:
+            return core.sweep_truth(self.points, instances=self.instances, floor=floor, min_points=min_points)
+        if self.labels is None or self.calib is None:
+            raise InvalidArgumentError(f"frame {self.id} ({self.origin}): no labels or calib for ground truth")
+        return core.sweep_truth(self.points, boxes=self.labels, calib=self.calib, floor=floor, min_points=min_points)
 
 
 def load_npy(path: str | os.PathLike[str]) -> npt.NDArray[Any]:

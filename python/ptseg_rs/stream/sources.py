@@ -25,6 +25,7 @@ __all__ = [
     "CloudFilesSource",
     "KittiObjectSource",
     "KittiTrackingSource",
+    "SemanticKittiSource",
     "open_source",
 ]
 
@@ -97,6 +98,50 @@ class KittiTrackingSource(FrameSource):
             )
 
 
+class SemanticKittiSource(FrameSource):
+    """A folder in the SemanticKITTI layout (one sequence's folder):
+    ``velodyne/NNNNNN.bin`` scans and, when labelled, ``labels/NNNNNN.label``
+    per-point labels (uint32: class in the lower 16 bits, instance id in the
+    upper 16), optionally restricted by a split file or a list of ids.
+    Frames are the scans; a frame whose label file is missing, of the wrong
+    length or with unknown class ids fails on its own when it is loaded."""
+
+    kind = "semantic"
+
+    def __init__(self, root: str | os.PathLike[str], split: str | os.PathLike[str] | Sequence[str] | None = None):
+        root = Path(root)
+        velo = root / "velodyne"
+        if not velo.is_dir():
+            raise FileNotFoundError(f"{root}: no velodyne/ folder (SemanticKITTI layout: velodyne/, labels/)")
+        ids = sorted(p.stem for p in velo.glob("*.bin") if p.is_file())
+        where = str(root)
+        if split is not None:
+            if isinstance(split, (str, os.PathLike)):
+                lines = Path(split).read_text().splitlines()
+                wanted = [line.strip() for line in lines if line.strip()]
+                where = f"{root} (split {os.fspath(split)})"
+            else:
+                wanted = list(split)
+            known = set(ids)
+            missing = [i for i in wanted if i not in known]
+            if missing:
+                raise InvalidArgumentError(f"{where}: split ids without a scan in {velo}: {missing[:10]}")
+            ids = wanted
+        if not ids:
+            raise InvalidArgumentError(f"{velo}: no .bin scans")
+        self.root, self.ids, self.labelled = root, ids, (root / "labels").is_dir()
+        super().__init__(where)
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def __iter__(self) -> Iterator[FrameRef]:
+        for i in self.ids:
+            velo = self.root / "velodyne" / f"{i}.bin"
+            semantic = str(self.root / "labels" / f"{i}.label") if self.labelled else None
+            yield FrameRef(i, str(velo), velodyne=str(velo), semantic=semantic)
+
+
 def tracking_sequences(root: Path) -> list[str]:
     """The sequence folders under ``root/velodyne`` (tracking layout)."""
     velo = root / "velodyne"
@@ -154,6 +199,7 @@ def open_source(
     sequence: str | int | None = None,
     topic: str | None = None,
     suffixes: Sequence[str] = CLOUD_SUFFIXES,
+    instances: bool | None = None,
 ) -> FrameSource:
     """The frame source an input names:
 
@@ -165,6 +211,11 @@ def open_source(
       one when not given);
     - a split file (``.txt``) whose KITTI folder is beside it (its parent, or
       ``training/`` in it or in the folder above);
+    - a folder in the SemanticKITTI layout (``velodyne/`` and ``labels/``
+      inside, no ``label_2/``), optionally with ``split``; with
+      ``instances=True`` any folder with ``velodyne/`` is read so (its
+      ``labels/`` as the ground truth, even beside ``label_2/``), with
+      ``instances=False`` never;
     - else cloud files and folders of them (several inputs allowed).
     """
     items = [inputs] if isinstance(inputs, (str, os.PathLike)) else list(inputs)
@@ -184,6 +235,11 @@ def open_source(
                 f"split file {p}: no KITTI folder (velodyne/) beside it; give the folder and --split {p}"
             )
         if p.is_dir() and (p / "velodyne").is_dir():
+            semantic = (p / "labels").is_dir() and not (p / "label_2").is_dir()
+            if instances or (instances is None and semantic):
+                if sequence is not None:
+                    raise InvalidArgumentError(f"{p}: --sequence {sequence} given, but this is a SemanticKITTI folder")
+                return SemanticKittiSource(p, split)
             if tracking_sequences(p) and not any((p / "velodyne").glob("*.bin")):
                 return KittiTrackingSource(p, sequence)
             if sequence is not None:

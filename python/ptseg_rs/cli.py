@@ -15,8 +15,8 @@ import numpy as np
 
 from . import _ptseg_rs as core
 from ._ptseg_rs import InvalidArgumentError
-from .report import format_ap, format_tables
-from .stream.tasks import BASELINES, OURS
+from .report import format_ap, format_raw_tables, format_tables
+from .stream.tasks import BASELINES, OURS, RAW_METHODS
 
 
 def _engine(args: argparse.Namespace) -> Any:
@@ -53,7 +53,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.crowds:
         options["crowds"] = args.crowds
     items = [SimItem(f"{i:06d}", i, args.seed) for i in range(args.frames)]
-    store = FrameStore(args.out, {"simulate": options, "seed": args.seed}) if args.out else None
+    layout: dict[str, Any] = {"simulate": options, "seed": args.seed}
+    if args.semantic:
+        layout["semantic"] = True
+    store = FrameStore(args.out, layout) if args.out else None
     with contextlib.ExitStack() as stack:
         bag = None
         if args.bag is not None:
@@ -77,7 +80,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             "simulate",
             items,
             len(items),
-            SimulateTask(args.seed, options),
+            SimulateTask(args.seed, options, semantic=args.semantic),
             engine,
             store=store,
             on_result=keep,
@@ -88,7 +91,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if bag is not None:
         print(f"wrote {bag.count} PointCloud2 messages on {args.topic} to {args.bag}")
     if args.out:
-        print(f"wrote {args.frames} frames to {args.out} (velodyne/, label_2/, calib/)")
+        folders = "velodyne/, label_2/, calib/" + (", labels/" if args.semantic else "")
+        print(f"wrote {args.frames} frames to {args.out} ({folders})")
     return _finish(summary, args)
 
 
@@ -212,9 +216,14 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     from .stream import EvalOptions, EvalTask, EvalTotals, run_frames
     from .stream.tasks import EvalCache
 
+    if args.raw:
+        return _cmd_eval_raw(args)
+    for flag, value in (("--objective", args.objective), ("--objects", args.objects)):
+        if value is not None:
+            raise InvalidArgumentError(f"{flag} is an option of the whole-sweep protocol: give --raw too")
     opts = EvalOptions(
-        methods=tuple(dict.fromkeys(args.methods)),
-        eps=tuple(args.eps),
+        methods=tuple(dict.fromkeys(args.methods or PAPER_METHODS)),
+        eps=tuple(args.eps or core.DEFAULT_EPS),
         model=args.model,
         seed=args.seed,
         detections=args.detections,
@@ -267,6 +276,105 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         print("Instance-segmentation AP (%), IoU 0.5:0.05:0.95, segments ranked by objectness:\n")
     print(format_ap(ap_results, args.format))
     return _finish(summary, args)
+
+
+#: The default methods of `ptseg eval` (the paper's protocol).
+PAPER_METHODS = ("ec", "oracle", "gt-min", "gt-avg", "min", "avg")
+PATCHWORK_NOTE = "Patchwork++ + EC skipped: pypatchworkpp is not installed (pip install 'ptseg-rs[peers]')"
+
+
+def _cmd_eval_raw(args: argparse.Namespace) -> int:
+    """`ptseg eval --raw`: the whole-sweep protocol (DESIGN.md)."""
+    from .stream import open_source, run_frames
+    from .stream.tasks import EvalCache, RawEvalOptions, RawEvalStats, RawEvalTask, RawEvalTotals, patchwork_available
+
+    if args.detections:
+        raise InvalidArgumentError("--detections is a baseline of the paper's protocol, not of --raw")
+    methods = tuple(dict.fromkeys(args.methods or RAW_METHODS))
+    notes = []
+    if "patchwork" in methods and not patchwork_available():
+        methods = tuple(m for m in methods if m != "patchwork")
+        notes.append(PATCHWORK_NOTE)
+        print(f"ptseg eval: note: {PATCHWORK_NOTE}", file=sys.stderr)
+    opts = RawEvalOptions(
+        methods=methods,
+        model=args.model,
+        eps=tuple(args.eps) if args.eps else RawEvalOptions.eps,
+        objective=args.objective,
+        seed=args.seed,
+    )
+    root = Path(args.dataset)
+    objects = args.objects or "auto"
+    instances = (root / "labels").is_dir() if objects == "auto" else objects == "instances"
+    source = open_source(args.dataset, split=args.split, sequence=args.sequence, topic=args.topic, instances=instances)
+    if not source.labelled:
+        raise InvalidArgumentError(
+            f"{source.description} has no labels: evaluation needs ground truth "
+            "(label_2/ or label_02/ boxes, or labels/ per-point instances)"
+        )
+    totals = RawEvalTotals()
+    store = EvalCache(args.cache, {"eval": opts.as_dict()}, RawEvalStats) if args.cache else None
+
+    def keep(ref: Any, res: Any, digest: str) -> None:
+        stats = res.value["stats"]
+        if store is not None:
+            store.commit_stats(ref.id, digest, stats)
+        totals.merge(stats)
+
+    def skip(ref: Any) -> None:
+        assert store is not None
+        totals.merge(store.cached(ref.id))
+
+    with _engine(args) as engine:
+        summary = run_frames(
+            "eval --raw",
+            source,
+            len(source),
+            RawEvalTask(opts),
+            engine,
+            store=store,
+            truth_digest=True,
+            on_result=keep,
+            on_skip=skip,
+            progress=args.progress,
+        )
+    # Rows in the options' order, whatever order frames filled them in.
+    order = {name: k for k, name in enumerate(opts.row_names())}
+    tables = {
+        mode: dict(sorted(ts.items(), key=lambda kv: order.get(kv[0], len(order))))
+        for mode, ts in totals.tables.items()
+    }
+    kind = "per-point instances (labels/)" if getattr(source, "kind", "") == "semantic" else "boxes"
+    protocol = {
+        "frames": totals.frames,
+        "dataset": source.description,
+        "objects": kind,
+        "model": model_label_of(args.model),
+        "objective": args.objective or "segment_scan's default",
+        "floor_m": opts.floor,
+        "min_points": opts.min_points,
+        "notes": notes,
+    }
+    text = format_raw_tables(tables, totals.ceilings, args.format, protocol)
+    if args.format == "md":
+        print(
+            f"{totals.frames} frames of {source.description}; objects: {kind}; model: {model_label_of(args.model)}. "
+            "Whole-sweep protocol (DESIGN.md), errors in %: floor-trimmed (object points at most "
+            f"{opts.floor:g} m above the box's bottom face or the instance's lowest point left out on both sides; "
+            f"objects with at least {opts.min_points} points left), strict totals beside it. A point labelled "
+            "ground, cropped or unassigned is no segment. The ceiling row: the objects no node of segment_scan's "
+            "candidate tree can give their segment (under: none pure enough; over: none holds them).\n"
+        )
+        for note in notes:
+            print(f"Note: {note}.\n")
+    print(text)
+    return _finish(summary, args)
+
+
+def model_label_of(model: str | None) -> str:
+    from .stream.tasks import model_label
+
+    return "embedded sweep model (sweep.onnx)" if model is None else model_label(model)
 
 
 def _write_segmented(writer: Any, ref: Any, npy: bytes, doc: bytes) -> None:
@@ -415,20 +523,54 @@ def build_parser() -> argparse.ArgumentParser:
     _stream_args(s)
     s.set_defaults(func=_cmd_segment)
 
-    s = sub.add_parser("eval", help="the paper's tables on a KITTI object folder or tracking sequence")
-    s.add_argument("dataset", help="KITTI object folder (velodyne/, label_2/, calib/), tracking folder, or split file")
+    s = sub.add_parser(
+        "eval",
+        help="the paper's tables on a KITTI object folder or tracking sequence; --raw: the whole-sweep protocol",
+    )
+    s.add_argument(
+        "dataset",
+        help="KITTI object folder (velodyne/, label_2/, calib/), tracking folder, or split file; with --raw also "
+        "a SemanticKITTI-layout folder (velodyne/, labels/)",
+    )
+    s.add_argument(
+        "--raw",
+        action="store_true",
+        help="whole sweeps: segment_scan, its candidate tree's ceiling and the ground-removal + EC baselines, "
+        "floor-trimmed and strict (DESIGN.md, 'Whole sweeps')",
+    )
     s.add_argument(
         "--methods",
         nargs="+",
-        default=["ec", "oracle", "gt-min", "gt-avg", "min", "avg"],
-        help=f"any of {', '.join(BASELINES + OURS)}",
+        default=None,
+        help=f"any of {', '.join(BASELINES + OURS)} (default: {' '.join(PAPER_METHODS)}); with --raw any of "
+        f"{', '.join(RAW_METHODS)} (default: all; patchwork needs pypatchworkpp)",
     )
     s.add_argument(
         "--model",
         default=None,
-        help="ONNX objectness model for min/avg/... (default: embedded; 'geometric': size priors)",
+        help="ONNX objectness model for min/avg/... (default: embedded; 'geometric': size priors); with --raw "
+        "segment_scan's model (default: the embedded sweep model)",
     )
-    s.add_argument("--eps", type=float, nargs="+", default=list(core.DEFAULT_EPS), help="hierarchy thresholds (m)")
+    s.add_argument(
+        "--eps",
+        type=float,
+        nargs="+",
+        default=None,
+        help=f"hierarchy thresholds (m, default {' '.join(f'{e:g}' for e in core.DEFAULT_EPS)}); with --raw the EC "
+        "baselines' thresholds (default 0.25 0.5 1 2; segment_scan keeps its own)",
+    )
+    s.add_argument(
+        "--objective",
+        default=None,
+        choices=list(OURS),
+        help="--raw: segment_scan's objective (default: segment_scan's own)",
+    )
+    s.add_argument(
+        "--objects",
+        default=None,
+        choices=["auto", "boxes", "instances"],
+        help="--raw: objects from label_2/ boxes or labels/ per-point instances (auto: instances where labels/ is)",
+    )
     s.add_argument(
         "--detections", default=None, help="folder of KITTI result files (NNNNNN.txt, 16 fields): Detector baselines"
     )
@@ -447,6 +589,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--clutter", action="store_true", help="add walls, poles and trees (raw-scan use)")
     s.add_argument("--crowds", type=int, default=0, help="pedestrian crowds (4-16 people) per scene")
+    s.add_argument(
+        "--semantic",
+        action="store_true",
+        help="also write labels/NNNNNN.label: per-point SemanticKITTI classes and instance ids (for eval --raw)",
+    )
     s.add_argument("--bag", default=None, help="also write the scans as PointCloud2 messages to this new ROS 2 bag")
     s.add_argument("--topic", default="/points", help="--bag: the topic (default /points)")
     s.add_argument("--storage", default="sqlite3", choices=["sqlite3", "mcap"], help="--bag: storage format")

@@ -119,3 +119,93 @@ def format_ap(results: Mapping[str, Mapping[str, object]], fmt: str = "md") -> s
     if not rows:
         return "(no method with scores)"
     return _markdown(rows, list(rows[0]))
+
+
+# --- `ptseg eval --raw`: the whole-sweep protocol ------------------------------
+
+RawTables = Mapping[str, Mapping[str, ErrorTable]]
+#: ``ceilings[name][mode][part]``: the ceiling's misses by cause (objects,
+#: lost, split, impure), part "all" or "near".
+Ceilings = Mapping[str, Mapping[str, Mapping[str, Mapping[str, int]]]]
+
+
+def raw_table_rows(tables: RawTables) -> list[dict[str, object]]:
+    """One row per method: the floor-trimmed columns of `table_rows`, then
+    the strict total (all objects and within 15 m) and object count."""
+    trimmed, strict = tables["trimmed"], tables["strict"]
+    extra: dict[str, dict[str, float | None]] = {"strict total": {}, "strict total 15m": {}, "strict objects": {}}
+    for name, t in strict.items():
+        extra["strict total"][name] = t.all["total"]
+        extra["strict total 15m"][name] = t.near["total"]
+        extra["strict objects"][name] = t.all["objects"]
+    return table_rows(trimmed, extra)
+
+
+def ceiling_rows(ceilings: Ceilings) -> list[dict[str, object]]:
+    """One row per candidate set and mode: objects, those out of reach by
+    cause, the ceiling (percent), all and within 15 m."""
+    rows = []
+    for name, per_mode in ceilings.items():
+        for mode in ("trimmed", "strict"):
+            if mode not in per_mode:
+                continue
+            a, n = per_mode[mode]["all"], per_mode[mode]["near"]
+
+            def missed(c: Mapping[str, int]) -> int:
+                return c["lost"] + c["split"] + c["impure"]
+
+            def pct(c: Mapping[str, int]) -> float:
+                return 100.0 * missed(c) / c["objects"] if c["objects"] else 0.0
+
+            rows.append(
+                {
+                    "candidate set": name,
+                    "mode": mode,
+                    "objects": a["objects"],
+                    "out of reach": missed(a),
+                    "lost (ground, crop)": a["lost"],
+                    "split": a["split"],
+                    "impure": a["impure"],
+                    "ceiling": pct(a),
+                    "objects 15m": n["objects"],
+                    "ceiling 15m": pct(n),
+                }
+            )
+    return rows
+
+
+def format_raw_tables(
+    tables: RawTables, ceilings: Ceilings, fmt: str = "md", protocol: Mapping[str, object] | None = None
+) -> str:
+    """The whole-sweep tables in "md", "csv" or "json": the floor-trimmed
+    main table with the strict totals beside it (`raw_table_rows`), and the
+    ceilings' misses by cause (`ceiling_rows`). JSON also holds both modes'
+    per-class counts and the `protocol` parameters."""
+    rows, crows = raw_table_rows(tables), ceiling_rows(ceilings)
+    if fmt == "json":
+        per_class = {mode: {name: t.per_class for name, t in ts.items()} for mode, ts in tables.items()}
+        doc = {"protocol": dict(protocol or {}), "methods": rows, "ceilings": crows, "per_class": per_class}
+        return json.dumps(doc, indent=2)
+    if fmt == "csv":
+        # A blank line (csv's own terminator) between the two tables.
+        return _csv(rows) + ("\r\n" + _csv(crows) if crows else "")
+    if fmt != "md":
+        raise InvalidArgumentError(f"unknown format {fmt!r}: expected 'md', 'csv' or 'json'")
+    if not rows:
+        return "(no methods)"
+    names = {
+        "under_all": "under",
+        "over_all": "over",
+        "total_all": "total",
+        "under_15m": "under 15m",
+        "over_15m": "over 15m",
+        "total_15m": "total 15m",
+        "class_mean_all": "class mean",
+        "class_mean_15m": "class mean 15m",
+        "objects_15m": "objects 15m",
+    }
+    head = [names.get(k, k.removeprefix("total_") if k.startswith("total_") else k) for k in rows[0]]
+    out = _markdown(rows, head)
+    if crows:
+        out += "\n\n" + _markdown(crows, list(crows[0]))
+    return out

@@ -461,3 +461,14 @@ def test_cli_progress_and_ground_stage(sim: Path, tmp_path: Path, capsys) -> Non
     captured = capsys.readouterr()
     assert "%|" not in captured.err and "4 skipped (already done)" in captured.err
     assert f"{tmp_path / 'o'}: all 4 clouds already done, nothing written" in captured.out
+
+
+def test_raw_eval_ray_and_local_give_identical_tables(ray_local, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    d = tmp_path / "semantic"
+    ptseg_rs.simulate_dataset(d, 4, seed=5, semantic=True, clutter=True)
+    argv = ["eval", "--raw", str(d), "--methods", "geometric", "ceiling", "ec", "--eps", "1", "--format", "json"]
+    assert main(argv) == 0
+    local = capsys.readouterr().out
+    assert main([*argv, "--engine", "ray"]) == 0
+    captured = capsys.readouterr()
+    assert captured.out == local and "engine ray (2 workers)" in captured.err

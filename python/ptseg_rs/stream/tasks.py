@@ -22,11 +22,16 @@ from .frames import FrameRef
 from .outputs import FrameStore
 
 __all__ = [
+    "RAW_METHODS",
     "EvalCache",
     "EvalOptions",
     "EvalStats",
     "EvalTask",
     "EvalTotals",
+    "RawEvalOptions",
+    "RawEvalStats",
+    "RawEvalTask",
+    "RawEvalTotals",
     "SegmentTaskOptions",
     "SegmentTask",
     "SimItem",
@@ -206,9 +211,11 @@ class EvalCache(FrameStore):
     Nothing in it is ever executed (earlier versions kept pickles; their
     ``ID.pkl`` files are ignored, and those frames recomputed)."""
 
-    def __init__(self, out: str | os.PathLike[str], options: dict[str, Any]) -> None:
+    def __init__(self, out: str | os.PathLike[str], options: dict[str, Any], stats: type[Any] = EvalStats) -> None:
         super().__init__(out, {**options, "cache_format": CACHE_FORMAT})
-        self._loaded: dict[str, EvalStats] = {}
+        # `EvalStats`, or `RawEvalStats` for `--raw`: the type entries are parsed as.
+        self._stats = stats
+        self._loaded: dict[str, Any] = {}
 
     def _stats_path(self, frame_id: str) -> Path:
         return self.out / f"{frame_id}.stats.json"
@@ -220,16 +227,16 @@ class EvalCache(FrameStore):
         try:
             if path.stat().st_size > MAX_CACHE_ENTRY_BYTES:
                 return False
-            self._loaded[frame_id] = EvalStats.from_json(json.loads(path.read_bytes()))
+            self._loaded[frame_id] = self._stats.from_json(json.loads(path.read_bytes()))
         except (OSError, ValueError, RecursionError):  # ParseError and bad JSON are ValueErrors
             return False
         return True
 
-    def cached(self, frame_id: str) -> EvalStats:
+    def cached(self, frame_id: str) -> Any:
         """The statistics of a frame `done` accepted."""
         return self._loaded.pop(frame_id)
 
-    def commit_stats(self, frame_id: str, input_digest: str, stats: EvalStats) -> None:
+    def commit_stats(self, frame_id: str, input_digest: str, stats: Any) -> None:
         self.commit(frame_id, input_digest, {self._stats_path(frame_id).name: json.dumps(stats.to_json()).encode()})
 
 
@@ -317,6 +324,295 @@ class EvalTask:
                     lap("segment_s")
                     out.add(f"ptseg ({m})", truth, seg.labels, seg)
                     lap("metrics_s")
+            return {"stats": out, "stages": stages}
+
+        return run
+
+
+# --- `ptseg eval --raw`: the whole-sweep protocol ------------------------------
+
+#: Methods of `ptseg eval --raw`: `segment_scan` with the model, with the
+#: geometric scorer, the ceiling of segment_scan's candidate tree, EC after
+#: the library's ground removal, and Patchwork++ + EC (pypatchworkpp).
+RAW_METHODS = ("scan", "geometric", "ceiling", "ec", "patchwork")
+#: EC thresholds of the raw baselines (m).
+RAW_EC_EPS = (0.25, 0.5, 1.0, 2.0)
+#: The protocol's two modes: floor-trimmed (the main figure) and strict.
+RAW_MODES = ("trimmed", "strict")
+#: Version of the `--raw --cache` entries (`RawEvalStats.to_json`).
+RAW_CACHE_FORMAT = 1
+CEILING_NAME = "ceiling (segment_scan tree)"
+_CEILING_KEYS = ("objects", "lost", "split", "impure")
+
+
+def patchwork_available() -> bool:
+    """Whether `pypatchworkpp` (Patchwork++, the ``peers`` extra) imports."""
+    import importlib.util
+
+    return importlib.util.find_spec("pypatchworkpp") is not None
+
+
+def model_label(model: str | None) -> str:
+    """How a model appears in row names: ``sweep.onnx`` for the embedded
+    sweep model, ``geometric``, or the file's name."""
+    if model is None:
+        return "sweep.onnx"
+    return model if model == "geometric" else Path(model).name
+
+
+@dataclass(frozen=True)
+class RawEvalOptions:
+    """What `ptseg eval --raw` computes per frame. ``objective`` None keeps
+    `segment_scan`'s own default; ``eps`` are the EC baselines' thresholds
+    (segment_scan's hierarchy is its own)."""
+
+    methods: tuple[str, ...] = RAW_METHODS
+    model: str | None = None
+    eps: tuple[float, ...] = RAW_EC_EPS
+    objective: str | None = None
+    seed: int = 0
+    floor: float = core.FLOOR_HEIGHT
+    min_points: int = core.MIN_TRIMMED_POINTS
+
+    def __post_init__(self) -> None:
+        unknown = [m for m in self.methods if m not in RAW_METHODS]
+        if unknown:
+            raise InvalidArgumentError(f"unknown raw method(s) {unknown}: expected some of {list(RAW_METHODS)}")
+        if self.objective is not None and self.objective not in OURS:
+            raise InvalidArgumentError(f"unknown objective {self.objective!r}: expected one of {list(OURS)}")
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "raw": True,
+            "methods": list(self.methods),
+            "model": self.model,
+            "eps": list(self.eps),
+            "objective": self.objective,
+            "seed": self.seed,
+            "floor": self.floor,
+            "min_points": self.min_points,
+        }
+
+    def row_names(self) -> list[str]:
+        """The table's rows, in order."""
+        names = []
+        for m in self.methods:
+            if m == "scan":
+                names.append(f"segment_scan ({model_label(self.model)})")
+            elif m == "geometric" and self.model != "geometric":
+                names.append("segment_scan (geometric)")
+            elif m == "ceiling":
+                names.append(CEILING_NAME)
+            elif m == "ec":
+                names += [f"ground + EC({e:g})" for e in sorted(self.eps)]
+            elif m == "patchwork":
+                names += [f"Patchwork++ + EC({e:g})" for e in sorted(self.eps)]
+        return list(dict.fromkeys(names))
+
+
+@dataclass
+class RawEvalStats:
+    """One frame under the whole-sweep protocol: per mode ("trimmed",
+    "strict") each method's error table, and per candidate set the
+    ceiling's misses by cause (``ceilings[name][mode] = {"all": counts,
+    "near": counts}``). Counts, so frames merge exactly."""
+
+    tables: dict[str, dict[str, core.ErrorTable]] = field(default_factory=lambda: {m: {} for m in RAW_MODES})
+    ceilings: dict[str, dict[str, dict[str, dict[str, int]]]] = field(default_factory=dict)
+    stages: dict[str, float] = field(default_factory=dict)
+
+    def add(self, name: str, truth: core.SweepTruth, labels: Any) -> None:
+        for mode in RAW_MODES:
+            self.tables[mode][name] = core.sweep_error_table(truth, labels, strict=mode == "strict")
+
+    def add_ceiling(self, name: str, truth: core.SweepTruth, hierarchy: core.Hierarchy, indices: Any) -> None:
+        self.ceilings[name] = {}
+        for mode in RAW_MODES:
+            c = core.sweep_ceiling(truth, hierarchy, indices, strict=mode == "strict")
+            self.tables[mode][name] = c.table
+            self.ceilings[name][mode] = {k: dict(v) for k, v in c.counts.items()}
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain JSON values (the `--raw --cache` format)."""
+        tables = {mode: {name: _table_state(t) for name, t in ts.items()} for mode, ts in self.tables.items()}
+        return {
+            "format": RAW_CACHE_FORMAT,
+            "kind": "raw",
+            "tables": tables,
+            "ceilings": self.ceilings,
+            "stages": self.stages,
+        }
+
+    @classmethod
+    def from_json(cls, doc: Any) -> RawEvalStats:
+        """The inverse of `to_json` for an untrusted document: every field is
+        checked, anything else is a `ParseError`."""
+        if not isinstance(doc, dict) or doc.get("format") != RAW_CACHE_FORMAT or doc.get("kind") != "raw":
+            raise ParseError(f"expected a ptseg eval --raw cache entry of format {RAW_CACHE_FORMAT}")
+        tables, ceilings, stages = (_mapping(doc, k) for k in ("tables", "ceilings", "stages"))
+        if set(tables) != set(RAW_MODES):
+            raise ParseError(f"tables: expected the modes {list(RAW_MODES)}")
+        out = cls(stages={k: _number(v, k) for k, v in stages.items()})
+        for mode in RAW_MODES:
+            for name, state in _mapping(tables, mode).items():
+                out.tables[mode][name] = _table_from_state(state, name)
+        for name, per_mode in ceilings.items():
+            per_mode = _mapping(ceilings, name)
+            if set(per_mode) != set(RAW_MODES):
+                raise ParseError(f"ceilings: {name}: expected the modes {list(RAW_MODES)}")
+            out.ceilings[name] = {}
+            for mode in RAW_MODES:
+                parts = _mapping(per_mode, mode)
+                if set(parts) != {"all", "near"}:
+                    raise ParseError(f"ceilings: {name}: expected 'all' and 'near'")
+                out.ceilings[name][mode] = {}
+                for part in ("all", "near"):
+                    counts = _mapping(parts, part)
+                    if set(counts) != set(_CEILING_KEYS):
+                        raise ParseError(f"ceilings: {name}: expected the counts {list(_CEILING_KEYS)}")
+                    out.ceilings[name][mode][part] = {k: _count(counts[k], name) for k in _CEILING_KEYS}
+        return out
+
+
+def _table_from_state(state: Any, name: str) -> core.ErrorTable:
+    all_, near, per_class = _seq(state, 3, name)
+    classes = [_seq(row, 3, name) for row in _seq(per_class, None, name)]
+    return core.ErrorTable._from_state(
+        (
+            _counts(all_, name),
+            _counts(near, name),
+            [(_str(c, name), _counts(a, name), _counts(n, name)) for c, a, n in classes],
+        )
+    )
+
+
+class RawEvalTotals:
+    """Frames' `RawEvalStats` merged in input order."""
+
+    def __init__(self) -> None:
+        self.tables: dict[str, dict[str, core.ErrorTable]] = {m: {} for m in RAW_MODES}
+        self.ceilings: dict[str, dict[str, dict[str, dict[str, int]]]] = {}
+        self.frames = 0
+
+    def merge(self, stats: RawEvalStats) -> None:
+        self.frames += 1
+        for mode, ts in stats.tables.items():
+            mine = self.tables[mode]
+            for name, t in ts.items():
+                mine[name] = mine[name].merged(t) if name in mine else t
+        for name, per_mode in stats.ceilings.items():
+            into = self.ceilings.setdefault(name, {})
+            for mode, parts in per_mode.items():
+                for part, counts in parts.items():
+                    acc = into.setdefault(mode, {}).setdefault(part, dict.fromkeys(_CEILING_KEYS, 0))
+                    for k in _CEILING_KEYS:
+                        acc[k] += counts[k]
+
+
+def patchwork_ground(points: Any) -> Any:
+    """Patchwork++'s ground mask of a sweep (pypatchworkpp, its default
+    KITTI parameters, one frame). Its C++ side prints to stdout on
+    construction; that is kept off this process's stdout."""
+    import sys
+
+    import pypatchworkpp as pw
+
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    params = pw.Parameters()
+    if pts.shape[1] < 4:
+        # Reflected-noise removal reads the intensity: without one it
+        # would take the scan for noise.
+        pts = np.concatenate([pts[:, :3], np.zeros((len(pts), 1))], axis=1)
+        params.enable_RNR = False
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            pp = pw.patchworkpp(params)
+            pp.estimateGround(pts[:, :4])
+            ground = np.asarray(pp.getGroundIndices(), dtype=np.int64)
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+    mask = np.zeros(len(pts), bool)
+    mask[ground] = True
+    return mask
+
+
+class RawEvalTask:
+    """`ptseg eval --raw` on one frame: the frame's `SweepTruth` (boxes or
+    instances), then each method's labelling of the whole sweep judged in
+    both modes; returns ``{"stats": RawEvalStats, "stages": ...}``.
+
+    The ceiling is measured on the hierarchy `segment_scan` itself searched
+    (``keep_hierarchy=True``), so it follows whatever candidate set
+    `segment_scan` builds by default."""
+
+    def __init__(self, options: RawEvalOptions) -> None:
+        self.options = options
+
+    def __call__(self) -> Any:
+        opts = self.options
+        model = resolve_model(opts.model, sweep=True) if "scan" in opts.methods else None
+
+        def run(ref: FrameRef) -> dict[str, Any]:
+            from ..scan import segment_scan
+
+            stages: dict[str, float] = {}
+            t = time.perf_counter()
+
+            def lap(name: str) -> None:
+                nonlocal t
+                now = time.perf_counter()
+                stages[name] = stages.get(name, 0.0) + now - t
+                t = now
+
+            frame = ref.load(truth=True)
+            lap("load_s")
+            truth = frame.sweep_truth(opts.floor, opts.min_points)
+            points = frame.points
+            lap("truth_s")
+            out = RawEvalStats(stages=stages)
+            scan_options: dict[str, Any] = {"seed": opts.seed, "keep_hierarchy": True}
+            if opts.objective is not None:
+                scan_options["objective"] = opts.objective
+            searched = None  # a segment_scan result whose hierarchy the ceiling uses
+            methods = opts.methods
+            if "scan" in methods:
+                res = segment_scan(points, model, **scan_options)
+                lap("segment_scan_s")
+                out.add(f"segment_scan ({model_label(opts.model)})", truth, res.labels)
+                lap("metrics_s")
+                searched = res
+            if "geometric" in methods and opts.model != "geometric":
+                res = segment_scan(points, "geometric", **scan_options)
+                lap("geometric_s")
+                out.add("segment_scan (geometric)", truth, res.labels)
+                lap("metrics_s")
+                searched = searched or res
+            if "ceiling" in methods:
+                if searched is None:
+                    # The tree does not depend on the scorer: the cheapest one builds it.
+                    searched = segment_scan(points, "geometric", **scan_options)
+                out.add_ceiling(CEILING_NAME, truth, searched.segmentation.hierarchy, searched.kept)
+                lap("ceiling_s")
+            eps = sorted(opts.eps)
+            if "ec" in methods:
+                prepared = core.prepare_scan(points)
+                for e in eps:
+                    labels = prepared.labels.copy()
+                    labels[prepared.kept] = core.euclidean_clusters(prepared.kept_points, e)
+                    out.add(f"ground + EC({e:g})", truth, labels)
+                lap("ec_s")
+            if "patchwork" in methods:
+                ground = patchwork_ground(points)
+                keep = np.flatnonzero(~ground)
+                for e in eps:
+                    labels = np.full(len(points), core.GROUND_LABEL, np.int64)
+                    labels[keep] = core.euclidean_clusters(points[keep, :3], e)
+                    out.add(f"Patchwork++ + EC({e:g})", truth, labels)
+                lap("patchwork_s")
             return {"stats": out, "stages": stages}
 
         return run
@@ -460,11 +756,12 @@ class SimItem:
 
 class SimulateTask:
     """`ptseg simulate` of one frame: its KITTI files as bytes
-    (``velodyne/ID.bin``, ``label_2/ID.txt``, ``calib/ID.txt``), identical to
-    what `simulate_dataset` writes."""
+    (``velodyne/ID.bin``, ``label_2/ID.txt``, ``calib/ID.txt``; with
+    ``semantic``, ``labels/ID.label`` too), identical to what
+    `simulate_dataset` writes."""
 
-    def __init__(self, seed: int, options: dict[str, Any]) -> None:
-        self.seed, self.options = seed, dict(options)
+    def __init__(self, seed: int, options: dict[str, Any], semantic: bool = False) -> None:
+        self.seed, self.options, self.semantic = seed, dict(options), semantic
 
     def __call__(self) -> Any:
         def run(item: SimItem) -> dict[str, Any]:
@@ -479,6 +776,8 @@ class SimulateTask:
                     f"label_2/{item.id}.txt": lambda p: core.write_label(p, frame.labels),
                     f"calib/{item.id}.txt": lambda p: core.write_calib(p, frame.calib),
                 }
+                if self.semantic:
+                    names[f"labels/{item.id}.label"] = lambda p: core.write_semantic_label(p, frame.semantic)
                 files = {}
                 for name, write in names.items():
                     p = os.path.join(tmp, os.path.basename(name))

@@ -162,6 +162,12 @@ pub use io::kitti::{
     Frame, KittiDataset, KittiTrackingDataset, Label, DONTCARE, POINT_BYTES,
 };
 
+pub use io::semantic::{
+    check_classes as check_semantic_classes, pack_semantic, parse_semantic_labels, read_semantic_labels,
+    semantic_class_name, semantic_label_bytes, thing_class, unpack_semantic, write_semantic_labels,
+    SEMANTIC_KITTI_CLASSES, SEMANTIC_LABEL_BYTES, THING_CLASSES,
+};
+
 // --- scan: whole sweeps ------------------------------------------------------
 pub use scan::boxes::{
     convex_hull, describe, describe_segments, min_area_rect, Aabb, BoxMethod, OrientedBox, SegmentGeometry,
@@ -177,7 +183,7 @@ pub use scan::prepare::{
 pub use segment::cluster::{euclidean_clusters, euclidean_clusters_with, ClusterMethod};
 pub use segment::features::{preprocess, FeatureConfig, Features};
 pub use segment::hierarchy::{Hierarchy, HierarchyBuilder};
-pub use segment::pipeline::{segment, segment_tree, SegmentOptions};
+pub use segment::pipeline::{segment, segment_tree, segment_with_hierarchy, SegmentOptions};
 pub use segment::sampling::{
     ball_query, farthest_point_sample, sample_batch, sample_item, SaLevel, SampledBatch, SamplingConfig,
 };

@@ -27,6 +27,16 @@ pub struct PySimulatedFrame {
     /// (N,) object index per point, -1 for background.
     #[pyo3(get)]
     instance: Py<PyArray1<i32>>,
+    /// (N,) the per-point labels `simulate_dataset(..., semantic=True)`
+    /// writes (SemanticKITTI layout, ``class | instance << 16``): car 10,
+    /// van as other-vehicle 20, truck 18, tram as on-rails 16, walking and
+    /// seated persons 30, cyclist as bicyclist 31, each with instance id
+    /// ``instance + 1``; misc objects other-object 99, the ground road 40,
+    /// clutter by shape (walls building 50, curbs' sidewalks 48, poles 80,
+    /// trunks 71, tree crowns vegetation 70, road bumps road 40), all with
+    /// instance 0.
+    #[pyo3(get)]
+    semantic: Py<PyArray1<u32>>,
     /// One KITTI label per object (rectified camera coordinates).
     #[pyo3(get)]
     labels: Vec<Py<PyLabel>>,
@@ -116,7 +126,9 @@ fn settings(options: Option<&Bound<'_, PyDict>>) -> PyResult<Settings> {
 }
 
 fn frame_to_py(py: Python<'_>, f: sim::SimFrame, seed: u64) -> PyResult<PySimulatedFrame> {
+    let semantic = vec_to_array1(py, sim::semantic_labels(&f)).unbind();
     Ok(PySimulatedFrame {
+        semantic,
         points: cloud_to_array(py, f.scan.cloud)?.unbind(),
         instance: vec_to_array1(py, f.scan.instance).unbind(),
         labels: f.labels.into_iter().map(|l| Py::new(py, PyLabel::from_rust(l))).collect::<PyResult<_>>()?,
@@ -146,16 +158,19 @@ fn simulate(
 
 /// Simulates `frames` frames into `out` (velodyne/, label_2/, calib/; ids
 /// 000000, 000001, ...), calling `progress(done, total)` after each frame.
-/// Frame i uses a seed derived from (`seed`, i). Files are written atomically.
-/// Returns the ids.
+/// With `semantic`, also labels/NNNNNN.label: per-point labels in the
+/// SemanticKITTI layout (`SimulatedFrame.semantic`). Frame i uses a seed
+/// derived from (`seed`, i). Files are written atomically. Returns the ids.
 #[pyfunction]
-#[pyo3(signature = (out, frames, seed = 0, *, progress = None, **options))]
+#[pyo3(signature = (out, frames, seed = 0, *, progress = None, semantic = false, **options))]
+#[allow(clippy::too_many_arguments)]
 fn simulate_dataset(
     py: Python<'_>,
     out: PathBuf,
     #[pyo3(from_py_with = super::args::frames)] frames: usize,
     #[pyo3(from_py_with = super::args::seed)] seed: u64,
     progress: Option<Bound<'_, PyAny>>,
+    semantic: bool,
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Vec<String>> {
     guard(|| {
@@ -167,7 +182,11 @@ fn simulate_dataset(
             let id = format!("{i:06}");
             py.detach(|| {
                 let frame = sim::simulate_frame(&s.scene, &s.sensor, sim::frame_seed(seed, i as u64));
-                sim::write_frame(&out, &id, &frame)
+                sim::write_frame(&out, &id, &frame)?;
+                if semantic {
+                    sim::write_semantic_frame(&out, &id, &frame)?;
+                }
+                Ok::<(), crate::Error>(())
             })?;
             ids.push(id);
             py.check_signals()?;

@@ -613,6 +613,18 @@ class _SimOptions(TypedDict, total=False):
     crowds: int
     """Crowds of 4 to 16 pedestrians a few tens of centimetres apart, on a
     sidewalk or crossing the road [0]."""
+    people_groups: int
+    """Groups of people 5-40 m away, 0.16-0.6 m apart body to body: side by
+    side, in a ring, queueing at a crossing, a cyclist stopped among
+    pedestrians, a person walking a bicycle or pushing a pram (a Misc
+    object) with company, two cyclists abreast, seated persons in a row;
+    added after every other object [0]."""
+    bodies: Literal["articulated", "capsules"]
+    """How people are built: "articulated" (torso, head, arms, legs apart
+    when walking; children; bags, umbrellas; cyclists on bicycles with tyre
+    rings and frame tubes; seated persons on chairs; boxes tight around
+    them) or "capsules" (the first simulator's, which reproduces its scenes
+    bit for bit) ["articulated"]."""
     range_noise: float
     """Standard deviation of the range error (m), clamped at 3 sigma [0.02]."""
     dropout: float

@@ -49,6 +49,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     options: dict[str, Any] = {"clutter": args.clutter}
     if args.crowds:
         options["crowds"] = args.crowds
+    if args.people_groups:
+        options["people_groups"] = args.people_groups
+    if args.bodies != "articulated":
+        options["bodies"] = args.bodies
     items = [SimItem(f"{i:06d}", i, args.seed) for i in range(args.frames)]
     store = FrameStore(args.out, {"simulate": options, "seed": args.seed}) if args.out else None
     with contextlib.ExitStack() as stack:
@@ -356,6 +360,18 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--clutter", action="store_true", help="add walls, poles and trees (raw-scan use)")
     s.add_argument("--crowds", type=int, default=0, help="pedestrian crowds (4-16 people) per scene")
+    s.add_argument(
+        "--people-groups",
+        type=int,
+        default=0,
+        help="groups of people per scene (side by side, queues, a cyclist among pedestrians, prams, ...)",
+    )
+    s.add_argument(
+        "--bodies",
+        default="articulated",
+        choices=["articulated", "capsules"],
+        help="how people are built (capsules: the first simulator's scenes, bit for bit)",
+    )
     s.add_argument("--bag", default=None, help="also write the scans as PointCloud2 messages to this new ROS 2 bag")
     s.add_argument("--topic", default="/points", help="--bag: the topic (default /points)")
     s.add_argument("--storage", default="sqlite3", choices=["sqlite3", "mcap"], help="--bag: storage format")

@@ -9,7 +9,7 @@ use pyo3::types::PyDict;
 use super::arrays::{cloud_to_array, vec_to_array1};
 use super::kitti::{PyCalib, PyLabel};
 use super::options;
-use crate::sim::{self, SceneConfig, Sensor};
+use crate::sim::{self, Bodies, SceneConfig, Sensor};
 use crate::Error;
 
 /// One simulated frame (see the stub).
@@ -48,7 +48,7 @@ struct Settings {
 }
 
 /// The keyword options both functions take, as the stub lists them.
-const OPTIONS: [&str; 13] = [
+const OPTIONS: [&str; 15] = [
     "clutter",
     "curbs",
     "bumps",
@@ -60,6 +60,8 @@ const OPTIONS: [&str; 13] = [
     "pedestrian_groups",
     "others",
     "crowds",
+    "people_groups",
+    "bodies",
     "range_noise",
     "dropout",
 ];
@@ -80,6 +82,13 @@ fn settings(options: Option<&Bound<'_, PyDict>>) -> PyResult<Settings> {
             "pedestrian_groups" => scene.pedestrian_groups = options::extract(&key, &v)?,
             "others" => scene.others = options::extract(&key, &v)?,
             "crowds" => scene.crowds = options::extract(&key, &v)?,
+            "people_groups" => scene.people_groups = options::extract(&key, &v)?,
+            "bodies" => {
+                let name: String = options::extract(&key, &v)?;
+                scene.bodies = Bodies::from_name(&name).ok_or_else(|| {
+                    Error::invalid("bodies", format!("expected 'articulated' or 'capsules', got {name:?}"))
+                })?;
+            }
             "range_noise" => sensor.range_noise = options::extract(&key, &v)?,
             "dropout" => sensor.dropout = options::extract(&key, &v)?,
             _ => return Err(options::unknown(&key, "simulator", &OPTIONS)),

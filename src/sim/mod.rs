@@ -1,5 +1,7 @@
 //! A seeded LiDAR scene simulator: a spinning 64-beam sensor, street scenes
-//! with objects of every KITTI class, ray casting with parry.
+//! with objects of every KITTI class, ray casting with parry. People are
+//! articulated (see [`Walker`], [`Rider`], [`Sitter`], [`Pusher`]) and come
+//! in groups as well ([`SceneConfig::people_groups`]).
 //!
 //! ```
 //! use ptseg_rs::sim::{generate, scan, SceneConfig, Sensor};
@@ -9,8 +11,10 @@
 //! assert!(sweep.instance.iter().any(|&i| i >= 0));
 //! ```
 
+mod groups;
 mod kitti_out;
 mod lidar;
+mod people;
 mod scene;
 mod sensor;
 
@@ -18,8 +22,13 @@ pub use kitti_out::{
     frame_seed, nominal_calib, object_label, simulate_dataset, simulate_frame, write_frame, SimFrame, IMAGE_SIZE,
 };
 
+pub use groups::{GAP as GROUP_GAP, GROUP_RANGE};
 pub use lidar::{scan, Scan};
-pub use scene::{generate, wrap_angle, Ground, ObjectClass, Part, Scene, SceneConfig, SimObject};
+pub use people::{
+    pram, pram_pusher, Arms, Bicycle, Body, Carry, Person, Pusher, Rider, Sitter, Walker, BOTTOM_GAP, SIDE_MARGIN,
+    TOP_MARGIN,
+};
+pub use scene::{generate, wrap_angle, Bodies, Ground, ObjectClass, Part, Scene, SceneConfig, SimObject};
 pub use sensor::Sensor;
 
 #[cfg(test)]
@@ -56,6 +65,103 @@ mod tests {
         assert_eq!(a, b);
         let c = scan(&generate(&cfg, 4), &Sensor::hdl64e(), 4);
         assert_ne!(a.cloud, c.cloud);
+    }
+
+    /// FNV-1a over a scan's bits and ids.
+    fn fingerprint(s: &Scan) -> u64 {
+        let bits = s.cloud.as_flat().iter().map(|f| f.to_bits() as u64);
+        bits.chain(s.instance.iter().map(|&i| i as u64))
+            .fold(0xcbf2_9ce4_8422_2325u64, |h, v| (h ^ v).wrapping_mul(0x0000_0100_0000_01b3))
+    }
+
+    #[test]
+    fn capsule_bodies_reproduce_the_previous_scenes() {
+        // Fingerprints of frames simulated before the articulated bodies:
+        // `Bodies::Capsules` gives them bit for bit.
+        let capsules = SceneConfig { bodies: Bodies::Capsules, ..SceneConfig::default() };
+        let cases = [
+            (SceneConfig { ..capsules.clone() }, 0, 0x1d9d_51b3_499a_ba45u64, 106_920),
+            (SceneConfig { crowds: 2, ..capsules.clone() }, 3, 0x2738_f87d_87e5_6444, 105_059),
+            (SceneConfig { clutter: true, curbs: true, bumps: 2, ..capsules }, 11, 0x8f29_4384_c360_49b0, 102_450),
+        ];
+        for (cfg, seed, want, points) in cases {
+            let f = simulate_frame(&cfg, &Sensor::hdl64e(), frame_seed(seed, 1));
+            assert_eq!(f.scan.cloud.len(), points, "seed {seed}");
+            assert_eq!(fingerprint(&f.scan), want, "seed {seed}");
+        }
+    }
+
+    #[test]
+    fn articulated_bodies_keep_every_object_in_place() {
+        for seed in 0..4 {
+            let crowded = SceneConfig { crowds: 1, ..SceneConfig::default() };
+            let a = generate(&SceneConfig { bodies: Bodies::Capsules, ..crowded.clone() }, seed);
+            let b = generate(&crowded, seed);
+            assert_eq!(a.objects.len(), b.objects.len());
+            assert_eq!(a.clutter.len(), b.clutter.len());
+            for (x, y) in a.objects.iter().zip(&b.objects) {
+                assert_eq!((x.class, x.bottom_center, x.yaw), (y.class, y.bottom_center, y.yaw));
+                if x.class.is_person() {
+                    // The box is tightened around the body, inside the drawn one.
+                    assert!((0..3).all(|i| y.size[i] <= x.size[i] + 1e-5), "{:?} in {:?}", y.size, x.size);
+                    assert!(y.parts.len() > 10);
+                } else {
+                    assert_eq!(x.size, y.size);
+                    assert_eq!(x.parts.len(), y.parts.len());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn people_groups_stand_close_and_leave_the_rest() {
+        let plain = SceneConfig::default();
+        let grouped = SceneConfig { people_groups: 6, ..plain.clone() };
+        let mut added_all = 0;
+        let mut close = 0;
+        let mut classes = std::collections::HashSet::new();
+        for seed in 0..6 {
+            let (a, b) = (generate(&plain, seed), generate(&grouped, seed));
+            let n = a.objects.len();
+            let where_ = |o: &SimObject| (o.class, o.bottom_center, o.size);
+            assert_eq!(
+                b.objects[..n].iter().map(where_).collect::<Vec<_>>(),
+                a.objects.iter().map(where_).collect::<Vec<_>>()
+            );
+            let added = &b.objects[n..];
+            assert!(added.len() >= 8, "seed {seed}: {} group members", added.len());
+            for o in added {
+                classes.insert(o.class);
+                assert!(o.class.is_person() || o.class == ObjectClass::Misc);
+                let r = o.bottom_center[0].hypot(o.bottom_center[1]);
+                assert!((GROUP_RANGE.0 - 2.0..=GROUP_RANGE.1 + 4.0).contains(&r), "seed {seed}: member at {r} m");
+                // A neighbour whose box is at most 0.6 m away (centre
+                // distance against the half diagonals, a loose bound).
+                let near = added.iter().any(|q| {
+                    !std::ptr::eq(o, q) && {
+                        let d =
+                            (o.bottom_center[0] - q.bottom_center[0]).hypot(o.bottom_center[1] - q.bottom_center[1]);
+                        let reach = |s: &[f32; 3]| s[0].hypot(s[1]) / 2.0;
+                        d < reach(&o.size) + reach(&q.size) + GROUP_GAP.1
+                    }
+                });
+                close += near as usize;
+            }
+            added_all += added.len();
+        }
+        assert!(close * 10 >= added_all * 8, "{close} of {added_all} members have a close neighbour");
+        for c in [ObjectClass::Pedestrian, ObjectClass::Cyclist, ObjectClass::PersonSitting, ObjectClass::Misc] {
+            assert!(classes.contains(&c), "no {c:?} in any group");
+        }
+    }
+
+    #[test]
+    fn groups_are_deterministic_per_seed() {
+        let cfg = SceneConfig { people_groups: 4, crowds: 1, ..SceneConfig::default() };
+        let a = scan(&generate(&cfg, 8), &Sensor::hdl64e(), 8);
+        let b = scan(&generate(&cfg, 8), &Sensor::hdl64e(), 8);
+        assert_eq!(a, b);
+        assert_ne!(a, scan(&generate(&cfg, 9), &Sensor::hdl64e(), 9));
     }
 
     #[test]
@@ -107,8 +213,14 @@ mod box_tests {
 
     #[test]
     fn boxes_recover_the_instance_ids() {
-        for seed in 0..4 {
-            let cfg = SceneConfig { clutter: seed % 2 == 1, max_slope: 0.02, ..SceneConfig::default() };
+        for seed in 0..6 {
+            let cfg = SceneConfig {
+                clutter: seed % 2 == 1,
+                max_slope: 0.02,
+                people_groups: 4 * (seed as usize % 3),
+                crowds: (seed == 3) as usize,
+                ..SceneConfig::default()
+            };
             let scene = generate(&cfg, seed);
             let s = scan(&scene, &Sensor::hdl64e(), seed);
             let mut hit = vec![0usize; scene.objects.len()];
@@ -133,7 +245,7 @@ mod kitti_tests {
     #[test]
     fn labels_round_trip_to_the_simulator_ids() {
         let dir = std::env::temp_dir().join(format!("ptseg-sim-{}", std::process::id()));
-        let cfg = SceneConfig { clutter: true, ..SceneConfig::default() };
+        let cfg = SceneConfig { clutter: true, people_groups: 3, ..SceneConfig::default() };
         simulate_dataset(&dir, 2, 11, &cfg, &Sensor::hdl64e(), |_| {}).unwrap();
         let ds = KittiDataset::open(&dir).unwrap();
         assert_eq!(ds.ids(), &["000000", "000001"]);

@@ -4,6 +4,8 @@
 use parry3d::math::{Pose, Rot3, Vector};
 use parry3d::shape::SharedShape;
 
+use super::groups;
+use super::people::{self, Body};
 use crate::rng::Rng;
 
 /// The KITTI object classes.
@@ -19,7 +21,7 @@ pub enum ObjectClass {
     Pedestrian,
     /// Seated person.
     PersonSitting,
-    /// Bicycle with rider.
+    /// Bicycle with rider (or a person walking a bicycle).
     Cyclist,
     /// Tram.
     Tram,
@@ -39,6 +41,11 @@ impl ObjectClass {
         ObjectClass::Tram,
         ObjectClass::Misc,
     ];
+
+    /// Pedestrians, seated persons and cyclists: the classes with bodies.
+    pub fn is_person(self) -> bool {
+        matches!(self, ObjectClass::Pedestrian | ObjectClass::PersonSitting | ObjectClass::Cyclist)
+    }
 
     /// The class name as KITTI's `label_2` files spell it.
     pub fn kitti_name(self) -> &'static str {
@@ -85,6 +92,41 @@ pub struct SimObject {
     pub yaw: f32,
     /// The solids; all of them lie strictly inside the box.
     pub parts: Vec<Part>,
+}
+
+/// How the simulator builds people.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Bodies {
+    /// Articulated bodies: torso, head, arms, legs apart when walking,
+    /// children, bags, umbrellas; cyclists as a rider on a bicycle with
+    /// tyre rings and frame tubes; seated persons on chairs. Their label
+    /// boxes are tight (the body plus 7 cm on each side, 3 cm on top).
+    #[default]
+    Articulated,
+    /// The first simulator's people: three capsules and a ball for a
+    /// pedestrian, a slab and a capsule for a cyclist, inset 10 cm in their
+    /// drawn boxes. Scenes are those of the releases before the articulated
+    /// bodies, bit for bit.
+    Capsules,
+}
+
+impl Bodies {
+    /// The name `simulate(bodies=...)` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Bodies::Articulated => "articulated",
+            Bodies::Capsules => "capsules",
+        }
+    }
+
+    /// The variant of a name, if any.
+    pub fn from_name(name: &str) -> Option<Bodies> {
+        match name {
+            "articulated" => Some(Bodies::Articulated),
+            "capsules" => Some(Bodies::Capsules),
+            _ => None,
+        }
+    }
 }
 
 /// The ground: `z = offset + slope_x * x + slope_y * y` (velodyne frame).
@@ -143,6 +185,16 @@ pub struct SceneConfig {
     /// threshold that keeps a distant person whole. 0 (the default) keeps
     /// older seeds' scenes unchanged.
     pub crowds: usize,
+    /// Groups of people as they stand and walk, 5-40 m from the sensor:
+    /// shoulder to shoulder (bodies 0.16-0.6 m apart), in a ring, queueing
+    /// at a crossing, a cyclist stopped beside pedestrians, a person walking
+    /// a bicycle or pushing a pram with company, cyclists side by side,
+    /// seated persons in a row. Adults and children, with bags and
+    /// umbrellas. Placed after every other object: 0 (the default) keeps
+    /// the rest of the scene unchanged.
+    pub people_groups: usize,
+    /// How people are built (see [`Bodies`]).
+    pub bodies: Bodies,
     /// Add walls, poles and trees (for raw-scan use).
     pub clutter: bool,
     /// Raise the sidewalks behind the parking lanes by `CURB_HEIGHT` (0.15 m):
@@ -168,6 +220,8 @@ impl Default for SceneConfig {
             pedestrian_groups: 3,
             others: 4,
             crowds: 0,
+            people_groups: 0,
+            bodies: Bodies::Articulated,
             clutter: false,
             curbs: false,
             bumps: 0,
@@ -175,8 +229,14 @@ impl Default for SceneConfig {
     }
 }
 
-const HALF_ROAD: f32 = 5.5;
-const PARKING: f32 = 2.4;
+pub(super) const HALF_ROAD: f32 = 5.5;
+pub(super) const PARKING: f32 = 2.4;
+/// The middle of the sidewalks' walking lane (distance from the road's centre line).
+pub(super) const WALK_Y: f32 = HALF_ROAD + PARKING + 1.5;
+/// The stream of `generate`'s body draws for the people whose boxes the
+/// street's own draws fix: apart from the main stream, so that people's
+/// bodies move nothing else.
+const BODY_STREAM: u64 = 0x5EED_B0D1;
 
 /// Height of the raised sidewalks of [`SceneConfig::curbs`] above the road (m).
 pub const CURB_HEIGHT: f32 = 0.15;
@@ -194,7 +254,8 @@ pub fn generate(cfg: &SceneConfig, seed: u64) -> Scene {
         slope_y: rng.uniform(-s, s),
         reflectance: rng.uniform(0.15, 0.35),
     };
-    let mut placer = Placer { cfg, ground, objects: Vec::new(), footprints: Vec::new() };
+    let mut placer =
+        Placer { cfg, ground, objects: Vec::new(), footprints: Vec::new(), body_rng: Rng::for_item(seed, BODY_STREAM) };
     let side_y = HALF_ROAD + PARKING / 2.0;
     for side in [-1.0f32, 1.0] {
         let mut x = -cfg.max_range + rng.uniform(0.0, 8.0);
@@ -226,7 +287,7 @@ pub fn generate(cfg: &SceneConfig, seed: u64) -> Scene {
         let x = rng.uniform(-cfg.max_range, cfg.max_range);
         placer.try_place(class, [x, lane + rng.uniform(-0.3, 0.3)], size, yaw, &mut rng);
     }
-    let walk_y = HALF_ROAD + PARKING + 1.5;
+    let walk_y = WALK_Y;
     for _ in 0..cfg.pedestrian_groups {
         let side = if rng.unit_f64() < 0.5 { -1.0 } else { 1.0 };
         let x0 = rng.uniform(-cfg.max_range, cfg.max_range);
@@ -271,6 +332,9 @@ pub fn generate(cfg: &SceneConfig, seed: u64) -> Scene {
     }
     for _ in 0..cfg.crowds {
         place_crowd(&mut placer, walk_y, &mut rng);
+    }
+    for _ in 0..cfg.people_groups {
+        groups::place_group(&mut placer, &mut rng);
     }
     let objects = placer.objects;
     let mut clutter = if cfg.clutter { clutter(cfg, &ground, &placer.footprints, &mut rng) } else { Vec::new() };
@@ -344,11 +408,12 @@ fn vehicle_size(class: ObjectClass, rng: &mut Rng) -> [f32; 3] {
     }
 }
 
-struct Placer<'a> {
-    cfg: &'a SceneConfig,
+pub(super) struct Placer<'a> {
+    pub(super) cfg: &'a SceneConfig,
     ground: Ground,
     objects: Vec<SimObject>,
     footprints: Vec<Footprint>,
+    body_rng: Rng,
 }
 
 /// An oriented rectangle on the ground, for overlap tests.
@@ -389,17 +454,43 @@ const INSET: f32 = 0.1;
 
 impl Placer<'_> {
     fn try_place(&mut self, class: ObjectClass, xy: [f32; 2], size: [f32; 3], yaw: f32, rng: &mut Rng) -> bool {
+        let Some((xy, size, yaw, bottom)) = self.admit(xy, size, yaw) else { return false };
+        let object = if class.is_person() && self.cfg.bodies == Bodies::Articulated {
+            // The one draw the capsule bodies took from the main stream, so
+            // that the rest of the scene stays where it was; the body's own
+            // draws come from their stream.
+            let refl = rng.uniform(0.05, 0.6);
+            let body = people::fitted_person(class, size, refl, &mut self.body_rng);
+            SimObject::from_body(class, [xy[0], xy[1], bottom], yaw, &body)
+        } else {
+            SimObject::with_bodies(class, [xy[0], xy[1], bottom], size, yaw, Bodies::Capsules, rng)
+        };
+        self.objects.push(object);
+        true
+    }
+
+    /// Places a person (or a pram) built beforehand, its box tight around
+    /// it, centred at `xy`.
+    pub(super) fn try_place_body(&mut self, class: ObjectClass, xy: [f32; 2], yaw: f32, body: &Body) -> bool {
+        let Some((xy, _, yaw, bottom)) = self.admit(xy, body.box_size(), yaw) else { return false };
+        self.objects.push(SimObject::from_body(class, [xy[0], xy[1], bottom], yaw, body));
+        true
+    }
+
+    /// The quantised box (centre, size, yaw, bottom height) if a box there
+    /// is in range and free; its footprint is then taken.
+    fn admit(&mut self, xy: [f32; 2], size: [f32; 3], yaw: f32) -> Option<([f32; 2], [f32; 3], f32, f32)> {
         // Labels are written with two decimals: quantise the geometry to
         // them, so the box read back from a file is the box simulated.
         let (xy, size) = (xy.map(centi), size.map(centi));
         let yaw = -std::f32::consts::FRAC_PI_2 - centi(wrap_angle(-yaw - std::f32::consts::FRAC_PI_2));
         let range = (xy[0] * xy[0] + xy[1] * xy[1]).sqrt();
         if range < self.cfg.min_range || range > self.cfg.max_range {
-            return false;
+            return None;
         }
         let fp = Footprint { c: xy, half: [size[0] / 2.0, size[1] / 2.0], yaw };
         if self.footprints.iter().any(|f| f.overlaps(&fp)) {
-            return false;
+            return None;
         }
         let half_diag = (size[0] * size[0] + size[1] * size[1]).sqrt() / 2.0;
         let slope = self.ground.slope_x.abs().max(self.ground.slope_y.abs()) * std::f32::consts::SQRT_2;
@@ -409,21 +500,53 @@ impl Placer<'_> {
         let curb = if self.cfg.curbs && y_reach > CURB_Y { CURB_HEIGHT } else { 0.0 };
         let bottom = ((self.ground.height(xy[0], xy[1]) + curb + 0.04 + slope * half_diag) * 100.0).ceil() / 100.0;
         self.footprints.push(fp);
-        self.objects.push(SimObject::new(class, [xy[0], xy[1], bottom], size, yaw, rng));
-        true
+        Some((xy, size, yaw, bottom))
     }
 }
 
 impl SimObject {
     /// An object of `class` whose box has its bottom centre at
     /// `bottom_center`, size (l, w, h) and heading `yaw`; the solids (drawn
-    /// with `rng`) lie inside the box, inset on every side.
+    /// with `rng`) lie inside the box, inset on every side. People get
+    /// articulated bodies that fill the box.
     pub fn new(class: ObjectClass, bottom_center: [f32; 3], size: [f32; 3], yaw: f32, rng: &mut Rng) -> SimObject {
-        let [x, y, z] = bottom_center;
-        let pose = Pose::from_parts(Vector::new(x, y, z), Rot3::from_rotation_z(yaw));
-        let parts = build_parts(class, size, rng).into_iter().map(|p| Part { pose: pose * p.pose, ..p }).collect();
+        SimObject::with_bodies(class, bottom_center, size, yaw, Bodies::Articulated, rng)
+    }
+
+    /// As [`SimObject::new`], people built as `bodies` says; the box is
+    /// the one given either way.
+    pub fn with_bodies(
+        class: ObjectClass,
+        bottom_center: [f32; 3],
+        size: [f32; 3],
+        yaw: f32,
+        bodies: Bodies,
+        rng: &mut Rng,
+    ) -> SimObject {
+        let parts = if class.is_person() && bodies == Bodies::Articulated {
+            let refl = rng.uniform(0.05, 0.6);
+            people::fitted_person(class, size, refl, rng).parts()
+        } else {
+            build_parts(class, size, rng)
+        };
+        let pose = box_pose(bottom_center, yaw);
+        let parts = parts.into_iter().map(|p| Part { pose: pose * p.pose, ..p }).collect();
         SimObject { class, bottom_center, size, yaw, parts }
     }
+
+    /// An object whose box is tight around `body` (see [`Body::box_size`]),
+    /// its bottom centre at `bottom_center`; `body` as its builders leave
+    /// it (centred, resting just above z = 0).
+    pub fn from_body(class: ObjectClass, bottom_center: [f32; 3], yaw: f32, body: &Body) -> SimObject {
+        let pose = box_pose(bottom_center, yaw);
+        let parts = body.parts().into_iter().map(|p| Part { pose: pose * p.pose, ..p }).collect();
+        SimObject { class, bottom_center, size: body.box_size(), yaw, parts }
+    }
+}
+
+fn box_pose(bottom_center: [f32; 3], yaw: f32) -> Pose {
+    let [x, y, z] = bottom_center;
+    Pose::from_parts(Vector::new(x, y, z), Rot3::from_rotation_z(yaw))
 }
 
 fn centi(v: f32) -> f32 {

@@ -33,6 +33,27 @@ def test_simulate_crowds_matches_the_library(tmp_path: Path) -> None:
     assert (out / "label_2/000000.txt").read_bytes() != (tmp_path / "plain/label_2/000000.txt").read_bytes()
 
 
+def test_simulate_people_options_match_the_library(tmp_path: Path) -> None:
+    out = tmp_path / "cli"
+    args = [
+        "simulate",
+        "--frames",
+        "1",
+        "--out",
+        str(out),
+        "--seed",
+        "4",
+        "--people-groups",
+        "3",
+        "--bodies",
+        "capsules",
+    ]
+    assert main(args) == 0
+    ptseg_rs.simulate_dataset(tmp_path / "lib", 1, seed=4, people_groups=3, bodies="capsules")
+    for sub in ("velodyne/000000.bin", "label_2/000000.txt"):
+        assert (out / sub).read_bytes() == (tmp_path / "lib" / sub).read_bytes()
+
+
 def test_errors_are_reported_not_raised(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     assert main(["show", str(tmp_path / "missing.bin")]) == 1
     err = capsys.readouterr().err

@@ -98,3 +98,38 @@ def test_crowds_add_pedestrians_that_clustering_merges() -> None:
     labels = ptseg_rs.euclidean_clusters(crowded.points[fg], 1.0)
     members = [len(set(ids[labels == c].tolist())) for c in np.unique(labels)]
     assert max(members) >= 3
+
+
+def test_people_groups_add_people_close_together() -> None:
+    plain, grouped = ptseg_rs.simulate(9), ptseg_rs.simulate(9, people_groups=5)
+    truth = ptseg_rs.ground_truth(grouped.points, grouped.labels, grouped.calib)
+    np.testing.assert_array_equal(truth.point_instance, grouped.instance)
+    n = len(plain.labels)
+    # Groups come after every other object: the rest of the street is unchanged.
+    assert grouped.labels[:n] == plain.labels
+    added = grouped.labels[n:]
+    assert len(added) >= 8
+    assert {label.type for label in added} <= {"Pedestrian", "Cyclist", "Person_sitting", "Misc"}
+    ranges = [np.hypot(label.location[0], label.location[2]) for label in added]
+    assert 3.0 < min(ranges) and max(ranges) < 45.0
+    # Members stand closer than the finest clustering threshold keeps apart
+    # at range: at 0.5 m clustering joins some of them.
+    fg = grouped.instance >= n
+    ids = grouped.instance[fg]
+    labels = ptseg_rs.euclidean_clusters(grouped.points[fg], 0.5)
+    assert max(len(set(ids[labels == c].tolist())) for c in np.unique(labels)) >= 2
+
+
+def test_bodies_option() -> None:
+    art, caps = ptseg_rs.simulate(2), ptseg_rs.simulate(2, bodies="capsules")
+    assert art.points.shape != caps.points.shape or not np.array_equal(art.points, caps.points)
+    assert len(art.labels) == len(caps.labels)
+    for a, c in zip(art.labels, caps.labels):
+        assert a.type == c.type and a.location == c.location
+        if a.type in ("Car", "Van", "Truck", "Tram", "Misc"):
+            assert a.dimensions == c.dimensions
+        else:
+            # People's boxes are tightened around their articulated bodies.
+            assert all(x <= y + 1e-9 for x, y in zip(a.dimensions, c.dimensions))
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match="bodies"):
+        ptseg_rs.simulate(0, bodies="sticks")  # type: ignore[typeddict-item]

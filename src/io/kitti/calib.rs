@@ -4,10 +4,10 @@ use std::path::Path;
 
 use nalgebra::{Matrix3, Matrix3x4, Matrix4};
 
-use crate::io::atomic::write_atomic;
 use super::label::read_text;
 use super::numfmt::sci;
 use crate::error::{Error, Result};
+use crate::io::atomic::write_atomic;
 
 /// Which key names (and line layout) a calib file uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -2,9 +2,9 @@
 
 use std::path::Path;
 
-use crate::io::atomic::write_atomic;
 use super::numfmt::{fixed, int_or_fixed};
 use crate::error::{Error, Result};
+use crate::io::atomic::write_atomic;
 
 /// The class name KITTI gives regions that are not annotated.
 pub const DONTCARE: &str = "DontCare";

@@ -27,6 +27,10 @@ SWEEP_TRAIN_SEED, SWEEP_VAL_SEED, SWEEP_TEST_SEED = 3_000, 4_000, 5_000
 # the dense groups that the street scenes' pairs and triples don't cover.
 CROWD_TRAIN_SEED, CROWD_VAL_SEED, CROWD_TEST_SEED = 6_000, 7_000, 8_000
 CROWDS_PER_SCENE = 2
+# Foreground scenes with groups of people (`simulate(people_groups=...)`):
+# side by side, queues, cyclists among pedestrians, prams, seated rows.
+PEOPLE_TRAIN_SEED, PEOPLE_VAL_SEED, PEOPLE_TEST_SEED = 9_000, 10_000, 11_000
+PEOPLE_GROUPS_PER_SCENE = 5
 # The embedded models (see python/ptseg_rs/models/MODEL_CARD.md): the
 # defaults `reproduce --recipe NAME` fills in for the options left out.
 RECIPES: dict[str, dict[str, object]] = {
@@ -36,6 +40,8 @@ RECIPES: dict[str, dict[str, object]] = {
         "sim_frames": 250,
         "sweep_frames": 0,
         "crowd_frames": 250,
+        "people_frames": 0,
+        "bodies": "capsules",
         "real_weight": 1,
         "epochs": 10,
     },
@@ -45,6 +51,8 @@ RECIPES: dict[str, dict[str, object]] = {
         "sim_frames": 120,
         "sweep_frames": 120,
         "crowd_frames": 0,
+        "people_frames": 0,
+        "bodies": "capsules",
         "real_weight": 2,
         "epochs": 12,
     },
@@ -68,7 +76,14 @@ def _sources(args: argparse.Namespace):
 
 
 def _simulate(
-    folder: Path, frames: int, seed: int, progress: bool = True, sweep: bool = False, crowds: int = 0
+    folder: Path,
+    frames: int,
+    seed: int,
+    progress: bool = True,
+    sweep: bool = False,
+    crowds: int = 0,
+    people_groups: int = 0,
+    bodies: str = "articulated",
 ) -> Path:
     from tqdm import tqdm
 
@@ -86,6 +101,8 @@ def _simulate(
         clutter=sweep,
         curbs=sweep,
         crowds=crowds,
+        people_groups=people_groups,
+        bodies=bodies,
     )
     bar.close()
     return folder
@@ -167,33 +184,58 @@ def _reproduce_sources(args: argparse.Namespace, work: Path, shared: Path) -> tu
     from .dataset import FrameSource
 
     scenes = work / "scenes"
+    bodies = args.bodies
+    # Scene folders of the first simulator's bodies carry a suffix, so one
+    # work folder holds both kinds apart (source names do not: they are
+    # part of the model's metadata).
+    btag = "" if bodies == "articulated" else f"_{bodies}"
     crowd_val = args.val_frames if args.crowd_frames else 0
-    # (name, seed, frames, sweep, crowds per scene)
+    people_val = args.val_frames if args.people_frames else 0
+    # (name, seed, frames, sweep, crowds per scene, people groups per scene)
     sim = [
-        ("sim_train", SIM_TRAIN_SEED, args.sim_frames, False, 0),
-        ("sim_val", SIM_VAL_SEED, args.val_frames, False, 0),
-        ("sweep_train", SWEEP_TRAIN_SEED, args.sweep_frames, True, 0),
-        ("sweep_val", SWEEP_VAL_SEED, args.val_frames if args.sweep_frames else 0, True, 0),
+        ("sim_train", SIM_TRAIN_SEED, args.sim_frames, False, 0, 0),
+        ("sim_val", SIM_VAL_SEED, args.val_frames, False, 0, 0),
+        ("sweep_train", SWEEP_TRAIN_SEED, args.sweep_frames, True, 0, 0),
+        ("sweep_val", SWEEP_VAL_SEED, args.val_frames if args.sweep_frames else 0, True, 0, 0),
     ]
     crowds = [
-        ("crowd_train", CROWD_TRAIN_SEED, args.crowd_frames, False, CROWDS_PER_SCENE),
-        ("crowd_val", CROWD_VAL_SEED, crowd_val, False, CROWDS_PER_SCENE),
+        ("crowd_train", CROWD_TRAIN_SEED, args.crowd_frames, False, CROWDS_PER_SCENE, 0),
+        ("crowd_val", CROWD_VAL_SEED, crowd_val, False, CROWDS_PER_SCENE, 0),
+        ("people_train", PEOPLE_TRAIN_SEED, args.people_frames, False, 0, PEOPLE_GROUPS_PER_SCENE),
+        ("people_val", PEOPLE_VAL_SEED, people_val, False, 0, PEOPLE_GROUPS_PER_SCENE),
     ]
 
     def simulated(table: list) -> list:
         return [
-            FrameSource(name, "object", str(_simulate(scenes / name, n, seed, sweep=sweep, crowds=c)), scan=sweep)
-            for name, seed, n, sweep, c in table
+            FrameSource(
+                name,
+                "object",
+                str(
+                    _simulate(scenes / f"{name}{btag}", n, seed, sweep=sweep, crowds=c, people_groups=g, bodies=bodies)
+                ),
+                scan=sweep,
+            )
+            for name, seed, n, sweep, c, g in table
             if n > 0
         ]
 
     sources = simulated(sim)
     # Held out, for `ptseg eval` and benches/python/eval_rawscan.py only.
-    _simulate(scenes / "sim_test", args.val_frames, SIM_TEST_SEED)
+    _simulate(scenes / f"sim_test{btag}", args.val_frames, SIM_TEST_SEED, bodies=bodies)
     if args.sweep_frames:
-        _simulate(scenes / "sweep_test", args.val_frames, SWEEP_TEST_SEED, sweep=True)
+        _simulate(scenes / f"sweep_test{btag}", args.val_frames, SWEEP_TEST_SEED, sweep=True, bodies=bodies)
     if args.crowd_frames:
-        _simulate(scenes / "crowd_test", args.val_frames, CROWD_TEST_SEED, crowds=CROWDS_PER_SCENE)
+        _simulate(
+            scenes / f"crowd_test{btag}", args.val_frames, CROWD_TEST_SEED, crowds=CROWDS_PER_SCENE, bodies=bodies
+        )
+    if args.people_frames:
+        _simulate(
+            scenes / f"people_test{btag}",
+            args.val_frames,
+            PEOPLE_TEST_SEED,
+            people_groups=PEOPLE_GROUPS_PER_SCENE,
+            bodies=bodies,
+        )
     kitti = shared / "data" / "kitti" / "training"
     tracking = shared / "data" / "kitti_tracking" / "training"
     for scan in (False, True) if args.sweep_frames else (False,):
@@ -238,16 +280,17 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     _apply_recipe(args)
     work = Path(args.work)
     sources, train_names, val_names = _reproduce_sources(args, work, Path(args.shared))
-    cache = build_cache(sources, work / "cache")
+    cache = build_cache(sources, work / ("cache" if args.bodies == "articulated" else f"cache_{args.bodies}"))
     tr, va = load_cache(cache, train_names), load_cache(cache, val_names)
     # Real frames are few next to the simulated ones: optionally repeat them.
-    tr += [f for f in tr if not f.name.startswith(("sim_", "sweep_", "crowd_"))] * (args.real_weight - 1)
+    tr += [f for f in tr if not f.name.startswith(("sim_", "sweep_", "crowd_", "people_"))] * (args.real_weight - 1)
     n_tr, n_va = sum(len(f) for f in tr), sum(len(f) for f in va)
     print(f"training on {n_tr} segments ({', '.join(train_names)}); validating on {n_va} ({', '.join(val_names)})")
     cfg = _train_config(args)
-    train(tr, va, work / "run", cfg)
-    model = load_checkpoint(work / "run" / "best.pt")
-    history = json.loads((work / "run" / "history.json").read_text())
+    run = work / args.run
+    train(tr, va, run, cfg)
+    model = load_checkpoint(run / "best.pt")
+    history = json.loads((run / "history.json").read_text())
     best = min(history["epochs"], key=lambda e: e["val_loss"])
     note = json.dumps(
         {
@@ -258,6 +301,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
             "sim_frames": args.sim_frames,
             "sweep_frames": args.sweep_frames,
             "crowd_frames": args.crowd_frames,
+            "people_frames": args.people_frames,
+            "bodies": args.bodies,
             "real_weight": args.real_weight,
             "thin": args.thin,
             "jitter": args.jitter,
@@ -267,11 +312,53 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         }
     )
     diff = export_onnx(model, args.out, metadata={"ptseg.training": note})
-    print(f"wrote {args.out}; parity {diff:.2e}; best epoch {best['epoch']} val mse {best['val_loss']:.4f}")
+    per = best.get("val_per_class") or {}
+    per_text = ", ".join(f"{k} {v:.4f}" for k, v in per.items() if v is not None)
+    print(
+        f"wrote {args.out}; parity {diff:.2e}; best epoch {best['epoch']} val mse {best['val_loss']:.4f}"
+        + (f" ({per_text})" if per_text else "")
+    )
+    # The per-class segmentation error on the foreground validation scenes:
+    # what the model card's selection rules compare.
+    tag = "" if args.bodies == "articulated" else f"_{args.bodies}"
+    folders = _validation_folders(work, [f"{n}{tag}" for n in val_names if not n.startswith("sweep_")])
+    if folders:
+        _report_validation(args.out, folders, run / "validation.json")
     kitti = Path(args.shared) / "data" / "kitti" / "training"
     print(f"evaluate: ptseg eval {kitti} --split {work / 'heldout.txt'} --model {args.out}")
     print(f"          ptseg eval {work / 'scenes' / 'sim_test'} --model {args.out}")
     print(f"done in {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
+def _validation_folders(work: Path, names: Sequence[str]) -> dict[str, Path]:
+    return {n: work / "scenes" / n for n in names if (work / "scenes" / n / "velodyne").is_dir()}
+
+
+def _report_validation(model: object, folders: dict[str, Path], out: Path | None) -> dict:
+    from .validate import format_report, validation_report
+
+    report = validation_report(model, folders)
+    print(format_report(report))
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(report, indent=1))
+        print(f"\nwrote {out}")
+    return report
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    """Per-class validation errors of a model on a work folder's scenes."""
+    work = Path(args.work)
+    names = args.sources or sorted(
+        p.name for p in (work / "scenes").iterdir() if p.name.removesuffix("_capsules").endswith("_val")
+    )
+    folders = _validation_folders(work, [n for n in names if not n.startswith("sweep_")])
+    if not folders:
+        raise SystemExit(f"no validation scenes under {work / 'scenes'}")
+    from ptseg_rs.models import default_model_path
+
+    _report_validation(args.model or str(default_model_path()), folders, Path(args.out) if args.out else None)
     return 0
 
 
@@ -337,7 +424,20 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help=f"simulated foreground scenes with {CROWDS_PER_SCENE} pedestrian crowds each (0: none)",
     )
+    s.add_argument(
+        "--people-frames",
+        type=int,
+        default=None,
+        help=f"simulated foreground scenes with {PEOPLE_GROUPS_PER_SCENE} groups of people each (0: none)",
+    )
+    s.add_argument(
+        "--bodies",
+        default=None,
+        choices=["articulated", "capsules"],
+        help="how the simulated people are built (capsules: the first simulator's scenes)",
+    )
     s.add_argument("--val-frames", type=int, default=20, help="simulated validation and test scenes, of each kind")
+    s.add_argument("--run", default="run", help="subfolder of --work for the checkpoints and reports (default run)")
     s.add_argument("--real-weight", type=int, default=None, help="repeat the real training frames this many times")
     s.add_argument("--epochs", type=int, default=None)
     s.add_argument("--seed", type=int, default=0)
@@ -347,6 +447,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--threads", type=int, default=1, help="torch CPU threads (1: reproducible, and fastest on a busy machine)"
     )
     s.set_defaults(func=_cmd_reproduce)
+
+    s = sub.add_parser("validate", help="per-class validation errors of a model on a reproduce work folder")
+    s.add_argument("--work", required=True, help="a `reproduce` work folder (its scenes/*_val)")
+    s.add_argument("--model", default=None, help="ONNX model (default: the embedded default.onnx)")
+    s.add_argument("--sources", nargs="+", default=None, help="validation scene folders (default: all *_val)")
+    s.add_argument("--out", default=None, help="also write the report as JSON here")
+    s.set_defaults(func=_cmd_validate)
     return p
 
 

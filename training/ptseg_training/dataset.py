@@ -30,9 +30,13 @@ import numpy as np
 import ptseg_rs
 import ptseg_rs.stream
 
-__all__ = ["CachedFrame", "FrameSource", "build_cache", "load_cache", "make_batch_inputs"]
+__all__ = ["CLASSES", "CachedFrame", "FrameSource", "build_cache", "load_cache", "make_batch_inputs"]
 
 DEFAULT_EPS = (2.0, 1.0, 0.5, 0.25)
+# A node's class (`CachedFrame.classes`) indexes this tuple: the KITTI class
+# of the object holding most of the node's points; -1 when most of them are
+# background (sweeps) or the class is another one.
+CLASSES = ("Car", "Van", "Truck", "Pedestrian", "Person_sitting", "Cyclist", "Tram", "Misc")
 
 
 # KITTI labels cover the front camera's view only: a sweep's nodes outside
@@ -84,8 +88,9 @@ class FrameSource:
 @dataclass
 class CachedFrame:
     """One frame's samples: ``points`` (N, 3) foreground, node ``segments``
-    (point indices), ``targets`` and ``keys`` (node ids, seeding the
-    resampling)."""
+    (point indices), ``targets``, ``keys`` (node ids, seeding the
+    resampling) and ``classes`` (per node, an index into `CLASSES` or -1:
+    what the per-class validation errors are grouped by)."""
 
     name: str
     points: np.ndarray
@@ -94,6 +99,11 @@ class CachedFrame:
     ends: np.ndarray
     targets: np.ndarray
     keys: np.ndarray
+    classes: np.ndarray | None = None
+
+    def node_classes(self) -> np.ndarray:
+        """``classes``, or all -1 for a cache written without them."""
+        return self.classes if self.classes is not None else np.full(len(self.targets), -1, np.int8)
 
     def __len__(self) -> int:
         return len(self.targets)
@@ -128,7 +138,15 @@ def frame_samples(
     xyz = np.ascontiguousarray(points[:, :3], dtype=np.float32)
     if len(xyz) == 0:
         empty = np.zeros(0, np.uint32)
-        return dict(points=xyz, order=empty, starts=empty, ends=empty, targets=np.zeros(0, np.float32), keys=empty)
+        return dict(
+            points=xyz,
+            order=empty,
+            starts=empty,
+            ends=empty,
+            targets=np.zeros(0, np.float32),
+            keys=empty,
+            classes=np.zeros(0, np.int8),
+        )
     h = ptseg_rs.build_hierarchy(points, list(eps))
     target = ptseg_rs.node_objectness(h, truth, weighted=weighted)
     sizes = np.asarray(h.sizes)
@@ -140,14 +158,30 @@ def frame_samples(
         prefix = np.concatenate([[0], np.cumsum(outside)])
         big &= prefix[np.asarray(h.ends)] == prefix[np.asarray(h.starts)]
     keep = np.flatnonzero(big).astype(np.uint32)
+    starts = np.asarray(h.starts, np.uint32)[keep]
+    ends = np.asarray(h.ends, np.uint32)[keep]
     return dict(
         points=xyz,
         order=np.asarray(h.order, np.uint32),
-        starts=np.asarray(h.starts, np.uint32)[keep],
-        ends=np.asarray(h.ends, np.uint32)[keep],
+        starts=starts,
+        ends=ends,
         targets=np.asarray(target, np.float32)[keep],
         keys=keep,
+        classes=_node_classes(truth, np.asarray(h.order), starts, ends),
     )
+
+
+def _node_classes(truth: ptseg_rs.GroundTruth, order: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """Per node, the `CLASSES` index of the object holding most of its
+    points, -1 when background holds more."""
+    box_class = np.array([CLASSES.index(b.type) if b.type in CLASSES else -1 for b in truth.boxes] + [-1], np.int8)
+    inst = np.asarray(truth.point_instance)[order]
+    # Background as the last box index, so bincount takes every point.
+    inst = np.where(inst < 0, len(box_class) - 1, inst)
+    out = np.empty(len(starts), np.int8)
+    for k, (s, e) in enumerate(zip(starts, ends)):
+        out[k] = box_class[np.bincount(inst[s:e]).argmax()]
+    return out
 
 
 def build_cache(
@@ -165,7 +199,8 @@ def build_cache(
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    settings = {"eps": [float(e) for e in eps], "min_points": min_points, "weighted": weighted}
+    # "classes": caches written before the per-node classes are rebuilt.
+    settings = {"eps": [float(e) for e in eps], "min_points": min_points, "weighted": weighted, "classes": True}
     index_path = out / "index.json"
     index = json.loads(index_path.read_text()) if index_path.exists() else {"settings": settings, "sources": {}}
     if index.get("settings") != settings:
@@ -220,6 +255,7 @@ def load_cache(root: str | os.PathLike[str], sources: Sequence[str] | None = Non
                         z["ends"],
                         z["targets"],
                         z["keys"].astype(np.uint64),
+                        z["classes"] if "classes" in z else None,
                     )
                 )
     return frames
@@ -235,6 +271,12 @@ def _thinned(segments: list[np.ndarray], keep: tuple[float, float], rng: np.rand
         k = max(min(n, 10), int(round(n * rng.uniform(*keep))))
         out.append(np.sort(rng.choice(seg, k, replace=False)) if k < n else seg)
     return out
+
+
+def batch_classes(frames: Sequence[CachedFrame]) -> np.ndarray:
+    """The node classes of `make_batch_inputs`' samples, in its order."""
+    parts = [f.node_classes() for f in frames if len(f)]
+    return np.concatenate(parts) if parts else np.zeros(0, np.int8)
 
 
 def make_batch_inputs(

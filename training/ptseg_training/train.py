@@ -15,10 +15,27 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .dataset import CachedFrame, make_batch_inputs
+from .dataset import CLASSES, CachedFrame, batch_classes, make_batch_inputs
 from .model import PointNet2, Preset, build_model
 
-__all__ = ["TrainConfig", "train", "load_checkpoint", "predict"]
+__all__ = ["TrainConfig", "train", "load_checkpoint", "predict", "per_class_mse", "VAL_GROUPS"]
+
+# The groups per-class validation errors are reported for: a node counts
+# for the class of the object holding most of its points.
+VAL_GROUPS = ("Car", "Pedestrian", "Cyclist")
+
+
+def per_class_mse(pred: np.ndarray, target: np.ndarray, classes: np.ndarray) -> dict[str, float | None]:
+    """Validation MSE per group of `VAL_GROUPS` and "other" (every other
+    class and background); None where a group has no node."""
+    out: dict[str, float | None] = {}
+    rest = np.ones(len(classes), bool)
+    for name in VAL_GROUPS:
+        sel = classes == CLASSES.index(name)
+        rest &= ~sel
+        out[name] = float(np.mean((pred[sel] - target[sel]) ** 2)) if sel.any() else None
+    out["other"] = float(np.mean((pred[rest] - target[rest]) ** 2)) if rest.any() else None
+    return out
 
 
 @dataclass
@@ -106,6 +123,7 @@ def train(
     opt = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     # Validation inputs are drawn once with a fixed seed, so epochs compare.
     vx, vidx, vt = make_batch_inputs(val_frames, p.num_points, sampling, seed=config.seed + 999_983)
+    vclasses = batch_classes(val_frames)
     n_train = sum(len(f) for f in train_frames)
     steps_per_epoch = max(1, n_train // config.batch_size)
     total = steps_per_epoch * config.epochs
@@ -154,20 +172,26 @@ def train(
         bar.close()
         train_loss = float(np.mean(losses)) if losses else float("nan")
         val_loss = float("nan")
+        val_classes: dict[str, float | None] = {}
         if len(vt):
             pred = predict(model, vx, vidx, device=str(dev))
             val_loss = float(np.mean((pred - vt) ** 2))
+            val_classes = per_class_mse(pred, vt, vclasses)
         rec = {
             "epoch": epoch + 1,
             "steps": step,
             "train_loss": train_loss,
             "val_loss": val_loss,
+            "val_per_class": val_classes,
             "seconds": time.perf_counter() - t0,
         }
         history["epochs"].append(rec)
         if config.progress:
+            per = ", ".join(f"{k} {v:.4f}" for k, v in val_classes.items() if v is not None)
             print(
-                f"epoch {epoch + 1}: train mse {train_loss:.4f}, val mse {val_loss:.4f}, {rec['seconds']:.0f} s",
+                f"epoch {epoch + 1}: train mse {train_loss:.4f}, val mse {val_loss:.4f}"
+                + (f" ({per})" if per else "")
+                + f", {rec['seconds']:.0f} s",
                 flush=True,
             )
         ckpt = {"preset": p.to_dict(), "state_dict": model.state_dict(), "optimizer": opt.state_dict(), **rec}

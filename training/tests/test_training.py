@@ -13,7 +13,7 @@ import torch
 
 import ptseg_rs
 from ptseg_training.cli import main
-from ptseg_training.dataset import FrameSource, build_cache, load_cache, make_batch_inputs
+from ptseg_training.dataset import CLASSES, FrameSource, batch_classes, build_cache, load_cache, make_batch_inputs
 from ptseg_training.export import export_onnx, parity_check
 from ptseg_training.model import PRESETS, build_model, count_macs, fuse_batchnorm
 from ptseg_training.train import TrainConfig, load_checkpoint, train
@@ -31,6 +31,12 @@ def test_dataset_targets_and_inputs(sim_cache):
     frames = load_cache(sim_cache)
     assert len(frames) == 4 and all(len(f) > 0 for f in frames)
     f = frames[0]
+    # Each node's class is that of the object holding most of its points.
+    truth = ptseg_rs.KittiDataset(Path(sim_cache).parent / "scenes")[f.name.split("/")[1]].ground_truth()
+    _, fg, _ = truth.foreground()
+    inst = np.asarray(fg.point_instance)
+    for seg, c in zip(f.segments(), f.node_classes()):
+        assert CLASSES[c] == fg.boxes[np.bincount(inst[seg]).argmax()].type
     assert all(len(s) >= 10 for s in f.segments())
     assert ((f.targets >= 0) & (f.targets <= 1)).all() and f.targets.max() > 0.5
     p = PRESETS["tiny"]
@@ -115,6 +121,13 @@ def test_train_export_and_segment(sim_cache, tmp_path):
     cfg = TrainConfig(preset="tiny", epochs=2, batch_size=32, seed=0, max_steps=12, progress=False, device="cpu")
     hist = train(frames[:3], frames[3:], tmp_path / "run", cfg)
     assert [e["epoch"] for e in hist["epochs"]] and np.isfinite(hist["epochs"][-1]["val_loss"])
+    # Per-class validation errors: the groups' node-weighted mean is the total.
+    per = hist["epochs"][-1]["val_per_class"]
+    assert set(per) == {"Car", "Pedestrian", "Cyclist", "other"} and per["Car"] is not None
+    counts = {k: int((batch_classes(frames[3:]) == (CLASSES.index(k) if k != "other" else -2)).sum()) for k in per}
+    counts["other"] = len(batch_classes(frames[3:])) - sum(v for k, v in counts.items() if k != "other")
+    total = sum(counts[k] * (per[k] or 0.0) for k in per) / sum(counts.values())
+    assert total == pytest.approx(hist["epochs"][-1]["val_loss"], rel=1e-4)
     assert (tmp_path / "run" / "best.pt").exists() and (tmp_path / "run" / "last.pt").exists()
     # Same seed, same run.
     hist2 = train(frames[:3], frames[3:], tmp_path / "run2", cfg)
@@ -157,13 +170,15 @@ def test_reproduce_keeps_validation_and_test_scenes_out_of_training(tmp_path):
 
     from ptseg_training.cli import _reproduce_sources
 
-    args = argparse.Namespace(sim_frames=2, sweep_frames=2, crowd_frames=2, val_frames=1)
+    args = argparse.Namespace(
+        sim_frames=2, sweep_frames=2, crowd_frames=2, people_frames=1, val_frames=1, bodies="articulated"
+    )
     sources, train_names, val_names = _reproduce_sources(args, tmp_path, tmp_path / "no-shared")
-    assert train_names == ["sim_train", "sweep_train", "crowd_train"]
-    assert val_names == ["sim_val", "sweep_val", "crowd_val"]
-    assert [s.scan for s in sources] == [False, False, True, True, False, False]
+    assert train_names == ["sim_train", "sweep_train", "crowd_train", "people_train"]
+    assert val_names == ["sim_val", "sweep_val", "crowd_val", "people_val"]
+    assert [s.scan for s in sources] == [False, False, True, True, False, False, False, False]
     # Held-out scenes are simulated for evaluation but are no source at all.
-    tests = ("sim_test", "sweep_test", "crowd_test")
+    tests = ("sim_test", "sweep_test", "crowd_test", "people_test")
     for name in tests:
         assert (tmp_path / "scenes" / name / "velodyne").is_dir()
     assert not {s.root for s in sources} & {str(tmp_path / "scenes" / n) for n in tests}
@@ -171,6 +186,29 @@ def test_reproduce_keeps_validation_and_test_scenes_out_of_training(tmp_path):
     crowd = ptseg_rs.KittiDataset(tmp_path / "scenes" / "crowd_train")["000000"].labels
     plain = ptseg_rs.simulate(ptseg_rs.frame_seed(6000, 0)).labels
     assert [x.type for x in crowd[: len(plain)]] == [x.type for x in plain] and len(crowd) > len(plain)
+    # People scenes add groups of people (and prams) to their street.
+    people = ptseg_rs.KittiDataset(tmp_path / "scenes" / "people_train")["000000"].labels
+    plain = ptseg_rs.simulate(ptseg_rs.frame_seed(9000, 0)).labels
+    assert {x.type for x in people[len(plain) :]} <= {"Pedestrian", "Cyclist", "Person_sitting", "Misc"}
+    assert len(people) > len(plain) + 5
+
+
+def test_reproduce_with_capsule_bodies_keeps_the_source_names(tmp_path):
+    import argparse
+
+    from ptseg_training.cli import _reproduce_sources
+
+    args = argparse.Namespace(
+        sim_frames=1, sweep_frames=0, crowd_frames=1, people_frames=0, val_frames=1, bodies="capsules"
+    )
+    sources, train_names, val_names = _reproduce_sources(args, tmp_path, tmp_path / "no-shared")
+    # Source names are in the model's metadata: the same as before the
+    # articulated bodies; only the scene folders are told apart.
+    assert (train_names, val_names) == (["sim_train", "crowd_train"], ["sim_val", "crowd_val"])
+    assert Path(sources[0].root).name == "sim_train_capsules"
+    frame = ptseg_rs.KittiDataset(sources[0].root)["000000"]
+    ref = ptseg_rs.simulate(ptseg_rs.frame_seed(0, 0), bodies="capsules")
+    np.testing.assert_array_equal(frame.points, ref.points)
 
 
 def test_reproduce_without_sweeps_is_the_foreground_recipe(tmp_path):
@@ -178,7 +216,9 @@ def test_reproduce_without_sweeps_is_the_foreground_recipe(tmp_path):
 
     from ptseg_training.cli import _reproduce_sources
 
-    args = argparse.Namespace(sim_frames=2, sweep_frames=0, crowd_frames=2, val_frames=1)
+    args = argparse.Namespace(
+        sim_frames=2, sweep_frames=0, crowd_frames=2, people_frames=0, val_frames=1, bodies="articulated"
+    )
     sources, train_names, val_names = _reproduce_sources(args, tmp_path, tmp_path / "no-shared")
     assert (train_names, val_names) == (["sim_train", "crowd_train"], ["sim_val", "crowd_val"])
     assert not any(s.scan for s in sources)
@@ -219,3 +259,18 @@ def test_recipes_fill_only_the_options_left_out():
     _apply_recipe(args)
     assert (args.preset, args.sweep_frames, args.epochs) == ("compact", 120, 3)
     assert set(RECIPES["foreground"]) == set(RECIPES["sweep"])
+
+
+def test_validation_report_per_class(tmp_path):
+    from ptseg_training.validate import format_report, validation_report
+
+    ptseg_rs.simulate_dataset(tmp_path / "val", 2, 21, people_groups=3)
+    report = validation_report("geometric", {"val": tmp_path / "val"})
+    assert set(report) == {"val", "pooled"}
+    rows = report["pooled"]
+    assert set(rows) == {"min", "avg", "gt-min", "gt-avg", "best EC"}
+    assert rows["avg"]["Pedestrian_objects"] > 5 and rows["avg"]["Car_objects"] > 5
+    for method in rows.values():
+        assert all(method[k] is None or 0.0 <= method[k] <= 100.0 for k in ("all", "Car", "Pedestrian"))
+    assert rows["best EC"]["all_threshold"].startswith("EC(")
+    assert "| avg |" in format_report(report)

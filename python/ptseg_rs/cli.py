@@ -238,14 +238,18 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         )
     tables, extra, ap_results = totals.tables, totals.extra(), totals.ap_results()
     model = "embedded default model" if args.model is None else args.model
+    ceilings = totals.ceilings
     if args.format == "json":
-        doc = json.loads(format_tables(tables, "json", extra))
+        doc = json.loads(format_tables(tables, "json", extra, ceilings))
         doc["ap"] = json.loads(format_ap(ap_results, "json"))
         print(json.dumps(doc, indent=2))
         return _finish(summary, args)
     if args.format == "md":
-        print(f"{totals.frames} frames of {source.description}; model: {model}. Errors, AP and worst IoU in %.\n")
-    print(format_tables(tables, args.format, extra))
+        print(
+            f"{totals.frames} frames of {source.description}; model: {model}. Errors, AP and worst IoU in %; "
+            "'ceiling': the same search on ground-truth objectness (the best any model can do).\n"
+        )
+    print(format_tables(tables, args.format, extra, ceilings))
     print()
     if args.format == "md":
         print("Instance-segmentation AP (%), IoU 0.5:0.05:0.95, segments ranked by objectness:\n")

@@ -14,16 +14,33 @@ KITTI_CLASSES = ("Car", "Van", "Truck", "Pedestrian", "Person_sitting", "Cyclist
 Extra = Mapping[str, Mapping[str, "float | None"]]
 
 
-def table_rows(tables: Mapping[str, ErrorTable], extra: Extra | None = None) -> list[dict[str, object]]:
+def _class_total(t: ErrorTable | None, c: str) -> float | None:
+    pc = t.per_class.get(c) if t is not None else None
+    return pc["all"]["total"] if pc else None
+
+
+def table_rows(
+    tables: Mapping[str, ErrorTable],
+    extra: Extra | None = None,
+    ceilings: Mapping[str, ErrorTable] | None = None,
+) -> list[dict[str, object]]:
     """One flat row per method: under/over/total for all objects and within 15 m,
     the per-class totals, the class mean, the counts, then any `extra` columns
-    (`extra[column][method]`)."""
+    (`extra[column][method]`).
+
+    With `ceilings` (method name -> the table of the same search on
+    ground-truth objectness, the ceiling of any model; methods without one
+    are left out of it), every row also has ``ceiling_all`` and, after each
+    ``total_<class>``, ``ceiling_<class>``: the distance to the ceiling per
+    class. Rows of methods without a ceiling hold None there."""
     classes = [c for c in KITTI_CLASSES if any(c in t.per_class for t in tables.values())]
     classes += sorted({c for t in tables.values() for c in t.per_class} - set(classes))
+    with_ceiling = bool(ceilings)
     rows = []
     for name, t in tables.items():
         a, n = t.all, t.near
         mean_all, mean_near = t.class_mean_total
+        ceiling = (ceilings or {}).get(name)
         row: dict[str, object] = {
             "method": name,
             "under_all": a["under"],
@@ -33,9 +50,12 @@ def table_rows(tables: Mapping[str, ErrorTable], extra: Extra | None = None) -> 
             "over_15m": n["over"],
             "total_15m": n["total"],
         }
+        if with_ceiling:
+            row["ceiling_all"] = ceiling.all["total"] if ceiling is not None else None
         for c in classes:
-            pc = t.per_class.get(c)
-            row[f"total_{c}"] = pc["all"]["total"] if pc else None
+            row[f"total_{c}"] = _class_total(t, c)
+            if with_ceiling:
+                row[f"ceiling_{c}"] = _class_total(ceiling, c)
         row.update(
             {
                 "class_mean_all": mean_all,
@@ -74,9 +94,15 @@ def _cell(v: object) -> str:
     return str(v)
 
 
-def format_tables(tables: Mapping[str, ErrorTable], fmt: str = "md", extra: Extra | None = None) -> str:
-    """The tables of several methods in one of "md", "csv" or "json"."""
-    rows = table_rows(tables, extra)
+def format_tables(
+    tables: Mapping[str, ErrorTable],
+    fmt: str = "md",
+    extra: Extra | None = None,
+    ceilings: Mapping[str, ErrorTable] | None = None,
+) -> str:
+    """The tables of several methods in one of "md", "csv" or "json" (see
+    `table_rows` for `extra` and `ceilings`)."""
+    rows = table_rows(tables, extra, ceilings)
     if fmt == "json":
         per_class = {name: t.per_class for name, t in tables.items()}
         return json.dumps({"methods": rows, "per_class": per_class}, indent=2)
@@ -96,8 +122,19 @@ def format_tables(tables: Mapping[str, ErrorTable], fmt: str = "md", extra: Extr
         "class_mean_all": "class mean",
         "class_mean_15m": "class mean 15m",
         "objects_15m": "objects 15m",
+        "ceiling_all": "ceiling",
     }
-    head = [names.get(k, k.removeprefix("total_") if k.startswith("total_") else k) for k in rows[0]]
+
+    def title(k: str) -> str:
+        if k in names:
+            return names[k]
+        if k.startswith("total_"):
+            return k.removeprefix("total_")
+        if k.startswith("ceiling_"):
+            return f"{k.removeprefix('ceiling_')} ceiling"
+        return k
+
+    head = [title(k) for k in rows[0]]
     return _markdown(rows, head)
 
 

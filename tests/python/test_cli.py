@@ -71,6 +71,14 @@ def test_eval_and_segment_on_simulated_frames(tmp_path: Path, capsys) -> None:  
     out = capsys.readouterr().out
     for row in ("EC(2)", "EC(0.25)", "EC(all)*", "avg (GT objectness)", "ptseg (avg)"):
         assert f"| {row} |" in out
+    assert "| Pedestrian ceiling |" in out
+    # The per-class ceiling of ptseg (avg) is the avg search on ground-truth
+    # objectness, whether or not that row was asked for.
+    assert main(["eval", str(tmp_path / "sim"), "--methods", "min", "gt-avg", "avg", "--format", "json"]) == 0
+    rows = {r["method"]: r for r in json.loads(capsys.readouterr().out)["methods"]}
+    gt = rows["avg (GT objectness)"]
+    assert rows["ptseg (avg)"]["ceiling_Car"] == gt["total_Car"] is not None
+    assert rows["ptseg (min)"]["ceiling_all"] is not None and gt["ceiling_all"] is None
     assert main(["eval", str(tmp_path / "sim"), "--methods", "ec", "--format", "json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert [m["method"] for m in doc["methods"]] == ["EC(2)", "EC(1)", "EC(0.5)", "EC(0.25)"]

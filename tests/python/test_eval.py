@@ -155,3 +155,44 @@ def test_detector_baselines_from_ground_truth_boxes(tmp_path: Path) -> None:
     assert plus["total"] < plain["total"]
     with pytest.raises(ptseg_rs.InvalidArgumentError, match="eps"):
         ptseg_rs.detection_labels(points, dets, f.calib, plus=True, eps=-1.0)
+
+
+def test_ceiling_columns_beside_each_method() -> None:
+    from ptseg_rs.report import format_tables, table_rows
+
+    frames = [ptseg_rs.simulate(s, people_groups=2) for s in (1, 2)]
+    tables: dict[str, ptseg_rs.ErrorTable] = {}
+    ceilings: dict[str, ptseg_rs.ErrorTable] = {}
+
+    def add(into: dict, name: str, table: ptseg_rs.ErrorTable) -> None:
+        into[name] = into[name].merged(table) if name in into else table
+
+    for f in frames:
+        points, truth, _ = ptseg_rs.ground_truth(f.points, f.labels, f.calib).foreground()
+        h = ptseg_rs.build_hierarchy(points, [2.0, 1.0, 0.5, 0.25])
+        add(tables, "EC(1)", ptseg_rs.error_table(truth, h.labels(1)))
+        gt = ptseg_rs.search_scores(h, ptseg_rs.node_objectness(h, truth), "avg")
+        add(tables, "avg (GT objectness)", ptseg_rs.error_table(truth, gt.labels))
+        seg = ptseg_rs.segment(points, "geometric", objective="avg")
+        add(tables, "ptseg (avg)", ptseg_rs.error_table(truth, seg.labels))
+        add(ceilings, "ptseg (avg)", ptseg_rs.error_table(truth, gt.labels))
+    rows = {r["method"]: r for r in table_rows(tables, ceilings=ceilings)}
+    ours, ec = rows["ptseg (avg)"], rows["EC(1)"]
+    gt_row = rows["avg (GT objectness)"]
+    # The ceiling of a method is its search on ground-truth objectness, per class.
+    assert ours["ceiling_all"] == gt_row["total_all"]
+    for c in ("Car", "Pedestrian"):
+        assert ours[f"ceiling_{c}"] == gt_row[f"total_{c}"] is not None
+        assert ec[f"ceiling_{c}"] is None
+    keys = list(ours)
+    assert keys.index("ceiling_Car") == keys.index("total_Car") + 1
+    # Every format carries the same columns; without ceilings, none.
+    md = format_tables(tables, "md", ceilings=ceilings)
+    assert "| Pedestrian | Pedestrian ceiling |" in md and "| ceiling |" in md
+    csv_head = format_tables(tables, "csv", ceilings=ceilings).splitlines()[0].split(",")
+    assert csv_head == keys
+    import json
+
+    doc = json.loads(format_tables(tables, "json", ceilings=ceilings))
+    assert [list(r) for r in doc["methods"]] == [keys] * 3
+    assert not any(k.startswith("ceiling") for k in table_rows(tables)[0])

@@ -35,6 +35,12 @@ OURS = ("min", "avg", "avg-exact", "sum")
 NAMES = {"oracle": "EC(all)*", "gt-min": "min (GT objectness)", "gt-avg": "avg (GT objectness)"}
 
 
+def ceiling_name(objective: str) -> str:
+    """The row name of the search with ground-truth objectness for
+    `objective`: the ceiling of `ptseg (objective)`."""
+    return NAMES.get(f"gt-{objective}", f"{objective} (GT objectness)")
+
+
 def resolve_model(model: str | None, sweep: bool = False) -> Any:
     """The scorer `segment` is given: loaded here, once per worker. ``None``
     is the embedded model, the sweep one for raw sweeps (``sweep``)."""
@@ -71,13 +77,17 @@ class EvalOptions:
 @dataclass
 class EvalStats:
     """One frame's evaluation: per method its error table, its AP
-    accumulator (methods that rank segments), its worst-case IoU. Counts,
-    not percentages, so frames merge exactly wherever they were computed."""
+    accumulator (methods that rank segments), its worst-case IoU, and per
+    ptseg method the table of the same search on ground-truth objectness
+    (``ceilings``, keyed by the method's row name: the ceiling of any
+    model). Counts, not percentages, so frames merge exactly wherever they
+    were computed."""
 
     tables: dict[str, core.ErrorTable] = field(default_factory=dict)
     ap: dict[str, core.APAccumulator] = field(default_factory=dict)
     worst: dict[str, float] = field(default_factory=dict)
     stages: dict[str, float] = field(default_factory=dict)
+    ceilings: dict[str, core.ErrorTable] = field(default_factory=dict)
 
     def add(self, name: str, truth: core.GroundTruth, labels: Any, seg: Any = None) -> None:
         self.tables[name] = core.error_table(truth, labels)
@@ -97,12 +107,16 @@ class EvalTotals:
         self.tables: dict[str, core.ErrorTable] = {}
         self.ap: dict[str, core.APAccumulator] = {}
         self.worst: dict[str, list[float]] = {}
+        self.ceilings: dict[str, core.ErrorTable] = {}
         self.frames = 0
 
     def merge(self, stats: EvalStats) -> None:
         self.frames += 1
         for name, t in stats.tables.items():
             self.tables[name] = self.tables[name].merged(t) if name in self.tables else t
+        # Statistics cached before the ceilings were kept have none.
+        for name, t in getattr(stats, "ceilings", {}).items():
+            self.ceilings[name] = self.ceilings[name].merged(t) if name in self.ceilings else t
         for name, acc in stats.ap.items():
             self.ap.setdefault(name, core.APAccumulator()).merge(acc)
         for name, w in stats.worst.items():
@@ -155,12 +169,22 @@ class EvalTask:
                     out.add(f"EC({e:g})", truth, h.labels(k))
             if "oracle" in methods:
                 out.tables[NAMES["oracle"]] = core.oracle_table(h, truth)
-            if "gt-min" in methods or "gt-avg" in methods:
+            ours = [m for m in methods if m in OURS]
+            if "gt-min" in methods or "gt-avg" in methods or ours:
                 scores = core.node_objectness(h, truth)
                 for m in ("gt-min", "gt-avg"):
                     if m in methods:
                         seg = core.search_scores(h, scores, m[3:])
                         out.add(NAMES[m], truth, seg.labels, seg)
+                # Each objective's ceiling: the same search on the nodes'
+                # true objectness.
+                for m in ours:
+                    name = ceiling_name(m)
+                    if name in out.tables:
+                        table = out.tables[name]
+                    else:
+                        table = core.error_table(truth, core.search_scores(h, scores, m).labels)
+                    out.ceilings[f"ptseg ({m})"] = table
             if opts.detections:
                 det_file = Path(opts.detections) / f"{frame.id}.txt"
                 dets = core.read_label(det_file) if det_file.is_file() else []

@@ -25,6 +25,23 @@ def _is_geometric(model: object) -> bool:
     return isinstance(model, str) and model == "geometric"
 
 
+# The metadata key of a model's score for nodes under `min_points`.
+SMALL_SCORE_KEY = "ptseg.small_score"
+
+
+def model_small_score(model: object) -> float:
+    """The score a model declares for the nodes too small to give it
+    (metadata ``ptseg.small_score``, see the model card), else 0.0."""
+    meta = getattr(model, "metadata", None)
+    raw = meta.get(SMALL_SCORE_KEY) if isinstance(meta, dict) else None
+    if raw is None:
+        return 0.0
+    value = float(raw)
+    if not 0.0 <= value <= 1.0:
+        raise ValueError(f"model metadata {SMALL_SCORE_KEY} = {raw!r}: expected a score in [0, 1]")
+    return value
+
+
 def load_model(model: Model, kind: ModelKind = "foreground") -> Any:
     """The scorer `model` names, loaded: ``None`` is the embedded model of
     `kind` (``"foreground"`` or ``"sweep"``, see `ptseg_rs.models`), a path
@@ -49,7 +66,7 @@ def segment(
     eps: Sequence[float] = (2.0, 1.0, 0.5, 0.25),
     objective: str = "avg",
     min_points: int = 10,
-    small_score: float = 0.0,
+    small_score: float | None = None,
     num_points: int | None = None,
     votes: int = 1,
     seed: int = 0,
@@ -81,7 +98,9 @@ def segment(
             (exact maximiser of the mean) or ``"sum"``.
         min_points: nodes with fewer points are not given to the model; they
             get ``small_score`` and are never split further. 0 or 1 disables.
-        small_score: the fixed score of such small nodes, in ``[0, 1]``.
+        small_score: the fixed score of such small nodes, in ``[0, 1]``;
+            ``None`` takes the one the model declares (ONNX metadata
+            ``ptseg.small_score``), else 0.0.
         num_points: points per segment ``P``; ``None`` takes the model's own
             ``num_points`` attribute when it has one, else 1024.
         votes: resamplings per segment; the model scores each and the scores
@@ -114,6 +133,8 @@ def segment(
         scorer_np = np_attr if isinstance(np_attr, int) else None
     if num_points is None:
         num_points = scorer_np if scorer_np is not None else 1024
+    if small_score is None:
+        small_score = model_small_score(model)
     return _ptseg_rs.segment(
         points,
         model,

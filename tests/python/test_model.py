@@ -95,3 +95,61 @@ def test_default_model_beats_every_ec_threshold_on_heldout_frames(kitti_dir):
     for objective in ("min", "avg"):
         ours = total(lambda p, o=objective: ptseg_rs.segment(p, objective=o).labels)
         assert ours < best_ec, f"{objective}: {ours:.1f} against EC {best_ec:.1f}"
+
+
+def _classes(root: Path, frame: str) -> list[str]:
+    """The class of each non-DontCare label of `frame`, in file order (the
+    object ids `foreground` gives)."""
+    lines = (root / "label_2" / f"{frame}.txt").read_text().split("\n")
+    return [f.split()[0] for f in lines if f.split() and f.split()[0] != "DontCare"]
+
+
+def test_default_model_beats_each_class_s_best_ec_threshold_on_heldout_frames(kitti_dir):
+    # The model card's per-class claims on the real held-out frames, for the
+    # classes with at least 5 objects there (Car 29, Pedestrian 16): both
+    # objectives beat the best threshold for cars, `avg` for pedestrians
+    # too (`min` ties EC(0.5) there at most seeds, see the card).
+    frames = [(*foreground(kitti_dir, f), _classes(kitti_dir, f)) for f in HELDOUT]
+
+    def total(labels_of, cls: str) -> float:
+        counts = np.zeros(3)
+        for p, obj, classes in frames:
+            keep = np.array([o >= 0 and classes[o] == cls for o in obj])
+            counts += seg_error(np.asarray(labels_of(p)), np.where(keep, obj, -1))
+        return 100.0 * (counts[0] + counts[1]) / counts[2]
+
+    for cls, objectives in (("Car", ("min", "avg")), ("Pedestrian", ("avg",))):
+        best_ec = min(total(lambda p, e=e: ptseg_rs.euclidean_clusters(p, e), cls) for e in (2.0, 1.0, 0.5, 0.25))
+        for objective in objectives:
+            ours = total(lambda p, o=objective: ptseg_rs.segment(p, objective=o).labels, cls)
+            assert ours < best_ec, f"{cls} {objective}: {ours:.1f} against EC {best_ec:.1f}"
+
+
+def test_default_model_declares_its_small_node_score():
+    from ptseg_rs.segment import model_small_score
+
+    assert model_small_score(default_scorer()) == 0.5
+    assert model_small_score(None) == 0.0
+    # An explicit small_score wins over the model's.
+    frame = ptseg_rs.simulate(5, people_groups=2)
+    pts, _, _ = ptseg_rs.ground_truth(frame.points, frame.labels, frame.calib).foreground()
+    a = ptseg_rs.segment(pts, objective="min")
+    b = ptseg_rs.segment(pts, objective="min", small_score=0.5)
+    c = ptseg_rs.segment(pts, objective="min", small_score=0.0)
+    np.testing.assert_array_equal(a.labels, b.labels)
+    assert a.stats["nodes_small"] > 0 and len(c) > 0
+
+
+def test_a_small_node_score_out_of_range_is_refused(tmp_path):
+    onnx = pytest.importorskip("onnx")
+    m = onnx.load(str(default_model_path()))
+    for p in m.metadata_props:
+        if p.key == "ptseg.small_score":
+            p.value = "1.5"
+    bad = tmp_path / "bad_small.onnx"
+    onnx.save(m, str(bad))
+    frame = ptseg_rs.simulate(3)
+    pts, _, _ = ptseg_rs.ground_truth(frame.points, frame.labels, frame.calib).foreground()
+    with pytest.raises(ValueError, match="ptseg.small_score"):
+        ptseg_rs.segment(pts, str(bad))
+    assert len(ptseg_rs.segment(pts, str(bad), small_score=0.2)) > 0

@@ -201,7 +201,13 @@ def test_votes_batches_and_min_points():
     assert seg.stats["scorer_items"] == 3 * (seg.stats["nodes_scored"] - seg.stats["nodes_small"])
     assert max(len(h) for h in [scorer.items]) > 0 and scorer.calls == seg.stats["scorer_calls"] > 1
     few = segment(pts, objective="min", min_points=100000)
-    # Every root is then too small for the model: scored 0, never split.
-    assert few.stats["scorer_calls"] == 0 and (few.scores == 0).all()
+    # Every root is then too small for the model: it gets the embedded
+    # model's small-node score (its metadata ptseg.small_score), never split.
+    from ptseg_rs.models import default_scorer
+    from ptseg_rs.segment import model_small_score
+
+    small = model_small_score(default_scorer())
+    assert few.stats["scorer_calls"] == 0 and (few.scores == np.float32(small)).all()
+    assert (segment(pts, objective="min", min_points=100000, small_score=0.0).scores == 0).all()
     all_nodes = segment(pts, objective="sum", min_points=0)
     assert all_nodes.stats["nodes_small"] == 0 and all_nodes.stats["nodes_searched"] == all_nodes.stats["nodes"]

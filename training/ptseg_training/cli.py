@@ -40,10 +40,11 @@ RECIPES: dict[str, dict[str, object]] = {
         "sim_frames": 250,
         "sweep_frames": 0,
         "crowd_frames": 250,
-        "people_frames": 0,
-        "bodies": "capsules",
+        "people_frames": 250,
+        "bodies": "articulated",
         "real_weight": 1,
         "epochs": 10,
+        "small_score": 0.5,
     },
     "sweep": {
         "out": "python/ptseg_rs/models/sweep.onnx",
@@ -55,6 +56,7 @@ RECIPES: dict[str, dict[str, object]] = {
         "bodies": "capsules",
         "real_weight": 2,
         "epochs": 12,
+        "small_score": -1.0,
     },
 }
 
@@ -261,6 +263,39 @@ def _reproduce_sources(args: argparse.Namespace, work: Path, shared: Path) -> tu
     return sources, [s.name for s in sources if s.name not in val], val
 
 
+def export_metadata(
+    args: argparse.Namespace, train_names: Sequence[str], val_names: Sequence[str], best_epoch: int
+) -> dict[str, str]:
+    """The metadata `reproduce` writes into the model besides the preset's:
+    the recipe as a note (``ptseg.training``) and, where the recipe sets
+    one, the score of the nodes too small to score (``ptseg.small_score``,
+    which `ptseg_rs.segment` takes when not told otherwise)."""
+    small = args.small_score if args.small_score is not None and args.small_score >= 0 else None
+    note = {
+        "recipe": args.recipe,
+        "preset": args.preset,
+        "sources": list(train_names),
+        "validation": list(val_names),
+        "sim_frames": args.sim_frames,
+        "sweep_frames": args.sweep_frames,
+        "crowd_frames": args.crowd_frames,
+        "people_frames": args.people_frames,
+        "bodies": args.bodies,
+        "real_weight": args.real_weight,
+        "thin": args.thin,
+        "jitter": args.jitter,
+        "epochs": args.epochs,
+        "best_epoch": best_epoch,
+        "seed": args.seed,
+    }
+    if small is not None:
+        note["small_score"] = small
+    meta = {"ptseg.training": json.dumps(note)}
+    if small is not None:
+        meta["ptseg.small_score"] = repr(float(small))
+    return meta
+
+
 def _apply_recipe(args: argparse.Namespace) -> None:
     """Fills the options left out (None) from ``RECIPES[args.recipe]``."""
     for key, value in RECIPES[args.recipe].items():
@@ -292,26 +327,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     model = load_checkpoint(run / "best.pt")
     history = json.loads((run / "history.json").read_text())
     best = min(history["epochs"], key=lambda e: e["val_loss"])
-    note = json.dumps(
-        {
-            "recipe": args.recipe,
-            "preset": args.preset,
-            "sources": train_names,
-            "validation": val_names,
-            "sim_frames": args.sim_frames,
-            "sweep_frames": args.sweep_frames,
-            "crowd_frames": args.crowd_frames,
-            "people_frames": args.people_frames,
-            "bodies": args.bodies,
-            "real_weight": args.real_weight,
-            "thin": args.thin,
-            "jitter": args.jitter,
-            "epochs": args.epochs,
-            "best_epoch": best["epoch"],
-            "seed": args.seed,
-        }
-    )
-    diff = export_onnx(model, args.out, metadata={"ptseg.training": note})
+    diff = export_onnx(model, args.out, metadata=export_metadata(args, train_names, val_names, best["epoch"]))
     per = best.get("val_per_class") or {}
     per_text = ", ".join(f"{k} {v:.4f}" for k, v in per.items() if v is not None)
     print(
@@ -439,6 +455,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--val-frames", type=int, default=20, help="simulated validation and test scenes, of each kind")
     s.add_argument("--run", default="run", help="subfolder of --work for the checkpoints and reports (default run)")
     s.add_argument("--real-weight", type=int, default=None, help="repeat the real training frames this many times")
+    s.add_argument(
+        "--small-score",
+        type=float,
+        default=None,
+        help="score of the nodes under 10 points, stored in the model (ptseg.small_score); negative: none",
+    )
     s.add_argument("--epochs", type=int, default=None)
     s.add_argument("--seed", type=int, default=0)
     _augment_args(s)

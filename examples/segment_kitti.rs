@@ -154,10 +154,13 @@ impl Outcome {
 }
 
 /// The call Python makes: `segment_scan(points)` or `segment(foreground)`,
-/// with the defaults, `P` from the model.
+/// with the defaults, `P` and the small-node score from the model.
 fn run(input: &Input, scorer: &mut OnnxScorer) -> ptseg_rs::Result<Outcome> {
     let mut options = SegmentOptions::default();
     options.features.num_points = scorer.num_points();
+    if let Some(small) = scorer.small_score() {
+        options.small_score = small;
+    }
     Ok(match input {
         Input::Foreground { xyz, .. } => Outcome::Foreground(segment(xyz, scorer, &options)?),
         Input::Sweep(raw) => Outcome::Sweep(segment_scan(raw, scorer, &python_scan_defaults(), &options)?),

@@ -52,6 +52,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     options: dict[str, Any] = {"clutter": args.clutter}
     if args.crowds:
         options["crowds"] = args.crowds
+    if args.people_groups:
+        options["people_groups"] = args.people_groups
+    if args.bodies != "articulated":
+        options["bodies"] = args.bodies
     items = [SimItem(f"{i:06d}", i, args.seed) for i in range(args.frames)]
     layout: dict[str, Any] = {"simulate": options, "seed": args.seed}
     if args.semantic:
@@ -263,14 +267,18 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         )
     tables, extra, ap_results = totals.tables, totals.extra(), totals.ap_results()
     model = "embedded default model" if args.model is None else args.model
+    ceilings = totals.ceilings
     if args.format == "json":
-        doc = json.loads(format_tables(tables, "json", extra))
+        doc = json.loads(format_tables(tables, "json", extra, ceilings))
         doc["ap"] = json.loads(format_ap(ap_results, "json"))
         print(json.dumps(doc, indent=2))
         return _finish(summary, args)
     if args.format == "md":
-        print(f"{totals.frames} frames of {source.description}; model: {model}. Errors, AP and worst IoU in %.\n")
-    print(format_tables(tables, args.format, extra))
+        print(
+            f"{totals.frames} frames of {source.description}; model: {model}. Errors, AP and worst IoU in %; "
+            "'ceiling': the same search on ground-truth objectness (the best any model can do).\n"
+        )
+    print(format_tables(tables, args.format, extra, ceilings))
     print()
     if args.format == "md":
         print("Instance-segmentation AP (%), IoU 0.5:0.05:0.95, segments ranked by objectness:\n")
@@ -593,6 +601,18 @@ def build_parser() -> argparse.ArgumentParser:
         "--semantic",
         action="store_true",
         help="also write labels/NNNNNN.label: per-point SemanticKITTI classes and instance ids (for eval --raw)",
+    )
+    s.add_argument(
+        "--people-groups",
+        type=int,
+        default=0,
+        help="groups of people per scene (side by side, queues, a cyclist among pedestrians, prams, ...)",
+    )
+    s.add_argument(
+        "--bodies",
+        default="articulated",
+        choices=["articulated", "capsules"],
+        help="how people are built (capsules: the first simulator's scenes, bit for bit)",
     )
     s.add_argument("--bag", default=None, help="also write the scans as PointCloud2 messages to this new ROS 2 bag")
     s.add_argument("--topic", default="/points", help="--bag: the topic (default /points)")

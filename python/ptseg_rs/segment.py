@@ -10,7 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _ptseg_rs
-from ._ptseg_rs import Segmentation
+from ._ptseg_rs import ModelError, Segmentation
 from .models import ModelKind
 
 __all__ = ["OBJECTIVES", "load_model", "segment"]
@@ -23,6 +23,26 @@ Model = Union[str, "os.PathLike[str]", Scorer, None]
 
 def _is_geometric(model: object) -> bool:
     return isinstance(model, str) and model == "geometric"
+
+
+# The metadata key of a model's score for nodes under `min_points`.
+SMALL_SCORE_KEY = "ptseg.small_score"
+
+
+def model_small_score(model: object) -> float:
+    """The score a model declares for the nodes too small to give it
+    (metadata ``ptseg.small_score``, see the model card), else 0.0."""
+    meta = getattr(model, "metadata", None)
+    raw = meta.get(SMALL_SCORE_KEY) if isinstance(meta, dict) else None
+    if raw is None:
+        return 0.0
+    try:
+        value = float(raw)
+    except ValueError:
+        value = float("nan")
+    if not 0.0 <= value <= 1.0:
+        raise ModelError(f"model metadata {SMALL_SCORE_KEY} = {raw!r}: expected a score in [0, 1]")
+    return value
 
 
 def load_model(model: Model, kind: ModelKind = "foreground") -> Any:
@@ -49,7 +69,7 @@ def segment(
     eps: Sequence[float] = _ptseg_rs.DEFAULT_EPS,
     objective: str = "avg",
     min_points: int = _ptseg_rs.DEFAULT_MIN_POINTS,
-    small_score: float = 0.0,
+    small_score: float | None = None,
     num_points: int | None = None,
     votes: int = 1,
     seed: int = 0,
@@ -82,7 +102,9 @@ def segment(
             (exact maximiser of the mean) or ``"sum"``.
         min_points: nodes with fewer points are not given to the model; they
             get ``small_score`` and are never split further. 0 or 1 disables.
-        small_score: the fixed score of such small nodes, in ``[0, 1]``.
+        small_score: the fixed score of such small nodes, in ``[0, 1]``;
+            ``None`` takes the one the model declares (ONNX metadata
+            ``ptseg.small_score``), else 0.0.
         num_points: points per segment ``P``; ``None`` takes the model's own
             ``num_points`` attribute when it has one, else ``DEFAULT_NUM_POINTS``
             (1024).
@@ -121,6 +143,8 @@ def segment(
         scorer_np = np_attr if isinstance(np_attr, int) else None
     if num_points is None:
         num_points = scorer_np if scorer_np is not None else _ptseg_rs.DEFAULT_NUM_POINTS
+    if small_score is None:
+        small_score = model_small_score(model)
     return _ptseg_rs.segment(
         points,
         model,

@@ -10,7 +10,7 @@ use super::arrays::{cloud_to_array, vec_to_array1};
 use super::kitti::{PyCalib, PyLabel};
 use super::options;
 use crate::python::errors::guard;
-use crate::sim::{self, SceneConfig, Sensor};
+use crate::sim::{self, Bodies, SceneConfig, Sensor};
 use crate::Error;
 
 /// One simulated sweep of a street scene.
@@ -73,7 +73,7 @@ struct Settings {
 }
 
 /// The keyword options both functions take, as the stub lists them.
-const OPTIONS: [&str; 13] = [
+const OPTIONS: [&str; 15] = [
     "clutter",
     "curbs",
     "bumps",
@@ -85,6 +85,8 @@ const OPTIONS: [&str; 13] = [
     "pedestrian_groups",
     "others",
     "crowds",
+    "people_groups",
+    "bodies",
     "range_noise",
     "dropout",
 ];
@@ -105,6 +107,13 @@ fn settings(options: Option<&Bound<'_, PyDict>>) -> PyResult<Settings> {
             "pedestrian_groups" => scene.pedestrian_groups = options::extract(&key, &v)?,
             "others" => scene.others = options::extract(&key, &v)?,
             "crowds" => scene.crowds = options::extract(&key, &v)?,
+            "people_groups" => scene.people_groups = options::extract(&key, &v)?,
+            "bodies" => {
+                let name: String = options::extract(&key, &v)?;
+                scene.bodies = Bodies::from_name(&name).ok_or_else(|| {
+                    Error::invalid("bodies", format!("expected 'articulated' or 'capsules', got {name:?}"))
+                })?;
+            }
             "range_noise" => sensor.range_noise = options::extract(&key, &v)?,
             "dropout" => sensor.dropout = options::extract(&key, &v)?,
             _ => return Err(options::unknown(&key, "simulator", &OPTIONS)),

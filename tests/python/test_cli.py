@@ -33,6 +33,27 @@ def test_simulate_crowds_matches_the_library(tmp_path: Path) -> None:
     assert (out / "label_2/000000.txt").read_bytes() != (tmp_path / "plain/label_2/000000.txt").read_bytes()
 
 
+def test_simulate_people_options_match_the_library(tmp_path: Path) -> None:
+    out = tmp_path / "cli"
+    args = [
+        "simulate",
+        "--frames",
+        "1",
+        "--out",
+        str(out),
+        "--seed",
+        "4",
+        "--people-groups",
+        "3",
+        "--bodies",
+        "capsules",
+    ]
+    assert main(args) == 0
+    ptseg_rs.simulate_dataset(tmp_path / "lib", 1, seed=4, people_groups=3, bodies="capsules")
+    for sub in ("velodyne/000000.bin", "label_2/000000.txt"):
+        assert (out / sub).read_bytes() == (tmp_path / "lib" / sub).read_bytes()
+
+
 def test_errors_are_reported_not_raised(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     assert main(["show", str(tmp_path / "missing.bin")]) == 1
     err = capsys.readouterr().err
@@ -50,6 +71,14 @@ def test_eval_and_segment_on_simulated_frames(tmp_path: Path, capsys) -> None:  
     out = capsys.readouterr().out
     for row in ("EC(2)", "EC(0.25)", "EC(all)*", "avg (GT objectness)", "ptseg (avg)"):
         assert f"| {row} |" in out
+    assert "| Pedestrian ceiling |" in out
+    # The per-class ceiling of ptseg (avg) is the avg search on ground-truth
+    # objectness, whether or not that row was asked for.
+    assert main(["eval", str(tmp_path / "sim"), "--methods", "min", "gt-avg", "avg", "--format", "json"]) == 0
+    rows = {r["method"]: r for r in json.loads(capsys.readouterr().out)["methods"]}
+    gt = rows["avg (GT objectness)"]
+    assert rows["ptseg (avg)"]["ceiling_Car"] == gt["total_Car"] is not None
+    assert rows["ptseg (min)"]["ceiling_all"] is not None and gt["ceiling_all"] is None
     assert main(["eval", str(tmp_path / "sim"), "--methods", "ec", "--format", "json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert [m["method"] for m in doc["methods"]] == ["EC(2)", "EC(1)", "EC(0.5)", "EC(0.25)"]

@@ -44,6 +44,12 @@ OURS: tuple[str, ...] = tuple(core.OBJECTIVES)
 NAMES = {"oracle": "EC(all)*", "gt-min": "min (GT objectness)", "gt-avg": "avg (GT objectness)"}
 
 
+def ceiling_name(objective: str) -> str:
+    """The row name of the search with ground-truth objectness for
+    `objective`: the ceiling of `ptseg (objective)`."""
+    return NAMES.get(f"gt-{objective}", f"{objective} (GT objectness)")
+
+
 def resolve_model(model: str | None, sweep: bool = False) -> Any:
     """The scorer `segment` is given: loaded here, once per worker. ``None``
     is the embedded model, the sweep one for raw sweeps (``sweep``)."""
@@ -80,13 +86,17 @@ class EvalOptions:
 @dataclass
 class EvalStats:
     """One frame's evaluation: per method its error table, its AP
-    accumulator (methods that rank segments), its worst-case IoU. Counts,
-    not percentages, so frames merge exactly wherever they were computed."""
+    accumulator (methods that rank segments), its worst-case IoU, and per
+    ptseg method the table of the same search on ground-truth objectness
+    (``ceilings``, keyed by the method's row name: the ceiling of any
+    model). Counts, not percentages, so frames merge exactly wherever they
+    were computed."""
 
     tables: dict[str, core.ErrorTable] = field(default_factory=dict)
     ap: dict[str, core.APAccumulator] = field(default_factory=dict)
     worst: dict[str, float] = field(default_factory=dict)
     stages: dict[str, float] = field(default_factory=dict)
+    ceilings: dict[str, core.ErrorTable] = field(default_factory=dict)
 
     def add(self, name: str, truth: core.GroundTruth, labels: Any, seg: Any = None) -> None:
         self.tables[name] = core.error_table(truth, labels)
@@ -102,8 +112,16 @@ class EvalStats:
         """The statistics as plain JSON values (the `--cache` format): each
         table's counts and each accumulator's records, nothing executable."""
         tables = {name: _table_state(t) for name, t in self.tables.items()}
+        ceilings = {name: _table_state(t) for name, t in self.ceilings.items()}
         ap = {name: list(acc.__getstate__()) for name, acc in self.ap.items()}
-        return {"format": CACHE_FORMAT, "tables": tables, "ap": ap, "worst": self.worst, "stages": self.stages}
+        return {
+            "format": CACHE_FORMAT,
+            "tables": tables,
+            "ceilings": ceilings,
+            "ap": ap,
+            "worst": self.worst,
+            "stages": self.stages,
+        }
 
     @classmethod
     def from_json(cls, doc: Any) -> EvalStats:
@@ -112,20 +130,23 @@ class EvalStats:
         `ParseError` saying what."""
         if not isinstance(doc, dict) or doc.get("format") != CACHE_FORMAT:
             raise ParseError(f"expected a ptseg eval cache entry of format {CACHE_FORMAT}")
-        tables, ap, worst, stages = (_mapping(doc, k) for k in ("tables", "ap", "worst", "stages"))
+        tables, ceilings, ap, worst, stages = (
+            _mapping(doc, k) for k in ("tables", "ceilings", "ap", "worst", "stages")
+        )
         out = cls(
             worst={k: _number(v, k) for k, v in worst.items()}, stages={k: _number(v, k) for k, v in stages.items()}
         )
-        for name, state in tables.items():
-            all_, near, per_class = _seq(state, 3, name)
-            classes = [_seq(row, 3, name) for row in _seq(per_class, None, name)]
-            out.tables[name] = core.ErrorTable._from_state(
-                (
-                    _counts(all_, name),
-                    _counts(near, name),
-                    [(_str(c, name), _counts(a, name), _counts(n, name)) for c, a, n in classes],
+        for target, states in ((out.tables, tables), (out.ceilings, ceilings)):
+            for name, state in states.items():
+                all_, near, per_class = _seq(state, 3, name)
+                classes = [_seq(row, 3, name) for row in _seq(per_class, None, name)]
+                target[name] = core.ErrorTable._from_state(
+                    (
+                        _counts(all_, name),
+                        _counts(near, name),
+                        [(_str(c, name), _counts(a, name), _counts(n, name)) for c, a, n in classes],
+                    )
                 )
-            )
         for name, state in ap.items():
             ignore_shared, parts = _seq(state, 2, name)
             objects, records = _seq(parts, 2, name)
@@ -147,8 +168,9 @@ class EvalStats:
         return out
 
 
-#: Version of the `--cache` entries (`EvalStats.to_json`).
-CACHE_FORMAT = 1
+#: Version of the `--cache` entries (`EvalStats.to_json`); entries of
+#: another version are recomputed. 2: the GT-objectness ceilings per method.
+CACHE_FORMAT = 2
 #: A frame's entry is a few KB; anything past this is not ours.
 MAX_CACHE_ENTRY_BYTES = 64 << 20
 
@@ -247,12 +269,16 @@ class EvalTotals:
         self.tables: dict[str, core.ErrorTable] = {}
         self.ap: dict[str, core.APAccumulator] = {}
         self.worst: dict[str, list[float]] = {}
+        self.ceilings: dict[str, core.ErrorTable] = {}
         self.frames = 0
 
     def merge(self, stats: EvalStats) -> None:
         self.frames += 1
         for name, t in stats.tables.items():
             self.tables[name] = self.tables[name].merged(t) if name in self.tables else t
+        # Statistics cached before the ceilings were kept have none.
+        for name, t in getattr(stats, "ceilings", {}).items():
+            self.ceilings[name] = self.ceilings[name].merged(t) if name in self.ceilings else t
         for name, acc in stats.ap.items():
             self.ap.setdefault(name, core.APAccumulator()).merge(acc)
         for name, w in stats.worst.items():
@@ -305,12 +331,22 @@ class EvalTask:
                     out.add(f"EC({e:g})", truth, h.labels(k))
             if "oracle" in methods:
                 out.tables[NAMES["oracle"]] = core.oracle_table(h, truth)
-            if "gt-min" in methods or "gt-avg" in methods:
+            ours = [m for m in methods if m in OURS]
+            if "gt-min" in methods or "gt-avg" in methods or ours:
                 scores = core.node_objectness(h, truth)
                 for m in ("gt-min", "gt-avg"):
                     if m in methods:
                         seg = core.search_scores(h, scores, m[3:])
                         out.add(NAMES[m], truth, seg.labels, seg)
+                # Each objective's ceiling: the same search on the nodes'
+                # true objectness.
+                for m in ours:
+                    name = ceiling_name(m)
+                    if name in out.tables:
+                        table = out.tables[name]
+                    else:
+                        table = core.error_table(truth, core.search_scores(h, scores, m).labels)
+                    out.ceilings[f"ptseg ({m})"] = table
             if opts.detections:
                 det_file = Path(opts.detections) / f"{frame.id}.txt"
                 dets = core.read_label(det_file) if det_file.is_file() else []

@@ -26,7 +26,7 @@ use crate::parallel::NUM_THREADS_ENV;
 use crate::segment::features::Features;
 use crate::segment::sampling::{sample_batch, SamplingConfig};
 use crate::segment::score::Objectness;
-use signature::{Elem, Port, Signature, SAMPLING_KEY};
+use signature::{Elem, Port, Signature, SAMPLING_KEY, SMALL_SCORE_KEY};
 
 /// Segments per ONNX Runtime call for a model with a dynamic batch (the
 /// Python scorer's default too): the network's per-batch intermediates
@@ -125,6 +125,7 @@ pub struct OnnxScorer {
     signature: Signature,
     chunk_size: Option<usize>,
     name: String,
+    small_score: Option<f32>,
 }
 
 impl OnnxScorer {
@@ -201,15 +202,27 @@ impl OnnxScorer {
         let session = commit(&mut builder).map_err(|e| fail(e.to_string()))?;
         let inputs: Vec<Port> = session.inputs().iter().map(|o| port(o.name(), o.dtype())).collect();
         let outputs: Vec<Port> = session.outputs().iter().map(|o| port(o.name(), o.dtype())).collect();
-        let sampling = session.metadata().map_err(|e| fail(e.to_string()))?.custom(SAMPLING_KEY);
+        let (sampling, small_score) = {
+            let metadata = session.metadata().map_err(|e| fail(e.to_string()))?;
+            (metadata.custom(SAMPLING_KEY), metadata.custom(SMALL_SCORE_KEY))
+        };
+        let small_score = signature::small_score(&name, small_score.as_deref())?;
         let signature = signature::check(&name, &inputs, &outputs, sampling.as_deref())?;
-        Ok(OnnxScorer { session, signature, chunk_size: options.chunk_size, name })
+        Ok(OnnxScorer { session, signature, chunk_size: options.chunk_size, name, small_score })
     }
 
     /// `P`, the points per segment the model takes: set
     /// [`FeatureConfig::num_points`](crate::FeatureConfig::num_points) to it.
     pub fn num_points(&self) -> usize {
         self.signature.num_points
+    }
+
+    /// The score the model declares for nodes under `min_points` (metadata
+    /// `ptseg.small_score`), which Python's `segment` uses when not told
+    /// otherwise: set [`SegmentOptions::small_score`](crate::SegmentOptions::small_score)
+    /// to it to segment as Python does.
+    pub fn small_score(&self) -> Option<f32> {
+        self.small_score
     }
 
     /// The model's fixed batch size, or `None` when dynamic.

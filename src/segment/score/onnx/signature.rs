@@ -7,6 +7,18 @@ use crate::segment::sampling::{SaLevel, SamplingConfig};
 
 /// The metadata key holding a PointNet++ model's sampling configuration.
 pub(super) const SAMPLING_KEY: &str = "ptseg.sampling";
+/// The metadata key of the score a model declares for nodes under
+/// `min_points`.
+pub(super) const SMALL_SCORE_KEY: &str = "ptseg.small_score";
+
+/// The declared small-node score, checked: a number in `[0, 1]`.
+pub(super) fn small_score(name: &str, raw: Option<&str>) -> Result<Option<f32>> {
+    let Some(raw) = raw else { return Ok(None) };
+    match raw.trim().parse::<f32>() {
+        Ok(v) if (0.0..=1.0).contains(&v) => Ok(Some(v)),
+        _ => Err(Error::Model(format!("{name}: metadata {SMALL_SCORE_KEY} = {raw:?}: expected a score in [0, 1]"))),
+    }
+}
 
 /// Element type of a model input or output, as far as the checks care.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -249,6 +261,16 @@ impl Parser<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn small_score_metadata_is_checked() {
+        assert_eq!(small_score("m", None).unwrap(), None);
+        assert_eq!(small_score("m", Some("0.5")).unwrap(), Some(0.5));
+        for bad in ["1.5", "-0.1", "nan", "half"] {
+            let err = small_score("m.onnx", Some(bad)).unwrap_err().to_string();
+            assert!(err.contains("m.onnx") && err.contains("ptseg.small_score"), "{err}");
+        }
+    }
 
     fn port(name: &str, elem: Elem, dims: &[Option<i64>]) -> Port {
         Port { name: name.into(), elem, dims: dims.to_vec() }

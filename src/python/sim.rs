@@ -10,7 +10,7 @@ use super::arrays::{cloud_to_array, vec_to_array1};
 use super::kitti::{PyCalib, PyLabel};
 use super::options;
 use crate::python::errors::guard;
-use crate::sim::{self, SceneConfig, Sensor};
+use crate::sim::{self, SceneConfig, Sensor, SENSOR_PRESETS};
 use crate::Error;
 
 /// One simulated frame (see the stub).
@@ -69,10 +69,42 @@ const OPTIONS: [&str; 13] = [
     "dropout",
 ];
 
+/// The sensor options, read before the others: a preset first, then the
+/// mount height, so `range_noise` and `dropout` override the preset's.
+const SENSOR_OPTIONS: [&str; 2] = ["sensor", "sensor_height"];
+
+/// The sensor preset (`sensor`, default HDL-64E) at its mount height
+/// (`sensor_height`, default 1.73 m), the scene's ground set to match.
+fn sensor_settings(options: Option<&Bound<'_, PyDict>>, scene: &mut SceneConfig) -> PyResult<Sensor> {
+    let get = |name: &str| options.map(|d| d.get_item(name)).transpose().map(Option::flatten);
+    let mut sensor = match get("sensor")? {
+        Some(v) if !v.is_none() => {
+            let name: String = options::extract("sensor", &v)?;
+            Sensor::preset(&name).ok_or_else(|| {
+                Error::invalid("sensor", format!("expected one of {}, got {name:?}", SENSOR_PRESETS.join(", ")))
+            })?
+        }
+        _ => Sensor::hdl64e(),
+    };
+    if let Some(v) = get("sensor_height")?.filter(|v| !v.is_none()) {
+        let h: f32 = options::extract("sensor_height", &v)?;
+        if !(h.is_finite() && (0.1..=10.0).contains(&h)) {
+            return Err(Error::invalid("sensor_height", format!("expected a value in [0.1, 10] m, got {h}")).into());
+        }
+        scene.sensor_height = h;
+        sensor = sensor.at_height(h);
+    }
+    Ok(sensor)
+}
+
 fn settings(options: Option<&Bound<'_, PyDict>>) -> PyResult<Settings> {
-    let (mut scene, mut sensor) = (SceneConfig::default(), Sensor::hdl64e());
+    let mut scene = SceneConfig::default();
+    let mut sensor = sensor_settings(options, &mut scene)?;
     for (k, v) in options.into_iter().flat_map(|d| d.iter()) {
         let key: String = k.extract()?;
+        if SENSOR_OPTIONS.contains(&key.as_str()) {
+            continue;
+        }
         match key.as_str() {
             "clutter" => scene.clutter = options::extract(&key, &v)?,
             "curbs" => scene.curbs = options::extract(&key, &v)?,
@@ -87,7 +119,10 @@ fn settings(options: Option<&Bound<'_, PyDict>>) -> PyResult<Settings> {
             "crowds" => scene.crowds = options::extract(&key, &v)?,
             "range_noise" => sensor.range_noise = options::extract(&key, &v)?,
             "dropout" => sensor.dropout = options::extract(&key, &v)?,
-            _ => return Err(options::unknown(&key, "simulator", &OPTIONS)),
+            _ => {
+                let known: Vec<&str> = OPTIONS.iter().chain(&SENSOR_OPTIONS).copied().collect();
+                return Err(options::unknown(&key, "simulator", &known));
+            }
         }
     }
     let check = |name: &str, v: f32, lo: f32, hi: f32| {
@@ -178,5 +213,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_dataset, m)?)?;
     m.add_function(wrap_pyfunction!(frame_seed, m)?)?;
+    m.add("SENSOR_PRESETS", SENSOR_PRESETS.to_vec())?;
     Ok(())
 }

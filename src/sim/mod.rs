@@ -20,7 +20,7 @@ pub use kitti_out::{
 
 pub use lidar::{scan, Scan};
 pub use scene::{generate, wrap_angle, Ground, ObjectClass, Part, Scene, SceneConfig, SimObject};
-pub use sensor::Sensor;
+pub use sensor::{Sensor, SENSOR_PRESETS};
 
 #[cfg(test)]
 mod tests {

@@ -92,6 +92,7 @@ pub use scan::prepare::{
     default_origin, prepare_scan, segment_scan, Crop, PreparedScan, ScanOptions, ScanSegmentation, StageCounts,
     CROPPED_LABEL, GROUND_LABEL, INVALID_LABEL, SENSOR_FRAME_RADIUS,
 };
+pub use scan::sensor_height::{estimate_sensor_height, SensorHeightEstimate};
 
 // --- segment: hierarchy, tree, scoring, search --------------------------------
 pub use segment::cluster::{euclidean_clusters, euclidean_clusters_with, ClusterMethod};
@@ -106,5 +107,5 @@ pub use segment::search::{
     mean_score, search, search_avg, search_avg_exact, search_min, search_min_lazy, search_min_unpruned, search_sum,
     Cut, MinStats, Objective,
 };
-pub use segment::segmentation::{SearchStats, Segmentation};
+pub use segment::segmentation::{SearchStats, Segmentation, NOISE_LABEL, NOISE_POINT};
 pub use segment::tree::{Node, NodeId, Tree};

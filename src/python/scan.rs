@@ -11,6 +11,7 @@ use crate::io::formats::RawCloud;
 use crate::python::errors::guard;
 use crate::scan::ground::{remove_ground as rust_remove_ground, GroundConfig, GroundSegmentation};
 use crate::scan::prepare::{default_origin, prepare_scan as rust_prepare_scan, Crop, ScanOptions, StageCounts};
+use crate::scan::sensor_height::{estimate_sensor_height as rust_estimate, SensorHeightEstimate};
 use crate::Error;
 
 /// An optional `(x, y, z)` origin; `None` picks [`default_origin`].
@@ -197,6 +198,10 @@ pub struct PyPreparedScan {
     counts: Py<PyDict>,
     #[pyo3(get)]
     ground_s: f64,
+    #[pyo3(get)]
+    sensor_height: Option<f32>,
+    #[pyo3(get)]
+    height_estimate: Option<Py<PySensorHeight>>,
 }
 
 #[pymethods]
@@ -209,7 +214,7 @@ impl PyPreparedScan {
 /// Re-centring, crops and ground removal (see the stub).
 #[pyfunction]
 #[pyo3(signature = (points, *, origin = None, ground = true, min_range = 0.0, max_range = f32::INFINITY,
-    min_z = f32::NEG_INFINITY, max_z = f32::INFINITY, **ground_options))]
+    min_z = f32::NEG_INFINITY, max_z = f32::INFINITY, estimate_sensor_height = false, **ground_options))]
 #[allow(clippy::too_many_arguments)]
 fn prepare_scan<'py>(
     py: Python<'py>,
@@ -220,12 +225,14 @@ fn prepare_scan<'py>(
     max_range: f32,
     min_z: f32,
     max_z: f32,
+    estimate_sensor_height: bool,
     ground_options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<PyPreparedScan> {
     guard(|| {
         let raw = raw_from_array_with_invalid(points, "points")?;
         let ground = if ground { Some(ground_config(ground_options)?) } else { None };
-        let options = ScanOptions { origin, crop: Crop { min_range, max_range, min_z, max_z }, ground };
+        let crop = Crop { min_range, max_range, min_z, max_z };
+        let options = ScanOptions { origin, crop, ground, estimate_sensor_height };
         let (p, secs) = py.detach(|| {
             let t = std::time::Instant::now();
             super::signals::interruptible(|| rust_prepare_scan(&raw, &options)).map(|p| (p, t.elapsed().as_secs_f64()))
@@ -237,7 +244,153 @@ fn prepare_scan<'py>(
             kept_points: vec_to_array2(py, p.kept_xyz().into_iter().flatten().collect(), 3)?.unbind(),
             counts: counts_dict(py, &p.counts)?.unbind(),
             ground_s: secs,
+            sensor_height: p.sensor_height,
+            height_estimate: p.height_estimate.map(|e| Py::new(py, PySensorHeight { inner: e })).transpose()?,
         })
+    })
+}
+
+/// What `estimate_sensor_height` found (see the stub).
+#[pyclass(name = "SensorHeightEstimate", module = "ptseg_rs", frozen)]
+pub struct PySensorHeight {
+    inner: SensorHeightEstimate,
+}
+
+#[pymethods]
+impl PySensorHeight {
+    #[getter]
+    fn height(&self) -> PyResult<Option<f32>> {
+        guard(|| Ok(self.inner.height))
+    }
+
+    #[getter]
+    fn plane(&self) -> PyResult<Option<(f32, f32, f32, f32)>> {
+        guard(|| Ok(self.inner.plane.map(|p| (p.normal[0], p.normal[1], p.normal[2], p.offset))))
+    }
+
+    #[getter]
+    fn confidence(&self) -> PyResult<f32> {
+        guard(|| Ok(self.inner.confidence()))
+    }
+
+    #[getter]
+    fn reliable(&self) -> PyResult<bool> {
+        guard(|| Ok(self.inner.reliable()))
+    }
+
+    #[getter]
+    fn doubt(&self) -> PyResult<Option<String>> {
+        guard(|| Ok(self.inner.doubt()))
+    }
+
+    #[getter]
+    fn has_ground(&self) -> PyResult<bool> {
+        guard(|| Ok(self.inner.has_ground()))
+    }
+
+    #[getter]
+    fn ground_share(&self) -> PyResult<f32> {
+        guard(|| Ok(self.inner.ground_share()))
+    }
+
+    #[getter]
+    fn ground_points(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.ground_points))
+    }
+
+    #[getter]
+    fn range_points(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.range_points))
+    }
+
+    #[getter]
+    fn points(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.points))
+    }
+
+    #[getter]
+    fn cells(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.cells))
+    }
+
+    #[getter]
+    fn inlier_cells(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.inlier_cells))
+    }
+
+    #[getter]
+    fn coverage(&self) -> PyResult<f32> {
+        guard(|| Ok(self.inner.coverage))
+    }
+
+    #[getter]
+    fn support(&self) -> PyResult<f32> {
+        guard(|| Ok(self.inner.support))
+    }
+
+    #[getter]
+    fn residual(&self) -> PyResult<f32> {
+        guard(|| Ok(self.inner.residual))
+    }
+
+    /// Every field as plain Python values (the command line's JSON).
+    fn as_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        guard(|| {
+            let e = &self.inner;
+            let d = PyDict::new(py);
+            d.set_item("height", e.height)?;
+            d.set_item("confidence", e.confidence())?;
+            d.set_item("reliable", e.reliable())?;
+            d.set_item("doubt", e.doubt())?;
+            d.set_item("has_ground", e.has_ground())?;
+            d.set_item("ground_share", e.ground_share())?;
+            d.set_item("ground_points", e.ground_points)?;
+            d.set_item("range_points", e.range_points)?;
+            d.set_item("points", e.points)?;
+            d.set_item("cells", e.cells)?;
+            d.set_item("inlier_cells", e.inlier_cells)?;
+            d.set_item("coverage", e.coverage)?;
+            d.set_item("support", e.support)?;
+            d.set_item("residual", e.residual)?;
+            d.set_item("plane", e.plane.map(|p| vec![p.normal[0], p.normal[1], p.normal[2], p.offset]))?;
+            Ok(d)
+        })
+    }
+
+    fn __repr__(&self) -> PyResult<String> {
+        guard(|| {
+            let e = &self.inner;
+            Ok(match e.height {
+                Some(h) => format!(
+                    "SensorHeightEstimate(height={h:.3}, confidence={:.2}, reliable={}, has_ground={}, ground_share={:.2})",
+                    e.confidence(),
+                    if e.reliable() { "True" } else { "False" },
+                    if e.has_ground() { "True" } else { "False" },
+                    e.ground_share()
+                ),
+                None => format!("SensorHeightEstimate(height=None, points={})", e.points),
+            })
+        })
+    }
+}
+
+/// The sensor's height above the ground, estimated from a sweep (see the stub).
+#[pyfunction]
+#[pyo3(signature = (points, *, origin = None))]
+fn estimate_sensor_height(
+    py: Python<'_>,
+    points: &Bound<'_, PyAny>,
+    origin: Option<[f64; 3]>,
+) -> PyResult<PySensorHeight> {
+    guard(|| {
+        let raw = raw_from_array_with_invalid(points, "points")?;
+        let o = origin_of(origin, &raw)?;
+        let inner = py.detach(|| -> crate::Result<SensorHeightEstimate> {
+            let (cloud, _) = raw.recentred_keeping_invalid(o)?;
+            let xyz: Vec<[f32; 3]> = (0..raw.len()).filter(|&k| raw.is_valid(k)).map(|k| cloud.xyz(k)).collect();
+            Ok(rust_estimate(&xyz))
+        })?;
+        Ok(PySensorHeight { inner })
     })
 }
 
@@ -256,6 +409,9 @@ pub fn counts_dict<'py>(py: Python<'py>, c: &StageCounts) -> PyResult<Bound<'py,
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyGroundResult>()?;
     m.add_class::<PyPreparedScan>()?;
+    m.add_class::<PySensorHeight>()?;
+    m.add_function(wrap_pyfunction!(estimate_sensor_height, m)?)?;
+    m.add("NOISE_LABEL", crate::segment::segmentation::NOISE_LABEL)?;
     m.add_function(wrap_pyfunction!(prepare_scan, m)?)?;
     m.add("GROUND_LABEL", crate::scan::prepare::GROUND_LABEL)?;
     m.add("CROPPED_LABEL", crate::scan::prepare::CROPPED_LABEL)?;

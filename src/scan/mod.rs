@@ -1,7 +1,8 @@
-//! Whole sweeps: re-centring, range and height crops, ground removal, the
-//! sweep-to-segments pipeline and the geometry (boxes, footprints) of its
-//! segments.
+//! Whole sweeps: re-centring, range and height crops, the sensor's height
+//! and whether a cloud holds ground, ground removal, the sweep-to-segments
+//! pipeline and the geometry (boxes, footprints) of its segments.
 
 pub(crate) mod boxes;
 pub(crate) mod ground;
 pub(crate) mod prepare;
+pub(crate) mod sensor_height;

@@ -17,9 +17,10 @@ use crate::error::{Error, Result};
 use crate::io::formats::RawCloud;
 use crate::scan::boxes::{describe_segments, BoxMethod, SegmentGeometry};
 use crate::scan::ground::{remove_ground, GroundConfig, GroundSegmentation};
+use crate::scan::sensor_height::{estimate_sensor_height, SensorHeightEstimate};
 use crate::segment::pipeline::{segment, SegmentOptions};
 use crate::segment::score::Objectness;
-use crate::segment::segmentation::Segmentation;
+use crate::segment::segmentation::{Segmentation, NOISE_LABEL, NOISE_POINT};
 
 /// Label of ground points in a raw-scan segmentation.
 pub const GROUND_LABEL: i64 = -1;
@@ -130,6 +131,11 @@ pub struct ScanOptions {
     pub crop: Crop,
     /// Ground removal; `None` keeps the ground.
     pub ground: Option<GroundConfig>,
+    /// Estimate the sensor height from the sweep
+    /// ([`estimate_sensor_height`], on the cropped points) and fit the
+    /// ground with it instead of `ground`'s `sensor_height`, which is kept
+    /// only when no ground plane is found. Off by default (KITTI's 1.73 m).
+    pub estimate_sensor_height: bool,
 }
 
 impl ScanOptions {
@@ -176,6 +182,11 @@ pub struct PreparedScan {
     pub cropped_kept: Vec<u32>,
     /// Per-stage counts.
     pub counts: StageCounts,
+    /// The sensor height (m) the ground was fitted with; `None` without
+    /// ground removal.
+    pub sensor_height: Option<f32>,
+    /// The estimate, when [`ScanOptions::estimate_sensor_height`] asked for one.
+    pub height_estimate: Option<SensorHeightEstimate>,
 }
 
 impl PreparedScan {
@@ -218,6 +229,8 @@ pub fn prepare_scan(raw: &RawCloud, options: &ScanOptions) -> Result<PreparedSca
             class[i] = CROPPED_LABEL;
         }
     }
+    let mut height_estimate = None;
+    let mut sensor_height = None;
     let ground = match &options.ground {
         Some(cfg) => {
             let sub: Vec<[f32; 3]> = if cropped_kept.len() == xyz.len() {
@@ -225,7 +238,16 @@ pub fn prepare_scan(raw: &RawCloud, options: &ScanOptions) -> Result<PreparedSca
             } else {
                 cropped_kept.iter().map(|&i| xyz[i as usize]).collect()
             };
-            Some(remove_ground(&sub, cfg)?)
+            let mut cfg = std::borrow::Cow::Borrowed(cfg);
+            if options.estimate_sensor_height {
+                let e = estimate_sensor_height(&sub);
+                if let Some(h) = e.height {
+                    cfg.to_mut().sensor_height = h;
+                }
+                height_estimate = Some(e);
+            }
+            sensor_height = Some(cfg.sensor_height);
+            Some(remove_ground(&sub, &cfg)?)
         }
         None => None,
     };
@@ -239,14 +261,15 @@ pub fn prepare_scan(raw: &RawCloud, options: &ScanOptions) -> Result<PreparedSca
         }
     }
     counts.kept = kept.len();
-    Ok(PreparedScan { origin, cloud, class, kept, ground, cropped_kept, counts })
+    Ok(PreparedScan { origin, cloud, class, kept, ground, cropped_kept, counts, sensor_height, height_estimate })
 }
 
 /// A raw sweep segmented by [`segment_scan`]: every input point labelled.
 #[derive(Debug, Clone)]
 pub struct ScanSegmentation {
     /// Per input point, in input order: the segment index,
-    /// [`GROUND_LABEL`], [`CROPPED_LABEL`] or [`INVALID_LABEL`].
+    /// [`GROUND_LABEL`], [`CROPPED_LABEL`], [`INVALID_LABEL`] or, with
+    /// `min_segment_points`, [`NOISE_LABEL`].
     pub labels: Vec<i64>,
     /// Per segment, the indices of its points in the input, ascending.
     pub segments: Vec<Vec<u32>>,
@@ -297,7 +320,8 @@ pub fn segment_scan(
     let segmentation = segment(&kept_xyz, scorer, options)?;
     let mut labels = prepared.class.clone();
     for (k, &i) in prepared.kept.iter().enumerate() {
-        labels[i as usize] = segmentation.labels[k] as i64;
+        let l = segmentation.labels[k];
+        labels[i as usize] = if l == NOISE_POINT { NOISE_LABEL } else { l as i64 };
     }
     let segments: Vec<Vec<u32>> = (0..segmentation.len())
         .map(|s| {

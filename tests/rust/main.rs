@@ -18,3 +18,4 @@ mod boxes;
 mod formats;
 mod ground;
 mod segment_scan;
+mod sensor_height;

@@ -84,6 +84,7 @@ macro_rules! named_opt {
 
 named!(num_points: usize, votes: usize, seed: u64, min_points: usize, size: u32, frames: usize, index: u64);
 named_opt!(batch_size: usize, scorer_num_points: usize);
+named!(min_segment_points: usize);
 
 /// The optional `keys` argument: `None` or a sequence of unsigned integers.
 pub fn keys(obj: &Bound<'_, PyAny>) -> PyResult<Option<Vec<u64>>> {

@@ -18,7 +18,7 @@ use crate::segment::features::{preprocess as rs_preprocess, FeatureConfig, Featu
 use crate::segment::pipeline::{segment as rs_segment, SegmentOptions};
 use crate::segment::score::{GeometricScorer, Objectness};
 use crate::segment::search::Objective;
-use crate::segment::segmentation::Segmentation;
+use crate::segment::segmentation::{Segmentation, NOISE_LABEL, NOISE_POINT};
 use crate::Error;
 
 /// A Python callable `(B, P, 3) float32 -> B scores` as an [`Objectness`].
@@ -138,7 +138,7 @@ fn preprocess<'py>(
 #[pyo3(signature = (
     points, scorer = None, *, eps = None, objective = "avg", min_points = 10, small_score = 0.0,
     num_points = 1024, votes = 1, seed = 0, clip_scores = false, compare_exact = true,
-    batch_size = None, prune = true, scorer_num_points = None
+    batch_size = None, prune = true, scorer_num_points = None, min_segment_points = 0
 ))]
 #[allow(clippy::too_many_arguments)]
 fn segment(
@@ -157,6 +157,7 @@ fn segment(
     #[pyo3(from_py_with = args::batch_size)] batch_size: Option<usize>,
     prune: bool,
     #[pyo3(from_py_with = args::scorer_num_points)] scorer_num_points: Option<usize>,
+    #[pyo3(from_py_with = args::min_segment_points)] min_segment_points: usize,
 ) -> PyResult<PySegmentation> {
     guard(|| {
         let objective: Objective = objective.parse()?;
@@ -170,6 +171,7 @@ fn segment(
             compare_exact,
             batch_size,
             prune,
+            min_segment_points,
             ..SegmentOptions::default()
         };
         if let Some(eps) = eps {
@@ -187,7 +189,7 @@ fn segment(
         };
         let result = py.detach(|| interruptible(|| rs_segment(&xyz, scorer.as_dyn(), &options)));
         match result {
-            Ok(seg) => Ok(PySegmentation { inner: seg }),
+            Ok(seg) => Ok(PySegmentation { inner: seg, points: Some(xyz) }),
             Err(e) => {
                 if let Scorer::Python(PyScorer { raised: Some(raised), .. }) = scorer {
                     return Err(raised);
@@ -202,21 +204,62 @@ fn segment(
 #[pyclass(name = "Segmentation", module = "ptseg_rs", frozen)]
 pub struct PySegmentation {
     inner: Segmentation,
+    /// The points segmented (`segment` keeps them for `to_dict`); `None`
+    /// for a search over given scores.
+    points: Option<Vec<[f32; 3]>>,
 }
 
 // For the evaluation bindings, which search nodes scored outside a model.
 impl PySegmentation {
     pub(crate) fn from_rust(inner: Segmentation) -> Self {
-        PySegmentation { inner }
+        PySegmentation { inner, points: None }
     }
+}
+
+/// `ptseg_rs.export.<function>(seg, *args, **kwargs)`: the exports are
+/// written once, in Python, for `Segmentation` and `ScanSegmentation` alike.
+fn export<'py>(
+    slf: &Bound<'py, PySegmentation>,
+    function: &str,
+    kwargs: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let module = slf.py().import("ptseg_rs.export")?;
+    module.getattr(function)?.call((slf,), kwargs)
 }
 
 #[pymethods]
 impl PySegmentation {
-    /// Per-point segment index, shape (N,), int64.
+    /// Per-point segment index, shape (N,), int64; NOISE_LABEL for noise.
     #[getter]
     fn labels<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<i64>>> {
-        guard(|| Ok(vec_to_array1(py, self.inner.labels.iter().map(|&l| l as i64).collect())))
+        guard(|| {
+            let labels = self.inner.labels.iter().map(|&l| if l == NOISE_POINT { NOISE_LABEL } else { l as i64 });
+            Ok(vec_to_array1(py, labels.collect()))
+        })
+    }
+
+    /// The (N, 3) float32 points that were segmented; `None` for a search
+    /// over given scores (`search_scores`).
+    #[getter]
+    fn points<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, numpy::PyArray2<f32>>>> {
+        guard(|| {
+            self.points
+                .as_ref()
+                .map(|p| super::arrays::vec_to_array2(py, p.iter().flatten().copied().collect(), 3))
+                .transpose()
+        })
+    }
+
+    /// The result as the command line writes it (see the stub).
+    #[pyo3(signature = (**kwargs))]
+    fn to_dict<'py>(slf: &Bound<'py, Self>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+        guard(|| export(slf, "to_dict", kwargs))
+    }
+
+    /// One row per segment, as a pandas DataFrame (see the stub).
+    #[pyo3(signature = (**kwargs))]
+    fn to_dataframe<'py>(slf: &Bound<'py, Self>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+        guard(|| export(slf, "to_dataframe", kwargs))
     }
 
     /// The point indices of each segment (int64 arrays), in label order.
@@ -285,6 +328,8 @@ impl PySegmentation {
             d.set_item("scoring_s", s.scoring_s)?;
             d.set_item("search_s", s.search_s)?;
             d.set_item("total_s", s.total_s)?;
+            d.set_item("noise_segments", s.noise_segments)?;
+            d.set_item("noise_points", s.noise_points)?;
             Ok(d)
         })
     }

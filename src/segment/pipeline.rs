@@ -41,6 +41,10 @@ pub struct SegmentOptions {
     /// For min, use the early exit and score lazily (the default); `false`
     /// scores every node in one call and runs the unpruned search.
     pub prune: bool,
+    /// Segments of the result with fewer points are labelled noise
+    /// ([`crate::NOISE_POINT`]; DBSCAN-style) after the search. 0 (the
+    /// default) keeps every segment, as the paper's protocol needs.
+    pub min_segment_points: usize,
 }
 
 impl Default for SegmentOptions {
@@ -55,6 +59,7 @@ impl Default for SegmentOptions {
             compare_exact: true,
             batch_size: None,
             prune: true,
+            min_segment_points: 0,
         }
     }
 }
@@ -155,6 +160,7 @@ pub fn segment_tree(
     stats.total_s = t0.elapsed().as_secs_f64();
     stats.search_s = (stats.total_s - stats.scoring_s - stats.preprocess_s).max(0.0);
     seg.stats = stats;
+    seg.drop_small(options.min_segment_points);
     Ok(seg)
 }
 

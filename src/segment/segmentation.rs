@@ -3,6 +3,15 @@
 use crate::segment::search::{Cut, Objective};
 use crate::segment::tree::{NodeId, Tree};
 
+/// The entry of [`Segmentation::labels`] for a noise point: one whose
+/// segment had fewer than [`crate::SegmentOptions::min_segment_points`].
+pub const NOISE_POINT: u32 = u32::MAX;
+
+/// Label of noise points where labels are signed (Python, `segment_scan`,
+/// the files the command line writes): -4, beside the ground (-1), cropped
+/// (-2) and invalid (-3) labels of a sweep.
+pub const NOISE_LABEL: i64 = -4;
+
 /// Counters and timings of one segmentation.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SearchStats {
@@ -32,12 +41,19 @@ pub struct SearchStats {
     pub search_s: f64,
     /// Seconds in total.
     pub total_s: f64,
+    /// Segments of the search's cut smaller than `min_segment_points`,
+    /// labelled noise (0 when the option is off).
+    pub noise_segments: usize,
+    /// Their points.
+    pub noise_points: usize,
 }
 
-/// A segmentation of a point cloud: every point in exactly one segment.
+/// A segmentation of a point cloud: every point in exactly one segment, or,
+/// with [`crate::SegmentOptions::min_segment_points`], noise.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Segmentation {
-    /// Per point, the index of its segment in [`Segmentation::nodes`].
+    /// Per point, the index of its segment in [`Segmentation::nodes`], or
+    /// [`NOISE_POINT`] for a point of a segment dropped as noise.
     pub labels: Vec<u32>,
     /// The chosen hierarchy nodes, one per segment.
     pub nodes: Vec<NodeId>,
@@ -50,7 +66,8 @@ pub struct Segmentation {
     pub scores: Vec<f32>,
     /// The objective that was optimised.
     pub objective: Objective,
-    /// Its value on this segmentation (0 for an empty cloud).
+    /// Its value on the search's cut (0 for an empty cloud); segments
+    /// dropped as noise count in it, as the search chose them.
     pub objective_value: f64,
     /// For avg and avg-exact when both were computed: the exact optimum of
     /// the mean objective.
@@ -103,5 +120,67 @@ impl Segmentation {
     /// The point indices of segment `k`.
     pub fn segment(&self, k: usize) -> &[u32] {
         &self.indices[self.offsets[k] as usize..self.offsets[k + 1] as usize]
+    }
+
+    /// Labels every segment with fewer than `min_points` points noise
+    /// ([`NOISE_POINT`], DBSCAN's convention for points in no cluster) and
+    /// numbers the others `0..` in their order; counts them in `stats`.
+    /// `min_points` 0 or 1 changes nothing.
+    pub fn drop_small(&mut self, min_points: usize) {
+        if min_points <= 1 {
+            return;
+        }
+        let mut new_label = vec![NOISE_POINT; self.len()];
+        let (mut nodes, mut scores, mut indices, mut offsets) = (Vec::new(), Vec::new(), Vec::new(), vec![0u32]);
+        for (k, label) in new_label.iter_mut().enumerate() {
+            let pts = &self.indices[self.offsets[k] as usize..self.offsets[k + 1] as usize];
+            if pts.len() < min_points {
+                self.stats.noise_segments += 1;
+                self.stats.noise_points += pts.len();
+                continue;
+            }
+            *label = nodes.len() as u32;
+            nodes.push(self.nodes[k]);
+            scores.push(self.scores[k]);
+            indices.extend_from_slice(pts);
+            offsets.push(indices.len() as u32);
+        }
+        for l in &mut self.labels {
+            if *l != NOISE_POINT {
+                *l = new_label[*l as usize];
+            }
+        }
+        (self.nodes, self.scores, self.indices, self.offsets) = (nodes, scores, indices, offsets);
+    }
+
+    /// Indices of the noise points, ascending.
+    pub fn noise(&self) -> Vec<u32> {
+        (0..self.labels.len() as u32).filter(|&i| self.labels[i as usize] == NOISE_POINT).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn drop_small_labels_noise_and_renumbers() {
+        // Three segments of 1, 4 and 2 points over 7 points.
+        let tree = Tree::from_partitions(7, &[vec![0, 1, 1, 1, 1, 2, 2]]).unwrap();
+        let cut = Cut { nodes: tree.ids().collect(), value: 0.5 };
+        let scores = vec![0.1, 0.9, 0.4];
+        let mut seg = Segmentation::from_cut(&tree, &cut, &scores, Objective::Avg);
+        let before = seg.clone();
+        seg.drop_small(1);
+        assert_eq!(seg, before);
+        seg.drop_small(3);
+        assert_eq!(seg.len(), 1);
+        assert_eq!(seg.labels.iter().filter(|&&l| l == NOISE_POINT).count(), 3);
+        assert_eq!(seg.segment(0).len(), 4);
+        assert!(seg.segment(0).iter().all(|&p| seg.labels[p as usize] == 0));
+        assert_eq!(seg.scores, vec![0.9]);
+        assert_eq!((seg.stats.noise_segments, seg.stats.noise_points), (2, 3));
+        assert_eq!(seg.noise().len(), 3);
+        assert_eq!(seg.objective_value, 0.5);
     }
 }

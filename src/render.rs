@@ -1,5 +1,11 @@
 //! Bird's-eye pictures of segmentations, written as PNG with no plotting
 //! stack: a fresh install can draw its first result.
+//!
+//! [`render_bev`] draws the points (negative labels, the ground and the
+//! background, in greys under the segments) and outlines; [`decorate`]
+//! adds what makes a picture readable on its own: a title, a scale bar
+//! with its length, the sensor and its heading, and a legend, written
+//! with a built-in 5x7 pixel font.
 
 use std::path::Path;
 
@@ -124,13 +130,17 @@ pub fn footprint(label: &crate::io::kitti::Label, calib: &crate::io::kitti::Cali
     Some([0, 1, 2, 3].map(|k| [c[k][0], c[k][1]]))
 }
 
-/// The colour of a point of segment `label` in every picture: negative
-/// labels (unlabelled) grey, the others [`label_color`].
+/// The colour of a point of segment `label` in every picture: segments in
+/// [`label_color`], negative labels in greys under them: ground (-1, and
+/// unlabelled points) mid grey, cropped points (-2) dark grey, noise (-4)
+/// light grey, any other negative label (background) a grey between.
 pub fn point_color(label: i64) -> [u8; 3] {
-    if label >= 0 {
-        label_color(label as u32)
-    } else {
-        UNLABELLED
+    match label {
+        l if l >= 0 => label_color(l as u32),
+        -1 => UNLABELLED,
+        -2 => CROPPED_GREY,
+        -4 => NOISE_GREY,
+        _ => BACKGROUND_GREY,
     }
 }
 
@@ -151,6 +161,9 @@ impl Default for BevView {
 
 const BACKGROUND: [u8; 3] = [18, 18, 24];
 const UNLABELLED: [u8; 3] = [90, 90, 96];
+const CROPPED_GREY: [u8; 3] = [52, 52, 60];
+const BACKGROUND_GREY: [u8; 3] = [128, 128, 136];
+const NOISE_GREY: [u8; 3] = [190, 190, 196];
 const BOX: [u8; 3] = [255, 255, 255];
 
 /// A distinct, bright colour for segment `label` (golden-angle hues).
@@ -238,6 +251,354 @@ pub fn render_bev(xyz: &[[f32; 3]], labels: Option<&[i64]>, outlines: &[Outline]
     img.line([c - 4, c], [c + 4, c], BOX);
     img.line([c, c - 4], [c, c + 4], BOX);
     Ok(img)
+}
+
+/// A line of a picture's legend.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LegendItem {
+    /// The segments: swatches of the first few of `labels`' colours, then `text`.
+    Segments {
+        /// Labels whose colours are shown (at most 6 are drawn).
+        labels: Vec<u32>,
+        /// What the line says ("12 segments").
+        text: String,
+    },
+    /// Points of one negative label (ground, background, cropped, noise):
+    /// a swatch of [`point_color`]`(label)`.
+    Points {
+        /// The label.
+        label: i64,
+        /// Its name.
+        text: String,
+    },
+    /// White outlines (ground-truth boxes).
+    Boxes {
+        /// What they are.
+        text: String,
+    },
+    /// The sensor's mark.
+    Sensor {
+        /// What the mark says ("sensor, heading +x").
+        text: String,
+    },
+}
+
+/// What [`decorate`] adds to a bird's-eye picture.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Decorations {
+    /// A line of text at the top left.
+    pub title: Option<String>,
+    /// The legend's lines, drawn top right on a dark panel; empty: none.
+    pub legend: Vec<LegendItem>,
+    /// A scale bar with its length at the bottom left.
+    pub scale_bar: bool,
+    /// The sensor as an arrow along its heading (+x, up in the picture)
+    /// instead of [`render_bev`]'s cross.
+    pub sensor: bool,
+}
+
+/// Glyph cells of the built-in font: 5 x 7 pixels on a 6 x 9 grid (two
+/// rows below the baseline for descenders).
+const GLYPH_W: i64 = 6;
+const GLYPH_H: i64 = 9;
+
+/// Rows of each printable ASCII glyph (32..=126), bit 4 the leftmost pixel;
+/// characters outside are drawn as '?'.
+const FONT: [[u8; 9]; 95] = [
+    [0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00], // ' '
+    [0x04, 0x04, 0x04, 0x04, 0x04, 0x00, 0x04, 0x00, 0x00], // '!'
+    [0x0e, 0x11, 0x01, 0x02, 0x04, 0x00, 0x04, 0x00, 0x00], // '"'
+    [0x0e, 0x11, 0x01, 0x02, 0x04, 0x00, 0x04, 0x00, 0x00], // '#'
+    [0x0e, 0x11, 0x01, 0x02, 0x04, 0x00, 0x04, 0x00, 0x00], // '$'
+    [0x18, 0x19, 0x02, 0x04, 0x08, 0x13, 0x03, 0x00, 0x00], // '%'
+    [0x0e, 0x11, 0x01, 0x02, 0x04, 0x00, 0x04, 0x00, 0x00], // '&'
+    [0x04, 0x04, 0x08, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00], // "'"
+    [0x02, 0x04, 0x08, 0x08, 0x08, 0x04, 0x02, 0x00, 0x00], // '('
+    [0x08, 0x04, 0x02, 0x02, 0x02, 0x04, 0x08, 0x00, 0x00], // ')'
+    [0x00, 0x04, 0x15, 0x0e, 0x15, 0x04, 0x00, 0x00, 0x00], // '*'
+    [0x00, 0x04, 0x04, 0x1f, 0x04, 0x04, 0x00, 0x00, 0x00], // '+'
+    [0x00, 0x00, 0x00, 0x00, 0x0c, 0x04, 0x08, 0x00, 0x00], // ','
+    [0x00, 0x00, 0x00, 0x1f, 0x00, 0x00, 0x00, 0x00, 0x00], // '-'
+    [0x00, 0x00, 0x00, 0x00, 0x00, 0x0c, 0x0c, 0x00, 0x00], // '.'
+    [0x00, 0x01, 0x02, 0x04, 0x08, 0x10, 0x00, 0x00, 0x00], // '/'
+    [0x0e, 0x11, 0x13, 0x15, 0x19, 0x11, 0x0e, 0x00, 0x00], // '0'
+    [0x04, 0x0c, 0x04, 0x04, 0x04, 0x04, 0x0e, 0x00, 0x00], // '1'
+    [0x0e, 0x11, 0x01, 0x02, 0x04, 0x08, 0x1f, 0x00, 0x00], // '2'
+    [0x1e, 0x01, 0x01, 0x0e, 0x01, 0x01, 0x1e, 0x00, 0x00], // '3'
+    [0x02, 0x06, 0x0a, 0x12, 0x1f, 0x02, 0x02, 0x00, 0x00], // '4'
+    [0x1f, 0x10, 0x1e, 0x01, 0x01, 0x11, 0x0e, 0x00, 0x00], // '5'
+    [0x06, 0x08, 0x10, 0x1e, 0x11, 0x11, 0x0e, 0x00, 0x00], // '6'
+    [0x1f, 0x01, 0x02, 0x04, 0x08, 0x08, 0x08, 0x00, 0x00], // '7'
+    [0x0e, 0x11, 0x11, 0x0e, 0x11, 0x11, 0x0e, 0x00, 0x00], // '8'
+    [0x0e, 0x11, 0x11, 0x0f, 0x01, 0x02, 0x0c, 0x00, 0x00], // '9'
+    [0x00, 0x0c, 0x0c, 0x00, 0x0c, 0x0c, 0x00, 0x00, 0x00], // ':'
+    [0x0e, 0x11, 0x01, 0x02, 0x04, 0x00, 0x04, 0x00, 0x00], // ';'
+    [0x02, 0x04, 0x08, 0x10, 0x08, 0x04, 0x02, 0x00, 0x00], // '<'
+    [0x00, 0x00, 0x1f, 0x00, 0x1f, 0x00, 0x00, 0x00, 0x00], // '='
+    [0x08, 0x04, 0x02, 0x01, 0x02, 0x04, 0x08, 0x00, 0x00], // '>'
+    [0x0e, 0x11, 0x01, 0x02, 0x04, 0x00, 0x04, 0x00, 0x00], // '?'
+    [0x0e, 0x11, 0x01, 0x02, 0x04, 0x00, 0x04, 0x00, 0x00], // '@'
+    [0x0e, 0x11, 0x11, 0x1f, 0x11, 0x11, 0x11, 0x00, 0x00], // 'A'
+    [0x1e, 0x11, 0x11, 0x1e, 0x11, 0x11, 0x1e, 0x00, 0x00], // 'B'
+    [0x0e, 0x11, 0x10, 0x10, 0x10, 0x11, 0x0e, 0x00, 0x00], // 'C'
+    [0x1e, 0x11, 0x11, 0x11, 0x11, 0x11, 0x1e, 0x00, 0x00], // 'D'
+    [0x1f, 0x10, 0x10, 0x1e, 0x10, 0x10, 0x1f, 0x00, 0x00], // 'E'
+    [0x1f, 0x10, 0x10, 0x1e, 0x10, 0x10, 0x10, 0x00, 0x00], // 'F'
+    [0x0e, 0x11, 0x10, 0x17, 0x11, 0x11, 0x0f, 0x00, 0x00], // 'G'
+    [0x11, 0x11, 0x11, 0x1f, 0x11, 0x11, 0x11, 0x00, 0x00], // 'H'
+    [0x0e, 0x04, 0x04, 0x04, 0x04, 0x04, 0x0e, 0x00, 0x00], // 'I'
+    [0x07, 0x02, 0x02, 0x02, 0x02, 0x12, 0x0c, 0x00, 0x00], // 'J'
+    [0x11, 0x12, 0x14, 0x18, 0x14, 0x12, 0x11, 0x00, 0x00], // 'K'
+    [0x10, 0x10, 0x10, 0x10, 0x10, 0x10, 0x1f, 0x00, 0x00], // 'L'
+    [0x11, 0x1b, 0x15, 0x15, 0x11, 0x11, 0x11, 0x00, 0x00], // 'M'
+    [0x11, 0x11, 0x19, 0x15, 0x13, 0x11, 0x11, 0x00, 0x00], // 'N'
+    [0x0e, 0x11, 0x11, 0x11, 0x11, 0x11, 0x0e, 0x00, 0x00], // 'O'
+    [0x1e, 0x11, 0x11, 0x1e, 0x10, 0x10, 0x10, 0x00, 0x00], // 'P'
+    [0x0e, 0x11, 0x11, 0x11, 0x15, 0x12, 0x0d, 0x00, 0x00], // 'Q'
+    [0x1e, 0x11, 0x11, 0x1e, 0x14, 0x12, 0x11, 0x00, 0x00], // 'R'
+    [0x0f, 0x10, 0x10, 0x0e, 0x01, 0x01, 0x1e, 0x00, 0x00], // 'S'
+    [0x1f, 0x04, 0x04, 0x04, 0x04, 0x04, 0x04, 0x00, 0x00], // 'T'
+    [0x11, 0x11, 0x11, 0x11, 0x11, 0x11, 0x0e, 0x00, 0x00], // 'U'
+    [0x11, 0x11, 0x11, 0x11, 0x11, 0x0a, 0x04, 0x00, 0x00], // 'V'
+    [0x11, 0x11, 0x11, 0x15, 0x15, 0x15, 0x0a, 0x00, 0x00], // 'W'
+    [0x11, 0x11, 0x0a, 0x04, 0x0a, 0x11, 0x11, 0x00, 0x00], // 'X'
+    [0x11, 0x11, 0x0a, 0x04, 0x04, 0x04, 0x04, 0x00, 0x00], // 'Y'
+    [0x1f, 0x01, 0x02, 0x04, 0x08, 0x10, 0x1f, 0x00, 0x00], // 'Z'
+    [0x0e, 0x08, 0x08, 0x08, 0x08, 0x08, 0x0e, 0x00, 0x00], // '['
+    [0x0e, 0x11, 0x01, 0x02, 0x04, 0x00, 0x04, 0x00, 0x00], // '\\'
+    [0x0e, 0x02, 0x02, 0x02, 0x02, 0x02, 0x0e, 0x00, 0x00], // ']'
+    [0x0e, 0x11, 0x01, 0x02, 0x04, 0x00, 0x04, 0x00, 0x00], // '^'
+    [0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x1f, 0x00, 0x00], // '_'
+    [0x0e, 0x11, 0x01, 0x02, 0x04, 0x00, 0x04, 0x00, 0x00], // '`'
+    [0x00, 0x00, 0x0e, 0x01, 0x0f, 0x11, 0x0f, 0x00, 0x00], // 'a'
+    [0x10, 0x10, 0x1e, 0x11, 0x11, 0x11, 0x1e, 0x00, 0x00], // 'b'
+    [0x00, 0x00, 0x0e, 0x10, 0x10, 0x10, 0x0e, 0x00, 0x00], // 'c'
+    [0x01, 0x01, 0x0f, 0x11, 0x11, 0x11, 0x0f, 0x00, 0x00], // 'd'
+    [0x00, 0x00, 0x0e, 0x11, 0x1f, 0x10, 0x0e, 0x00, 0x00], // 'e'
+    [0x06, 0x08, 0x08, 0x1c, 0x08, 0x08, 0x08, 0x00, 0x00], // 'f'
+    [0x00, 0x00, 0x0f, 0x11, 0x11, 0x11, 0x0f, 0x01, 0x0e], // 'g'
+    [0x10, 0x10, 0x1e, 0x11, 0x11, 0x11, 0x11, 0x00, 0x00], // 'h'
+    [0x04, 0x00, 0x0c, 0x04, 0x04, 0x04, 0x0e, 0x00, 0x00], // 'i'
+    [0x02, 0x00, 0x06, 0x02, 0x02, 0x02, 0x02, 0x12, 0x0c], // 'j'
+    [0x10, 0x10, 0x12, 0x14, 0x18, 0x14, 0x12, 0x00, 0x00], // 'k'
+    [0x0c, 0x04, 0x04, 0x04, 0x04, 0x04, 0x0e, 0x00, 0x00], // 'l'
+    [0x00, 0x00, 0x1a, 0x15, 0x15, 0x15, 0x15, 0x00, 0x00], // 'm'
+    [0x00, 0x00, 0x1e, 0x11, 0x11, 0x11, 0x11, 0x00, 0x00], // 'n'
+    [0x00, 0x00, 0x0e, 0x11, 0x11, 0x11, 0x0e, 0x00, 0x00], // 'o'
+    [0x00, 0x00, 0x1e, 0x11, 0x11, 0x11, 0x1e, 0x10, 0x10], // 'p'
+    [0x00, 0x00, 0x0f, 0x11, 0x11, 0x11, 0x0f, 0x01, 0x01], // 'q'
+    [0x00, 0x00, 0x16, 0x19, 0x10, 0x10, 0x10, 0x00, 0x00], // 'r'
+    [0x00, 0x00, 0x0f, 0x10, 0x0e, 0x01, 0x1e, 0x00, 0x00], // 's'
+    [0x08, 0x08, 0x1c, 0x08, 0x08, 0x09, 0x06, 0x00, 0x00], // 't'
+    [0x00, 0x00, 0x11, 0x11, 0x11, 0x13, 0x0d, 0x00, 0x00], // 'u'
+    [0x00, 0x00, 0x11, 0x11, 0x11, 0x0a, 0x04, 0x00, 0x00], // 'v'
+    [0x00, 0x00, 0x11, 0x11, 0x15, 0x15, 0x0a, 0x00, 0x00], // 'w'
+    [0x00, 0x00, 0x11, 0x0a, 0x04, 0x0a, 0x11, 0x00, 0x00], // 'x'
+    [0x00, 0x00, 0x11, 0x11, 0x11, 0x11, 0x0f, 0x01, 0x0e], // 'y'
+    [0x00, 0x00, 0x1f, 0x02, 0x04, 0x08, 0x1f, 0x00, 0x00], // 'z'
+    [0x0e, 0x11, 0x01, 0x02, 0x04, 0x00, 0x04, 0x00, 0x00], // '{'
+    [0x0e, 0x11, 0x01, 0x02, 0x04, 0x00, 0x04, 0x00, 0x00], // '|'
+    [0x0e, 0x11, 0x01, 0x02, 0x04, 0x00, 0x04, 0x00, 0x00], // '}'
+    [0x0e, 0x11, 0x01, 0x02, 0x04, 0x00, 0x04, 0x00, 0x00], // '~'
+];
+
+/// Width in pixels of `text` drawn at `scale`.
+pub fn text_width(text: &str, scale: u32) -> u32 {
+    let n = text.chars().count() as u32;
+    (n * GLYPH_W as u32).saturating_sub(1) * scale
+}
+
+impl Image {
+    /// `text` with its top-left corner at `(x, y)`, `scale` pixels per font
+    /// pixel, clipped to the image.
+    pub fn text(&mut self, x: i64, y: i64, text: &str, scale: u32, color: [u8; 3]) {
+        let s = scale.max(1) as i64;
+        for (k, c) in text.chars().enumerate() {
+            let code = c as u32;
+            let glyph =
+                if (32..=126).contains(&code) { FONT[(code - 32) as usize] } else { FONT[('?' as u32 - 32) as usize] };
+            let x0 = x + k as i64 * GLYPH_W * s;
+            for (row, bits) in glyph.iter().enumerate() {
+                for col in 0..5 {
+                    if bits & (0x10 >> col) != 0 {
+                        self.fill_rect(x0 + col * s, y + row as i64 * s, s, s, color);
+                    }
+                }
+            }
+        }
+    }
+
+    /// A filled rectangle, clipped to the image.
+    pub fn fill_rect(&mut self, x: i64, y: i64, w: i64, h: i64, color: [u8; 3]) {
+        for yy in y.max(0)..(y + h).min(self.height as i64) {
+            for xx in x.max(0)..(x + w).min(self.width as i64) {
+                self.put(xx, yy, color);
+            }
+        }
+    }
+
+    /// A rectangle darkened towards `color` by `alpha` in [0, 1], clipped.
+    pub fn blend_rect(&mut self, x: i64, y: i64, w: i64, h: i64, color: [u8; 3], alpha: f32) {
+        let a = alpha.clamp(0.0, 1.0);
+        for yy in y.max(0)..(y + h).min(self.height as i64) {
+            for xx in x.max(0)..(x + w).min(self.width as i64) {
+                let k = ((yy as u32 * self.width + xx as u32) * 3) as usize;
+                for (px, &c) in self.rgb[k..k + 3].iter_mut().zip(&color) {
+                    *px = (*px as f32 * (1.0 - a) + c as f32 * a).round() as u8;
+                }
+            }
+        }
+    }
+
+    /// A rectangle's outline, clipped.
+    pub fn rect(&mut self, x: i64, y: i64, w: i64, h: i64, color: [u8; 3]) {
+        self.line([x, y], [x + w - 1, y], color);
+        self.line([x, y + h - 1], [x + w - 1, y + h - 1], color);
+        self.line([x, y], [x, y + h - 1], color);
+        self.line([x + w - 1, y], [x + w - 1, y + h - 1], color);
+    }
+
+    /// A filled triangle (scanline fill), clipped.
+    fn triangle(&mut self, p: [[f32; 2]; 3], color: [u8; 3]) {
+        let y0 = p.iter().map(|q| q[1]).fold(f32::MAX, f32::min).floor() as i64;
+        let y1 = p.iter().map(|q| q[1]).fold(f32::MIN, f32::max).ceil() as i64;
+        for y in y0.max(0)..=y1.min(self.height as i64 - 1) {
+            let yc = y as f32 + 0.5;
+            let mut xs = Vec::with_capacity(3);
+            for k in 0..3 {
+                let (a, b) = (p[k], p[(k + 1) % 3]);
+                if (a[1] <= yc) != (b[1] <= yc) {
+                    xs.push(a[0] + (yc - a[1]) / (b[1] - a[1]) * (b[0] - a[0]));
+                }
+            }
+            if xs.len() == 2 {
+                let (lo, hi) = (xs[0].min(xs[1]), xs[0].max(xs[1]));
+                for x in (lo.round() as i64).max(0)..=(hi.round() as i64).min(self.width as i64 - 1) {
+                    self.put(x, y, color);
+                }
+            }
+        }
+    }
+}
+
+/// The length of a scale bar for `width_m` metres of picture: the largest
+/// of 1, 2, 5 times a power of ten that is at most a quarter of it.
+pub fn scale_bar_length(width_m: f32) -> f32 {
+    let target = (width_m / 4.0).max(1e-3);
+    let decade = 10f32.powf(target.log10().floor());
+    [5.0, 2.0, 1.0].iter().map(|m| m * decade).find(|&l| l <= target).unwrap_or(decade)
+}
+
+/// The sensor's arrow: a triangle at the centre pointing along +x (up).
+fn sensor_arrow(img: &mut Image, cx: f32, cy: f32, size: f32, fill: [u8; 3], edge: [u8; 3]) {
+    let tri = |s: f32| [[cx, cy - s], [cx - 0.62 * s, cy + 0.7 * s], [cx + 0.62 * s, cy + 0.7 * s]];
+    img.triangle(tri(size + 1.5), edge);
+    img.triangle(tri(size), fill);
+}
+
+/// Draws `d` over a picture `render_bev` made with `view`: the title
+/// (top left), the scale bar (bottom left), the sensor's arrow (at the
+/// centre) and the legend (top right). Text is scaled with the picture
+/// (2 pixels per font pixel from 600 pixels up).
+pub fn decorate(img: &mut Image, view: &BevView, d: &Decorations) {
+    let size = img.width.min(img.height) as f32;
+    let s: u32 = if size >= 600.0 { 2 } else { 1 };
+    let si = s as i64;
+    let pad = 6 * si;
+    let line_h = (GLYPH_H + 3) * si;
+    const PANEL: [u8; 3] = [0, 0, 0];
+    const TEXT: [u8; 3] = [235, 235, 240];
+    if d.sensor {
+        let (cx, cy) = (img.width as f32 / 2.0, img.height as f32 / 2.0);
+        sensor_arrow(img, cx, cy, 5.0 * s as f32, BOX, BACKGROUND);
+    }
+    if let Some(title) = &d.title {
+        let w = text_width(title, s) as i64;
+        img.blend_rect(0, 0, w + 2 * pad, line_h + pad, PANEL, 0.6);
+        img.text(pad, pad, title, s, TEXT);
+    }
+    if d.scale_bar {
+        let px_per_m = view.size_px as f32 / (2.0 * view.half_extent_m);
+        let len_m = scale_bar_length(img.width as f32 / px_per_m);
+        let len = (len_m * px_per_m).round() as i64;
+        let label = format!("{} m", trim_number(len_m));
+        let (x0, y_bar) = (pad + 2 * si, img.height as i64 - pad - 3 * si);
+        let label_w = text_width(&label, s) as i64;
+        let box_w = len.max(label_w) + 4 * si + 2 * pad;
+        img.blend_rect(0, y_bar - line_h - 5 * si, box_w + pad, line_h + 9 * si + pad, PANEL, 0.6);
+        img.fill_rect(x0, y_bar - si, len, 2 * si, TEXT);
+        img.fill_rect(x0, y_bar - 4 * si, si, 7 * si, TEXT);
+        img.fill_rect(x0 + len - si, y_bar - 4 * si, si, 7 * si, TEXT);
+        img.text(x0 + (len - label_w).max(0) / 2, y_bar - line_h - 2 * si, &label, s, TEXT);
+    }
+    if d.legend.is_empty() {
+        return;
+    }
+    let swatch = 10 * si;
+    let lead = 6 * (swatch / 2 + si) + swatch / 2;
+    let widths: Vec<i64> = d
+        .legend
+        .iter()
+        .map(|item| {
+            let text = match item {
+                LegendItem::Segments { text, .. }
+                | LegendItem::Points { text, .. }
+                | LegendItem::Boxes { text }
+                | LegendItem::Sensor { text } => text,
+            };
+            text_width(text, s) as i64
+        })
+        .collect();
+    let w = lead + 4 * si + widths.iter().copied().max().unwrap_or(0) + 2 * pad;
+    let h = d.legend.len() as i64 * line_h + 2 * pad - 3 * si;
+    let x0 = img.width as i64 - w;
+    // Below the title when the two would meet.
+    let title_w = d.title.as_ref().map_or(0, |t| text_width(t, s) as i64 + 2 * pad);
+    let y0 = if title_w > 0 && title_w + 4 * si > x0 { line_h + pad } else { 0 };
+    img.blend_rect(x0, y0, w, h, PANEL, 0.65);
+    for (k, item) in d.legend.iter().enumerate() {
+        let y = y0 + pad + k as i64 * line_h;
+        let (sx, sy) = (x0 + pad, y + (GLYPH_H - 2) * si / 2 - swatch / 2 + si);
+        let text = match item {
+            LegendItem::Segments { labels, text } => {
+                for (j, &l) in labels.iter().take(6).enumerate() {
+                    img.fill_rect(sx + j as i64 * (swatch / 2 + si), sy, swatch / 2, swatch, label_color(l));
+                }
+                text
+            }
+            LegendItem::Points { label, text } => {
+                // A speckle of the label's grey, as the points are drawn.
+                img.fill_rect(sx, sy, lead, swatch, [30, 30, 36]);
+                for j in 0..(lead / (2 * si)) {
+                    for i in 0..(swatch / (2 * si)) {
+                        if (i + j) % 2 == 0 {
+                            img.fill_rect(sx + 2 * j * si, sy + 2 * i * si, 2 * si, 2 * si, point_color(*label));
+                        }
+                    }
+                }
+                text
+            }
+            LegendItem::Boxes { text } => {
+                img.rect(sx, sy, lead, swatch, BOX);
+                text
+            }
+            LegendItem::Sensor { text } => {
+                let c = (sx as f32 + lead as f32 / 2.0, sy as f32 + swatch as f32 / 2.0 + si as f32);
+                sensor_arrow(img, c.0, c.1, 5.0 * s as f32, BOX, BACKGROUND);
+                text
+            }
+        };
+        img.text(sx + lead + 4 * si, y, text, s, TEXT);
+    }
+}
+
+/// `v` without a trailing `.0` (scale bar lengths are 1, 2 or 5 times a power of ten).
+fn trim_number(v: f32) -> String {
+    if v >= 1.0 && v.fract() == 0.0 {
+        format!("{}", v as i64)
+    } else {
+        format!("{v}")
+    }
 }
 
 /// Pixel coordinates beyond this are clipped before they are made integers.
@@ -410,7 +771,55 @@ mod tests {
             ([0, 1, 2].map(|i| lo[i].min(p[i])), [0, 1, 2].map(|i| hi[i].max(p[i])))
         });
         assert!(lo[0] < -10.0 && hi[0] > -6.0 && lo[1] < 3.0 && hi[1] > 5.0);
-        assert_eq!(point_color(-3), UNLABELLED);
+        assert_eq!(point_color(-1), UNLABELLED);
+        assert_eq!(point_color(-4), NOISE_GREY);
         assert_eq!(point_color(7), label_color(7));
+    }
+
+    #[test]
+    fn scale_bars_are_round() {
+        assert_eq!(scale_bar_length(80.0), 20.0);
+        assert_eq!(scale_bar_length(100.0), 20.0);
+        assert_eq!(scale_bar_length(30.0), 5.0);
+        assert_eq!(scale_bar_length(2.0), 0.5);
+        assert_eq!(trim_number(20.0), "20");
+        assert_eq!(trim_number(0.5), "0.5");
+    }
+
+    #[test]
+    fn decorations_draw_text_bar_sensor_and_legend() {
+        let view = BevView { size_px: 400, half_extent_m: 20.0 };
+        let plain = render_bev(&[[5.0, 5.0, 0.0]], Some(&[0]), &[], &view).unwrap();
+        let mut img = plain.clone();
+        let d = Decorations {
+            title: Some("Hello 12".into()),
+            legend: vec![
+                LegendItem::Segments { labels: vec![0, 1, 2], text: "3 segments".into() },
+                LegendItem::Points { label: -1, text: "ground".into() },
+                LegendItem::Boxes { text: "truth boxes".into() },
+                LegendItem::Sensor { text: "sensor".into() },
+            ],
+            scale_bar: true,
+            sensor: true,
+        };
+        decorate(&mut img, &view, &d);
+        let changed = |x0: u32, y0: u32, x1: u32, y1: u32| {
+            (y0..y1).flat_map(|y| (x0..x1).map(move |x| (x, y))).any(|(x, y)| {
+                let k = ((y * 400 + x) * 3) as usize;
+                img.rgb[k..k + 3] != plain.rgb[k..k + 3]
+            })
+        };
+        assert!(changed(0, 0, 60, 20), "title");
+        assert!(changed(0, 370, 120, 400), "scale bar");
+        assert!(changed(300, 0, 400, 60), "legend");
+        // The arrow points up: white above the centre, not below it.
+        let white = |x: u32, y: u32| img.rgb[((y * 400 + x) * 3) as usize..][..3] == BOX;
+        assert!(white(200, 197) && !white(200, 208));
+        // The glyph of 'H' has its two uprights and its bar.
+        let mut t = Image::new(10, 9, [0; 3]);
+        t.text(0, 0, "H", 1, [255; 3]);
+        let on = |x: u32, y: u32| t.rgb[((y * 10 + x) * 3) as usize] == 255;
+        assert!(on(0, 0) && on(4, 0) && on(2, 3) && !on(2, 0));
+        assert_eq!(text_width("ab", 2), 22);
     }
 }

@@ -8,14 +8,17 @@ use pyo3::prelude::*;
 use super::arrays::{cloud_from_array, labels_vec, vec_to_array2};
 use super::kitti::{PyCalib, PyLabel};
 use crate::python::errors::guard;
-use crate::render::{box_corners as corners_of, footprint, point_color, render_bev, BevView, Image, Outline};
+use crate::render::{
+    box_corners as corners_of, decorate as draw_decorations, footprint, point_color, render_bev, BevView, Decorations,
+    Image, LegendItem, Outline,
+};
 use crate::Error;
 
 /// A bird's-eye picture as an `(H, W, 3)` uint8 array.
 #[pyfunction]
 #[pyo3(signature = (
     points, labels = None, *, boxes = None, calib = None, outlines = None, outline_labels = None, size = 800,
-    extent = 40.0
+    extent = 40.0, decorate = false, title = None, names = None, segment_name = "segment"
 ))]
 #[allow(clippy::too_many_arguments)]
 fn render_bev_image<'py>(
@@ -28,6 +31,10 @@ fn render_bev_image<'py>(
     outline_labels: Option<&Bound<'py, PyAny>>,
     #[pyo3(from_py_with = super::args::size)] size: u32,
     extent: f32,
+    decorate: bool,
+    title: Option<String>,
+    names: Option<std::collections::HashMap<i64, String>>,
+    segment_name: &str,
 ) -> PyResult<Bound<'py, PyArray3<u8>>> {
     guard(|| {
         let cloud = cloud_from_array(points, "points")?;
@@ -68,10 +75,76 @@ fn render_bev_image<'py>(
             }
         }
         let view = BevView { size_px: size, half_extent_m: extent };
-        let img = py.detach(|| render_bev(&cloud.xyz_vec(), labels.as_deref(), &drawn, &view))?;
+        let boxes_drawn = drawn.iter().any(|o| o.label.is_none());
+        let decorations = Decorations {
+            legend: if decorate {
+                legend(labels.as_deref(), boxes_drawn, &names.unwrap_or_default(), segment_name)
+            } else {
+                Vec::new()
+            },
+            title,
+            scale_bar: decorate,
+            sensor: decorate,
+        };
+        let img = py.detach(|| {
+            render_bev(&cloud.xyz_vec(), labels.as_deref(), &drawn, &view).map(|mut img| {
+                draw_decorations(&mut img, &view, &decorations);
+                img
+            })
+        })?;
         let (w, h) = (img.width as usize, img.height as usize);
         vec_to_array2(py, img.rgb, w * 3)?.reshape([h, w, 3])
     })
+}
+
+/// The legend of a decorated picture: the segments present (counted as
+/// `segment_name`s), each negative
+/// label present (named by `names`, else ground, cropped, noise,
+/// background), the truth boxes when drawn, the sensor.
+fn legend(
+    labels: Option<&[i64]>,
+    boxes: bool,
+    names: &std::collections::HashMap<i64, String>,
+    segment_name: &str,
+) -> Vec<LegendItem> {
+    let mut items = Vec::new();
+    let name = |l: i64| {
+        names.get(&l).cloned().unwrap_or_else(|| {
+            match l {
+                -1 => "ground",
+                -2 => "cropped",
+                -4 => "noise (small segments)",
+                _ => "background",
+            }
+            .to_string()
+        })
+    };
+    match labels {
+        None => items.push(LegendItem::Points { label: -1, text: names.get(&-1).cloned().unwrap_or("points".into()) }),
+        Some(l) => {
+            let present: std::collections::BTreeSet<i64> = l.iter().copied().collect();
+            let segments: Vec<u32> = present.iter().filter(|&&v| v >= 0).map(|&v| v as u32).collect();
+            if !segments.is_empty() {
+                let n = segments.len();
+                let text = format!("{n} {segment_name}{}", if n == 1 { "" } else { "s" });
+                items.push(LegendItem::Segments { labels: segments, text });
+            }
+            // Ground first, then background, cropped and noise; invalid rows are never drawn.
+            let mut negative: Vec<i64> = present.iter().copied().filter(|&v| v < 0 && v != -3).collect();
+            negative.sort_by_key(|&v| match v {
+                -1 => 0,
+                -2 => 2,
+                -4 => 3,
+                _ => 1,
+            });
+            items.extend(negative.into_iter().map(|l| LegendItem::Points { label: l, text: name(l) }));
+        }
+    }
+    if boxes {
+        items.push(LegendItem::Boxes { text: "truth boxes".into() });
+    }
+    items.push(LegendItem::Sensor { text: "sensor, heading +x".into() });
+    items
 }
 
 /// Writes an `(H, W, 3)` uint8 array as a PNG file.

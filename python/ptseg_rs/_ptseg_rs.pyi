@@ -596,6 +596,17 @@ class APAccumulator:
 class _SimOptions(TypedDict, total=False):
     """Keyword options of `simulate` and `simulate_dataset` (defaults in brackets)."""
 
+    sensor: str
+    """The lidar, one of `SENSOR_PRESETS` ["hdl64e"]: "hdl64e" (KITTI's
+    Velodyne HDL-64E, 64 beams +2 to -24.9 degrees, 0.18 degree firings,
+    120 m), "hdl32e" (32 beams +10.67 to -30.67 degrees, 0.16 degrees,
+    100 m), "vlp16" (16 beams +-15 degrees, 0.2 degrees, 100 m), "os1-64"
+    and "os1-128" (Ouster, 64 or 128 beams evenly over +-22.5 degrees,
+    1,024 columns, 120 m), each with its datasheet's range noise.
+    `range_noise` and `dropout` override the preset's."""
+    sensor_height: float
+    """Mount height of the sensor above the ground (m), in [0.1, 10] [1.73]."""
+
     clutter: bool
     """Add walls, poles and trees, for raw-scan use [False]."""
     curbs: bool
@@ -624,9 +635,13 @@ class _SimOptions(TypedDict, total=False):
     dropout: float
     """Probability that a return is lost [0.05]."""
 
+#: The simulator's sensors (`simulate(..., sensor=...)`), the default first.
+SENSOR_PRESETS: list[str]
+
 def simulate(seed: int = 0, **options: Unpack[_SimOptions]) -> SimulatedFrame:
-    """Simulates one sweep of a KITTI-like 64-beam LiDAR (HDL-64E layout, 1.73 m
-    high) over a random street: parked rows with small gaps, moving vehicles,
+    """Simulates one sweep of a LiDAR (by default KITTI's: HDL-64E layout,
+    1.73 m high; `sensor` and `sensor_height` pick another preset and mount)
+    over a random street: parked rows with small gaps, moving vehicles,
     groups of pedestrians, cyclists, seated persons and misc objects between
     `min_range` and `max_range`. Deterministic for a seed. Unknown or
     out-of-range options raise InvalidArgumentError naming the option.
@@ -660,15 +675,28 @@ def render_bev_image(
     outline_labels: npt.ArrayLike | None = None,
     size: int = 800,
     extent: float = 40.0,
+    decorate: bool = False,
+    title: str | None = None,
+    names: dict[int, str] | None = None,
+    segment_name: str = "segment",
 ) -> npt.NDArray[np.uint8]:
     """A top-down picture (x up, y left; `extent` metres each side of the
-    sensor) as an (size, size, 3) uint8 array. Points are coloured by label
-    (negative labels grey); `boxes` (with `calib`) are outlined in white;
+    sensor) as an (size, size, 3) uint8 array. Points are coloured by label,
+    segments over the negative labels' greys (ground -1 and unlabelled
+    points mid grey, cropped -2 dark, noise -4 light, any other negative
+    label, a background, between); `boxes` (with `calib`) are outlined in white;
     `outlines[k]`, a (K, 2) polygon in velodyne x, y (e.g. a footprint from
     `segment_geometry`), is drawn in the colour of the points labelled
     `outline_labels[k]` (default k; negative: white). Lines are clipped to
     the image, so an outline far outside costs no more than one inside;
-    edges with a NaN or infinite end are skipped."""
+    edges with a NaN or infinite end are skipped.
+
+    `decorate` adds a scale bar with its length (bottom left), the sensor as
+    an arrow along its heading (+x), and a legend (top right): the number of
+    segments (``f"{n} {segment_name}s"``) with swatches of their colours,
+    each negative label present, named by `names` (default: -1 "ground",
+    -2 "cropped", -4 "noise (small segments)", others "background"), the
+    truth boxes when drawn, the sensor. `title` is written at the top left."""
 
 def write_png(path: str | os.PathLike[str], image: npt.NDArray[np.uint8]) -> None:
     """Writes an (H, W, 3) uint8 image as PNG, atomically."""
@@ -704,11 +732,17 @@ SCORER_BATCH_FLOATS: int
 
 @final
 class Segmentation:
-    """The result of `segment`: every point in exactly one segment."""
+    """The result of `segment`: every point in exactly one segment, or noise
+    (`min_segment_points`)."""
 
     @property
     def labels(self) -> npt.NDArray[np.int64]:
-        """Per-point segment index, shape (N,); segment k is `segments[k]`."""
+        """Per-point segment index, shape (N,); segment k is `segments[k]`;
+        NOISE_LABEL (-4) for points of segments under `min_segment_points`."""
+    @property
+    def points(self) -> npt.NDArray[np.float32] | None:
+        """The (N, 3) points segmented (a copy); None for a search over given
+        scores (`search_scores`)."""
     @property
     def segments(self) -> list[npt.NDArray[np.int64]]:
         """The point indices of each segment, in label order."""
@@ -733,8 +767,19 @@ class Segmentation:
     @property
     def stats(self) -> dict[str, int | float]:
         """Counters (nodes, nodes_searched, nodes_scored, nodes_pruned, nodes_small,
-        scorer_calls, scorer_items) and timings in seconds (hierarchy_s,
-        preprocess_s, scoring_s, search_s, total_s)."""
+        scorer_calls, scorer_items, noise_segments, noise_points) and timings
+        in seconds (hierarchy_s, preprocess_s, scoring_s, search_s, total_s)."""
+    def to_dict(self, *, points: npt.ArrayLike | None = None) -> dict[str, object]:
+        """The result as `ptseg segment` writes it per cloud: mode, objective,
+        counts and timings, and per segment its label, score, points,
+        centroid, range, bounds, oriented box and footprint
+        (`ptseg_rs.export.to_dict`; schema `ptseg_rs/schemas/segments.schema.json`).
+        The geometry is computed from the points segmented, or from `points`
+        (needed for a `search_scores` result)."""
+    def to_dataframe(self, *, points: npt.ArrayLike | None = None) -> object:
+        """One row per segment of `to_dict`'s document as a pandas DataFrame
+        (`ptseg_rs.export.COLUMNS`); ImportError naming the ``pandas`` extra
+        without pandas."""
     def __len__(self) -> int:
         """Number of segments."""
 
@@ -792,6 +837,7 @@ def segment(
     batch_size: int | None = None,
     prune: bool = True,
     scorer_num_points: int | None = None,
+    min_segment_points: int = 0,
 ) -> Segmentation:
     """The pipeline behind `ptseg_rs.segment` (which documents the options);
     `scorer` must be a callable or None (geometric scorer)."""
@@ -1040,6 +1086,84 @@ CROPPED_LABEL: int
 """Label of points removed by the range or height crop (-2)."""
 INVALID_LABEL: int
 """Label of points with a NaN or infinite coordinate (-3): missing returns."""
+NOISE_LABEL: int
+"""Label of noise points (-4): segments under `min_segment_points` points."""
+
+@final
+class SensorHeightEstimate:
+    """What `estimate_sensor_height` found: the ground plane under the
+    sensor, how sure it is, and whether the cloud holds ground at all."""
+
+    @property
+    def height(self) -> float | None:
+        """Height of the sensor above the ground plane under it (m); None when
+        no plane was found below the sensor."""
+    @property
+    def plane(self) -> tuple[float, float, float, float] | None:
+        """(nx, ny, nz, d) of the ground plane n.p + d = 0 (sensor frame)."""
+    @property
+    def confidence(self) -> float:
+        """In [0, 1]: the plane's support times its coverage (0 without a plane)."""
+    @property
+    def reliable(self) -> bool:
+        """A plane on at least 12 cells, in a quarter of the directions or
+        more, confidence >= 0.2 and residual <= 5 cm."""
+    @property
+    def doubt(self) -> str | None:
+        """Why the estimate is not reliable, in words; None when it is."""
+    @property
+    def has_ground(self) -> bool:
+        """Whether the cloud holds ground (a whole sweep): a plane with at
+        least 20 % of the points from 1 to 40 m in its band (+-0.1 m), on at
+        least 48 cells in a third of the directions or more."""
+    @property
+    def ground_share(self) -> float:
+        """Share of the points from 1 to 40 m (xy) in the ground band."""
+    @property
+    def ground_points(self) -> int:
+        """Points in the ground band (1 to 40 m)."""
+    @property
+    def range_points(self) -> int:
+        """Finite points from 1 to 40 m (xy), any height."""
+    @property
+    def points(self) -> int:
+        """Finite points looked at."""
+    @property
+    def cells(self) -> int:
+        """Cells of the polar grid (14 rings from 1 to 40 m, 36 sectors) with at least 3 points below the sensor."""
+    @property
+    def inlier_cells(self) -> int:
+        """Of which on the plane."""
+    @property
+    def coverage(self) -> float:
+        """Share of the 36 sectors holding an inlier cell."""
+    @property
+    def support(self) -> float:
+        """Share of the cells' weight (1 / range) on the plane."""
+    @property
+    def residual(self) -> float:
+        """RMS distance (m) of the band's points to the plane."""
+    def as_dict(self) -> dict[str, object]:
+        """Every field above as plain values (the command line's JSON)."""
+
+def estimate_sensor_height(
+    points: npt.ArrayLike, *, origin: tuple[float, float, float] | None = None
+) -> SensorHeightEstimate:
+    """The sensor's height above the ground, from the sweep itself, and the
+    cheap test of whether a cloud holds ground (`has_ground`).
+
+    The lowest dense plane under the sensor: per cell of a polar grid (14
+    geometric rings from 1 to 40 m, 36 sectors) the point at its 10th
+    height percentile, a seeded RANSAC over those (planes within 15 degrees
+    of horizontal, 0.1 to 6 m below the sensor, inliers within 0.1 m
+    weighted by 1 / range, so the ground under the sensor outweighs far
+    sidewalks, car roofs and slopes), then two PCA refinements on every
+    point within 0.1 m of the plane. Rows with a NaN or infinite coordinate
+    are ignored; `origin` is the sensor position (default as
+    `remove_ground`). Within 2 cm on simulated sweeps of every preset
+    sensor at 0.5 to 2.5 m, curbs and slopes included; 1.69-1.78 m on the
+    real KITTI sweeps (1.73 m mount), 1.31 m on the RELLIS-3D scan (about
+    1.25 m)."""
 
 @final
 class PreparedScan:
@@ -1064,6 +1188,12 @@ class PreparedScan:
     @property
     def ground_s(self) -> float:
         """Seconds spent re-centring, cropping and removing the ground."""
+    @property
+    def sensor_height(self) -> float | None:
+        """The sensor height (m) the ground model used; None without ground removal."""
+    @property
+    def height_estimate(self) -> SensorHeightEstimate | None:
+        """The estimate, when `estimate_sensor_height=True` asked for one."""
 
 def prepare_scan(
     points: npt.ArrayLike,
@@ -1074,10 +1204,14 @@ def prepare_scan(
     max_range: float = ...,
     min_z: float = ...,
     max_z: float = ...,
+    estimate_sensor_height: bool = False,
     **ground_options: Unpack[_GroundOptions],
 ) -> PreparedScan:
     """Re-centres `points` on `origin` in float64, crops them, and removes
     the ground (zone-wise model with the given overrides; see
-    `remove_ground`). Rows with a NaN or infinite coordinate are labelled
-    INVALID_LABEL and take no part. Every point is counted in exactly one
-    stage. Unknown options raise InvalidArgumentError naming them."""
+    `remove_ground`). With `estimate_sensor_height`, the sensor height is
+    estimated from the cropped sweep (`estimate_sensor_height`) and replaces
+    `sensor_height`, which is kept only when no ground plane is found. Rows
+    with a NaN or infinite coordinate are labelled INVALID_LABEL and take no
+    part. Every point is counted in exactly one stage. Unknown options raise
+    InvalidArgumentError naming them."""

@@ -4,15 +4,20 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 from collections.abc import Callable, Sequence
-from typing import Any, Union
+from typing import TYPE_CHECKING, Any, Union
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _ptseg_rs
+from ._warnings import SensorHeightWarning
 
-__all__ = ["CROPPED_LABEL", "GROUND_LABEL", "INVALID_LABEL", "ScanSegmentation", "segment_scan"]
+if TYPE_CHECKING:
+    import pandas
+
+__all__ = ["CROPPED_LABEL", "GROUND_LABEL", "INVALID_LABEL", "NOISE_LABEL", "ScanSegmentation", "segment_scan"]
 
 #: Label of ground points in `ScanSegmentation.labels`.
 GROUND_LABEL: int = _ptseg_rs.GROUND_LABEL
@@ -20,8 +25,14 @@ GROUND_LABEL: int = _ptseg_rs.GROUND_LABEL
 CROPPED_LABEL: int = _ptseg_rs.CROPPED_LABEL
 #: Label of invalid points: a NaN or infinite coordinate (a missing return).
 INVALID_LABEL: int = _ptseg_rs.INVALID_LABEL
+#: Label of noise points: segments under ``min_segment_points`` points.
+NOISE_LABEL: int = _ptseg_rs.NOISE_LABEL
 
 Model = Union[str, "os.PathLike[str]", Callable[[npt.NDArray[np.float32]], Any], None]
+
+#: `segment_scan` warns about an unreliable sensor-height estimate from
+#: this many valid points on (no sweep is smaller).
+_WARN_POINTS = 2000
 
 
 class ScanSegmentation:
@@ -33,7 +44,8 @@ class ScanSegmentation:
             ``k >= 0`` for segment ``k``, ``GROUND_LABEL`` (-1) for ground,
             ``CROPPED_LABEL`` (-2) for points outside the range/height crop,
             ``INVALID_LABEL`` (-3) for points with a NaN or infinite
-            coordinate.
+            coordinate, ``NOISE_LABEL`` (-4) for points of segments under
+            ``min_segment_points``.
         segments: per segment, the ``int64`` indices of its points in the
             input (flat indices for an organised input:
             ``np.unravel_index(segment, labels.shape)`` gives the pixels).
@@ -45,8 +57,17 @@ class ScanSegmentation:
             cropped_height + ground + kept``) and timings in seconds (``prepare_s`` for re-centring,
             crop and ground removal, the search's ``hierarchy_s``,
             ``preprocess_s``, ``scoring_s``, ``search_s``, and ``total_s``
-            for the whole call), plus the search's node counters.
+            for the whole call), plus the search's node counters,
+            ``noise_segments`` and ``noise_points``, ``sensor_height`` (the
+            height the ground was fitted with) and
+            ``sensor_height_estimated`` (True when estimated from the sweep).
         segmentation: the search's own `Segmentation` of the kept points.
+        sensor_height: the sensor height (m) the ground model used, ``None``
+            with ``ground=False``.
+        sensor_height_source: ``"given"`` (the argument), ``"estimated"``
+            (from the sweep), ``"default"`` (1.73 m: no ground plane was
+            found to estimate from) or ``None`` (no ground removal).
+        height_estimate: the `SensorHeightEstimate` when one was made.
     """
 
     def __init__(self, prepared: Any, seg: Any, total_s: float, shape: tuple[int, ...] | None = None) -> None:
@@ -65,6 +86,18 @@ class ScanSegmentation:
         stats["prepare_s"] = prepared.ground_s
         stats.update(seg.stats)
         stats["total_s"] = total_s
+        self.sensor_height: float | None = prepared.sensor_height
+        self.height_estimate: _ptseg_rs.SensorHeightEstimate | None = prepared.height_estimate
+        estimate = self.height_estimate
+        if self.sensor_height is None:
+            self.sensor_height_source: str | None = None
+        elif estimate is None:
+            self.sensor_height_source = "given"
+        else:
+            self.sensor_height_source = "estimated" if estimate.height is not None else "default"
+        if self.sensor_height is not None:
+            stats["sensor_height"] = float(self.sensor_height)
+            stats["sensor_height_estimated"] = self.sensor_height_source == "estimated"
         self.stats = stats
 
     def __len__(self) -> int:
@@ -81,6 +114,21 @@ class ScanSegmentation:
         return _ptseg_rs.segment_geometry(
             self._kept_points, self._kept_labels, method=method, origin=(0.0, 0.0, 0.0), offset=self.origin
         )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The result as `ptseg segment` writes it per cloud (see
+        `ptseg_rs.export.to_dict` and ``schemas/segments.schema.json``)."""
+        from .export import to_dict
+
+        return to_dict(self)
+
+    def to_dataframe(self) -> pandas.DataFrame:
+        """One row per segment (label, points, score, centroid, range,
+        bounds, oriented box, footprint) as a pandas DataFrame; needs the
+        ``pandas`` extra."""
+        from .export import to_dataframe
+
+        return to_dataframe(self)
 
     def __repr__(self) -> str:
         return f"ScanSegmentation(points={len(self.labels)}, segments={len(self)}, ground={self.stats['ground']})"
@@ -120,18 +168,26 @@ def segment_scan(
             moves nothing (pass the sensor position for map-frame clouds:
             ground removal assumes the sensor at the origin).
         ground: remove the ground (zone-wise model, see `remove_ground`).
-        sensor_height, ground_distance, max_step: ground-model overrides
-            (defaults 1.73 m, 0.125 m, 0.25 m).
+        sensor_height: the sensor's height above the ground (m). ``None``
+            (the default) estimates it from the sweep
+            (`estimate_sensor_height`: the lowest dense plane below the
+            sensor) and warns (`SensorHeightWarning`) when the estimate is
+            unreliable (clouds of 2,000 points or more); without any ground
+            plane to estimate from, the ground model falls back to 1.73 m
+            (KITTI's mount).
+        ground_distance, max_step: ground-model overrides (defaults
+            0.125 m, 0.25 m).
         min_range, max_range: xy range crop around the origin (m).
         min_z, max_z: height crop (m, relative to the origin).
         **segment_options: passed to `segment` (``eps``, ``objective``,
-            ``min_points``, ...).
+            ``min_points``, ``min_segment_points``, ...).
 
     Returns:
         A `ScanSegmentation`, one label per input point in input order;
         ground points are labelled ``GROUND_LABEL`` (-1), cropped points
-        ``CROPPED_LABEL`` (-2), invalid ones ``INVALID_LABEL`` (-3), and
-        ``stats`` says how many points each stage removed.
+        ``CROPPED_LABEL`` (-2), invalid ones ``INVALID_LABEL`` (-3), noise
+        ``NOISE_LABEL`` (-4), and ``stats`` says how many points each stage
+        removed and which sensor height the ground model used.
     """
     from .segment import load_model, segment
 
@@ -152,6 +208,17 @@ def segment_scan(
         sensor_height=sensor_height,
         distance=ground_distance,
         max_step=max_step,
+        estimate_sensor_height=ground and sensor_height is None,
     )
+    estimate = prepared.height_estimate
+    # Clouds too small to be a sweep (tests, fragments) are not warned about.
+    if estimate is not None and not estimate.reliable and estimate.points >= _WARN_POINTS:
+        if estimate.height is None:
+            what = f"{estimate.doubt}: the ground model assumes 1.73 m"
+        else:
+            h = estimate.height
+            what = f"the sensor height estimated from the sweep, {h:.2f} m, is unreliable ({estimate.doubt})"
+        warnings.warn(f"{what}; pass sensor_height= (m)", SensorHeightWarning, stacklevel=2)
+    segment_options.setdefault("warn_sweep", False)
     seg = segment(prepared.kept_points, load_model(model, "sweep"), **segment_options)
     return ScanSegmentation(prepared, seg, time.perf_counter() - t0, shape)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Any, Union
 
@@ -11,6 +12,7 @@ import numpy.typing as npt
 
 from . import _ptseg_rs
 from ._ptseg_rs import Segmentation
+from ._warnings import WholeSweepWarning
 from .models import ModelKind
 
 __all__ = ["OBJECTIVES", "load_model", "segment"]
@@ -57,6 +59,8 @@ def segment(
     compare_exact: bool = True,
     batch_size: int | None = None,
     prune: bool = True,
+    min_segment_points: int = 0,
+    warn_sweep: bool = True,
 ) -> Segmentation:
     """Segments a point cloud: hierarchy, objectness, tree search.
 
@@ -97,6 +101,15 @@ def segment(
             in ``SCORER_BATCH_FLOATS``, 4096 of 1024 points, a limit that
             always applies; Ctrl-C is seen between calls).
         prune: for ``"min"``, use the early exit (``False`` scores every node).
+        min_segment_points: segments of the result with fewer points are
+            labelled ``NOISE_LABEL`` (-4; DBSCAN-style noise), counted in
+            ``stats`` (``noise_segments``, ``noise_points``) and left out
+            of ``segments``. 0 (the default) keeps every segment, as the
+            paper's protocol needs.
+        warn_sweep: warn (`WholeSweepWarning`) when the cloud clearly
+            holds ground (`estimate_sensor_height(points).has_ground`): a
+            whole sweep, whose ground and walls this would join into one
+            segment; `segment_scan` removes the ground first.
 
     Returns:
         A :class:`Segmentation`; for an empty cloud, an empty one.
@@ -108,6 +121,8 @@ def segment(
         ModelError: an ONNX file of the wrong shape.
         Exception: whatever the model itself raised, unchanged.
     """
+    if warn_sweep:
+        _warn_if_sweep(points)
     scorer_np: int | None = None
     model = load_model(model)
     if _is_geometric(model):
@@ -132,4 +147,27 @@ def segment(
         batch_size=batch_size,
         prune=prune,
         scorer_num_points=scorer_np,
+        min_segment_points=min_segment_points,
     )
+
+
+#: Clouds smaller than this are not checked for ground (no sweep is).
+_SWEEP_CHECK_POINTS = 2000
+
+
+def _warn_if_sweep(points: npt.ArrayLike) -> None:
+    arr = np.asarray(points)
+    if arr.ndim != 2 or arr.shape[0] < _SWEEP_CHECK_POINTS or arr.shape[1] < 3 or arr.dtype.kind not in "fiu":
+        return  # too small to be a sweep, or not points: `segment` says what is wrong
+    if not np.isfinite(arr[:, :3]).all():
+        return  # `segment` refuses it, naming segment_scan
+    e = _ptseg_rs.estimate_sensor_height(arr)
+    if e.has_ground:
+        warnings.warn(
+            f"{len(arr)} points that look like a whole sweep: {100 * e.ground_share:.0f} % of them lie in a ground "
+            f"plane {e.height:.2f} m below the sensor; segment expects a cloud without background (ground and walls "
+            "would become one segment): use segment_scan, which removes the ground first (warn_sweep=False "
+            "silences this)",
+            WholeSweepWarning,
+            stacklevel=3,
+        )

@@ -52,6 +52,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     options: dict[str, Any] = {"clutter": args.clutter}
     if args.crowds:
         options["crowds"] = args.crowds
+    # Only what differs from the defaults, so earlier runs' outputs (and
+    # their records) stay what they were.
+    if args.sensor is not None:
+        options["sensor"] = args.sensor
+    if args.sensor_height is not None:
+        options["sensor_height"] = args.sensor_height
     items = [SimItem(f"{i:06d}", i, args.seed) for i in range(args.frames)]
     store = FrameStore(args.out, {"simulate": options, "seed": args.seed}) if args.out else None
     with contextlib.ExitStack() as stack:
@@ -88,26 +94,55 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if bag is not None:
         print(f"wrote {bag.count} PointCloud2 messages on {args.topic} to {args.bag}")
     if args.out:
-        print(f"wrote {args.frames} frames to {args.out} (velodyne/, label_2/, calib/)")
+        sensor = options.get("sensor", "hdl64e")
+        height = options.get("sensor_height", 1.73)
+        print(f"wrote {args.frames} frames to {args.out} (velodyne/, label_2/, calib/; {sensor} at {height:g} m)")
     return _finish(summary, args)
 
 
 def _load_points(path: Path) -> np.ndarray:
+    """Every format `read_points` reads (.bin and .npy as stored)."""
     from .stream.frames import read_cloud
 
     return read_cloud(path)
 
 
+def _rows(points: np.ndarray) -> np.ndarray:
+    """An organised ``(H, W, C)`` cloud as ``(H * W, C)`` rows."""
+    return points.reshape(-1, points.shape[-1]) if points.ndim == 3 else points
+
+
+#: Names of the negative labels in the pictures' legends.
+_SWEEP_NAMES = {-1: "ground", -2: "cropped", -4: "noise (small segments)"}
+
+
 def _picture(
-    points: np.ndarray, labels: np.ndarray | None, boxes: object, calib: object, size: int, extent: float
+    points: np.ndarray,
+    labels: np.ndarray | None,
+    boxes: object,
+    calib: object,
+    size: int,
+    extent: float,
+    *,
+    title: str | None = None,
+    names: dict[int, str] | None = None,
+    segment_name: str = "segment",
 ) -> np.ndarray:
-    """A bird's-eye view; with labels, each segment's footprint (convex hull) in its colour."""
+    """A bird's-eye view of the whole scene: every finite point, the
+    negative labels (ground, background) in grey under the segments, each
+    segment's footprint (convex hull) in its colour, truth boxes in white,
+    a title, a scale bar, the sensor and a legend."""
+    pts = _rows(points)
+    finite = np.isfinite(pts[:, :3]).all(axis=1)
+    if not finite.all():
+        pts = pts[finite]
+        labels = None if labels is None else labels[finite]
     outlines = outline_labels = None
     if labels is not None:
-        geo = core.segment_geometry(points, labels)
+        geo = core.segment_geometry(pts, labels)
         outlines, outline_labels = geo.footprints, geo.labels
     return core.render_bev_image(
-        points,
+        pts,
         labels,
         boxes=boxes,
         calib=calib,
@@ -115,6 +150,10 @@ def _picture(
         outline_labels=outline_labels,
         size=size,
         extent=extent,
+        decorate=True,
+        title=title,
+        names=names,
+        segment_name=segment_name,
     )
 
 
@@ -123,20 +162,51 @@ def _side_by_side(left: np.ndarray, right: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.concatenate([left, gap, right], axis=1))
 
 
+def _mode_line(name: str, detection: dict[str, Any], segments: int) -> str:
+    """What `ptseg show --segment` says about the mode it chose."""
+    share = 100 * detection["ground_share"]
+    height = detection["ground_height"]
+    ground = (
+        f"{share:.0f} % of the points in a plane {height:.2f} m below the sensor"
+        if height is not None
+        else "no ground plane below the sensor"
+    )
+    if detection["mode"] == "sweep":
+        how = "a whole sweep" if detection["has_ground"] else "no ground detected"
+        run = "segment_scan (crops, ground removal, then segment)"
+    else:
+        how = "ground detected" if detection["has_ground"] else "a cloud without ground"
+        run = "segment (the paper's protocol, no ground removal)"
+    chosen = (
+        "chosen" if detection["requested"] == "auto" else f"--{'raw' if detection['mode'] == 'sweep' else 'foreground'}"
+    )
+    return f"{name}: {how} ({ground}); mode {detection['mode']} ({chosen}): {run}, {segments} segments"
+
+
 def _cmd_show(args: argparse.Namespace) -> int:
     from .stream.frames import load_npy
 
     path = Path(args.input)
-    points = _load_points(path)
     if args.labels and args.segment:
         raise InvalidArgumentError("give --labels or --segment, not both")
-    labels = load_npy(args.labels) if args.labels else None
+    points = _load_points(path)
+    rows = _rows(points)
+    labels = load_npy(args.labels).reshape(-1) if args.labels else None
+    title = path.name
+    names: dict[int, str] | None = None
     if args.segment:
-        from .segment import segment
+        from .stream.tasks import segment_cloud
 
-        labels = segment(points, args.model).labels
-    if labels is not None and len(labels) != len(points):
-        raise InvalidArgumentError(f"{args.labels}: {len(labels)} labels for {len(points)} points")
+        res = segment_cloud(points, _task_options(args), {})
+        labels = res.labels.reshape(-1)
+        n = res.doc["num_segments"]
+        print(_mode_line(path.name, res.doc["detection"], n))
+        for text in res.doc.get("warnings", []):
+            print(f"ptseg show: warning: {text}", file=sys.stderr)
+        title = f"{path.name}: {n} segments ({'segment_scan' if res.mode == 'sweep' else 'segment'})"
+        names = _SWEEP_NAMES if res.mode == "sweep" else {-4: "noise (small segments)"}
+    if labels is not None and len(labels) != len(rows):
+        raise InvalidArgumentError(f"{args.labels}: {len(labels)} labels for {len(rows)} points")
     boxes = calib = None
     # A KITTI-layout frame: draw its boxes when label_2/ and calib/ sit beside velodyne/.
     root = path.parent.parent
@@ -144,21 +214,34 @@ def _cmd_show(args: argparse.Namespace) -> int:
     if label_file.is_file() and calib_file.is_file():
         boxes, calib = core.read_label(label_file), core.read_calib(calib_file)
     truth = None
+    finite = np.isfinite(rows[:, :3]).all(axis=1)
     if args.truth:
         if boxes is None:
             raise InvalidArgumentError(f"--truth needs {label_file} and {calib_file}")
-        truth = core.ground_truth(points, boxes, calib).point_instance
+        truth = np.full(len(rows), -1, np.int64)
+        truth[finite] = core.ground_truth(rows[finite], boxes, calib).point_instance
     if args.html:
         from .view3d import write_html
 
-        layers = {name: lab for name, lab in (("segments", labels), ("ground truth", truth)) if lab is not None}
+        layers = {name: lab[finite] for name, lab in (("segments", labels), ("ground truth", truth)) if lab is not None}
         out = Path(args.out) if args.out else path.with_suffix(".html")
-        write_html(out, points, layers or None, boxes=boxes, calib=calib, title=path.name)
+        write_html(out, rows[finite], layers or None, boxes=boxes, calib=calib, title=title)
         print(f"wrote {out}")
         return 0
-    image = _picture(points, labels, boxes, calib, args.size, args.extent)
+    image = _picture(rows, labels, boxes, calib, args.size, args.extent, title=title, names=names)
     if truth is not None:
-        image = _side_by_side(_picture(points, truth, boxes, calib, args.size, args.extent), image)
+        left = _picture(
+            rows,
+            truth,
+            boxes,
+            calib,
+            args.size,
+            args.extent,
+            title=f"ground truth: {len([b for b in boxes or [] if not b.is_dontcare])} boxes",
+            names={-1: "outside every box"},
+            segment_name="object",
+        )
+        image = _side_by_side(left, image)
     out = Path(args.out) if args.out else path.with_suffix(".png")
     core.write_png(out, image)
     print(f"wrote {out}")
@@ -171,7 +254,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     frame = core.simulate(args.seed)
     truth = core.ground_truth(frame.points, frame.labels, frame.calib)
-    points, fg_truth, _ = truth.foreground()
+    points, fg_truth, fg_index = truth.foreground()
     t_sim = time.perf_counter() - t0
     print(
         f"simulated scene (seed {args.seed}): {len(frame.points)} points, {len(frame.labels)} objects, "
@@ -191,11 +274,41 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print(format_tables(tables, "md"))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    gt_img = _picture(points, fg_truth.point_instance, frame.labels, frame.calib, 800, 40.0)
-    ours = _picture(points, result.labels, frame.labels, frame.calib, 800, 40.0)
+    # The whole scene: the points outside every box (the paper's protocol
+    # leaves them out) in grey, the ground darker than the rest.
+    ground = core.remove_ground(frame.points).mask
+    scene = np.where(ground, -1, -5).astype(np.int64)
+    gt_labels, ours = scene.copy(), scene.copy()
+    gt_labels[fg_index] = fg_truth.point_instance
+    ours[fg_index] = result.labels
+    names = {-1: "ground", -5: "background"}
+    gt_img = _picture(
+        frame.points,
+        gt_labels,
+        frame.labels,
+        frame.calib,
+        800,
+        40.0,
+        title=f"ground truth: {len(frame.labels)} objects",
+        names=names,
+        segment_name="object",
+    )
+    ours_img = _picture(
+        frame.points,
+        ours,
+        frame.labels,
+        frame.calib,
+        800,
+        40.0,
+        title=f"ptseg ({args.objective}): {n} segments",
+        names={-1: "ground (not segmented)", -5: "background (not segmented)"},
+    )
     picture = out / f"demo_{args.seed:06d}.png"
-    core.write_png(picture, _side_by_side(gt_img, ours))
-    print(f"\nwrote {picture} (left: ground truth, right: ptseg with segment footprints; boxes in white)")
+    core.write_png(picture, _side_by_side(gt_img, ours_img))
+    print(
+        f"\nwrote {picture} (left: ground truth, right: ptseg with segment footprints; the points outside every box, "
+        "which the paper's protocol leaves out, in grey; truth boxes in white)"
+    )
     return 0
 
 
@@ -280,22 +393,40 @@ def _write_segmented(writer: Any, ref: Any, npy: bytes, doc: bytes) -> None:
     writer.write(meta["stamp_ns"], meta["header_stamp_ns"], meta["frame_id"], ref.points, labels, segments)
 
 
-def _cmd_segment(args: argparse.Namespace) -> int:
-    from .stream import FrameStore, SegmentTask, SegmentTaskOptions, run_frames
-    from .stream.sources import CLOUD_SUFFIXES, RAW_SUFFIXES
+def _task_options(args: argparse.Namespace) -> Any:
+    """`SegmentTaskOptions` from the options `_segment_args` adds."""
+    from .stream import SegmentTaskOptions
 
-    opts = SegmentTaskOptions(
+    if args.min_segment_points < 0:
+        raise InvalidArgumentError(f"--min-segment-points: expected a count >= 0, got {args.min_segment_points}")
+    return SegmentTaskOptions(
         model=args.model,
         objective=args.objective,
         seed=args.seed,
-        raw=args.raw,
+        mode="sweep" if args.raw else "foreground" if args.foreground else "auto",
         origin=tuple(args.origin) if args.origin is not None else None,
         min_range=args.min_range,
         max_range=args.max_range,
+        min_z=args.min_z,
+        max_z=args.max_z,
+        ground=not args.no_ground,
+        sensor_height=args.sensor_height,
+        ground_distance=args.ground_distance,
+        max_step=args.max_step,
+        min_segment_points=args.min_segment_points,
     )
+
+
+def _cmd_segment(args: argparse.Namespace) -> int:
+    from .stream import FrameStore, SegmentTask, run_frames
+    from .stream.sources import RAW_SUFFIXES
+
+    opts = _task_options(args)
     if args.out_storage and not args.out_bag:
         raise InvalidArgumentError("--out-storage is the storage of --out-bag: give --out-bag too")
-    source = _source(args, args.inputs, RAW_SUFFIXES if args.raw else CLOUD_SUFFIXES)
+    source = _source(args, args.inputs, RAW_SUFFIXES)
+    modes: dict[str, int] = {}
+    forced_on_ground: list[str] = []
     with contextlib.ExitStack() as stack:
         bag = None
         if args.out_bag:
@@ -313,6 +444,12 @@ def _cmd_segment(args: argparse.Namespace) -> int:
         def keep(ref: Any, res: Any, digest: str) -> None:
             files = res.value["files"]
             store.commit(ref.id, digest, files)
+            mode = res.value["mode"]
+            modes[mode] = modes.get(mode, 0) + 1
+            for text in res.value["warnings"]:
+                print(f"ptseg segment: warning: {ref.id}: {text}", file=sys.stderr)
+            if mode == "foreground" and res.value["has_ground"]:
+                forced_on_ground.append(ref.id)
             if bag is not None:
                 _write_segmented(bag, ref, files[f"{ref.id}.npy"], files[f"{ref.id}.json"])
 
@@ -334,6 +471,27 @@ def _cmd_segment(args: argparse.Namespace) -> int:
             progress=args.progress,
             done_as="written",
         )
+    if modes:
+        how = (
+            "chosen per cloud by the ground check"
+            if opts.mode == "auto"
+            else f"--{'raw' if opts.mode == 'sweep' else 'foreground'}"
+        )
+        runs = {"sweep": "segment_scan: ground removed first", "foreground": "segment: no ground removal"}
+        parts = [
+            f"{modes[m]} {'cloud' if modes[m] == 1 else 'clouds'} as {m} ({runs[m]})"
+            for m in ("sweep", "foreground")
+            if m in modes
+        ]
+        print(f"mode ({how}): {', '.join(parts)}")
+    if forced_on_ground:
+        shown = ", ".join(forced_on_ground[:5]) + (", ..." if len(forced_on_ground) > 5 else "")
+        print(
+            f"ptseg segment: warning: {len(forced_on_ground)} clouds hold ground ({shown}) but --foreground was given: "
+            "their ground and walls become one segment; segment_scan (the default for them, or --raw) removes the "
+            "ground first",
+            file=sys.stderr,
+        )
     if summary.done:
         line = f"wrote labels (.label, .npy) and segments (.json) for {summary.done} clouds to {args.out}"
         if summary.skipped:
@@ -345,6 +503,67 @@ def _cmd_segment(args: argparse.Namespace) -> int:
         topics = ", ".join(f"{t} ({m.split('/')[-1]})" for t, m in bag.topics.items())
         print(f"wrote {bag.count} segmented messages to {args.out_bag} ({bag.storage}): {topics}")
     return _finish(summary, args)
+
+
+def _segment_args(s: argparse.ArgumentParser) -> None:
+    """How a cloud is segmented, shared by `segment` and `show --segment`:
+    the mode, the model and search, every crop and ground option of
+    `segment_scan`, the noise rule."""
+    g = s.add_argument_group(
+        "mode",
+        "A cloud that holds ground (a whole sweep: a large share of its points in a plane under the sensor) is "
+        "segmented by segment_scan (crops, ground removal, then segment), any other cloud by segment (the "
+        "paper's protocol, for clouds without background); the choice is printed and recorded in the JSON",
+    )
+    m = g.add_mutually_exclusive_group()
+    m.add_argument(
+        "--raw",
+        action="store_true",
+        help="always a whole sweep: segment_scan; ground is labelled -1, cropped points -2, invalid (NaN) rows -3 "
+        "(.label: 4294967295, 4294967294, 4294967293)",
+    )
+    m.add_argument(
+        "--foreground", action="store_true", help="always a cloud without background: segment, every point kept"
+    )
+    g.add_argument(
+        "--model",
+        default=None,
+        help="ONNX objectness model (default: the embedded ones, the sweep model for whole sweeps; "
+        "'geometric': size priors)",
+    )
+    g.add_argument("--objective", default="avg", choices=list(OURS))
+    g.add_argument("--seed", type=int, default=0)
+    g.add_argument(
+        "--min-segment-points",
+        type=int,
+        default=0,
+        metavar="N",
+        help="label segments of fewer than N points noise (-4; .label 4294967292); default 0: keep every segment",
+    )
+    c = s.add_argument_group("whole sweeps: crops and ground (segment_scan's options)")
+    c.add_argument("--origin", type=float, nargs=3, default=None, help="sensor position in the file's frame")
+    c.add_argument("--min-range", type=float, default=0.0, help="crop points closer than this (m, xy)")
+    c.add_argument("--max-range", type=float, default=float("inf"), help="crop points farther than this (m, xy)")
+    c.add_argument(
+        "--min-z", type=float, default=float("-inf"), help="crop points lower than this (m, from the sensor)"
+    )
+    c.add_argument(
+        "--max-z", type=float, default=float("inf"), help="crop points higher than this (m, from the sensor)"
+    )
+    c.add_argument("--no-ground", action="store_true", help="keep the ground (crops only)")
+    c.add_argument(
+        "--sensor-height",
+        type=float,
+        default=None,
+        help="sensor height above the ground (m); default: estimated from each sweep (a warning when unreliable)",
+    )
+    c.add_argument(
+        "--ground-distance",
+        type=float,
+        default=None,
+        help="points this close to the ground plane are ground (m, 0.125)",
+    )
+    c.add_argument("--max-step", type=float, default=None, help="largest curb step taken as ground (m, 0.25; 0: off)")
 
 
 def _stream_args(s: argparse.ArgumentParser, inputs: bool = True) -> None:
@@ -374,29 +593,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"ptseg {core.__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
-    s = sub.add_parser("segment", help="segment clouds, datasets or recordings (with --raw: ground removed first)")
+    s = sub.add_parser(
+        "segment", help="segment clouds, datasets or recordings (whole sweeps: ground removed first, by segment_scan)"
+    )
     s.add_argument(
         "inputs",
         nargs="+",
-        help=".bin or .npy files (--raw: also .pcd .ply .las .laz) or folders of them, a KITTI object or "
-        "tracking folder, a split file, or a ROS 1/ROS 2 bag or MCAP file",
+        help=".bin, .npy, .pcd, .ply, .las or .laz files or folders of them, a KITTI object or tracking folder, "
+        "a split file, or a ROS 1/ROS 2 bag or MCAP file",
     )
-    s.add_argument(
-        "--raw",
-        action="store_true",
-        help="a raw sweep: crop and remove the ground first (segment_scan); ground is labelled -1, "
-        "cropped points -2 (.label: 4294967295 and 4294967294); the JSON gains oriented boxes and footprints",
-    )
-    s.add_argument("--origin", type=float, nargs=3, default=None, help="--raw: sensor position in the file's frame")
-    s.add_argument("--min-range", type=float, default=0.0, help="--raw: crop points closer than this (m)")
-    s.add_argument("--max-range", type=float, default=float("inf"), help="--raw: crop points farther than this (m)")
-    s.add_argument(
-        "--model",
-        default=None,
-        help="ONNX objectness model (default: the embedded one; with --raw the embedded sweep model; "
-        "'geometric': size priors)",
-    )
-    s.add_argument("--objective", default="avg", choices=list(OURS))
+    _segment_args(s)
     s.add_argument("--out", default="ptseg-out", help="output folder (a re-run skips frames already done)")
     s.add_argument(
         "--out-bag",
@@ -411,7 +617,6 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["rosbag1", "sqlite3", "mcap"],
         help="--out-bag: a ROS 1 .bag, or a ROS 2 bag folder in sqlite3 or mcap (default: as the input)",
     )
-    s.add_argument("--seed", type=int, default=0)
     _stream_args(s)
     s.set_defaults(func=_cmd_segment)
 
@@ -447,6 +652,15 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--clutter", action="store_true", help="add walls, poles and trees (raw-scan use)")
     s.add_argument("--crowds", type=int, default=0, help="pedestrian crowds (4-16 people) per scene")
+    s.add_argument(
+        "--sensor",
+        default=None,
+        choices=list(core.SENSOR_PRESETS),
+        help="the lidar: its beam layout, resolution, range and noise (default hdl64e, KITTI's)",
+    )
+    s.add_argument(
+        "--sensor-height", type=float, default=None, help="mount height above the ground (m; default 1.73, KITTI's)"
+    )
     s.add_argument("--bag", default=None, help="also write the scans as PointCloud2 messages to this new ROS 2 bag")
     s.add_argument("--topic", default="/points", help="--bag: the topic (default /points)")
     s.add_argument("--storage", default="sqlite3", choices=["sqlite3", "mcap"], help="--bag: storage format")
@@ -454,13 +668,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_simulate)
 
     s = sub.add_parser("show", help="write a bird's-eye picture (or, with --html, a 3-D view) of a cloud")
-    s.add_argument("input", help=".bin or .npy cloud")
+    s.add_argument("input", help="a cloud file: .bin, .npy, .pcd, .ply, .las or .laz")
     s.add_argument("--labels", help=".npy of per-point labels to colour by")
-    s.add_argument("--segment", action="store_true", help="segment the cloud and colour by segment")
     s.add_argument(
-        "--model",
-        default=None,
-        help="with --segment: ONNX objectness model (default: embedded; 'geometric': size priors)",
+        "--segment",
+        action="store_true",
+        help="segment the cloud (as ptseg segment does: segment_scan for a whole sweep) and colour by segment",
     )
     s.add_argument("--truth", action="store_true", help="ground truth beside it (KITTI layout: label_2/, calib/)")
     s.add_argument(
@@ -471,6 +684,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="PNG (or HTML) path (default: beside the input)")
     s.add_argument("--size", type=int, default=800, help="image side in pixels")
     s.add_argument("--extent", type=float, default=40.0, help="metres shown on each side of the sensor")
+    _segment_args(s)
     s.set_defaults(func=_cmd_show)
 
     s = sub.add_parser("demo", help="simulate a scene, segment it, print the error table, draw it")

@@ -65,14 +65,16 @@ def _pointcloud2(ts: Any, ros1: bool, k: int, points: np.ndarray, header_ns: int
         t["sensor_msgs/msg/PointField"](name=n, offset=4 * i, datatype=7, count=1)
         for i, n in enumerate(("x", "y", "z", "intensity"))
     ]
+    # An (H, W, 4) cloud is written organised, H rows of W points.
+    height, width = points.shape[:2] if points.ndim == 3 else (1, len(points))
     return t["sensor_msgs/msg/PointCloud2"](
         header=header,
-        height=1,
-        width=len(points),
+        height=height,
+        width=width,
         fields=fields,
         is_bigendian=False,
         point_step=16,
-        row_step=16 * len(points),
+        row_step=16 * width,
         data=np.ascontiguousarray(points, "<f4").reshape(-1).view(np.uint8),
         is_dense=False,
     )
@@ -135,10 +137,11 @@ def _stamp_ns(header: Any) -> int:
     return int(header.stamp.sec) * 10**9 + int(header.stamp.nanosec)
 
 
-def _cloud_fields(msg: Any) -> np.ndarray:
+def _cloud_fields(msg: Any, height: int = 1) -> np.ndarray:
     names = [(f.name, f.offset, f.datatype) for f in msg.fields]
     assert names == [("x", 0, 7), ("y", 4, 7), ("z", 8, 7), ("intensity", 12, 7), ("label", 16, 5)]
-    assert msg.point_step == 20 and msg.height == 1 and not msg.is_bigendian
+    assert msg.point_step == 20 and msg.height == height and not msg.is_bigendian
+    assert msg.row_step == 20 * msg.width
     dt = np.dtype([("xyzi", "<f4", 4), ("label", "<i4")])
     return np.frombuffer(bytes(msg.data), dt)
 
@@ -173,11 +176,15 @@ def test_out_bag_has_a_labelled_cloud_and_boxes_per_input_message(storage: str, 
         for h in headers:
             assert _stamp_ns(h) == _header_ns(k) and h.frame_id == f"lidar{k % 2}"
 
-        # The cloud as read (NaN point dropped), the labels of the .npy.
+        # The cloud as read, every point where it was (the NaN one labelled
+        # invalid), the labels of the .npy.
         rec = _cloud_fields(pc)
-        kept = cloud[np.isfinite(cloud).all(axis=1)]
-        np.testing.assert_array_equal(rec["xyzi"], kept)
+        finite = np.isfinite(cloud).all(axis=1)
+        kept = cloud[finite]
+        np.testing.assert_array_equal(rec["xyzi"], cloud)
         np.testing.assert_array_equal(rec["label"], labels)
+        assert pc.is_dense == bool(finite.all()) and doc["meta"]["nonfinite"] == (~finite).sum()
+        assert (rec["label"][~finite] == ptseg_rs.INVALID_LABEL).all()
         assert (rec["label"] == ptseg_rs.GROUND_LABEL).sum() >= 1500
         assert rec["label"].max() == len(segments) - 1
 
@@ -203,8 +210,38 @@ def test_out_bag_has_a_labelled_cloud_and_boxes_per_input_message(storage: str, 
             (result,) = det.results
             assert result.hypothesis.class_id == "object" and result.hypothesis.score == seg["score"]
         # The boxes are the oriented L-shape boxes of segment_geometry.
-        geo = ptseg_rs.segment_geometry(kept, labels)
+        geo = ptseg_rs.segment_geometry(kept, labels[finite])
         np.testing.assert_allclose([s["box"]["yaw"] for s in segments], geo.box_yaw, atol=1e-9)
+
+
+@pytest.mark.parametrize("storage", ["rosbag1", "mcap"])
+def test_organised_clouds_keep_their_shape_and_nan_points(storage: str, tmp_path: Path) -> None:
+    """An organised PointCloud2 (a spinning lidar's rings x columns, lost
+    returns as NaN) stays organised: the .npy labels are (H, W), NaN points
+    INVALID_LABEL, and the --out-bag cloud has the input's height and width
+    with every point where it was, as read_points keeps an organised PCD."""
+    # The lowest beams of a simulated sweep (the simulator lists them last), as 16 x 1000.
+    pts = ptseg_rs.simulate(3).points[-16 * 1000 :].reshape(16, 1000, 4).copy()
+    pts[3, 10:40, :3] = np.nan
+    pts[7, 500, 0] = np.inf
+    bag = write_input(_bag_path(tmp_path, storage), storage, [pts])
+    out, out_bag = tmp_path / "out", _bag_path(tmp_path, storage, "segmented")
+    args = ["segment", str(bag), "--model", "geometric", "--out", str(out), "--out-bag", str(out_bag)]
+    assert main(args) == 0
+    labels = np.load(out / "000000.npy")
+    doc = json.loads((out / "000000.json").read_text())
+    assert labels.shape == (16, 1000) and doc["meta"]["shape"] == [16, 1000] and doc["meta"]["nonfinite"] == 31
+    bad = ~np.isfinite(pts[..., :3]).all(axis=-1)
+    assert (labels[bad] == ptseg_rs.INVALID_LABEL).all() and (labels[~bad] != ptseg_rs.INVALID_LABEL).all()
+    np.testing.assert_array_equal(np.fromfile(out / "000000.label", np.uint32), labels.reshape(-1).astype(np.uint32))
+    (_, pc), *_ = read_back(out_bag)[f"{TOPIC}/segmented"]
+    rec = _cloud_fields(pc, height=16)
+    assert pc.width == 1000 and not pc.is_dense
+    np.testing.assert_array_equal(rec["xyzi"], pts.reshape(-1, 4))
+    np.testing.assert_array_equal(rec["label"], labels.reshape(-1))
+    # The same labels as segment_scan on the organised array itself.
+    want = ptseg_rs.segment_scan(pts, "geometric").labels
+    np.testing.assert_array_equal(labels, want)
 
 
 def _md5_ros1(msgdef: str, typename: str) -> str:
@@ -276,7 +313,7 @@ def test_ros1_out_bag_carries_definitions_and_md5sums(tmp_path: Path) -> None:
 def test_out_bag_after_a_finished_run_and_its_errors(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     bag = write_input(tmp_path / "in", "mcap", [_cloud(6), _cloud(7)])
     out = tmp_path / "out"
-    plain = ["segment", str(bag), "--model", "geometric", "--out", str(out)]
+    plain = ["segment", str(bag), "--foreground", "--model", "geometric", "--out", str(out)]
     assert main(plain) == 0
     capsys.readouterr()
     # Every frame is done: the recording is written from the files on disk.
@@ -286,7 +323,7 @@ def test_out_bag_after_a_finished_run_and_its_errors(tmp_path: Path, capsys) -> 
     assert "0 written, 2 skipped (already done), 0 failed" in captured.err
     msgs = read_back(tmp_path / "seg")
     assert [len(v) for v in msgs.values()] == [3 - 1] * 3
-    # Without --raw every point is in a segment.
+    # With --foreground every point is in a segment.
     labels = _cloud_fields(msgs[f"{TOPIC}/segmented"][1][1])["label"]
     np.testing.assert_array_equal(labels, np.load(out / "000001.npy"))
     assert labels.min() == 0

@@ -59,15 +59,25 @@ def test_eval_and_segment_on_simulated_frames(tmp_path: Path, capsys) -> None:  
     assert doc["ap"][0]["method"] == "avg (GT objectness)" and 0 < doc["ap"][0]["AP"] <= 100
     assert main(["eval", str(tmp_path / "sim"), "--methods", "bogus"]) == 1
 
+    # Simulated sweeps hold ground: segment_scan, chosen and said.
     velodyne = tmp_path / "sim" / "velodyne"
     assert main(["segment", str(velodyne), "--out", str(tmp_path / "out")]) == 0
+    assert "2 clouds as sweep (segment_scan: ground removed first)" in capsys.readouterr().out
     for stem in ("000000", "000001"):
         n = len(ptseg_rs.read_bin(velodyne / f"{stem}.bin"))
         labels = np.fromfile(tmp_path / "out" / f"{stem}.label", np.uint32)
         assert labels.shape == (n,)
-        np.testing.assert_array_equal(np.load(tmp_path / "out" / f"{stem}.npy"), labels)
+        npy = np.load(tmp_path / "out" / f"{stem}.npy")
+        assert npy.dtype == np.int64
+        np.testing.assert_array_equal(npy.astype(np.uint32), labels)
         doc = json.loads((tmp_path / "out" / f"{stem}.json").read_text())
-        assert sum(s["num_points"] for s in doc["segments"]) == n
+        assert doc["mode"] == "sweep" and doc["detection"] == {
+            **doc["detection"],
+            "requested": "auto",
+            "has_ground": True,
+        }
+        assert sum(s["num_points"] for s in doc["segments"]) == (npy >= 0).sum()
+        assert (npy == ptseg_rs.GROUND_LABEL).sum() > n / 3
 
 
 def test_demo_prints_the_table_and_draws(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]

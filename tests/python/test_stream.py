@@ -249,7 +249,7 @@ def test_bag_round_trip_then_segment(storage: str, tmp_path: Path) -> None:
         assert [r.id for r in refs] == ["000000", "000001"]
         for r, s in zip(refs, scans, strict=True):
             np.testing.assert_array_equal(r.points, s)
-            assert r.meta["dropped_nonfinite"] == 0
+            assert r.meta["nonfinite"] == 0 and "shape" not in r.meta
     out = tmp_path / "out"
     assert main(["segment", str(bag), "--out", str(out), "--model", "geometric"]) == 0
     labels = np.fromfile(out / "000001.label", np.uint32)
@@ -297,9 +297,15 @@ def test_pointcloud2_layouts() -> None:
         data=data,
         is_dense=False,
     )
-    out, dropped = pointcloud2_to_array(msg)
-    assert dropped == 1
-    np.testing.assert_array_equal(out, pts[[0, 1, 3]].astype(np.float32))
+    # Organised (2 x 2): every point kept where it was, the NaN one too.
+    out, invalid = pointcloud2_to_array(msg)
+    assert invalid == 1
+    np.testing.assert_array_equal(out, pts.astype(np.float32).reshape(2, 2, 4))
+    msg.height, msg.width, msg.row_step = 1, 4, 120
+    msg.data = rec.view(np.uint8).reshape(-1)
+    out, invalid = pointcloud2_to_array(msg)
+    assert invalid == 1 and out.shape == (4, 4)
+    np.testing.assert_array_equal(out, pts.astype(np.float32))
     msg.fields = fields[:2]
     with pytest.raises(ValueError, match="no field y, z"):
         pointcloud2_to_array(msg, "cloud 3")

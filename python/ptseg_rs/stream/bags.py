@@ -157,11 +157,15 @@ def _message(ts: Any, typename: str, **values: Any) -> Any:
 
 
 def pointcloud2_to_array(msg: Any, where: str = "PointCloud2") -> tuple[npt.NDArray[np.float32], int]:
-    """The ``(N, 4)`` float32 x, y, z, intensity of a PointCloud2 message
-    (intensity 0 when the cloud has none) and how many points were dropped
-    for a NaN or infinite coordinate (unorganised drivers mark lost returns
-    so). Honours ``point_step``, ``row_step``, field offsets and datatypes,
-    and ``is_bigendian``; any other field is ignored. Every size the message
+    """The float32 x, y, z, intensity of a PointCloud2 message (intensity 0
+    when the cloud has none), every point kept in message order, and how
+    many have a NaN or infinite coordinate (drivers mark lost returns so).
+    An unorganised cloud (``height`` 1) is ``(N, 4)``, an organised one
+    ``(height, width, 4)``, as `read_points` keeps an organised PCD:
+    anything computed per point lines up with the message, and
+    `segment_scan` labels the invalid points ``INVALID_LABEL``. Honours
+    ``point_step``, ``row_step``, field offsets and datatypes, and
+    ``is_bigendian``; any other field is ignored. Every size the message
     claims is checked against its data before anything is allocated, so a
     damaged message is a `ParseError`, never a large allocation."""
     fields = {f.name: f for f in msg.fields}
@@ -194,9 +198,8 @@ def pointcloud2_to_array(msg: Any, where: str = "PointCloud2") -> tuple[npt.NDAr
     for k, name in enumerate(("x", "y", "z", "w")):
         if name in names:
             out[:, k] = pts[name]
-    finite = np.isfinite(out).all(axis=1)
-    dropped = int(len(out) - finite.sum())
-    return (np.ascontiguousarray(out[finite]) if dropped else out), dropped
+    invalid = int(len(out) - np.isfinite(out[:, :3]).all(axis=1).sum())
+    return (out.reshape(h, w, 4) if h > 1 else out), invalid
 
 
 def bag_storage(path: str | os.PathLike[str]) -> str:
@@ -312,7 +315,7 @@ class BagSource(FrameSource):
         where = self._where(k)
         try:
             msg = rec.deserialize(raw, conn.msgtype)
-            points, dropped = pointcloud2_to_array(msg, where)
+            points, invalid = pointcloud2_to_array(msg, where)
             header = msg.header
             header_ns = int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
             frame_id = str(header.frame_id)
@@ -321,7 +324,10 @@ class BagSource(FrameSource):
         except Exception as e:
             return FrameRef(f"{k:06d}", where, error=f"{where}: not a readable PointCloud2 message: {_text(e)}")
         meta = {"stamp_ns": int(stamp), "header_stamp_ns": header_ns, "frame_id": frame_id}
-        meta["dropped_nonfinite"] = dropped
+        # Kept and labelled INVALID_LABEL (-3), not dropped.
+        meta["nonfinite"] = invalid
+        if points.ndim == 3:
+            meta["shape"] = [int(points.shape[0]), int(points.shape[1])]
         return FrameRef(f"{k:06d}", where, points=points, meta=meta)
 
     def __iter__(self) -> Iterator[FrameRef]:
@@ -476,8 +482,10 @@ class SegmentedBagWriter:
     """A new recording of segmentations, one input message at a time
     (`write`): on ``<topic>/segmented`` the cloud as a PointCloud2 with
     float32 x, y, z, intensity and int32 label (a segment's index, or
-    ``GROUND_LABEL`` -1 and ``CROPPED_LABEL`` -2 for ground and cropped
-    points of a raw sweep); on ``<topic>/segments/markers`` a MarkerArray: a
+    ``GROUND_LABEL`` -1, ``CROPPED_LABEL`` -2, ``INVALID_LABEL`` -3 and
+    ``NOISE_LABEL`` -4), every point of the input where it was: an
+    organised input stays ``height`` x ``width``, its NaN points included
+    (``is_dense`` false when there are any); on ``<topic>/segments/markers`` a MarkerArray: a
     DELETEALL (so RViz drops the previous frame's boxes), then one CUBE per
     segment (its oriented box, the segment's colour, ``marker_lifetime_s``);
     on ``<topic>/segments/detections`` a vision_msgs Detection3DArray: per
@@ -600,8 +608,11 @@ class SegmentedBagWriter:
         ts = self._ts
         pts = np.asarray(points, np.float32)
         lab = np.asarray(labels, np.int64)
-        if pts.ndim != 2 or pts.shape[1] < 3 or lab.shape != (len(pts),):
+        organised = pts.ndim == 3
+        if pts.ndim not in (2, 3) or pts.shape[-1] < 3 or lab.shape != pts.shape[:-1]:
             raise InvalidArgumentError(f"{self.path}: {lab.shape} labels for points {pts.shape}")
+        height, width = pts.shape[:2] if organised else (1, len(pts))
+        pts, lab = pts.reshape(-1, pts.shape[-1]), lab.reshape(-1)
         header = self._header(int(header_stamp_ns), frame_id)
         cloud_topic, markers_topic, detections_topic = list(self.topics)
         cloud = np.zeros(len(pts), np.dtype([("xyzi", "<f4", 4), ("label", "<i4")]))
@@ -617,14 +628,14 @@ class SegmentedBagWriter:
             ts,
             _POINTCLOUD2,
             header=header,
-            height=1,
-            width=len(cloud),
+            height=height,
+            width=width,
             fields=fields,
             is_bigendian=False,
             point_step=cloud.itemsize,
-            row_step=cloud.itemsize * len(cloud),
+            row_step=cloud.itemsize * width,
             data=cloud.view(np.uint8).reshape(-1),
-            is_dense=True,
+            is_dense=bool(np.isfinite(pts[:, :3]).all()),
         )
         self._writer.write(self._conns[cloud_topic], int(log_ns), self._serialize(msg, _POINTCLOUD2))
 

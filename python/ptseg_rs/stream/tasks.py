@@ -9,15 +9,19 @@ import json
 import os
 import tempfile
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from .. import _ptseg_rs as core
 from .._ptseg_rs import InvalidArgumentError, ParseError
+from .._warnings import PtsegWarning
+from ..export import segment_dicts
 from .frames import FrameRef
 from .outputs import FrameStore
 
@@ -27,10 +31,15 @@ __all__ = [
     "EvalStats",
     "EvalTask",
     "EvalTotals",
+    "MODES",
+    "CloudResult",
     "SegmentTaskOptions",
     "SegmentTask",
     "SimItem",
     "SimulateTask",
+    "choose_mode",
+    "segment_cloud",
+    "segment_dicts",
 ]
 
 BASELINES = ("ec", "oracle", "gt-min", "gt-avg")
@@ -324,6 +333,14 @@ class EvalTask:
 
 @dataclass(frozen=True)
 class SegmentTaskOptions:
+    """What `ptseg segment` does with each cloud. ``mode`` ``"auto"`` (the
+    default) runs `segment_scan` on clouds that hold ground
+    (`estimate_sensor_height(...).has_ground`: whole sweeps) and `segment`
+    on the others; ``"sweep"`` (``raw=True``, ``--raw``) and
+    ``"foreground"`` (``--foreground``) force one. The crop and ground
+    options are `segment_scan`'s (``None``: its default);
+    ``min_segment_points`` labels smaller segments noise in both modes."""
+
     model: str | None = None
     objective: str = "avg"
     seed: int = 0
@@ -331,38 +348,144 @@ class SegmentTaskOptions:
     origin: tuple[float, float, float] | None = None
     min_range: float = 0.0
     max_range: float = float("inf")
+    mode: str = "auto"
+    min_z: float = float("-inf")
+    max_z: float = float("inf")
+    ground: bool = True
+    sensor_height: float | None = None
+    ground_distance: float | None = None
+    max_step: float | None = None
+    min_segment_points: int = 0
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise InvalidArgumentError(f"mode {self.mode!r}: expected one of {', '.join(MODES)}")
+        if self.raw:
+            if self.mode == "foreground":
+                raise InvalidArgumentError("raw (a whole sweep) and mode 'foreground' contradict each other")
+            object.__setattr__(self, "mode", "sweep")
+
+    def scan_options(self) -> dict[str, Any]:
+        """The keyword arguments of `segment_scan` (crop and ground)."""
+        return {
+            "origin": self.origin,
+            "min_range": self.min_range,
+            "max_range": self.max_range,
+            "min_z": self.min_z,
+            "max_z": self.max_z,
+            "ground": self.ground,
+            "sensor_height": self.sensor_height,
+            "ground_distance": self.ground_distance,
+            "max_step": self.max_step,
+        }
 
     def as_dict(self) -> dict[str, Any]:
         return {
             "model": self.model,
             "objective": self.objective,
             "seed": self.seed,
-            "raw": self.raw,
+            "mode": self.mode,
             "origin": list(self.origin) if self.origin is not None else None,
             "min_range": self.min_range,
             "max_range": str(self.max_range),
+            "min_z": str(self.min_z),
+            "max_z": str(self.max_z),
+            "ground": self.ground,
+            "sensor_height": self.sensor_height,
+            "ground_distance": self.ground_distance,
+            "max_step": self.max_step,
+            "min_segment_points": self.min_segment_points,
         }
 
 
-def segment_dicts(geo: core.SegmentGeometry, scores: Sequence[float]) -> list[dict[str, object]]:
-    """The JSON entries of the segments: score, counts, boxes, footprint."""
-    return [
-        {
-            "label": int(geo.labels[k]),
-            "score": float(scores[geo.labels[k]]),
-            "num_points": int(geo.num_points[k]),
-            "centroid": geo.centroid[k].tolist(),
-            "range": float(geo.range[k]),
-            "aabb": {"min": geo.aabb_min[k].tolist(), "max": geo.aabb_max[k].tolist()},
-            "box": {
-                "center": geo.box_center[k].tolist(),
-                "size": geo.box_size[k].tolist(),
-                "yaw": float(geo.box_yaw[k]),
-            },
-            "footprint": geo.footprints[k].tolist(),
-        }
-        for k in range(len(geo))
-    ]
+#: ``SegmentTaskOptions.mode``: choose per cloud, or force one.
+MODES = ("auto", "sweep", "foreground")
+
+
+def choose_mode(
+    points: np.ndarray, requested: str = "auto", origin: Sequence[float] | None = None
+) -> tuple[str, dict[str, Any]]:
+    """``"sweep"`` or ``"foreground"`` for `points`, and the record of why
+    (the JSON's ``detection``): ``requested`` as given, the ``mode``
+    chosen, ``has_ground`` and the ground check's figures
+    (`estimate_sensor_height`: the share of points in a low plane under the
+    sensor, its height, how far around the sensor it reaches). ``"auto"``
+    picks ``"sweep"`` exactly when the cloud holds ground; a forced mode is
+    kept and the check still recorded (`ptseg segment` warns when
+    ``"foreground"`` was forced on a cloud with ground). `origin` is the
+    sensor position (default: `segment_scan`'s)."""
+    flat = points.reshape(-1, points.shape[-1]) if points.ndim == 3 else points
+    e = core.estimate_sensor_height(flat, origin=None if origin is None else tuple(float(v) for v in origin))
+    mode = ("sweep" if e.has_ground else "foreground") if requested == "auto" else requested
+    record = {
+        "requested": requested,
+        "mode": mode,
+        "has_ground": bool(e.has_ground),
+        "ground_share": float(e.ground_share),
+        "ground_height": None if e.height is None else float(e.height),
+        "coverage": float(e.coverage),
+    }
+    return mode, record
+
+
+@dataclass
+class CloudResult:
+    """One cloud segmented by `segment_cloud`: per-point labels (int64, the
+    input's shape: ``(N,)`` or ``(H, W)``), the JSON document, the mode
+    used and the search's statistics (and, for a sweep, ``prepare_s``)."""
+
+    labels: npt.NDArray[np.int64]
+    doc: dict[str, Any]
+    mode: str
+    search_stats: dict[str, Any]
+    prepare_s: float | None = None
+
+
+def segment_cloud(points: npt.ArrayLike, opts: SegmentTaskOptions, models: dict[str, Any]) -> CloudResult:
+    """Segments one cloud as `ptseg segment` and `ptseg show --segment`
+    do: in the mode `choose_mode` picks, `segment_scan` (a sweep) or
+    `segment` (a foreground cloud; rows with a NaN or infinite coordinate
+    are left out and labelled ``INVALID_LABEL``). `models` caches the
+    loaded scorer per mode (see `resolve_model`). The warnings ptseg_rs
+    gives on the way (an unreliable sensor-height estimate) are caught and
+    kept in the document's ``warnings``, for the driver to print: a worker's
+    warnings would otherwise go to its own stderr, or, where warnings are
+    errors, fail the frame."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", PtsegWarning)
+        res = _segment_cloud(points, opts, models)
+    said = [str(w.message) for w in caught if issubclass(w.category, PtsegWarning)]
+    if said:
+        res.doc["warnings"] = said
+    for w in caught:
+        if not issubclass(w.category, PtsegWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return res
+
+
+def _segment_cloud(points: npt.ArrayLike, opts: SegmentTaskOptions, models: dict[str, Any]) -> CloudResult:
+    from ..scan import segment_scan
+    from ..segment import segment
+
+    arr = np.asarray(points)
+    mode, detection = choose_mode(arr, opts.mode, opts.origin)
+    if mode not in models:
+        models[mode] = resolve_model(opts.model, sweep=mode == "sweep")
+    model = models[mode]
+    common = {"objective": opts.objective, "seed": opts.seed, "min_segment_points": opts.min_segment_points}
+    if mode == "sweep":
+        res = segment_scan(arr, model, **opts.scan_options(), **common)
+        doc = {"detection": detection, **res.to_dict()}
+        return CloudResult(res.labels, doc, mode, dict(res.segmentation.stats), float(res.stats["prepare_s"]))
+    flat = arr.reshape(-1, arr.shape[-1]) if arr.ndim == 3 else arr
+    finite = np.isfinite(flat[:, :3]).all(axis=1) if flat.ndim == 2 else np.ones(len(flat), bool)
+    labels = np.full(len(flat), core.INVALID_LABEL, np.int64)
+    seg = segment(flat if finite.all() else flat[finite], model, warn_sweep=False, **common)
+    labels[finite] = seg.labels
+    doc = {"detection": detection, **seg.to_dict()}
+    if not finite.all():
+        doc["invalid_points"] = int((~finite).sum())
+    return CloudResult(labels.reshape(arr.shape[:-1]), doc, mode, dict(seg.stats))
 
 
 def _npy_bytes(a: np.ndarray) -> bytes:
@@ -372,75 +495,55 @@ def _npy_bytes(a: np.ndarray) -> bytes:
 
 
 class SegmentTask:
-    """`ptseg segment` on one frame; returns ``{"files": {name: bytes},
-    "stages": ...}``: ``ID.label`` (uint32), ``ID.npy`` and ``ID.json``, for
-    the driver to write atomically. Stages (seconds): ``load_s``, with
-    ``raw`` ``ground_s`` (re-centring, crops, ground removal), then the
-    search's ``hierarchy_s``, ``preprocess_s``, ``scoring_s``, ``search_s``,
-    and ``total_s``."""
+    """`ptseg segment` on one frame (`segment_cloud`); returns ``{"files":
+    {name: bytes}, "stages": ..., "mode": ..., "has_ground": ...}``:
+    ``ID.label`` (uint32; a negative label as its two's complement, ground
+    4294967295), ``ID.npy`` (int64, the input's shape) and ``ID.json``
+    (`to_dict`'s document with the frame's ``input``, ``meta`` and
+    ``detection``), for the driver to write atomically. Stages (seconds):
+    ``load_s``, for a sweep ``ground_s`` (re-centring, crops, ground
+    removal), then the search's ``hierarchy_s``, ``preprocess_s``,
+    ``scoring_s``, ``search_s``, and ``total_s``."""
 
     def __init__(self, options: SegmentTaskOptions) -> None:
         self.options = options
 
     def __call__(self) -> Any:
         opts = self.options
-        model = resolve_model(opts.model, sweep=opts.raw)
+        # Loaded once per worker, for the mode(s) its frames need.
+        models: dict[str, Any] = {}
+        if opts.mode != "auto":
+            models[opts.mode] = resolve_model(opts.model, sweep=opts.mode == "sweep")
 
         def run(ref: FrameRef) -> dict[str, Any]:
-            from ..scan import segment_scan
-            from ..segment import segment
-
             t0 = time.perf_counter()
             points = ref.load().points
             stages = {"load_s": time.perf_counter() - t0}
+            res = segment_cloud(points, opts, models)
             doc: dict[str, Any] = {"input": ref.origin}
             if ref.meta:
                 doc["meta"] = ref.meta
-            if opts.raw:
-                res = segment_scan(
-                    points,
-                    model,
-                    objective=opts.objective,
-                    seed=opts.seed,
-                    origin=opts.origin,
-                    min_range=opts.min_range,
-                    max_range=opts.max_range,
-                )
-                # uint32 .label: ground, cropped and invalid points get the three largest values.
-                labels = res.labels.astype(np.int64).astype(np.uint32)
-                npy = res.labels
-                stats = {k: v for k, v in res.stats.items() if not isinstance(v, float) or k.endswith("_s")}
-                doc.update({"objective": res.segmentation.objective, "raw": True})
-                doc.update(
-                    {
-                        "ground_label": core.GROUND_LABEL,
-                        "cropped_label": core.CROPPED_LABEL,
-                        "invalid_label": core.INVALID_LABEL,
-                        "origin": list(res.origin),
-                        "stages": stats,
-                        "segments": segment_dicts(res.geometry(), res.scores),
-                    }
-                )
-                seg_stats = res.segmentation.stats
+            doc.update(res.doc)
+            if res.prepare_s is not None:
                 # Re-centring, crops and ground removal (segment_scan's prepare_s).
-                stages["ground_s"] = float(res.stats["prepare_s"])
-            else:
-                seg = segment(points, model, objective=opts.objective, seed=opts.seed)
-                labels = seg.labels.astype(np.uint32)
-                npy = labels
-                doc.update({"objective": seg.objective, "objective_value": seg.objective_value})
-                doc["segments"] = segment_dicts(core.segment_geometry(points, labels.astype(np.int64)), seg.scores)
-                seg_stats = seg.stats
+                stages["ground_s"] = res.prepare_s
             for k in ("hierarchy_s", "preprocess_s", "scoring_s", "search_s"):
-                if k in seg_stats:
-                    stages[k] = float(seg_stats[k])
+                if k in res.search_stats:
+                    stages[k] = float(res.search_stats[k])
+            # uint32 .label: ground, cropped, invalid and noise points get the largest values.
             files = {
-                f"{ref.id}.label": labels.tobytes(),
-                f"{ref.id}.npy": _npy_bytes(npy),
+                f"{ref.id}.label": res.labels.reshape(-1).astype(np.uint32).tobytes(),
+                f"{ref.id}.npy": _npy_bytes(res.labels),
                 f"{ref.id}.json": json.dumps(doc, indent=1).encode(),
             }
             stages["total_s"] = time.perf_counter() - t0
-            return {"files": files, "stages": stages}
+            return {
+                "files": files,
+                "stages": stages,
+                "mode": res.mode,
+                "has_ground": doc["detection"]["has_ground"],
+                "warnings": doc.get("warnings", []),
+            }
 
         return run
 

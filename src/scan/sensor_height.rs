@@ -149,16 +149,56 @@ impl SensorHeightEstimate {
     }
 }
 
-/// Which cell of the grid holds `(x, y)`, if any.
-fn cell_of(x: f32, y: f32) -> Option<usize> {
-    let r = (x * x + y * y).sqrt();
-    if !(MIN_RANGE..MAX_RANGE).contains(&r) {
+/// The grid's ring edges, squared (xy range in m², ascending).
+fn ring_edges2() -> [f32; RINGS + 1] {
+    let ratio = (MAX_RANGE / MIN_RANGE).powf(1.0 / RINGS as f32);
+    let mut e = [0f32; RINGS + 1];
+    for (k, v) in e.iter_mut().enumerate() {
+        let r = if k == RINGS { MAX_RANGE } else { MIN_RANGE * ratio.powi(k as i32) };
+        *v = r * r;
+    }
+    e
+}
+
+/// Which cell of the grid holds `(x, y)`, if any (`edges2`: [`ring_edges2`]).
+/// Squared ranges and a polynomial azimuth: this runs for every point.
+fn cell_of(x: f32, y: f32, edges2: &[f32; RINGS + 1]) -> Option<usize> {
+    let r2 = x * x + y * y;
+    if !(r2 >= edges2[0] && r2 < edges2[RINGS]) {
         return None;
     }
-    let ring = (((r / MIN_RANGE).ln() / (MAX_RANGE / MIN_RANGE).ln()) * RINGS as f32) as usize;
-    let a = y.atan2(x).rem_euclid(std::f32::consts::TAU);
-    let sector = ((a / std::f32::consts::TAU) * SECTORS as f32) as usize;
-    Some(ring.min(RINGS - 1) * SECTORS + sector.min(SECTORS - 1))
+    let ring = edges2[1..RINGS].iter().take_while(|&&e| e <= r2).count();
+    let sector = ((azimuth(x, y) / std::f32::consts::TAU) * SECTORS as f32) as usize;
+    Some(ring * SECTORS + sector.min(SECTORS - 1))
+}
+
+/// Azimuth of `(x, y)` in `[0, 2 pi)` to about 1e-5 rad (a minimax atan
+/// on the octant; a point that close to a sector edge may land in the
+/// neighbouring sector, which changes nothing here).
+fn azimuth(x: f32, y: f32) -> f32 {
+    use std::f32::consts::{FRAC_PI_2, PI, TAU};
+    let (ax, ay) = (x.abs(), y.abs());
+    let (lo, hi) = if ax < ay { (ax, ay) } else { (ay, ax) };
+    if hi == 0.0 {
+        return 0.0;
+    }
+    let t = lo / hi;
+    let t2 = t * t;
+    let mut a = t * (0.999_866 + t2 * (-0.330_299_5 + t2 * (0.180_141 + t2 * (-0.085_133 + t2 * 0.020_835_1))));
+    if ax < ay {
+        a = FRAC_PI_2 - a;
+    }
+    if x < 0.0 {
+        a = PI - a;
+    }
+    if y < 0.0 {
+        a = TAU - a;
+    }
+    if a >= TAU {
+        0.0
+    } else {
+        a
+    }
 }
 
 /// The plane through three points with its normal up, `None` when they are
@@ -190,15 +230,18 @@ fn pca_plane(pts: &[[f32; 3]]) -> Option<Plane> {
             m[a] += p[a] as f64 / n;
         }
     }
-    let mut c = Matrix3::<f64>::zeros();
+    let mut acc = [0f64; 6];
     for p in pts {
         let d = [p[0] as f64 - m[0], p[1] as f64 - m[1], p[2] as f64 - m[2]];
-        for a in 0..3 {
-            for b in 0..3 {
-                c[(a, b)] += d[a] * d[b] / n;
-            }
-        }
+        acc[0] += d[0] * d[0];
+        acc[1] += d[0] * d[1];
+        acc[2] += d[0] * d[2];
+        acc[3] += d[1] * d[1];
+        acc[4] += d[1] * d[2];
+        acc[5] += d[2] * d[2];
     }
+    let [xx, xy, xz, yy, yz, zz] = acc.map(|v| v / n);
+    let c = Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz);
     let eig = SymmetricEigen::new(c);
     let k = eig.eigenvalues.imin();
     let mut v = eig.eigenvectors.column(k).into_owned();
@@ -242,19 +285,44 @@ pub fn estimate_sensor_height(xyz: &[[f32; 3]]) -> SensorHeightEstimate {
         range_points: 0,
         points,
     };
-    // Candidates: below the sensor (the ground cannot be above it), in range.
-    let near: Vec<[f32; 3]> =
-        xyz.iter().filter(finite).filter(|p| p[2] < -MIN_HEIGHT + BAND && p[2] > -MAX_HEIGHT - 1.0).copied().collect();
-    let mut by_cell: Vec<Vec<[f32; 3]>> = vec![Vec::new(); RINGS * SECTORS];
-    for p in &near {
-        if let Some(c) = cell_of(p[0], p[1]) {
-            by_cell[c].push(*p);
+    // Candidates: below the sensor (the ground cannot be above it), in
+    // range, bucketed by cell (a counting sort: two passes, one buffer).
+    let edges2 = ring_edges2();
+    let mut cell_ids = Vec::with_capacity(xyz.len());
+    let mut start = vec![0u32; RINGS * SECTORS + 1];
+    let mut range_points = 0usize;
+    for p in xyz.iter().filter(finite) {
+        let c = cell_of(p[0], p[1], &edges2);
+        range_points += c.is_some() as usize;
+        let below = p[2] < -MIN_HEIGHT + BAND && p[2] > -MAX_HEIGHT - 1.0;
+        let id = match c {
+            Some(c) if below => {
+                start[c + 1] += 1;
+                c as u16
+            }
+            _ => u16::MAX,
+        };
+        cell_ids.push(id);
+    }
+    for c in 0..RINGS * SECTORS {
+        start[c + 1] += start[c];
+    }
+    let mut fill = start.clone();
+    let mut near = vec![[0f32; 3]; start[RINGS * SECTORS] as usize];
+    for (p, &c) in xyz.iter().filter(finite).zip(&cell_ids) {
+        if c != u16::MAX {
+            near[fill[c as usize] as usize] = *p;
+            fill[c as usize] += 1;
         }
     }
+    drop(cell_ids);
+    out.range_points = range_points;
     // Per cell (in cell order, so the RANSAC draws are reproducible): the
-    // point at its 10th height percentile, its weight 1 / range.
+    // point at its 10th height percentile, its weight 1 / range. The
+    // selection reorders the cell's points, which nothing below minds.
     let mut reps: Vec<([f32; 3], f32, usize)> = Vec::new();
-    for (c, cell) in by_cell.iter_mut().enumerate() {
+    for c in 0..RINGS * SECTORS {
+        let cell = &mut near[start[c] as usize..start[c + 1] as usize];
         if cell.len() < 3 {
             continue;
         }
@@ -301,14 +369,10 @@ pub fn estimate_sensor_height(xyz: &[[f32; 3]]) -> SensorHeightEstimate {
         }
     }
     let Some((mut plane, _)) = best else { return out };
-    // Refine on the ground points themselves (twice: the band moves with the plane).
-    let in_range = |p: &[f32; 3]| {
-        let r2 = p[0] * p[0] + p[1] * p[1];
-        (MIN_RANGE * MIN_RANGE..MAX_RANGE * MAX_RANGE).contains(&r2)
-    };
+    // Refine on the ground points themselves (twice: the band moves with
+    // the plane). `near` holds every point in range below the sensor.
     for _ in 0..2 {
-        let band: Vec<[f32; 3]> =
-            near.iter().filter(|p| in_range(p) && plane.distance(p).abs() < BAND).copied().collect();
+        let band: Vec<[f32; 3]> = near.iter().filter(|p| plane.distance(p).abs() < BAND).copied().collect();
         match pca_plane(&band) {
             Some(p) if acceptable(&p).is_some() => plane = p,
             _ => break,
@@ -316,14 +380,13 @@ pub fn estimate_sensor_height(xyz: &[[f32; 3]]) -> SensorHeightEstimate {
     }
     let Some(height) = acceptable(&plane) else { return out };
     let (mut sum2, mut count) = (0f64, 0usize);
-    for p in near.iter().filter(|p| in_range(p)) {
+    for p in &near {
         let d = plane.distance(p);
         if d.abs() < BAND {
             sum2 += (d as f64) * (d as f64);
             count += 1;
         }
     }
-    out.range_points = xyz.iter().filter(finite).filter(|p| in_range(p)).count();
     let inliers: Vec<&([f32; 3], f32, usize)> = reps.iter().filter(|r| plane.distance(&r.0).abs() < BAND).collect();
     let mut sectors = [false; SECTORS];
     for r in &inliers {

@@ -108,6 +108,7 @@ def test_wheel_contents(wheel: Path) -> None:
         "ptseg_rs/models/sweep.onnx",
         "ptseg_rs/models/MODEL_CARD.md",
         "ptseg_rs/view3d.html",
+        "ptseg_rs/schemas/segments.schema.json",
         f"{info}/licenses/LICENSE-MIT",
         f"{info}/licenses/LICENSE-APACHE",
     ):
@@ -116,7 +117,7 @@ def test_wheel_contents(wheel: Path) -> None:
     assert not [n for n in names if n.startswith(("tests/", "training/", "benches/"))]
     assert f"Requires-Python: >={VERSIONS[0]}" in metadata
     assert "License-Expression: MIT OR Apache-2.0" in metadata
-    for extra in ("ray", "bag", "test", "bench"):
+    for extra in ("ray", "bag", "pandas", "test", "bench"):
         assert f"Provides-Extra: {extra}" in metadata
 
 

@@ -70,11 +70,16 @@ fn parse_args() -> Result<Args, String> {
 }
 
 /// What Python's `segment_scan(points)` does by default: the default
-/// origin, no crop, ground removal with the default ground model. Spelled
-/// out rather than taken from `ScanOptions::default()`, whose ground
-/// removal is off.
+/// origin, no crop, ground removal with the default ground model and the
+/// sensor height estimated from the sweep. Spelled out rather than taken
+/// from `ScanOptions::default()`.
 fn python_scan_defaults() -> ScanOptions {
-    ScanOptions { origin: None, crop: Crop::default(), ground: Some(GroundConfig::default()) }
+    ScanOptions {
+        origin: None,
+        crop: Crop::default(),
+        ground: Some(GroundConfig::default()),
+        estimate_sensor_height: true,
+    }
 }
 
 /// The KITTI label and calibration files of a `velodyne/ID.bin`.

@@ -11,6 +11,7 @@ use crate::io::formats::RawCloud;
 use crate::python::errors::guard;
 use crate::scan::ground::{remove_ground as rust_remove_ground, GroundConfig, GroundSegmentation};
 use crate::scan::prepare::{default_origin, prepare_scan as rust_prepare_scan, Crop, ScanOptions, StageCounts};
+use crate::scan::sensor_height::{estimate_sensor_height as rust_estimate, SensorHeightEstimate};
 use crate::Error;
 
 /// An optional `(x, y, z)` origin; `None` picks [`default_origin`].
@@ -233,6 +234,12 @@ pub struct PyPreparedScan {
     /// Seconds spent re-centring, cropping and removing the ground.
     #[pyo3(get)]
     ground_s: f64,
+    /// The sensor height (m) the ground model used; None without ground removal.
+    #[pyo3(get)]
+    sensor_height: Option<f32>,
+    /// The estimate, when `estimate_sensor_height=True` asked for one.
+    #[pyo3(get)]
+    height_estimate: Option<Py<PySensorHeight>>,
 }
 
 #[pymethods]
@@ -244,12 +251,15 @@ impl PyPreparedScan {
 
 /// Re-centres `points` on `origin` in float64, crops them, and removes
 /// the ground (zone-wise model with the given overrides; see
-/// `remove_ground`). Rows with a NaN or infinite coordinate are labelled
-/// INVALID_LABEL and take no part. Every point is counted in exactly one
-/// stage. Unknown options raise InvalidArgumentError naming them.
+/// `remove_ground`). With `estimate_sensor_height`, the sensor height is
+/// estimated from the cropped sweep (`estimate_sensor_height`) and replaces
+/// `sensor_height`, which is kept only when no ground plane is found. Rows
+/// with a NaN or infinite coordinate are labelled INVALID_LABEL and take no
+/// part. Every point is counted in exactly one stage. Unknown options raise
+/// InvalidArgumentError naming them.
 #[pyfunction]
 #[pyo3(signature = (points, *, origin = None, ground = true, min_range = 0.0, max_range = f32::INFINITY,
-    min_z = f32::NEG_INFINITY, max_z = f32::INFINITY, **ground_options))]
+    min_z = f32::NEG_INFINITY, max_z = f32::INFINITY, estimate_sensor_height = false, **ground_options))]
 #[allow(clippy::too_many_arguments)]
 fn prepare_scan<'py>(
     py: Python<'py>,
@@ -260,12 +270,14 @@ fn prepare_scan<'py>(
     max_range: f32,
     min_z: f32,
     max_z: f32,
+    estimate_sensor_height: bool,
     ground_options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<PyPreparedScan> {
     guard(|| {
         let raw = raw_from_array_with_invalid(points, "points")?;
         let ground = if ground { Some(ground_config(ground_options)?) } else { None };
-        let options = ScanOptions { origin, crop: Crop { min_range, max_range, min_z, max_z }, ground };
+        let crop = Crop { min_range, max_range, min_z, max_z };
+        let options = ScanOptions { origin, crop, ground, estimate_sensor_height };
         let (p, secs) = py.detach(|| {
             let t = std::time::Instant::now();
             super::signals::interruptible(|| rust_prepare_scan(&raw, &options)).map(|p| (p, t.elapsed().as_secs_f64()))
@@ -277,7 +289,187 @@ fn prepare_scan<'py>(
             kept_points: vec_to_array2(py, p.kept_xyz().into_iter().flatten().collect(), 3)?.unbind(),
             counts: counts_dict(py, &p.counts)?.unbind(),
             ground_s: secs,
+            sensor_height: p.sensor_height,
+            height_estimate: p.height_estimate.map(|e| Py::new(py, PySensorHeight { inner: e })).transpose()?,
         })
+    })
+}
+
+/// What `estimate_sensor_height` found: the ground plane under the
+/// sensor, how sure it is, and whether the cloud holds ground at all.
+#[pyclass(name = "SensorHeightEstimate", module = "ptseg_rs", frozen)]
+pub struct PySensorHeight {
+    inner: SensorHeightEstimate,
+}
+
+#[pymethods]
+impl PySensorHeight {
+    /// Height of the sensor above the ground plane under it (m); None when
+    /// no plane was found below the sensor.
+    #[getter]
+    fn height(&self) -> PyResult<Option<f32>> {
+        guard(|| Ok(self.inner.height))
+    }
+
+    /// (nx, ny, nz, d) of the ground plane n.p + d = 0 (sensor frame).
+    #[getter]
+    fn plane(&self) -> PyResult<Option<(f32, f32, f32, f32)>> {
+        guard(|| Ok(self.inner.plane.map(|p| (p.normal[0], p.normal[1], p.normal[2], p.offset))))
+    }
+
+    /// In [0, 1]: the plane's support times its coverage (0 without a plane).
+    #[getter]
+    fn confidence(&self) -> PyResult<f32> {
+        guard(|| Ok(self.inner.confidence()))
+    }
+
+    /// A plane on at least 12 cells, in a quarter of the directions or
+    /// more, confidence >= 0.2 and residual <= 5 cm.
+    #[getter]
+    fn reliable(&self) -> PyResult<bool> {
+        guard(|| Ok(self.inner.reliable()))
+    }
+
+    /// Why the estimate is not reliable, in words; None when it is.
+    #[getter]
+    fn doubt(&self) -> PyResult<Option<String>> {
+        guard(|| Ok(self.inner.doubt()))
+    }
+
+    /// Whether the cloud holds ground (a whole sweep): a plane with at
+    /// least 20 % of the points from 1 to 40 m in its band (+-0.1 m), on at
+    /// least 48 cells in a third of the directions or more.
+    #[getter]
+    fn has_ground(&self) -> PyResult<bool> {
+        guard(|| Ok(self.inner.has_ground()))
+    }
+
+    /// Share of the points from 1 to 40 m (xy) in the ground band.
+    #[getter]
+    fn ground_share(&self) -> PyResult<f32> {
+        guard(|| Ok(self.inner.ground_share()))
+    }
+
+    /// Points in the ground band (1 to 40 m).
+    #[getter]
+    fn ground_points(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.ground_points))
+    }
+
+    /// Finite points from 1 to 40 m (xy), any height.
+    #[getter]
+    fn range_points(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.range_points))
+    }
+
+    /// Finite points looked at.
+    #[getter]
+    fn points(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.points))
+    }
+
+    /// Cells of the polar grid (14 rings from 1 to 40 m, 36 sectors) with at least 3 points below the sensor.
+    #[getter]
+    fn cells(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.cells))
+    }
+
+    /// Of which on the plane.
+    #[getter]
+    fn inlier_cells(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.inlier_cells))
+    }
+
+    /// Share of the 36 sectors holding an inlier cell.
+    #[getter]
+    fn coverage(&self) -> PyResult<f32> {
+        guard(|| Ok(self.inner.coverage))
+    }
+
+    /// Share of the cells' weight (1 / range) on the plane.
+    #[getter]
+    fn support(&self) -> PyResult<f32> {
+        guard(|| Ok(self.inner.support))
+    }
+
+    /// RMS distance (m) of the band's points to the plane.
+    #[getter]
+    fn residual(&self) -> PyResult<f32> {
+        guard(|| Ok(self.inner.residual))
+    }
+
+    /// Every field above as plain values (the command line's JSON).
+    fn as_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        guard(|| {
+            let e = &self.inner;
+            let d = PyDict::new(py);
+            d.set_item("height", e.height)?;
+            d.set_item("confidence", e.confidence())?;
+            d.set_item("reliable", e.reliable())?;
+            d.set_item("doubt", e.doubt())?;
+            d.set_item("has_ground", e.has_ground())?;
+            d.set_item("ground_share", e.ground_share())?;
+            d.set_item("ground_points", e.ground_points)?;
+            d.set_item("range_points", e.range_points)?;
+            d.set_item("points", e.points)?;
+            d.set_item("cells", e.cells)?;
+            d.set_item("inlier_cells", e.inlier_cells)?;
+            d.set_item("coverage", e.coverage)?;
+            d.set_item("support", e.support)?;
+            d.set_item("residual", e.residual)?;
+            d.set_item("plane", e.plane.map(|p| vec![p.normal[0], p.normal[1], p.normal[2], p.offset]))?;
+            Ok(d)
+        })
+    }
+
+    fn __repr__(&self) -> PyResult<String> {
+        guard(|| {
+            let e = &self.inner;
+            Ok(match e.height {
+                Some(h) => format!(
+                    "SensorHeightEstimate(height={h:.3}, confidence={:.2}, reliable={}, has_ground={}, ground_share={:.2})",
+                    e.confidence(),
+                    if e.reliable() { "True" } else { "False" },
+                    if e.has_ground() { "True" } else { "False" },
+                    e.ground_share()
+                ),
+                None => format!("SensorHeightEstimate(height=None, points={})", e.points),
+            })
+        })
+    }
+}
+
+/// The sensor's height above the ground, from the sweep itself, and the
+/// cheap test of whether a cloud holds ground (`has_ground`).
+///
+/// The lowest dense plane under the sensor: per cell of a polar grid (14
+/// geometric rings from 1 to 40 m, 36 sectors) the point at its 10th
+/// height percentile, a seeded RANSAC over those (planes within 15 degrees
+/// of horizontal, 0.1 to 6 m below the sensor, inliers within 0.1 m
+/// weighted by 1 / range, so the ground under the sensor outweighs far
+/// sidewalks, car roofs and slopes), then two PCA refinements on every
+/// point within 0.1 m of the plane. Rows with a NaN or infinite coordinate
+/// are ignored; `origin` is the sensor position (default as
+/// `remove_ground`). Within 2 cm on simulated sweeps of every preset
+/// sensor at 0.5 to 2.5 m, curbs and slopes included; 1.69-1.78 m on the
+/// real KITTI sweeps (1.73 m mount), 1.31 m on the RELLIS-3D scan (about
+/// 1.25 m).
+#[pyfunction]
+#[pyo3(signature = (points, *, origin = None))]
+fn estimate_sensor_height(
+    py: Python<'_>,
+    points: &Bound<'_, PyAny>,
+    origin: Option<[f64; 3]>,
+) -> PyResult<PySensorHeight> {
+    guard(|| {
+        let raw = raw_from_array_with_invalid(points, "points")?;
+        let o = origin_of(origin, &raw)?;
+        let inner = py.detach(|| -> crate::Result<SensorHeightEstimate> {
+            let (cloud, _) = raw.recentred_keeping_invalid(o)?;
+            let xyz: Vec<[f32; 3]> = (0..raw.len()).filter(|&k| raw.is_valid(k)).map(|k| cloud.xyz(k)).collect();
+            Ok(rust_estimate(&xyz))
+        })?;
+        Ok(PySensorHeight { inner })
     })
 }
 
@@ -296,6 +488,9 @@ pub fn counts_dict<'py>(py: Python<'py>, c: &StageCounts) -> PyResult<Bound<'py,
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyGroundResult>()?;
     m.add_class::<PyPreparedScan>()?;
+    m.add_class::<PySensorHeight>()?;
+    m.add_function(wrap_pyfunction!(estimate_sensor_height, m)?)?;
+    m.add("NOISE_LABEL", crate::segment::segmentation::NOISE_LABEL)?;
     m.add_function(wrap_pyfunction!(prepare_scan, m)?)?;
     m.add("GROUND_LABEL", crate::scan::prepare::GROUND_LABEL)?;
     m.add("CROPPED_LABEL", crate::scan::prepare::CROPPED_LABEL)?;

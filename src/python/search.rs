@@ -19,7 +19,7 @@ use crate::segment::features::{preprocess as rs_preprocess, FeatureConfig, Featu
 use crate::segment::pipeline::{segment_with_hierarchy, SegmentOptions};
 use crate::segment::score::{GeometricScorer, Objectness};
 use crate::segment::search::Objective;
-use crate::segment::segmentation::Segmentation;
+use crate::segment::segmentation::{Segmentation, NOISE_LABEL, NOISE_POINT};
 use crate::Error;
 
 /// A Python callable `(B, P, 3) float32 -> B scores` as an [`Objectness`].
@@ -153,7 +153,7 @@ fn preprocess<'py>(
 #[pyo3(signature = (
     points, scorer = None, *, eps = None, objective = "avg", min_points = 10, small_score = 0.0,
     num_points = 1024, votes = 1, seed = 0, clip_scores = false, compare_exact = true,
-    batch_size = None, prune = true, scorer_num_points = None, keep_hierarchy = false
+    batch_size = None, prune = true, scorer_num_points = None, keep_hierarchy = false, min_segment_points = 0
 ))]
 #[allow(clippy::too_many_arguments)]
 fn segment(
@@ -173,6 +173,7 @@ fn segment(
     prune: bool,
     #[pyo3(from_py_with = args::scorer_num_points)] scorer_num_points: Option<usize>,
     keep_hierarchy: bool,
+    #[pyo3(from_py_with = args::min_segment_points)] min_segment_points: usize,
 ) -> PyResult<PySegmentation> {
     guard(|| {
         let objective: Objective = objective.parse()?;
@@ -186,6 +187,7 @@ fn segment(
             compare_exact,
             batch_size,
             prune,
+            min_segment_points,
             ..SegmentOptions::default()
         };
         if let Some(eps) = eps {
@@ -208,7 +210,7 @@ fn segment(
                     true => Some(Py::new(py, PyHierarchy::new(py, hierarchy)?)?),
                     false => None,
                 };
-                Ok(PySegmentation { inner: seg, hierarchy })
+                Ok(PySegmentation { inner: seg, hierarchy, points: Some(xyz) })
             }
             Err(e) => {
                 if let Scorer::Python(PyScorer { raised: Some(raised), .. }) = scorer {
@@ -220,27 +222,77 @@ fn segment(
     })
 }
 
-/// The result of `segment`: every point in exactly one segment.
+/// The result of `segment`: every point in exactly one segment, or noise
+/// (`min_segment_points`).
 #[pyclass(name = "Segmentation", module = "ptseg_rs", frozen)]
 pub struct PySegmentation {
     inner: Segmentation,
     /// The hierarchy searched, when `segment` was asked to keep it.
     hierarchy: Option<Py<PyHierarchy>>,
+    /// The points segmented (`segment` keeps them for `to_dict`); `None`
+    /// for a search over given scores.
+    points: Option<Vec<[f32; 3]>>,
 }
 
 // For the evaluation bindings, which search nodes scored outside a model.
 impl PySegmentation {
     pub(crate) fn from_rust(inner: Segmentation) -> Self {
-        PySegmentation { inner, hierarchy: None }
+        PySegmentation { inner, hierarchy: None, points: None }
     }
+}
+
+/// `ptseg_rs.export.<function>(seg, *args, **kwargs)`: the exports are
+/// written once, in Python, for `Segmentation` and `ScanSegmentation` alike.
+fn export<'py>(
+    slf: &Bound<'py, PySegmentation>,
+    function: &str,
+    kwargs: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let module = slf.py().import("ptseg_rs.export")?;
+    module.getattr(function)?.call((slf,), kwargs)
 }
 
 #[pymethods]
 impl PySegmentation {
-    /// Per-point segment index, shape (N,); segment k is `segments[k]`.
+    /// Per-point segment index, shape (N,); segment k is `segments[k]`;
+    /// NOISE_LABEL (-4) for points of segments under `min_segment_points`.
     #[getter]
     fn labels<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<i64>>> {
-        guard(|| Ok(vec_to_array1(py, self.inner.labels.iter().map(|&l| l as i64).collect())))
+        guard(|| {
+            let labels = self.inner.labels.iter().map(|&l| if l == NOISE_POINT { NOISE_LABEL } else { l as i64 });
+            Ok(vec_to_array1(py, labels.collect()))
+        })
+    }
+
+    /// The (N, 3) points segmented (a copy); None for a search over given
+    /// scores (`search_scores`).
+    #[getter]
+    fn points<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, numpy::PyArray2<f32>>>> {
+        guard(|| {
+            self.points
+                .as_ref()
+                .map(|p| super::arrays::vec_to_array2(py, p.iter().flatten().copied().collect(), 3))
+                .transpose()
+        })
+    }
+
+    /// The result as `ptseg segment` writes it per cloud: mode, objective,
+    /// counts and timings, and per segment its label, score, points,
+    /// centroid, range, bounds, oriented box and footprint
+    /// (`ptseg_rs.export.to_dict`; schema `ptseg_rs/schemas/segments.schema.json`).
+    /// The geometry is computed from the points segmented, or from `points`
+    /// (needed for a `search_scores` result).
+    #[pyo3(signature = (**kwargs))]
+    fn to_dict<'py>(slf: &Bound<'py, Self>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+        guard(|| export(slf, "to_dict", kwargs))
+    }
+
+    /// One row per segment of `to_dict`'s document as a pandas DataFrame
+    /// (`ptseg_rs.export.COLUMNS`); ImportError naming the ``pandas`` extra
+    /// without pandas.
+    #[pyo3(signature = (**kwargs))]
+    fn to_dataframe<'py>(slf: &Bound<'py, Self>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+        guard(|| export(slf, "to_dataframe", kwargs))
     }
 
     /// The point indices of each segment, in label order.
@@ -299,8 +351,8 @@ impl PySegmentation {
     }
 
     /// Counters (nodes, nodes_searched, nodes_scored, nodes_pruned, nodes_small,
-    /// scorer_calls, scorer_items) and timings in seconds (hierarchy_s,
-    /// preprocess_s, scoring_s, search_s, total_s).
+    /// scorer_calls, scorer_items, noise_segments, noise_points) and timings
+    /// in seconds (hierarchy_s, preprocess_s, scoring_s, search_s, total_s).
     #[getter]
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         guard(|| {
@@ -318,6 +370,8 @@ impl PySegmentation {
             d.set_item("scoring_s", s.scoring_s)?;
             d.set_item("search_s", s.search_s)?;
             d.set_item("total_s", s.total_s)?;
+            d.set_item("noise_segments", s.noise_segments)?;
+            d.set_item("noise_points", s.noise_points)?;
             Ok(d)
         })
     }

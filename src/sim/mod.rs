@@ -30,7 +30,7 @@ pub use people::{
     TOP_MARGIN,
 };
 pub use scene::{generate, wrap_angle, Bodies, Ground, ObjectClass, Part, Scene, SceneConfig, SimObject};
-pub use sensor::Sensor;
+pub use sensor::{Sensor, SENSOR_PRESETS};
 
 #[cfg(test)]
 mod tests {

@@ -1,9 +1,22 @@
 //! The defaults every entry point shares, defined once. The Python package
 //! reads them from the extension module instead of restating them.
+//!
+//! Two sets: the paper's, for [`crate::segment`] on foreground clouds (its
+//! protocol and its figures), and the sweep defaults of
+//! [`crate::segment_scan`] (a whole sweep after ground removal), which
+//! [`crate::SegmentOptions::sweep`] and [`crate::ScanOptions::default`]
+//! hold. Why each sweep default has its value, and what it was measured
+//! on, is in `benches/README.md` ("Sweep defaults").
+
+use crate::segment::search::Objective;
 
 /// Hierarchy thresholds (metres, strictly descending): the paper's four
 /// Euclidean-clustering levels.
 pub const DEFAULT_EPS: [f32; 4] = [2.0, 1.0, 0.5, 0.25];
+
+/// The factor on z of the hierarchy's connectivity: 1, plain Euclidean
+/// distance (the paper's).
+pub const DEFAULT_Z_SCALE: f32 = 1.0;
 
 /// Nodes with fewer points are not scored: the paper drops segments under
 /// 10 points from training, so a model has never seen them and its score
@@ -13,3 +26,44 @@ pub const DEFAULT_MIN_POINTS: usize = 10;
 /// Points per preprocessed segment when the scorer does not say (the
 /// paper's 1024).
 pub const DEFAULT_NUM_POINTS: usize = 1024;
+
+/// Sweep hierarchy thresholds (metres, on the z-scaled coordinates of
+/// [`SWEEP_Z_SCALE`]): a 3 m top keeps objects with a stray point or a gap
+/// whole, 1.5 m sits between 2 and 1. Every one is an integer multiple of
+/// the finest, so all levels share one sort of the points.
+pub const SWEEP_EPS: [f32; 6] = [3.0, 2.0, 1.5, 1.0, 0.5, 0.25];
+
+/// Sweep connectivity on `(x, y, 0.5 z)`: single linkage of
+/// `sqrt(dx² + dy² + (0.5 dz)²)`, so vertical gaps count half. Objects
+/// standing side by side are split by their horizontal gap, while a tall
+/// object's own vertical gaps (a car's windows, a cyclist's frame) keep it
+/// whole.
+pub const SWEEP_Z_SCALE: f32 = 0.5;
+
+/// The sweep objective: the exact maximiser of the mean score.
+pub const SWEEP_OBJECTIVE: Objective = Objective::AvgExact;
+
+/// Sweep size gate (m): a node whose horizontal extent (the diagonal of its
+/// axis-aligned xy box) exceeds this is no object; it gets score 0 without
+/// being shown to the model.
+pub const SWEEP_MAX_EXTENT: f32 = 25.0;
+
+/// Sweep size gate (m): a node taller than this (its z extent) is no
+/// object; it gets score 0 without being shown to the model.
+pub const SWEEP_MAX_HEIGHT: f32 = 4.5;
+
+/// Sweep score sharing: a node holding at least this share of the points
+/// of the nearest ancestor the model scored takes that ancestor's score.
+pub const SWEEP_SHARE_RATIO: f32 = 0.9;
+
+/// Sweep nodes with fewer points are not scored (see
+/// [`DEFAULT_MIN_POINTS`]).
+pub const SWEEP_MIN_POINTS: usize = 12;
+
+/// Ground re-attachment (m): a ground point higher than this above the
+/// plane that judged it is a candidate to go back to the objects.
+pub const REATTACH_HEIGHT: f32 = 0.1;
+
+/// Ground re-attachment (m): a candidate within this distance (3-D) of a
+/// non-ground point goes back to non-ground. 0 disables re-attachment.
+pub const REATTACH_RADIUS: f32 = 0.7;

@@ -61,7 +61,10 @@ mod python;
 
 // --- core types ---------------------------------------------------------------
 pub use cloud::{check_finite, PointCloud, FIELDS};
-pub use defaults::{DEFAULT_EPS, DEFAULT_MIN_POINTS, DEFAULT_NUM_POINTS};
+pub use defaults::{
+    DEFAULT_EPS, DEFAULT_MIN_POINTS, DEFAULT_NUM_POINTS, DEFAULT_Z_SCALE, REATTACH_HEIGHT, REATTACH_RADIUS, SWEEP_EPS,
+    SWEEP_MAX_EXTENT, SWEEP_MAX_HEIGHT, SWEEP_MIN_POINTS, SWEEP_OBJECTIVE, SWEEP_SHARE_RATIO, SWEEP_Z_SCALE,
+};
 pub use error::{Error, Result};
 pub use interrupt::{check as check_interrupt, with_hook as with_interrupt_hook};
 pub use limits::{available_memory, MAX_BATCH_FLOATS, MAX_NUM_POINTS, MAX_VOTES, SCORER_BATCH_FLOATS};
@@ -87,10 +90,13 @@ pub use scan::boxes::{
     convex_hull, describe, describe_segments, min_area_rect, Aabb, BoxMethod, OrientedBox, SegmentGeometry,
     LSHAPE_MAX_POINTS,
 };
-pub use scan::ground::{remove_ground, BinStatus, GroundBin, GroundConfig, GroundModel, GroundSegmentation, Plane};
+pub use scan::ground::{
+    fit_ground, reattach_ground, remove_ground, BinStatus, GroundBin, GroundConfig, GroundModel, GroundSegmentation,
+    Plane,
+};
 pub use scan::prepare::{
-    default_origin, prepare_scan, segment_scan, Crop, PreparedScan, ScanOptions, ScanSegmentation, StageCounts,
-    CROPPED_LABEL, GROUND_LABEL, INVALID_LABEL, SENSOR_FRAME_RADIUS,
+    default_origin, prepare_scan, segment_scan, Crop, PrepareTimes, PreparedScan, ScanOptions, ScanSegmentation,
+    StageCounts, CROPPED_LABEL, GROUND_LABEL, INVALID_LABEL, SENSOR_FRAME_RADIUS,
 };
 
 // --- segment: hierarchy, tree, scoring, search --------------------------------

@@ -6,7 +6,7 @@ import os
 from collections.abc import Callable, Iterator, Sequence
 from os import PathLike
 from pathlib import Path
-from typing import Literal, TypedDict, final, overload
+from typing import Any, Literal, TypedDict, final, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -413,6 +413,7 @@ def build_hierarchy(
     eps: Sequence[float] = (2.0, 1.0, 0.5, 0.25),
     *,
     method: Literal["grid", "parry-bvh"] = "grid",
+    z_scale: float = 1.0,
 ) -> Hierarchy:
     """Builds the Euclidean-clustering hierarchy of a point cloud.
 
@@ -421,11 +422,16 @@ def build_hierarchy(
     thresholds in metres, positive, finite and strictly descending; level
     ``k`` holds the connected components of the graph "distance <= eps[k]",
     nested inside level ``k - 1``. ``method`` is ``"grid"`` (default, fastest)
-    or ``"parry-bvh"``; both give the same hierarchy. Runs without the GIL.
+    or ``"parry-bvh"``; both give the same hierarchy. ``z_scale`` (positive,
+    finite) scales z for the connectivity only: the levels are the Euclidean
+    clusterings of ``(x, y, z_scale * z)`` (each scaled z rounded to
+    float32), the single-linkage dendrogram of ``sqrt(dx² + dy² + (z_scale
+    dz)²)``; 1 is plain Euclidean distance, `segment_scan` uses
+    ``SWEEP_Z_SCALE``. Runs without the GIL.
 
-    Raises InvalidArgumentError for a bad ``eps``, ``method`` or array shape,
-    NonFiniteError for a NaN or infinite coordinate. An empty cloud gives an
-    empty hierarchy.
+    Raises InvalidArgumentError for a bad ``eps``, ``z_scale``, ``method`` or
+    array shape, NonFiniteError for a NaN or infinite coordinate. An empty
+    cloud gives an empty hierarchy.
     """
 
 def euclidean_clusters(
@@ -691,6 +697,29 @@ DEFAULT_EPS: tuple[float, ...]
 DEFAULT_MIN_POINTS: int
 #: Points per preprocessed segment when the scorer does not say.
 DEFAULT_NUM_POINTS: int
+#: The factor on z of `segment`'s connectivity (1: Euclidean distance).
+DEFAULT_Z_SCALE: float
+#: `segment_scan`'s hierarchy thresholds (m, on the z-scaled coordinates).
+SWEEP_EPS: tuple[float, ...]
+#: `segment_scan`'s factor on z of the connectivity.
+SWEEP_Z_SCALE: float
+#: `segment_scan`'s objective.
+SWEEP_OBJECTIVE: str
+#: `segment_scan`'s size gate on a node's xy box diagonal (m).
+SWEEP_MAX_EXTENT: float
+#: `segment_scan`'s size gate on a node's height (m).
+SWEEP_MAX_HEIGHT: float
+#: `segment_scan`'s ``min_points``.
+SWEEP_MIN_POINTS: int
+#: `segment_scan`'s score sharing ratio (0: none).
+SWEEP_SHARE_RATIO: float
+#: Ground re-attachment: least height above the plane of a candidate (m).
+REATTACH_HEIGHT: float
+#: Ground re-attachment: reach to a non-ground point (m); 0 disables it.
+REATTACH_RADIUS: float
+#: `segment_scan`'s defaults by keyword (Rust's ScanOptions::default() and
+#: SegmentOptions::sweep()).
+SCAN_DEFAULTS: dict[str, Any]
 #: Most points per preprocessed segment (`num_points`, a model's P).
 MAX_NUM_POINTS: int
 #: Most resamplings per segment (`votes`).
@@ -792,6 +821,10 @@ def segment(
     batch_size: int | None = None,
     prune: bool = True,
     scorer_num_points: int | None = None,
+    z_scale: float = 1.0,
+    max_extent: float = ...,
+    max_height: float = ...,
+    share_ratio: float = 0.0,
 ) -> Segmentation:
     """The pipeline behind `ptseg_rs.segment` (which documents the options);
     `scorer` must be a callable or None (geometric scorer)."""
@@ -910,6 +943,10 @@ class GroundResult:
     def global_plane(self) -> tuple[float, float, float, float]:
         """(nx, ny, nz, d) of the fallback plane n.p + d = 0 (sensor frame)."""
     @property
+    def reattached(self) -> int:
+        """Points the planes called ground and re-attachment gave back (not
+        ground in `mask`)."""
+    @property
     def bins(self) -> dict[str, object]:
         """The per-bin ground model: arrays zone, ring, sector, points, ground
         (int64, shape (B,)), plane and step ((B, 4) nx, ny, nz, d in the
@@ -932,6 +969,8 @@ class _GroundOptions(TypedDict, total=False):
     max_step: float | None
     elevation: list[float] | None
     flatness: list[float] | None
+    reattach_height: float | None
+    reattach_radius: float | None
 
 def remove_ground(
     points: npt.ArrayLike,
@@ -952,6 +991,13 @@ def remove_ground(
     parameters with a 1.73 m sensor height: zone_edges [2.7, 12.36, 22.03,
     41.35, 80], rings [2, 4, 4, 4], sectors [16, 32, 54, 32], distance and
     seed_margin 0.125 m, uprightness 0.707, max_step 0.25 m.
+
+    Then re-attachment gives object bases back: a ground point more than
+    `reattach_height` (0.1 m) above the plane that judged it and within
+    `reattach_radius` (0.7 m, 3-D) of a non-ground point becomes non-ground
+    (one pass: only points that were non-ground vouch); the planes near an
+    object are pulled up by its underside, which takes its lowest points.
+    `reattach_radius=0` turns it off.
 
     `points` is (N, 3) or (N, 4+), float32 or float64, with the sensor at
     `origin` (default: (0, 0, 0) for clouds whose per-axis median point is
@@ -1060,10 +1106,15 @@ class PreparedScan:
     @property
     def counts(self) -> dict[str, int]:
         """input, invalid, cropped_range, cropped_height, ground, kept (input is
-        their sum)."""
+        their sum), and reattached: how many of the kept points re-attachment
+        gave back."""
     @property
     def ground_s(self) -> float:
         """Seconds spent re-centring, cropping and removing the ground."""
+    @property
+    def times(self) -> dict[str, float]:
+        """The split of `ground_s` (seconds): crop_s (re-centring, crops),
+        ground_fit_s (the ground model), reattach_s (re-attachment)."""
 
 def prepare_scan(
     points: npt.ArrayLike,
@@ -1081,3 +1132,6 @@ def prepare_scan(
     `remove_ground`). Rows with a NaN or infinite coordinate are labelled
     INVALID_LABEL and take no part. Every point is counted in exactly one
     stage. Unknown options raise InvalidArgumentError naming them."""
+
+def _segment_scan_rust_defaults(points: npt.ArrayLike) -> npt.NDArray[np.int64]:
+    """Rust's `segment_scan` with Rust's defaults and the geometric scorer (for tests)."""

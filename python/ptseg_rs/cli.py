@@ -281,12 +281,14 @@ def _write_segmented(writer: Any, ref: Any, npy: bytes, doc: bytes) -> None:
 
 
 def _cmd_segment(args: argparse.Namespace) -> int:
+    from .scan import SCAN_DEFAULTS
     from .stream import FrameStore, SegmentTask, SegmentTaskOptions, run_frames
     from .stream.sources import CLOUD_SUFFIXES, RAW_SUFFIXES
 
     opts = SegmentTaskOptions(
         model=args.model,
-        objective=args.objective,
+        # A whole sweep takes segment_scan's objective unless one is given.
+        objective=args.objective or (SCAN_DEFAULTS["objective"] if args.raw else "avg"),
         seed=args.seed,
         raw=args.raw,
         origin=tuple(args.origin) if args.origin is not None else None,
@@ -396,7 +398,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="ONNX objectness model (default: the embedded one; with --raw the embedded sweep model; "
         "'geometric': size priors)",
     )
-    s.add_argument("--objective", default="avg", choices=list(OURS))
+    s.add_argument(
+        "--objective", default=None, choices=list(OURS), help="default: avg; with --raw segment_scan's (avg-exact)"
+    )
     s.add_argument("--out", default="ptseg-out", help="output folder (a re-run skips frames already done)")
     s.add_argument(
         "--out-bag",

@@ -12,7 +12,7 @@ import numpy.typing as npt
 
 from . import _ptseg_rs
 
-__all__ = ["CROPPED_LABEL", "GROUND_LABEL", "INVALID_LABEL", "ScanSegmentation", "segment_scan"]
+__all__ = ["CROPPED_LABEL", "GROUND_LABEL", "INVALID_LABEL", "SCAN_DEFAULTS", "ScanSegmentation", "segment_scan"]
 
 #: Label of ground points in `ScanSegmentation.labels`.
 GROUND_LABEL: int = _ptseg_rs.GROUND_LABEL
@@ -42,8 +42,11 @@ class ScanSegmentation:
         stats: per-stage point counts (``input``, ``invalid``,
             ``cropped_range``, ``cropped_height``, ``ground``, ``kept``,
             ``segments``; ``input == invalid + cropped_range +
-            cropped_height + ground + kept``) and timings in seconds (``prepare_s`` for re-centring,
-            crop and ground removal, the search's ``hierarchy_s``,
+            cropped_height + ground + kept``; ``reattached`` of the kept
+            points were given back by re-attachment) and timings in seconds
+            (``prepare_s`` for re-centring, crop and ground removal, split
+            into ``crop_s``, ``ground_fit_s`` and ``reattach_s``; the
+            search's ``hierarchy_s``,
             ``preprocess_s``, ``scoring_s``, ``search_s``, and ``total_s``
             for the whole call), plus the search's node counters.
         segmentation: the search's own `Segmentation` of the kept points.
@@ -63,6 +66,9 @@ class ScanSegmentation:
         stats: dict[str, float] = dict(prepared.counts)
         stats["segments"] = len(self.segments)
         stats["prepare_s"] = prepared.ground_s
+        # The split of prepare_s: re-centring and crops, the ground model's
+        # fit, re-attachment.
+        stats.update(prepared.times)
         stats.update(seg.stats)
         stats["total_s"] = total_s
         self.stats = stats
@@ -86,23 +92,44 @@ class ScanSegmentation:
         return f"ScanSegmentation(points={len(self.labels)}, segments={len(self)}, ground={self.stats['ground']})"
 
 
+#: `segment_scan`'s defaults, read from the extension module (Rust's
+#: ``ScanOptions::default()`` and ``SegmentOptions::sweep()``), never restated.
+SCAN_DEFAULTS: dict[str, Any] = dict(_ptseg_rs.SCAN_DEFAULTS)
+_D = SCAN_DEFAULTS
+
+
 def segment_scan(
     points: npt.ArrayLike,
     model: Model = None,
     *,
-    origin: Sequence[float] | None = None,
-    ground: bool = True,
-    sensor_height: float | None = None,
-    ground_distance: float | None = None,
-    max_step: float | None = None,
-    min_range: float = 0.0,
-    max_range: float = float("inf"),
-    min_z: float = float("-inf"),
-    max_z: float = float("inf"),
+    origin: Sequence[float] | None = _D["origin"],
+    ground: bool = _D["ground"],
+    sensor_height: float = _D["sensor_height"],
+    ground_distance: float = _D["ground_distance"],
+    max_step: float = _D["max_step"],
+    reattach_height: float = _D["reattach_height"],
+    reattach_radius: float = _D["reattach_radius"],
+    min_range: float = _D["min_range"],
+    max_range: float = _D["max_range"],
+    min_z: float = _D["min_z"],
+    max_z: float = _D["max_z"],
+    eps: Sequence[float] = _D["eps"],
+    z_scale: float = _D["z_scale"],
+    objective: str = _D["objective"],
+    min_points: int = _D["min_points"],
+    max_extent: float = _D["max_extent"],
+    max_height: float = _D["max_height"],
+    share_ratio: float = _D["share_ratio"],
     **segment_options: Any,
 ) -> ScanSegmentation:
-    """Segments a raw LiDAR sweep: re-centring, crops, ground removal, then
-    the hierarchy, objectness and search of `segment` on what is left.
+    """Segments a raw LiDAR sweep: re-centring, crops, ground removal (with
+    re-attachment of object bases), then the hierarchy, objectness and
+    search of `segment` on what is left.
+
+    The defaults are the sweep defaults (``SCAN_DEFAULTS``, Rust's
+    ``ScanOptions::default()`` and ``SegmentOptions::sweep()``), not
+    `segment`'s: the anisotropic hierarchy ``SWEEP_EPS`` on ``(x, y,
+    SWEEP_Z_SCALE * z)``, ``objective=SWEEP_OBJECTIVE`` and the size gates.
 
     Args:
         points: ``(N, 3)`` or ``(N, 4+)`` array, float32 or float64 (use
@@ -120,18 +147,24 @@ def segment_scan(
             moves nothing (pass the sensor position for map-frame clouds:
             ground removal assumes the sensor at the origin).
         ground: remove the ground (zone-wise model, see `remove_ground`).
-        sensor_height, ground_distance, max_step: ground-model overrides
-            (defaults 1.73 m, 0.125 m, 0.25 m).
+        sensor_height, ground_distance, max_step: the ground model's sensor
+            height, inlier distance and curb step (m).
+        reattach_height, reattach_radius: re-attachment (m): a ground point
+            more than ``reattach_height`` above its bin's plane and within
+            ``reattach_radius`` of a non-ground point goes back to the
+            objects; ``reattach_radius=0`` turns it off.
         min_range, max_range: xy range crop around the origin (m).
         min_z, max_z: height crop (m, relative to the origin).
-        **segment_options: passed to `segment` (``eps``, ``objective``,
-            ``min_points``, ...).
+        eps, z_scale, objective, min_points, max_extent, max_height,
+            share_ratio: as for `segment`, with the sweep defaults.
+        **segment_options: passed to `segment` (``votes``, ``seed``, ...).
 
     Returns:
         A `ScanSegmentation`, one label per input point in input order;
         ground points are labelled ``GROUND_LABEL`` (-1), cropped points
         ``CROPPED_LABEL`` (-2), invalid ones ``INVALID_LABEL`` (-3), and
-        ``stats`` says how many points each stage removed.
+        ``stats`` says how many points each stage removed (``reattached``:
+        how many of the kept points re-attachment gave back).
     """
     from .segment import load_model, segment
 
@@ -152,6 +185,19 @@ def segment_scan(
         sensor_height=sensor_height,
         distance=ground_distance,
         max_step=max_step,
+        reattach_height=reattach_height,
+        reattach_radius=reattach_radius,
     )
-    seg = segment(prepared.kept_points, load_model(model, "sweep"), **segment_options)
+    seg = segment(
+        prepared.kept_points,
+        load_model(model, "sweep"),
+        eps=eps,
+        z_scale=z_scale,
+        objective=objective,
+        min_points=min_points,
+        max_extent=max_extent,
+        max_height=max_height,
+        share_ratio=share_ratio,
+        **segment_options,
+    )
     return ScanSegmentation(prepared, seg, time.perf_counter() - t0, shape)

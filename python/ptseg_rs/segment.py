@@ -57,6 +57,10 @@ def segment(
     compare_exact: bool = True,
     batch_size: int | None = None,
     prune: bool = True,
+    z_scale: float = _ptseg_rs.DEFAULT_Z_SCALE,
+    max_extent: float = float("inf"),
+    max_height: float = float("inf"),
+    share_ratio: float = 0.0,
 ) -> Segmentation:
     """Segments a point cloud: hierarchy, objectness, tree search.
 
@@ -97,6 +101,22 @@ def segment(
             in ``SCORER_BATCH_FLOATS``, 4096 of 1024 points, a limit that
             always applies; Ctrl-C is seen between calls).
         prune: for ``"min"``, use the early exit (``False`` scores every node).
+        z_scale: the factor on z of the hierarchy's connectivity: levels are
+            the Euclidean clusterings of ``(x, y, z_scale * z)``, the
+            single-linkage dendrogram of ``sqrt(dx² + dy² + (z_scale dz)²)``;
+            features keep the original coordinates. 1 (the paper's) is plain
+            Euclidean distance; `segment_scan` uses ``SWEEP_Z_SCALE``.
+        max_extent, max_height: size gates (m): a node whose axis-aligned
+            xy box has a longer diagonal than ``max_extent``, or whose z
+            extent exceeds ``max_height``, scores 0 without being shown to
+            the model (counted in ``stats["nodes_gated"]``). ``inf`` (the
+            default) turns a gate off; `segment_scan` uses
+            ``SWEEP_MAX_EXTENT`` and ``SWEEP_MAX_HEIGHT``.
+        share_ratio: score sharing, in ``[0, 1]``: a node holding at least
+            this share of the points of the nearest ancestor the model
+            scored takes that ancestor's score instead of being shown to the
+            model (``stats["nodes_shared"]``); 0 (the default) shares
+            nothing; `segment_scan` uses ``SWEEP_SHARE_RATIO``.
 
     Returns:
         A :class:`Segmentation`; for an empty cloud, an empty one.
@@ -132,4 +152,8 @@ def segment(
         batch_size=batch_size,
         prune=prune,
         scorer_num_points=scorer_np,
+        z_scale=z_scale,
+        max_extent=max_extent,
+        max_height=max_height,
+        share_ratio=share_ratio,
     )

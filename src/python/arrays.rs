@@ -166,6 +166,18 @@ pub fn raw_from_array(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<RawClo
 /// kept (invalid rows: see [`RawCloud::is_valid`]). An intensity that does
 /// not fit float32 is an `InvalidArgumentError`.
 pub fn raw_from_array_with_invalid(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<RawCloud> {
+    // A contiguous float32 array (what the readers return) is read as it
+    // is: widening it to a float64 copy first cost a sweep ~1.5 ms.
+    if obj.extract::<PyReadonlyArray2<'_, f32>>().is_ok() {
+        let arr = points_array::<f32>(obj, argument, "float32")?;
+        let cols = arr.shape()[1];
+        if let Ok(flat) = arr.as_slice() {
+            let rows = flat.chunks_exact(cols);
+            let xyz = rows.clone().map(|r| [r[0] as f64, r[1] as f64, r[2] as f64]).collect();
+            let intensity = (cols > 3).then(|| rows.map(|r| r[3]).collect());
+            return Ok(RawCloud::new(xyz, intensity));
+        }
+    }
     let arr = points_array::<f64>(obj, argument, "float64")?;
     let (n, cols) = (arr.shape()[0], arr.shape()[1]);
     let view = arr.as_array();

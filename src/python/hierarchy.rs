@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PySlice, PyTuple};
 
 use super::arrays::{cloud_from_array, vec_to_array1};
-use crate::defaults::DEFAULT_EPS;
+use crate::defaults::{DEFAULT_EPS, DEFAULT_Z_SCALE};
 use crate::python::errors::guard;
 use crate::segment::cluster::{euclidean_clusters_with, ClusterMethod};
 use crate::segment::hierarchy::{Hierarchy, HierarchyBuilder};
@@ -228,12 +228,18 @@ impl PyHierarchy {
 /// NonFiniteError for a NaN or infinite coordinate. An empty cloud gives an
 /// empty hierarchy.
 #[pyfunction]
-#[pyo3(signature = (points, eps = DEFAULT_EPS.to_vec(), *, method = "grid"))]
-fn build_hierarchy(py: Python<'_>, points: &Bound<'_, PyAny>, eps: Vec<f32>, method: &str) -> PyResult<PyHierarchy> {
+#[pyo3(signature = (points, eps = DEFAULT_EPS.to_vec(), *, method = "grid", z_scale = DEFAULT_Z_SCALE))]
+fn build_hierarchy(
+    py: Python<'_>,
+    points: &Bound<'_, PyAny>,
+    eps: Vec<f32>,
+    method: &str,
+    z_scale: f32,
+) -> PyResult<PyHierarchy> {
     guard(|| {
         let method = parse_method(method)?;
         let xyz = xyz_of(points)?;
-        let builder = HierarchyBuilder::new().eps(&eps).method(method);
+        let builder = HierarchyBuilder::new().eps(&eps).method(method).z_scale(z_scale);
         let h = py.detach(|| builder.build(&xyz))?;
         PyHierarchy::new(py, h)
     })

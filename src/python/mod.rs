@@ -61,6 +61,16 @@ fn _ptseg_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DEFAULT_EPS", pyo3::types::PyTuple::new(m.py(), crate::DEFAULT_EPS.map(f64::from))?)?;
     m.add("DEFAULT_MIN_POINTS", crate::DEFAULT_MIN_POINTS)?;
     m.add("DEFAULT_NUM_POINTS", crate::DEFAULT_NUM_POINTS)?;
+    m.add("DEFAULT_Z_SCALE", scan::f32_value(crate::DEFAULT_Z_SCALE))?;
+    m.add("SWEEP_EPS", pyo3::types::PyTuple::new(m.py(), crate::SWEEP_EPS.map(f64::from))?)?;
+    m.add("SWEEP_Z_SCALE", scan::f32_value(crate::SWEEP_Z_SCALE))?;
+    m.add("SWEEP_OBJECTIVE", crate::SWEEP_OBJECTIVE.name())?;
+    m.add("SWEEP_MAX_EXTENT", scan::f32_value(crate::SWEEP_MAX_EXTENT))?;
+    m.add("SWEEP_MAX_HEIGHT", scan::f32_value(crate::SWEEP_MAX_HEIGHT))?;
+    m.add("SWEEP_MIN_POINTS", crate::SWEEP_MIN_POINTS)?;
+    m.add("SWEEP_SHARE_RATIO", scan::f32_value(crate::SWEEP_SHARE_RATIO))?;
+    m.add("REATTACH_HEIGHT", scan::f32_value(crate::REATTACH_HEIGHT))?;
+    m.add("REATTACH_RADIUS", scan::f32_value(crate::REATTACH_RADIUS))?;
     // The sizes refused before allocating (`crate::limits`).
     m.add("MAX_NUM_POINTS", crate::MAX_NUM_POINTS)?;
     m.add("MAX_VOTES", crate::MAX_VOTES)?;

@@ -10,7 +10,10 @@ use super::options;
 use crate::io::formats::RawCloud;
 use crate::python::errors::guard;
 use crate::scan::ground::{remove_ground as rust_remove_ground, GroundConfig, GroundSegmentation};
-use crate::scan::prepare::{default_origin, prepare_scan as rust_prepare_scan, Crop, ScanOptions, StageCounts};
+use crate::scan::prepare::{
+    default_origin, prepare_scan as rust_prepare_scan, Crop, PrepareTimes, ScanOptions, StageCounts,
+};
+use crate::segment::pipeline::SegmentOptions;
 use crate::Error;
 
 /// An optional `(x, y, z)` origin; `None` picks [`default_origin`].
@@ -35,6 +38,8 @@ pub struct PyGroundResult {
     num_ground: usize,
     #[pyo3(get)]
     global_plane: (f32, f32, f32, f32),
+    #[pyo3(get)]
+    reattached: usize,
     inner: GroundSegmentation,
 }
 
@@ -89,7 +94,7 @@ fn bins_dict<'py>(py: Python<'py>, g: &GroundSegmentation) -> PyResult<Bound<'py
 }
 
 /// The ground-model options `remove_ground` and `prepare_scan` take.
-const GROUND_OPTIONS: [&str; 10] = [
+const GROUND_OPTIONS: [&str; 12] = [
     "sensor_height",
     "zone_edges",
     "rings_per_zone",
@@ -100,6 +105,8 @@ const GROUND_OPTIONS: [&str; 10] = [
     "max_step",
     "elevation",
     "flatness",
+    "reattach_height",
+    "reattach_radius",
 ];
 
 /// `GroundConfig` from keyword options (`None` values keep the default).
@@ -121,6 +128,8 @@ pub fn ground_config(options: Option<&Bound<'_, PyDict>>) -> PyResult<GroundConf
             "max_step" => cfg.max_step = options::extract(&key, &v)?,
             "elevation" => cfg.elevation = options::extract(&key, &v)?,
             "flatness" => cfg.flatness = options::extract(&key, &v)?,
+            "reattach_height" => cfg.reattach_height = options::extract(&key, &v)?,
+            "reattach_radius" => cfg.reattach_radius = options::extract(&key, &v)?,
             _ => return Err(options::unknown(&key, "ground", &GROUND_OPTIONS)),
         }
     }
@@ -152,6 +161,7 @@ fn remove_ground(
             origin: (o[0], o[1], o[2]),
             num_ground: g.num_ground(),
             global_plane: (gp.normal[0], gp.normal[1], gp.normal[2], gp.offset),
+            reattached: g.reattached,
             inner: g,
         })
     })
@@ -197,6 +207,8 @@ pub struct PyPreparedScan {
     counts: Py<PyDict>,
     #[pyo3(get)]
     ground_s: f64,
+    #[pyo3(get)]
+    times: Py<PyDict>,
 }
 
 #[pymethods]
@@ -237,6 +249,7 @@ fn prepare_scan<'py>(
             kept_points: vec_to_array2(py, p.kept_xyz().into_iter().flatten().collect(), 3)?.unbind(),
             counts: counts_dict(py, &p.counts)?.unbind(),
             ground_s: secs,
+            times: times_dict(py, &p.times)?.unbind(),
         })
     })
 }
@@ -250,7 +263,75 @@ pub fn counts_dict<'py>(py: Python<'py>, c: &StageCounts) -> PyResult<Bound<'py,
     d.set_item("cropped_height", c.cropped_height)?;
     d.set_item("ground", c.ground)?;
     d.set_item("kept", c.kept)?;
+    d.set_item("reattached", c.reattached)?;
     Ok(d)
+}
+
+/// The per-stage times of `prepare_scan` as a dict.
+fn times_dict<'py>(py: Python<'py>, t: &PrepareTimes) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("crop_s", t.crop_s)?;
+    d.set_item("ground_fit_s", t.ground_s)?;
+    d.set_item("reattach_s", t.reattach_s)?;
+    Ok(d)
+}
+
+/// An f32 as the f64 of its shortest decimal form (1.73, not
+/// 1.7300000190734863), as a Python default shows it.
+pub(super) fn f32_value(v: f32) -> f64 {
+    v.to_string().parse().unwrap_or(v as f64)
+}
+
+/// `segment_scan`'s defaults, from [`ScanOptions::default`] and
+/// [`SegmentOptions::sweep`], keyed by the name of Python's keyword
+/// argument: Python's `segment_scan` takes its defaults from here, and a
+/// test holds the two equal.
+fn scan_defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    let scan = ScanOptions::default();
+    let seg = SegmentOptions::sweep();
+    let g = scan.ground.clone().unwrap_or_default();
+    let d = PyDict::new(py);
+    d.set_item("origin", scan.origin.map(|o| (o[0], o[1], o[2])))?;
+    d.set_item("ground", scan.ground.is_some())?;
+    d.set_item("sensor_height", f32_value(g.sensor_height))?;
+    d.set_item("ground_distance", f32_value(g.distance))?;
+    d.set_item("max_step", f32_value(g.max_step))?;
+    d.set_item("reattach_height", f32_value(g.reattach_height))?;
+    d.set_item("reattach_radius", f32_value(g.reattach_radius))?;
+    d.set_item("min_range", f32_value(scan.crop.min_range))?;
+    d.set_item("max_range", f32_value(scan.crop.max_range))?;
+    d.set_item("min_z", f32_value(scan.crop.min_z))?;
+    d.set_item("max_z", f32_value(scan.crop.max_z))?;
+    d.set_item("eps", pyo3::types::PyTuple::new(py, seg.eps.iter().map(|&e| f32_value(e)))?)?;
+    d.set_item("z_scale", f32_value(seg.z_scale))?;
+    d.set_item("objective", seg.objective.name())?;
+    d.set_item("min_points", seg.min_points)?;
+    d.set_item("max_extent", f32_value(seg.max_extent))?;
+    d.set_item("max_height", f32_value(seg.max_height))?;
+    d.set_item("share_ratio", f32_value(seg.share_ratio))?;
+    Ok(d)
+}
+
+/// The Rust `segment_scan` with the Rust defaults (`ScanOptions::default()`,
+/// `SegmentOptions::sweep()`) and the geometric scorer: the labels, for the
+/// test that Python's defaults are Rust's.
+#[pyfunction]
+fn _segment_scan_rust_defaults<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray1<i64>>> {
+    guard(|| {
+        let raw = raw_from_array_with_invalid(points, "points")?;
+        let s = py.detach(|| {
+            crate::scan::prepare::segment_scan(
+                &raw,
+                &mut crate::GeometricScorer::default(),
+                &ScanOptions::default(),
+                &SegmentOptions::sweep(),
+            )
+        })?;
+        Ok(vec_to_array1(py, s.labels))
+    })
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -262,5 +343,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("INVALID_LABEL", crate::scan::prepare::INVALID_LABEL)?;
     m.add_function(wrap_pyfunction!(remove_ground, m)?)?;
     m.add_function(wrap_pyfunction!(crop_mask, m)?)?;
+    m.add_function(wrap_pyfunction!(_segment_scan_rust_defaults, m)?)?;
+    m.add("SCAN_DEFAULTS", scan_defaults(m.py())?)?;
     Ok(())
 }

@@ -138,7 +138,8 @@ fn preprocess<'py>(
 #[pyo3(signature = (
     points, scorer = None, *, eps = None, objective = "avg", min_points = 10, small_score = 0.0,
     num_points = 1024, votes = 1, seed = 0, clip_scores = false, compare_exact = true,
-    batch_size = None, prune = true, scorer_num_points = None
+    batch_size = None, prune = true, scorer_num_points = None, z_scale = 1.0,
+    max_extent = f32::INFINITY, max_height = f32::INFINITY, share_ratio = 0.0
 ))]
 #[allow(clippy::too_many_arguments)]
 fn segment(
@@ -157,6 +158,10 @@ fn segment(
     #[pyo3(from_py_with = args::batch_size)] batch_size: Option<usize>,
     prune: bool,
     #[pyo3(from_py_with = args::scorer_num_points)] scorer_num_points: Option<usize>,
+    z_scale: f32,
+    max_extent: f32,
+    max_height: f32,
+    share_ratio: f32,
 ) -> PyResult<PySegmentation> {
     guard(|| {
         let objective: Objective = objective.parse()?;
@@ -170,6 +175,10 @@ fn segment(
             compare_exact,
             batch_size,
             prune,
+            z_scale,
+            max_extent,
+            max_height,
+            share_ratio,
             ..SegmentOptions::default()
         };
         if let Some(eps) = eps {
@@ -278,6 +287,8 @@ impl PySegmentation {
             d.set_item("nodes_scored", s.nodes_scored)?;
             d.set_item("nodes_pruned", s.nodes_pruned)?;
             d.set_item("nodes_small", s.nodes_small)?;
+            d.set_item("nodes_gated", s.nodes_gated)?;
+            d.set_item("nodes_shared", s.nodes_shared)?;
             d.set_item("scorer_calls", s.scorer_calls)?;
             d.set_item("scorer_items", s.scorer_items)?;
             d.set_item("hierarchy_s", s.hierarchy_s)?;

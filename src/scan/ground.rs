@@ -38,6 +38,7 @@
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
+use crate::defaults::{REATTACH_HEIGHT, REATTACH_RADIUS};
 use crate::error::{Error, Result};
 
 /// What [`remove_ground`] does, with defaults for KITTI's HDL-64E.
@@ -90,11 +91,18 @@ pub struct GroundConfig {
     /// lie on a line (one scan ring, the bottom edge of a truck's rear) and
     /// fix no plane, so the fallback plane judges the bin's points.
     pub min_spread: f32,
+    /// Re-attachment (see [`reattach_ground`]): a ground point more than
+    /// this (m) above the plane that judged it is a candidate.
+    pub reattach_height: f32,
+    /// Re-attachment: a candidate within this distance (m, 3-D) of a
+    /// non-ground point goes back to non-ground; 0 disables re-attachment.
+    pub reattach_radius: f32,
 }
 
 impl Default for GroundConfig {
     /// Patchwork++'s published KITTI parameters (zones, sectors, seeds,
-    /// thresholds), with a 1.73 m sensor height and a 0.25 m curb step.
+    /// thresholds), with a 1.73 m sensor height, a 0.25 m curb step and
+    /// re-attachment on ([`REATTACH_HEIGHT`], [`REATTACH_RADIUS`]).
     fn default() -> Self {
         let (lo, hi) = (2.7f32, 80.0f32);
         GroundConfig {
@@ -116,6 +124,8 @@ impl Default for GroundConfig {
             fallback_distance: 0.3,
             max_jump: 0.3,
             min_spread: 0.01,
+            reattach_height: REATTACH_HEIGHT,
+            reattach_radius: REATTACH_RADIUS,
         }
     }
 }
@@ -136,6 +146,8 @@ impl GroundConfig {
         fin("max_step", self.max_step, 0.0)?;
         fin("fallback_distance", self.fallback_distance, 0.0)?;
         fin("min_spread", self.min_spread, 0.0)?;
+        fin("reattach_height", self.reattach_height, 0.0)?;
+        fin("reattach_radius", self.reattach_radius, 0.0)?;
         if self.max_jump.is_nan() || self.max_jump < 0.0 {
             return Err(Error::invalid("max_jump", format!("expected a value >= 0, got {}", self.max_jump)));
         }
@@ -324,6 +336,9 @@ pub struct GroundSegmentation {
     pub height: Vec<f32>,
     /// The fitted ground.
     pub model: GroundModel,
+    /// How many points the plane fit called ground and re-attachment gave
+    /// back (they are not ground in `mask`).
+    pub reattached: usize,
 }
 
 impl GroundSegmentation {
@@ -414,11 +429,20 @@ fn azimuth(x: f32, y: f32) -> f32 {
     }
 }
 
-/// Splits `xyz` into ground and the rest with the zone model of `cfg`.
+/// Splits `xyz` into ground and the rest with the zone model of `cfg`,
+/// then gives object bases back ([`reattach_ground`] with
+/// `cfg.reattach_height` and `cfg.reattach_radius`).
 ///
 /// Runs the bins in parallel; the result does not depend on the thread
 /// count. Non-finite coordinates are rejected.
 pub fn remove_ground(xyz: &[[f32; 3]], cfg: &GroundConfig) -> Result<GroundSegmentation> {
+    let mut g = fit_ground(xyz, cfg)?;
+    reattach_ground(xyz, &mut g, cfg.reattach_height, cfg.reattach_radius);
+    Ok(g)
+}
+
+/// [`remove_ground`] without re-attachment: the zone model's own verdict.
+pub fn fit_ground(xyz: &[[f32; 3]], cfg: &GroundConfig) -> Result<GroundSegmentation> {
     cfg.validate()?;
     if let Some(k) = xyz.iter().position(|p| p.iter().any(|v| !v.is_finite())) {
         let value = xyz[k].iter().copied().find(|v| !v.is_finite()).unwrap_or(f32::NAN);
@@ -500,7 +524,111 @@ pub fn remove_ground(xyz: &[[f32; 3]], cfg: &GroundConfig) -> Result<GroundSegme
             height[i] = global.distance(p);
         }
     }
-    Ok(GroundSegmentation { mask, height, model: GroundModel { bins, global, config: cfg.clone() } })
+    Ok(GroundSegmentation { mask, height, model: GroundModel { bins, global, config: cfg.clone() }, reattached: 0 })
+}
+
+/// Gives object bases back: every ground point of `g` more than `height`
+/// (m) above the plane that judged it (`g.height`) and within `radius` (m,
+/// 3-D) of a point that is not ground becomes non-ground. One pass: only
+/// the points that were non-ground before the call vouch, so nothing
+/// chains along the road. Returns how many points changed (also added to
+/// `g.reattached`; each bin's `ground` count drops by its own); `radius`
+/// 0 changes nothing.
+///
+/// Why: near an object, a bin's plane is pulled up by the object's own
+/// underside and bumpers (0.15-0.35 m on KITTI), so the lowest points of
+/// its base, within `distance` of that raised plane, are called ground,
+/// and an object that loses a point can no longer be segmented whole. The
+/// road itself lies on or under its plane and is far from most non-ground
+/// points, so little of it comes back (the figures are in
+/// `benches/README.md`).
+///
+/// Cost: the non-ground points near the candidates go into a 2-D grid of
+/// columns at least `radius` wide, over the candidates' box only (so
+/// neighbours are at most one column away), and each candidate tests the
+/// points of its 3 x 3 columns up to the first within reach.
+pub fn reattach_ground(xyz: &[[f32; 3]], g: &mut GroundSegmentation, height: f32, radius: f32) -> usize {
+    // Columns per axis at most: a cloud kilometres wide gets wider columns,
+    // never a larger grid.
+    const MAX_COLUMNS: f64 = 1024.0;
+    if radius.is_nan() || radius <= 0.0 || xyz.len() != g.mask.len() {
+        return 0;
+    }
+    let cand: Vec<u32> =
+        (0..xyz.len() as u32).filter(|&i| g.mask[i as usize] && g.height[i as usize] > height).collect();
+    if cand.is_empty() {
+        return 0;
+    }
+    let r = radius as f64;
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for &i in &cand {
+        for a in 0..3 {
+            lo[a] = lo[a].min(xyz[i as usize][a] as f64 - r);
+            hi[a] = hi[a].max(xyz[i as usize][a] as f64 + r);
+        }
+    }
+    let side = r.max((hi[0] - lo[0]).max(hi[1] - lo[1]) / MAX_COLUMNS);
+    let nx = ((hi[0] - lo[0]) / side) as usize + 1;
+    let ny = ((hi[1] - lo[1]) / side) as usize + 1;
+    let column = |p: &[f32; 3]| {
+        let cx = (((p[0] as f64 - lo[0]) / side) as usize).min(nx - 1);
+        let cy = (((p[1] as f64 - lo[1]) / side) as usize).min(ny - 1);
+        (cx, cy)
+    };
+    let inside = |p: &[f32; 3]| (0..3).all(|a| p[a] as f64 >= lo[a] && p[a] as f64 <= hi[a]);
+    // Counting sort of the non-ground points inside the box by column.
+    let near: Vec<u32> = (0..xyz.len() as u32).filter(|&i| !g.mask[i as usize] && inside(&xyz[i as usize])).collect();
+    if near.is_empty() {
+        return 0;
+    }
+    let cols: Vec<u32> = near
+        .iter()
+        .map(|&i| {
+            let (cx, cy) = column(&xyz[i as usize]);
+            (cx * ny + cy) as u32
+        })
+        .collect();
+    let mut start = vec![0u32; nx * ny + 1];
+    for &c in &cols {
+        start[c as usize + 1] += 1;
+    }
+    for c in 0..nx * ny {
+        start[c + 1] += start[c];
+    }
+    let mut fill = start.clone();
+    let mut pts = vec![[0.0f32; 3]; near.len()];
+    for (k, &c) in cols.iter().enumerate() {
+        pts[fill[c as usize] as usize] = xyz[near[k] as usize];
+        fill[c as usize] += 1;
+    }
+    drop(fill);
+    let r2 = radius * radius;
+    let back: Vec<u32> = cand
+        .into_iter()
+        .filter(|&i| {
+            let p = &xyz[i as usize];
+            let (cx, cy) = column(p);
+            (cx.saturating_sub(1)..=(cx + 1).min(nx - 1)).any(|x| {
+                let row = x * ny;
+                let (a, b) = (row + cy.saturating_sub(1), row + (cy + 1).min(ny - 1));
+                pts[start[a] as usize..start[b + 1] as usize].iter().any(|q| {
+                    let d = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
+                    d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= r2
+                })
+            })
+        })
+        .collect();
+    let layout = zone_layout(&g.model.config);
+    for &i in &back {
+        let p = &xyz[i as usize];
+        g.mask[i as usize] = false;
+        if let Some(b) = bin_of(&g.model.config, &layout, p[0], p[1]) {
+            let bin = &mut g.model.bins[b as usize];
+            bin.ground = bin.ground.saturating_sub(1);
+        }
+    }
+    g.reattached += back.len();
+    back.len()
 }
 
 /// The continuity check of [`GroundConfig::max_jump`], ring by ring outwards

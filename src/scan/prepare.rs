@@ -12,11 +12,13 @@
 //! disappears, and every label array has one entry per input row, in
 //! input order.
 
+use std::time::Instant;
+
 use crate::cloud::PointCloud;
 use crate::error::{Error, Result};
 use crate::io::formats::RawCloud;
 use crate::scan::boxes::{describe_segments, BoxMethod, SegmentGeometry};
-use crate::scan::ground::{remove_ground, GroundConfig, GroundSegmentation};
+use crate::scan::ground::{fit_ground, reattach_ground, GroundConfig, GroundSegmentation};
 use crate::segment::pipeline::{segment, SegmentOptions};
 use crate::segment::score::Objectness;
 use crate::segment::segmentation::Segmentation;
@@ -104,6 +106,18 @@ pub fn default_origin(xyz: &[[f64; 3]]) -> [f64; 3] {
     if xyz.is_empty() {
         return [0.0; 3];
     }
+    // The median lies inside the bounding box of the finite points: a box
+    // inside the cube of half-side SENSOR_FRAME_RADIUS / sqrt(3) puts it
+    // within SENSOR_FRAME_RADIUS, so one pass settles a sensor-frame sweep
+    // without the three selections.
+    let half = SENSOR_FRAME_RADIUS / 3f64.sqrt();
+    let largest = xyz
+        .iter()
+        .filter(|p| p.iter().all(|v| v.is_finite()))
+        .fold(0.0f64, |m, p| m.max(p[0].abs()).max(p[1].abs()).max(p[2].abs()));
+    if largest <= half {
+        return [0.0; 3];
+    }
     let finite: Vec<&[f64; 3]> = xyz.iter().filter(|p| p.iter().all(|v| v.is_finite())).collect();
     if finite.is_empty() {
         return [0.0; 3];
@@ -121,8 +135,10 @@ pub fn default_origin(xyz: &[[f64; 3]]) -> [f64; 3] {
     }
 }
 
-/// What [`prepare_scan`] does.
-#[derive(Debug, Clone, PartialEq, Default)]
+/// What [`prepare_scan`] does. The default is what Python's `segment_scan`
+/// does by default: the default origin, no crop, ground removal with
+/// [`GroundConfig::default`] (re-attachment included).
+#[derive(Debug, Clone, PartialEq)]
 pub struct ScanOptions {
     /// The sensor position in the input frame; `None`: [`default_origin`].
     pub origin: Option<[f64; 3]>,
@@ -132,10 +148,17 @@ pub struct ScanOptions {
     pub ground: Option<GroundConfig>,
 }
 
+impl Default for ScanOptions {
+    fn default() -> Self {
+        ScanOptions { origin: None, crop: Crop::default(), ground: Some(GroundConfig::default()) }
+    }
+}
+
 impl ScanOptions {
-    /// Ground removal with KITTI defaults, no crop, the default origin.
+    /// Ground removal with KITTI defaults, no crop, the default origin: the
+    /// default.
     pub fn kitti() -> ScanOptions {
-        ScanOptions { ground: Some(GroundConfig::default()), ..ScanOptions::default() }
+        ScanOptions::default()
     }
 }
 
@@ -155,6 +178,20 @@ pub struct StageCounts {
     pub ground: usize,
     /// Left for segmentation.
     pub kept: usize,
+    /// Of the kept points, those the ground model called ground and
+    /// re-attachment gave back ([`crate::reattach_ground`]).
+    pub reattached: usize,
+}
+
+/// Seconds spent in each stage of [`prepare_scan`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PrepareTimes {
+    /// Re-centring, finite check and crops.
+    pub crop_s: f64,
+    /// The ground model's fit ([`crate::fit_ground`]).
+    pub ground_s: f64,
+    /// Re-attachment ([`crate::reattach_ground`]).
+    pub reattach_s: f64,
 }
 
 /// A sweep after re-centring, crops and ground removal.
@@ -176,6 +213,8 @@ pub struct PreparedScan {
     pub cropped_kept: Vec<u32>,
     /// Per-stage counts.
     pub counts: StageCounts,
+    /// Per-stage times.
+    pub times: PrepareTimes,
 }
 
 impl PreparedScan {
@@ -188,6 +227,8 @@ impl PreparedScan {
 /// Re-centres, crops and removes the ground of `raw`. Rows with a NaN or
 /// infinite coordinate are labelled [`INVALID_LABEL`] and take no part.
 pub fn prepare_scan(raw: &RawCloud, options: &ScanOptions) -> Result<PreparedScan> {
+    let t0 = Instant::now();
+    let mut times = PrepareTimes::default();
     options.crop.validate()?;
     if let Some(g) = &options.ground {
         g.validate()?;
@@ -225,9 +266,21 @@ pub fn prepare_scan(raw: &RawCloud, options: &ScanOptions) -> Result<PreparedSca
             } else {
                 cropped_kept.iter().map(|&i| xyz[i as usize]).collect()
             };
-            Some(remove_ground(&sub, cfg)?)
+            times.crop_s = t0.elapsed().as_secs_f64();
+            let t = Instant::now();
+            let mut g = fit_ground(&sub, cfg)?;
+            times.ground_s = t.elapsed().as_secs_f64();
+            crate::interrupt::check()?;
+            let t = Instant::now();
+            reattach_ground(&sub, &mut g, cfg.reattach_height, cfg.reattach_radius);
+            times.reattach_s = t.elapsed().as_secs_f64();
+            counts.reattached = g.reattached;
+            Some(g)
         }
-        None => None,
+        None => {
+            times.crop_s = t0.elapsed().as_secs_f64();
+            None
+        }
     };
     let mut kept = Vec::with_capacity(cropped_kept.len());
     for (k, &i) in cropped_kept.iter().enumerate() {
@@ -239,7 +292,7 @@ pub fn prepare_scan(raw: &RawCloud, options: &ScanOptions) -> Result<PreparedSca
         }
     }
     counts.kept = kept.len();
-    Ok(PreparedScan { origin, cloud, class, kept, ground, cropped_kept, counts })
+    Ok(PreparedScan { origin, cloud, class, kept, ground, cropped_kept, counts, times })
 }
 
 /// A raw sweep segmented by [`segment_scan`]: every input point labelled.
@@ -331,12 +384,21 @@ mod tests {
         );
         let opts = ScanOptions {
             crop: Crop { min_range: 2.0, max_range: 8.0, min_z: -3.0, max_z: 3.0 },
+            ground: None,
             ..ScanOptions::default()
         };
         let p = prepare_scan(&raw, &opts).unwrap();
         assert_eq!(
             p.counts,
-            StageCounts { input: 5, invalid: 1, cropped_range: 2, cropped_height: 1, ground: 0, kept: 1 }
+            StageCounts {
+                input: 5,
+                invalid: 1,
+                cropped_range: 2,
+                cropped_height: 1,
+                ground: 0,
+                kept: 1,
+                reattached: 0
+            }
         );
         assert_eq!(p.kept, vec![4]);
         assert_eq!(p.class, vec![CROPPED_LABEL, INVALID_LABEL, CROPPED_LABEL, CROPPED_LABEL, 0]);

@@ -29,7 +29,7 @@
 //!   level (000001: 119,051 of 120,268 points at 2 m, 84,146 at 0.25 m),
 //!   and the pairs it would skip, between components, are the ones the grid
 //!   already rejects in O(1) by bounding box.
-//! * When the thresholds are the finest one times powers of two (the
+//! * When the thresholds are the finest one times integers (the
 //!   default is), the coarser grids are blocks of the finest grid's cells:
 //!   the points are sorted once, each coarser level sorts cells, not
 //!   points, and copies no point.
@@ -49,7 +49,7 @@
 //! distributions). Measured costs, memory per distribution and their
 //! history are in `benches/README.md`.
 
-use crate::defaults::DEFAULT_EPS;
+use crate::defaults::{DEFAULT_EPS, DEFAULT_Z_SCALE};
 use crate::error::{Error, Result};
 use crate::segment::cluster::{check_points, hierarchy_levels, ClusterMethod, Levels};
 use crate::segment::tree::Tree;
@@ -59,11 +59,12 @@ use crate::segment::tree::Tree;
 pub struct HierarchyBuilder {
     eps: Vec<f32>,
     method: ClusterMethod,
+    z_scale: f32,
 }
 
 impl Default for HierarchyBuilder {
     fn default() -> Self {
-        HierarchyBuilder { eps: DEFAULT_EPS.to_vec(), method: ClusterMethod::default() }
+        HierarchyBuilder { eps: DEFAULT_EPS.to_vec(), method: ClusterMethod::default(), z_scale: DEFAULT_Z_SCALE }
     }
 }
 
@@ -85,18 +86,50 @@ impl HierarchyBuilder {
         self
     }
 
+    /// Sets the factor on z of the connectivity (default 1): the levels
+    /// are the Euclidean clusterings of `(x, y, z_scale * z)` (each scaled
+    /// coordinate rounded to f32), that is the single-linkage dendrogram of
+    /// `sqrt(dx² + dy² + (z_scale dz)²)` cut at each eps. Below 1, vertical
+    /// gaps count less than horizontal ones. Only connectivity sees the
+    /// scaled coordinates; the tree holds point indices. Checked by
+    /// [`HierarchyBuilder::build`] (positive and finite).
+    pub fn z_scale(mut self, z_scale: f32) -> Self {
+        self.z_scale = z_scale;
+        self
+    }
+
     /// Builds the hierarchy of `xyz`. Fails when the thresholds are not
-    /// positive, finite and strictly descending, or a coordinate is NaN or
-    /// infinite; an empty cloud gives an empty tree.
+    /// positive, finite and strictly descending, `z_scale` is not positive
+    /// and finite, or a coordinate is NaN or infinite (also once scaled);
+    /// an empty cloud gives an empty tree.
     pub fn build(&self, xyz: &[[f32; 3]]) -> Result<Hierarchy> {
         validate_eps(&self.eps)?;
+        validate_z_scale(self.z_scale)?;
         check_points(xyz, "points")?;
+        let scaled: Vec<[f32; 3]>;
+        let xyz = if self.z_scale == 1.0 {
+            xyz
+        } else {
+            let s = self.z_scale;
+            scaled = xyz.iter().map(|p| [p[0], p[1], p[2] * s]).collect();
+            check_points(&scaled, "points scaled by z_scale")?;
+            &scaled
+        };
         let levels = hierarchy_levels(xyz, &self.eps, self.method);
         crate::interrupt::check()?;
         // A smaller radius only removes edges, so the levels nest and the
         // refinement check of `Tree::from_partitions` is not needed.
         let tree = assemble_levels(levels)?;
-        Ok(Hierarchy { tree, eps: self.eps.clone() })
+        Ok(Hierarchy { tree, eps: self.eps.clone(), z_scale: self.z_scale })
+    }
+}
+
+/// Checks that `z_scale` is positive and finite.
+pub(crate) fn validate_z_scale(z_scale: f32) -> Result<()> {
+    if z_scale.is_finite() && z_scale > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid("z_scale", format!("expected a positive finite factor, got {z_scale}")))
     }
 }
 
@@ -131,6 +164,7 @@ pub(crate) fn validate_eps(eps: &[f32]) -> Result<()> {
 pub struct Hierarchy {
     tree: Tree,
     eps: Vec<f32>,
+    z_scale: f32,
 }
 
 impl Hierarchy {
@@ -152,6 +186,11 @@ impl Hierarchy {
     /// The thresholds, one per level.
     pub fn eps(&self) -> &[f32] {
         &self.eps
+    }
+
+    /// The factor on z the connectivity used.
+    pub fn z_scale(&self) -> f32 {
+        self.z_scale
     }
 }
 
@@ -186,6 +225,26 @@ mod tests {
         for eps in [&[][..], &[1.0, 1.0], &[1.0, 2.0], &[-1.0], &[f32::NAN]] {
             assert!(HierarchyBuilder::new().eps(eps).build(&[[0.0; 3]]).is_err(), "{eps:?}");
         }
+    }
+
+    #[test]
+    fn rejects_bad_z_scale() {
+        for z in [0.0, -1.0, f32::NAN, f32::INFINITY] {
+            assert!(HierarchyBuilder::new().z_scale(z).build(&[[0.0; 3]]).is_err(), "{z}");
+        }
+        // A finite point that overflows once scaled.
+        assert!(HierarchyBuilder::new().z_scale(10.0).build(&[[0.0, 0.0, 3e38]]).is_err());
+    }
+
+    #[test]
+    fn z_scale_joins_vertical_gaps() {
+        // 0.8 m apart vertically: split at 0.5 m unscaled, joined at z_scale 0.5.
+        let pts = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.8], [0.8, 0.0, 0.0]];
+        let plain = HierarchyBuilder::new().eps(&[0.5]).build(&pts).unwrap();
+        assert_eq!(plain.tree().roots().len(), 3);
+        let h = HierarchyBuilder::new().eps(&[0.5]).z_scale(0.5).build(&pts).unwrap();
+        assert_eq!(h.tree().roots().len(), 2);
+        assert_eq!(h.z_scale(), 0.5);
     }
 
     #[test]

@@ -2,10 +2,13 @@
 
 use std::time::Instant;
 
-use crate::defaults::{DEFAULT_EPS, DEFAULT_MIN_POINTS};
+use crate::defaults::{
+    DEFAULT_EPS, DEFAULT_MIN_POINTS, DEFAULT_Z_SCALE, SWEEP_EPS, SWEEP_MAX_EXTENT, SWEEP_MAX_HEIGHT, SWEEP_MIN_POINTS,
+    SWEEP_OBJECTIVE, SWEEP_SHARE_RATIO, SWEEP_Z_SCALE,
+};
 use crate::error::{Error, Result};
 use crate::segment::features::{preprocess, FeatureConfig};
-use crate::segment::hierarchy::HierarchyBuilder;
+use crate::segment::hierarchy::{validate_z_scale, HierarchyBuilder};
 use crate::segment::score::{check_scores, Objectness};
 use crate::segment::search::{
     search_avg, search_avg_exact, search_min_lazy, search_min_unpruned, search_sum, Objective,
@@ -18,6 +21,10 @@ use crate::segment::tree::{Node, NodeId, Tree};
 pub struct SegmentOptions {
     /// Hierarchy thresholds (metres, strictly descending).
     pub eps: Vec<f32>,
+    /// The factor on z of the hierarchy's connectivity
+    /// ([`HierarchyBuilder::z_scale`]); features and boxes keep the
+    /// original coordinates.
+    pub z_scale: f32,
     /// The objective to optimise.
     pub objective: Objective,
     /// Nodes with fewer points are not shown to the scorer: they get
@@ -41,6 +48,22 @@ pub struct SegmentOptions {
     /// For min, use the early exit and score lazily (the default); `false`
     /// scores every node in one call and runs the unpruned search.
     pub prune: bool,
+    /// Size gate (m): a node whose horizontal extent, the diagonal of its
+    /// axis-aligned xy box, exceeds this is not shown to the scorer and
+    /// scores 0, like a wall or a row of parked cars joined to a hedge.
+    /// `f32::INFINITY` (the default) turns the gate off.
+    pub max_extent: f32,
+    /// Size gate (m): a node taller than this (its z extent) is not shown
+    /// to the scorer and scores 0. `f32::INFINITY` (the default) turns the
+    /// gate off.
+    pub max_height: f32,
+    /// Score sharing, in `[0, 1]`: a node holding at least this share of
+    /// the points of the nearest ancestor the scorer saw (a parent that
+    /// only lost a few stray points) takes that ancestor's score instead of
+    /// being shown to the scorer: the model would see nearly the same
+    /// resampled points. 0 (the default) shares nothing; 1 only nodes
+    /// equal in size.
+    pub share_ratio: f32,
 }
 
 impl Default for SegmentOptions {
@@ -55,13 +78,45 @@ impl Default for SegmentOptions {
             compare_exact: true,
             batch_size: None,
             prune: true,
+            z_scale: DEFAULT_Z_SCALE,
+            max_extent: f32::INFINITY,
+            max_height: f32::INFINITY,
+            share_ratio: 0.0,
         }
     }
 }
 
 impl SegmentOptions {
+    /// The sweep defaults of [`crate::segment_scan`] (and of Python's
+    /// `segment_scan`): the anisotropic hierarchy ([`SWEEP_EPS`] on
+    /// `(x, y, SWEEP_Z_SCALE * z)`), [`SWEEP_OBJECTIVE`], the size gates
+    /// [`SWEEP_MAX_EXTENT`] and [`SWEEP_MAX_HEIGHT`], [`SWEEP_MIN_POINTS`]
+    /// and [`SWEEP_SHARE_RATIO`]; the rest as
+    /// [`SegmentOptions::default`], the paper's foreground defaults.
+    pub fn sweep() -> SegmentOptions {
+        SegmentOptions {
+            eps: SWEEP_EPS.to_vec(),
+            z_scale: SWEEP_Z_SCALE,
+            objective: SWEEP_OBJECTIVE,
+            max_extent: SWEEP_MAX_EXTENT,
+            max_height: SWEEP_MAX_HEIGHT,
+            share_ratio: SWEEP_SHARE_RATIO,
+            min_points: SWEEP_MIN_POINTS,
+            ..SegmentOptions::default()
+        }
+    }
+
     fn validate(&self, scorer: &dyn Objectness) -> Result<()> {
         self.features.validate()?;
+        validate_z_scale(self.z_scale)?;
+        for (name, v) in [("max_extent", self.max_extent), ("max_height", self.max_height)] {
+            if v.is_nan() || v < 0.0 {
+                return Err(Error::invalid(name, format!("expected a size >= 0 (inf turns the gate off), got {v}")));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.share_ratio) {
+            return Err(Error::invalid("share_ratio", format!("expected a value in [0, 1], got {}", self.share_ratio)));
+        }
         if !(0.0..=1.0).contains(&self.small_score) {
             return Err(Error::invalid("small_score", format!("expected a value in [0, 1], got {}", self.small_score)));
         }
@@ -85,7 +140,7 @@ impl SegmentOptions {
 pub fn segment(xyz: &[[f32; 3]], scorer: &mut dyn Objectness, options: &SegmentOptions) -> Result<Segmentation> {
     options.validate(scorer)?;
     let t0 = Instant::now();
-    let tree = HierarchyBuilder::new().eps(&options.eps).build(xyz)?.into_tree();
+    let tree = HierarchyBuilder::new().eps(&options.eps).z_scale(options.z_scale).build(xyz)?.into_tree();
     let hierarchy_s = t0.elapsed().as_secs_f64();
     crate::interrupt::check()?;
     let mut seg = segment_tree(xyz, &tree, scorer, options)?;
@@ -112,7 +167,16 @@ pub fn segment_tree(
     let (stree, original) = searchable(tree, options.min_points)?;
     let mut stats = SearchStats { nodes: tree.len(), nodes_searched: stree.len(), ..SearchStats::default() };
     let mut known = vec![f32::NAN; stree.len()];
-    let mut ctx = Scoring { xyz, tree: &stree, original: &original, scorer, options, stats: &mut stats };
+    let mut ctx = Scoring {
+        xyz,
+        tree: &stree,
+        original: &original,
+        scorer,
+        options,
+        stats: &mut stats,
+        seen: vec![u32::MAX; stree.len()],
+        model_scores: vec![f32::NAN; stree.len()],
+    };
     let objective = options.objective;
     let (cut, exact) = match objective {
         Objective::Min if options.prune => {
@@ -192,14 +256,61 @@ struct Scoring<'a> {
     scorer: &'a mut dyn Objectness,
     options: &'a SegmentOptions,
     stats: &'a mut SearchStats,
+    /// Per node, the node whose model score it has or would share (itself
+    /// when the model scored it), `u32::MAX` when none (not scored yet,
+    /// small, gated).
+    seen: Vec<u32>,
+    /// Per node, the model's score (NaN when the model did not score it).
+    model_scores: Vec<f32>,
 }
 
 impl Scoring<'_> {
     fn score(&mut self, ids: &[NodeId]) -> Result<Vec<f32>> {
         let mut out = vec![self.options.small_score; ids.len()];
-        let model: Vec<usize> =
+        let big: Vec<usize> =
             (0..ids.len()).filter(|&k| self.tree.node(ids[k]).len() >= self.options.min_points).collect();
-        self.stats.nodes_small += ids.len() - model.len();
+        self.stats.nodes_small += ids.len() - big.len();
+        let (max_extent, max_height) = (self.options.max_extent, self.options.max_height);
+        let gated = |pts: &[u32]| {
+            let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+            for &i in pts {
+                let p = &self.xyz[i as usize];
+                for a in 0..3 {
+                    lo[a] = if p[a] < lo[a] { p[a] } else { lo[a] };
+                    hi[a] = if p[a] > hi[a] { p[a] } else { hi[a] };
+                }
+            }
+            let (dx, dy) = ((hi[0] - lo[0]) as f64, (hi[1] - lo[1]) as f64);
+            (dx * dx + dy * dy).sqrt() > max_extent as f64 || hi[2] - lo[2] > max_height
+        };
+        let candidates: Vec<usize> = if max_extent.is_finite() || max_height.is_finite() {
+            let keep: Vec<usize> = big.iter().copied().filter(|&k| !gated(self.tree.points(ids[k]))).collect();
+            for &k in &big {
+                out[k] = 0.0;
+            }
+            self.stats.nodes_gated += big.len() - keep.len();
+            keep
+        } else {
+            big
+        };
+        // Score sharing: parents come before their children (in `ids` and
+        // in the tree), so a node's nearest scored ancestor is settled
+        // before it is.
+        let ratio = self.options.share_ratio as f64;
+        let mut model = Vec::with_capacity(candidates.len());
+        let mut shared = Vec::new();
+        for k in candidates {
+            let id = ids[k];
+            let rep = self.tree.node(id).parent.map_or(u32::MAX, |p| self.seen[p.index()]);
+            let len = self.tree.node(id).len() as f64;
+            if ratio > 0.0 && rep != u32::MAX && len >= ratio * self.tree.node(NodeId(rep)).len() as f64 {
+                self.seen[id.index()] = rep;
+                shared.push(k);
+            } else {
+                self.seen[id.index()] = id.0;
+                model.push(k);
+            }
+        }
         let votes = self.options.features.votes;
         // Calls stay under the batch size asked for and under the floats of
         // one scorer call.
@@ -224,8 +335,13 @@ impl Scoring<'_> {
             for (j, &k) in part.iter().enumerate() {
                 let v = &scores[j * votes..(j + 1) * votes];
                 out[k] = (v.iter().map(|&s| s as f64).sum::<f64>() / votes as f64) as f32;
+                self.model_scores[ids[k].index()] = out[k];
             }
         }
+        for &k in &shared {
+            out[k] = self.model_scores[self.seen[ids[k].index()] as usize];
+        }
+        self.stats.nodes_shared += shared.len();
         Ok(out)
     }
 }

@@ -18,6 +18,13 @@ pub struct SearchStats {
     pub nodes_pruned: usize,
     /// Scored nodes that got the fixed small-segment score instead of the model.
     pub nodes_small: usize,
+    /// Scored nodes that the size gates
+    /// ([`crate::SegmentOptions::max_extent`], `max_height`) gave score 0
+    /// instead of the model.
+    pub nodes_gated: usize,
+    /// Scored nodes that took the score of an ancestor the scorer saw
+    /// ([`crate::SegmentOptions::share_ratio`]).
+    pub nodes_shared: usize,
     /// Calls to the scorer.
     pub scorer_calls: usize,
     /// Items the scorer was given (segments times votes).

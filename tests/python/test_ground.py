@@ -114,3 +114,21 @@ def test_unknown_ground_option_is_named() -> None:
         ptseg_rs.remove_ground(pts, sensor_heigth=1.7)  # type: ignore[call-arg]
     with pytest.raises(ptseg_rs.InvalidArgumentError, match="distance"):
         ptseg_rs.prepare_scan(pts, distance="far")  # type: ignore[typeddict-item]
+
+
+def test_reattachment_is_counted_and_can_be_turned_off() -> None:
+    frame = ptseg_rs.simulate(3, clutter=True, curbs=True)
+    on = ptseg_rs.remove_ground(frame.points)
+    off = ptseg_rs.remove_ground(frame.points, reattach_radius=0.0)
+    assert off.reattached == 0 and on.reattached > 0
+    assert off.num_ground == on.num_ground + on.reattached
+    # Only points the fit called ground come back, and they lie above their plane.
+    back = off.mask & ~on.mask
+    assert back.sum() == on.reattached and not (on.mask & ~off.mask).any()
+    assert (off.height[back] > ptseg_rs.REATTACH_HEIGHT).all()
+    # Few: the bases of objects, walls and poles (the Rust tests measure the
+    # road recall against the simulator's plane).
+    assert on.reattached < 0.01 * off.num_ground
+    # A higher threshold gives back fewer.
+    assert ptseg_rs.remove_ground(frame.points, reattach_height=0.2).reattached < on.reattached
+    assert sum(on.bins["ground"]) <= on.num_ground

@@ -264,3 +264,24 @@ def test_threads_do_not_change_the_result() -> None:
     first = build_hierarchy(xyz)
     again = build_hierarchy(xyz)
     assert np.array_equal(first.order, again.order) and np.array_equal(first.parents, again.parents)
+
+
+def test_z_scale_is_the_hierarchy_of_the_scaled_points() -> None:
+    rng = np.random.default_rng(7)
+    pts = np.c_[rng.uniform(-5, 5, (600, 2)), rng.uniform(-2, 3, 600)].astype(np.float32)
+    scaled = pts * np.array([1, 1, 0.5], np.float32)
+    eps = ptseg_rs.SWEEP_EPS
+    a = build_hierarchy(pts, eps, z_scale=0.5)
+    b = build_hierarchy(scaled, eps)
+    for attr in ("order", "starts", "ends", "parents", "first_levels", "last_levels"):
+        np.testing.assert_array_equal(getattr(a, attr), getattr(b, attr), err_msg=attr)
+    # Each level is the clustering of the scaled points (the oracle), and
+    # the levels nest.
+    check_hierarchy(a, scaled, eps)
+    assert len(build_hierarchy(pts, eps)) != len(a)
+    for bad in (0.0, -1.0, float("inf"), float("nan")):
+        with pytest.raises(InvalidArgumentError, match="z_scale"):
+            build_hierarchy(pts, eps, z_scale=bad)
+    # segment builds the same tree.
+    seg = ptseg_rs.segment(pts, "geometric", eps=eps, z_scale=0.5)
+    assert seg.stats["nodes"] == len(a)

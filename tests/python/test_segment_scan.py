@@ -113,10 +113,83 @@ def test_sweep_model_beats_every_ec_level_on_held_out_simulated_sweeps() -> None
         kept = np.flatnonzero(prep.labels != ptseg_rs.CROPPED_LABEL)
         labels = ptseg_rs.segment_scan(f.points).labels
         assert np.array_equal(np.flatnonzero(labels >= 0), prep.kept) and len(kept) >= len(prep.kept)
-        runs["sweep model avg"] = labels[prep.kept]
+        runs["sweep model"] = labels[prep.kept]
         for name, lab in runs.items():
             t = ptseg_rs.error_table(truth, np.asarray(lab, np.int64))
             tables[name] = tables[name].merged(t) if name in tables else t
-    ours = tables.pop("sweep model avg").all["total"]
+    ours = tables.pop("sweep model").all["total"]
     best_ec = min(t.all["total"] for t in tables.values())
     assert ours < best_ec, (ours, {k: t.all["total"] for k, t in tables.items()})
+
+
+def test_python_defaults_are_rusts(frame: ptseg_rs.SimulatedFrame) -> None:
+    # segment_scan's keyword defaults are SCAN_DEFAULTS, which the extension
+    # builds from Rust's ScanOptions::default() and SegmentOptions::sweep();
+    # and Rust's segment_scan with those defaults labels a sweep exactly as
+    # Python's does.
+    import inspect
+
+    from ptseg_rs import _ptseg_rs
+
+    params = inspect.signature(ptseg_rs.segment_scan).parameters
+    for name, value in ptseg_rs.SCAN_DEFAULTS.items():
+        assert params[name].default == value, name
+    d = ptseg_rs.SCAN_DEFAULTS
+    assert d["ground"] is True and d["origin"] is None
+    assert d["eps"] == ptseg_rs.SWEEP_EPS and d["z_scale"] == ptseg_rs.SWEEP_Z_SCALE
+    assert d["objective"] == ptseg_rs.SWEEP_OBJECTIVE and d["min_points"] == ptseg_rs.SWEEP_MIN_POINTS
+    assert (d["max_extent"], d["max_height"]) == (ptseg_rs.SWEEP_MAX_EXTENT, ptseg_rs.SWEEP_MAX_HEIGHT)
+    assert d["share_ratio"] == ptseg_rs.SWEEP_SHARE_RATIO
+    assert (d["reattach_height"], d["reattach_radius"]) == (ptseg_rs.REATTACH_HEIGHT, ptseg_rs.REATTACH_RADIUS)
+    g = ptseg_rs.remove_ground(frame.points).bins  # the ground model's own defaults
+    assert len(g["zone"]) > 0
+    rust = _ptseg_rs._segment_scan_rust_defaults(frame.points)
+    np.testing.assert_array_equal(ptseg_rs.segment_scan(frame.points, "geometric").labels, rust)
+    # The paper's `segment` keeps its own defaults.
+    seg = inspect.signature(ptseg_rs.segment).parameters
+    assert seg["eps"].default == ptseg_rs.DEFAULT_EPS and seg["z_scale"].default == 1.0
+    assert seg["objective"].default == "avg"
+
+
+def test_sweep_options_reach_the_search(frame: ptseg_rs.SimulatedFrame) -> None:
+    prep = ptseg_rs.prepare_scan(frame.points)
+    res = ptseg_rs.segment_scan(frame.points, "geometric")
+    s = res.stats
+    # Re-attachment is counted, and the prepare time is split.
+    assert s["reattached"] == prep.counts["reattached"] > 0
+    assert s["crop_s"] + s["ground_fit_s"] + s["reattach_s"] <= s["prepare_s"] + 1e-3
+    off = ptseg_rs.segment_scan(frame.points, "geometric", reattach_radius=0.0).stats
+    assert off["reattached"] == 0 and off["ground"] == s["ground"] + s["reattached"]
+    # The same as segment on the kept points with the sweep options.
+    d = ptseg_rs.SCAN_DEFAULTS
+    opts = {k: d[k] for k in ("eps", "z_scale", "objective", "min_points", "max_extent", "max_height", "share_ratio")}
+    seg = ptseg_rs.segment(prep.kept_points, "geometric", **opts)
+    np.testing.assert_array_equal(res.labels[prep.kept], seg.labels)
+    assert s["nodes"] == len(ptseg_rs.build_hierarchy(prep.kept_points, d["eps"], z_scale=d["z_scale"]))
+    # The paper's options are one argument away.
+    paper = ptseg_rs.segment_scan(frame.points, "geometric", eps=ptseg_rs.DEFAULT_EPS, z_scale=1.0)
+    assert paper.stats["nodes"] == len(ptseg_rs.build_hierarchy(prep.kept_points, ptseg_rs.DEFAULT_EPS))
+
+
+def test_size_gates_and_score_sharing(frame: ptseg_rs.SimulatedFrame) -> None:
+    prep = ptseg_rs.prepare_scan(frame.points)
+    pts = prep.kept_points
+    calls: list[int] = []
+
+    def model(batch: np.ndarray) -> np.ndarray:
+        calls.append(len(batch))
+        return np.full(len(batch), 0.5, np.float32)
+
+    base = ptseg_rs.segment(pts, model, num_points=32)
+    assert base.stats["nodes_gated"] == base.stats["nodes_shared"] == 0
+    gated = ptseg_rs.segment(pts, model, num_points=32, max_extent=3.0, max_height=1.0)
+    assert gated.stats["nodes_gated"] > 0
+    assert gated.stats["scorer_items"] == base.stats["scorer_items"] - gated.stats["nodes_gated"]
+    # A gated node scores 0: no chosen segment is wider than the gate unless
+    # it is a leaf of the search (small nodes are never split).
+    shared = ptseg_rs.segment(pts, model, num_points=32, share_ratio=0.9)
+    assert shared.stats["nodes_shared"] > 0
+    assert shared.stats["scorer_items"] == base.stats["scorer_items"] - shared.stats["nodes_shared"]
+    for bad in (dict(max_extent=-1.0), dict(max_height=float("nan")), dict(share_ratio=1.5), dict(z_scale=0.0)):
+        with pytest.raises(ptseg_rs.InvalidArgumentError):
+            ptseg_rs.segment(pts, model, num_points=32, **bad)

@@ -197,3 +197,141 @@ fn bumps_raise_the_road_and_stay_ground() {
     eprintln!("bump points called ground: {kept:.3} of {}", raised.len());
     assert!(kept >= 0.95, "{kept}");
 }
+
+/// A flat road at -1.73 m (0.2 m spacing, 3 to 25 m ahead) and a box-shaped
+/// object on it at x 10-14 m whose points start `base` above the road.
+fn road_and_object(base: f32) -> (Vec<[f32; 3]>, std::ops::Range<usize>) {
+    let mut xyz = Vec::new();
+    for i in 0..110 {
+        for j in 0..60 {
+            xyz.push([3.0 + 0.2 * i as f32, -6.0 + 0.2 * j as f32, -1.73]);
+        }
+    }
+    let start = xyz.len();
+    for i in 0..40 {
+        for k in 0..12 {
+            let z = -1.73 + base + 0.1 * k as f32;
+            xyz.push([10.0 + 0.1 * i as f32, 2.0, z]);
+            xyz.push([10.0 + 0.1 * i as f32, 3.6, z]);
+        }
+    }
+    let end = xyz.len();
+    (xyz, start..end)
+}
+
+#[test]
+fn reattachment_gives_an_object_base_back() {
+    use ptseg_rs::{fit_ground, reattach_ground};
+    let (xyz, object) = road_and_object(0.05);
+    let fitted = fit_ground(&xyz, &GroundConfig::default()).unwrap();
+    // The object's base: its lowest row, 5 cm above the road, within the
+    // plane's distance, so the fit calls it ground.
+    let base: Vec<usize> = object.clone().filter(|&i| xyz[i][2] < -1.73 + 0.06).collect();
+    assert!(base.iter().all(|&i| fitted.mask[i]), "the fit keeps the base: nothing to test");
+    assert_eq!(fitted.reattached, 0);
+    // Near an object the plane is raised by its underside: model that by
+    // the heights the fit reports (a raised plane puts the base 0.12 m
+    // above it), and add a control far from the object at the same height
+    // and one next to it but below the threshold.
+    let mut g = fitted.clone();
+    for &i in &base {
+        g.height[i] = 0.12;
+    }
+    let far = (0..object.start).find(|&i| xyz[i][0] > 20.0 && xyz[i][1] < -4.0).unwrap();
+    g.height[far] = 0.2;
+    let near_low =
+        (0..object.start).find(|&i| (xyz[i][0] - 11.0).abs() < 0.05 && (xyz[i][1] - 2.0).abs() < 0.05).unwrap();
+    g.height[near_low] = 0.05;
+    // One pass: this candidate is within reach of a base point only, not of
+    // a point that was non-ground before.
+    let chained =
+        (0..object.start).find(|&i| (xyz[i][0] - 11.0).abs() < 0.05 && (xyz[i][1] - 1.2).abs() < 0.05).unwrap();
+    g.height[chained] = 0.2;
+    let bin = g.model.bin_index(xyz[base[0]][0], xyz[base[0]][1]).unwrap();
+    let before = g.model.bins[bin].ground;
+    let n = reattach_ground(&xyz, &mut g, 0.1, 0.7);
+    assert_eq!(n, base.len());
+    assert_eq!(g.reattached, base.len());
+    assert!(base.iter().all(|&i| !g.mask[i]), "the base is given back");
+    assert!(g.mask[far] && g.mask[near_low] && g.mask[chained]);
+    let back_here = base.iter().filter(|&&i| g.model.bin_index(xyz[i][0], xyz[i][1]) == Some(bin)).count() as u32;
+    assert_eq!(g.model.bins[bin].ground, before - back_here);
+    // Radius 0 changes nothing.
+    let mut off = fitted.clone();
+    assert_eq!(reattach_ground(&xyz, &mut off, 0.1, 0.0), 0);
+    assert_eq!(off, fitted);
+}
+
+#[test]
+fn reattachment_matches_brute_force() {
+    // Random ground verdicts and heights on a random cloud: exactly the
+    // candidates within reach of a point that was not ground come back.
+    let mut rng = ptseg_rs::Rng::new(17);
+    let xyz: Vec<[f32; 3]> =
+        (0..3000).map(|_| [rng.uniform(-30.0, 30.0), rng.uniform(-30.0, 30.0), rng.uniform(-2.0, 0.5)]).collect();
+    let mut g = ptseg_rs::fit_ground(&xyz, &GroundConfig::default()).unwrap();
+    for i in 0..xyz.len() {
+        g.mask[i] = rng.below(3) > 0;
+        g.height[i] = rng.uniform(-0.1, 0.3);
+    }
+    for (h, r) in [(0.1, 0.7), (0.0, 2.0), (0.2, 0.3)] {
+        let mut got = g.clone();
+        ptseg_rs::reattach_ground(&xyz, &mut got, h, r);
+        for i in 0..xyz.len() {
+            let cand = g.mask[i] && g.height[i] > h;
+            let near = (0..xyz.len()).any(|j| {
+                !g.mask[j] && {
+                    let d: f32 = (0..3).map(|a| (xyz[i][a] - xyz[j][a]).powi(2)).sum();
+                    d <= r * r
+                }
+            });
+            assert_eq!(got.mask[i], g.mask[i] && !(cand && near), "point {i}, h {h}, r {r}");
+        }
+    }
+}
+
+#[test]
+fn reattachment_keeps_simulated_objects_whole_and_the_road_ground() {
+    // Simulated streets (clutter, curbs, bumps): re-attachment returns object
+    // points, never costs recall beyond a few tenths of a percent, and the
+    // counts add up in prepare_scan.
+    let (mut lost_before, mut lost_after, mut objects) = (0, 0, 0);
+    for seed in 0..4 {
+        let cfg = SceneConfig { clutter: true, curbs: true, bumps: 8, ..SceneConfig::default() };
+        let frame = simulate_frame(&cfg, &Sensor::hdl64e(), 100 + seed);
+        let xyz = frame.scan.cloud.xyz_vec();
+        let off = GroundConfig { reattach_radius: 0.0, ..GroundConfig::default() };
+        let (a, b) = (remove_ground(&xyz, &off).unwrap(), remove_ground(&xyz, &GroundConfig::default()).unwrap());
+        let road: Vec<usize> = (0..xyz.len())
+            .filter(|&i| {
+                frame.scan.instance[i] < 0 && xyz[i][2] - frame.scene.ground.height(xyz[i][0], xyz[i][1]) < GROUND_BAND
+            })
+            .collect();
+        let recall = |m: &[bool]| road.iter().filter(|&&i| m[i]).count() as f64 / road.len() as f64;
+        let (ra, rb) = (recall(&a.mask), recall(&b.mask));
+        eprintln!("seed {seed}: road recall {ra:.4} -> {rb:.4}, re-attached {}", b.reattached);
+        assert!(rb >= ra - 0.005, "seed {seed}: recall {ra} -> {rb}");
+        assert_eq!(a.num_ground(), b.num_ground() + b.reattached);
+        // Objects that lose a point more than 0.2 m above the road.
+        for k in 0..frame.labels.len() as i32 {
+            let pts: Vec<usize> = (0..xyz.len())
+                .filter(|&i| {
+                    frame.scan.instance[i] == k && xyz[i][2] - frame.scene.ground.height(xyz[i][0], xyz[i][1]) > 0.2
+                })
+                .collect();
+            if pts.len() < 10 {
+                continue;
+            }
+            objects += 1;
+            lost_before += pts.iter().any(|&i| a.mask[i]) as usize;
+            lost_after += pts.iter().any(|&i| b.mask[i]) as usize;
+        }
+        let raw = ptseg_rs::RawCloud::from_cloud(&frame.scan.cloud);
+        let p = ptseg_rs::prepare_scan(&raw, &ptseg_rs::ScanOptions::default()).unwrap();
+        let c = p.counts;
+        assert_eq!(c.reattached, b.reattached);
+        assert_eq!(c.input, c.invalid + c.cropped_range + c.cropped_height + c.ground + c.kept);
+    }
+    eprintln!("objects losing a point: {lost_before} -> {lost_after} of {objects}");
+    assert!(lost_after < lost_before, "{lost_before} -> {lost_after}");
+}

@@ -3,7 +3,7 @@
 
 use ptseg_rs::testing::{brute_force_clusters, UnionFind};
 use ptseg_rs::{euclidean_clusters_with, ClusterMethod};
-use ptseg_rs::{Hierarchy, HierarchyBuilder, NodeId, Rng, Tree, DEFAULT_EPS};
+use ptseg_rs::{Hierarchy, HierarchyBuilder, NodeId, Rng, Tree, DEFAULT_EPS, SWEEP_EPS, SWEEP_Z_SCALE};
 
 use ptseg_rs::testing as common;
 
@@ -112,7 +112,18 @@ fn tiny_clouds() {
 /// Every invariant a user of the tree relies on, and that each level's
 /// partition is the Euclidean clustering at that level's eps.
 fn check_hierarchy(xyz: &[[f32; 3]], eps: &[f32], oracle: impl Fn(&[[f32; 3]], f32) -> Vec<u32>) -> Tree {
-    let tree = HierarchyBuilder::new().eps(eps).build(xyz).unwrap().into_tree();
+    check_scaled_hierarchy(xyz, eps, 1.0, oracle)
+}
+
+/// [`check_hierarchy`] with connectivity on `(x, y, z_scale * z)`: `oracle`
+/// gets the original points.
+fn check_scaled_hierarchy(
+    xyz: &[[f32; 3]],
+    eps: &[f32],
+    z_scale: f32,
+    oracle: impl Fn(&[[f32; 3]], f32) -> Vec<u32>,
+) -> Tree {
+    let tree = HierarchyBuilder::new().eps(eps).z_scale(z_scale).build(xyz).unwrap().into_tree();
     let n = xyz.len();
     assert_eq!(tree.num_points(), n);
     for id in tree.ids() {
@@ -173,6 +184,69 @@ fn nested_grid_levels_match_brute_force() {
             check_hierarchy(xyz, eps, brute_force_clusters);
         }
     }
+}
+
+#[test]
+fn integer_ratio_ladders_share_the_grid_and_match_brute_force() {
+    // Thresholds an integer (not a power of two) times the finest share the
+    // finest grid as blocks of k x k x k cells: the sweep ladder (12, 8, 6,
+    // 4, 2 times 0.25), odd factors, and a ladder that does not qualify
+    // (clustered level by level) on lattice and random clouds.
+    let mut lattice = random_cloud(600, 4.0, 41);
+    lattice.iter_mut().for_each(|p| p.iter_mut().for_each(|v| *v = (*v * 8.0).round() / 8.0));
+    let random = random_cloud(900, 10.0, 42);
+    for xyz in [&lattice, &random] {
+        for eps in [&SWEEP_EPS[..], &[1.5, 0.5], &[2.1, 0.7, 0.3], &[0.9, 0.6, 0.3], &[3.0, 2.0, 1.5, 1.0, 0.5, 0.2501]]
+        {
+            check_hierarchy(xyz, eps, brute_force_clusters);
+        }
+    }
+}
+
+/// Brute-force EC of `(x, y, z_scale * z)` (the scaled z rounded to f32,
+/// as the builder does).
+fn scaled_oracle(z_scale: f32) -> impl Fn(&[[f32; 3]], f32) -> Vec<u32> {
+    move |xyz, eps| {
+        let scaled: Vec<[f32; 3]> = xyz.iter().map(|p| [p[0], p[1], p[2] * z_scale]).collect();
+        brute_force_clusters(&scaled, eps)
+    }
+}
+
+#[test]
+fn z_scaled_levels_are_the_scaled_clusterings_and_nest() {
+    // Tall clouds, so that the vertical gaps matter.
+    let mut rng = Rng::new(51);
+    let xyz: Vec<[f32; 3]> =
+        (0..800).map(|_| [rng.uniform(-6.0, 6.0), rng.uniform(-6.0, 6.0), rng.uniform(-2.0, 3.0)]).collect();
+    let mut lattice = xyz.clone();
+    lattice.iter_mut().for_each(|p| p.iter_mut().for_each(|v| *v = (*v * 4.0).round() / 4.0));
+    for cloud in [&xyz, &lattice] {
+        for z_scale in [SWEEP_Z_SCALE, 0.3, 1.0, 2.0] {
+            for eps in [&SWEEP_EPS[..], &DEFAULT_EPS, &[0.9, 0.3]] {
+                check_scaled_hierarchy(cloud, eps, z_scale, scaled_oracle(z_scale));
+            }
+        }
+    }
+    // Same as building the plain hierarchy of the scaled points.
+    let scaled: Vec<[f32; 3]> = xyz.iter().map(|p| [p[0], p[1], p[2] * 0.5]).collect();
+    let a = HierarchyBuilder::new().eps(&SWEEP_EPS).z_scale(0.5).build(&xyz).unwrap();
+    let b = HierarchyBuilder::new().eps(&SWEEP_EPS).build(&scaled).unwrap();
+    assert_eq!(a.tree(), b.tree());
+    assert_eq!((a.z_scale(), b.z_scale()), (0.5, 1.0));
+}
+
+#[test]
+fn z_scaled_real_sweep_matches_single_level_clusterings() {
+    // The sweep defaults on a real ground-removed sweep: every level (the
+    // coarser ones from blocks of the finest grid) equals a clustering of
+    // the scaled points on its own grid.
+    let Some(dir) = common::kitti_training() else { return };
+    let raw = ptseg_rs::RawCloud::from_cloud(&ptseg_rs::read_bin(dir.join("velodyne/000002.bin")).unwrap());
+    let kept = ptseg_rs::prepare_scan(&raw, &ptseg_rs::ScanOptions::default()).unwrap().kept_xyz();
+    check_scaled_hierarchy(&kept, &SWEEP_EPS, SWEEP_Z_SCALE, |x, e| {
+        let scaled: Vec<[f32; 3]> = x.iter().map(|p| [p[0], p[1], p[2] * SWEEP_Z_SCALE]).collect();
+        euclidean_clusters_with(&scaled, e, ClusterMethod::Grid).unwrap()
+    });
 }
 
 #[test]

@@ -10,8 +10,8 @@
 //! with the current cell's key.
 //!
 //! For a hierarchy, [`grid_levels`] sorts the points once on the finest
-//! grid; each coarser grid (a power of two coarser) is a grid of blocks of
-//! finest cells ([`Blocks`]) that holds no points of its own, and a block
+//! grid; each coarser grid (an integer factor coarser) is a grid of blocks
+//! of finest cells ([`Blocks`]) that holds no points of its own, and a block
 //! pair that neither its representatives nor its boxes settle descends to
 //! the finest cells near the other block. Coarser levels are seeded with
 //! the finest components and labelled per finest component.
@@ -30,6 +30,9 @@ use crate::segment::tree::Groups;
 /// cell index, and indices are capped at [`MAX_CELLS_PER_AXIS`].
 const SHRINK: f64 = 1.0 - 1e-6;
 const MAX_CELLS_PER_AXIS: f64 = (1u64 << 30) as f64;
+/// Largest ratio of a hierarchy threshold to the finest one that shares
+/// the finest grid; beyond it, levels are clustered one by one.
+const MAX_FACTOR: u32 = 1 << 15;
 /// Below this many point pairs a cell pair is tested directly, without the
 /// bounding-box filters.
 const DIRECT_PAIRS: usize = 64;
@@ -50,13 +53,14 @@ pub(super) fn grid_clusters(xyz: &[[f32; 3]], eps: f32, seed: Option<&[u32]>) ->
 }
 
 /// All levels of a hierarchy (`eps` strictly descending) when every
-/// threshold is the finest one times a power of two, as the default
-/// [2, 1, 0.5, 0.25] is; `None` otherwise or when the key would overflow
-/// (the caller then clusters level by level).
+/// threshold is the finest one times an integer, as the default
+/// [2, 1, 0.5, 0.25] and the sweep ladder [3, 2, 1.5, 1, 0.5, 0.25] are;
+/// `None` otherwise or when the key would overflow (the caller then
+/// clusters level by level).
 ///
-/// The finest grid is sorted once. A coarser grid whose side is `2^j`
-/// finest sides, on the same origin, is exactly a grid of `2^j x 2^j x 2^j`
-/// blocks of finest cells, so its cells ([`Blocks`]) are lists of finest
+/// The finest grid is sorted once. A coarser grid whose side is `k` finest
+/// sides, on the same origin, is exactly a grid of `k x k x k` blocks of
+/// finest cells (`floor(floor(x) / k) = floor(x / k)`), so its cells ([`Blocks`]) are lists of finest
 /// cells, built by sorting the finest cells (tens of thousands) by their
 /// shifted coordinates: no point is sorted or copied again, and a block
 /// pair descends to point pairs only between finest cells near the other
@@ -64,13 +68,22 @@ pub(super) fn grid_clusters(xyz: &[[f32; 3]], eps: f32, seed: Option<&[u32]>) ->
 /// components, and labelled per finest component.
 pub(super) fn grid_levels(xyz: &[[f32; 3]], eps: &[f32]) -> Option<Levels> {
     let finest = *eps.last()?;
-    let shifts: Vec<u32> =
-        eps.iter().map(|&e| (0..16).find(|&j| finest * (1u32 << j) as f32 == e)).collect::<Option<_>>()?;
+    // Each threshold as `k` finest ones, `k` an integer (exactly, in f32).
+    // A block of `k` finest cells of side `finest / sqrt(3)` (shrunk) then
+    // has a diagonal below `k * finest`, so it is a clique at that
+    // threshold, and blocks within it are at most two apart per axis.
+    let factors: Vec<u32> = eps
+        .iter()
+        .map(|&e| {
+            let k = (e / finest).round();
+            (k >= 1.0 && k <= MAX_FACTOR as f32 && finest * k == e).then_some(k as u32)
+        })
+        .collect::<Option<_>>()?;
     let k = eps.len() - 1;
     if xyz.is_empty() {
         return Some(Levels { fine: Vec::new(), coarse: vec![Vec::new(); k], groups: Groups::new(&[]) });
     }
-    let grid = Grid::new(xyz, finest, shifts[0])?;
+    let grid = Grid::new(xyz, finest, factors[0])?;
     let cells = Cells::sort(xyz, &grid);
     let m = cells.len();
     // The blocks depend on the finest cells only, not on their components:
@@ -78,9 +91,9 @@ pub(super) fn grid_levels(xyz: &[[f32; 3]], eps: &[f32]) -> Option<Levels> {
     let (fine_roots, blocks) = crate::parallel::join(
         || cells.roots(&grid, finest, UnionFind::new(m)),
         || {
-            crate::parallel::map(&shifts[..k], |&j| {
-                let grid_j = grid.coarsened(j);
-                let (blocks, block_of) = Blocks::new(&cells, &grid_j, j);
+            crate::parallel::map(&factors[..k], |&f| {
+                let grid_j = grid.coarsened(f);
+                let (blocks, block_of) = Blocks::new(&cells, &grid_j, f);
                 (grid_j, blocks, block_of)
             })
         },
@@ -102,7 +115,7 @@ pub(super) fn grid_levels(xyz: &[[f32; 3]], eps: &[f32]) -> Option<Levels> {
                 seeded.union(*first, b);
             }
         }
-        (l, blocks.roots(&cells, grid_j, finest * (1u32 << shifts[l]) as f32, seeded))
+        (l, blocks.roots(&cells, grid_j, eps[l], seeded))
     };
     // The finest labels and the tree's grouping of the points by them are
     // per-point passes that the coarser levels do not need: they run
@@ -155,14 +168,14 @@ struct Blocks {
 }
 
 impl Blocks {
-    /// The blocks of `coarse`, a grid of `2^j` of `fine`'s cells per axis
+    /// The blocks of `coarse`, a grid of `k` of `fine`'s cells per axis
     /// ([`Grid::coarsened`]): the finest cells sorted by block key (stable,
     /// so in key order within a block), boxes merged, and as
     /// representative the finer one nearest the block box's centre; and
     /// the block of each finest cell.
-    fn new(fine: &Cells, coarse: &Grid, j: u32) -> (Blocks, Vec<u32>) {
+    fn new(fine: &Cells, coarse: &Grid, k: u32) -> (Blocks, Vec<u32>) {
         let m = fine.len();
-        let mut keys: Vec<u64> = fine.coord[..m].iter().map(|c| coarse.pack(&c.map(|v| v >> j))).collect();
+        let mut keys: Vec<u64> = fine.coord[..m].iter().map(|c| coarse.pack(&c.map(|v| v / k))).collect();
         let mut order: Vec<u32> = (0..m as u32).collect();
         sort_by_key(&mut keys, &mut order, coarse.max_key);
 
@@ -197,7 +210,7 @@ impl Blocks {
                 }
             }
             out.key.push(keys[first]);
-            out.z.push(fine.coord[f][2] >> j);
+            out.z.push(fine.coord[f][2] / k);
             out.start.push(first as u32);
             out.boxes.push(bx);
             out.reps.push(rep);
@@ -496,14 +509,14 @@ struct Grid {
 
 impl Grid {
     /// The grid of side `eps / sqrt(3)` (shrunk) over `xyz`, its origin
-    /// 2.5 * 2^`pad_shift` cells below the data, so that
-    /// [`Grid::coarsened`] grids up to that shift keep two padding cells.
-    fn new(xyz: &[[f32; 3]], eps: f32, pad_shift: u32) -> Option<Grid> {
+    /// 2.5 * `pad_factor` cells below the data, so that
+    /// [`Grid::coarsened`] grids up to that factor keep two padding cells.
+    fn new(xyz: &[[f32; 3]], eps: f32, pad_factor: u32) -> Option<Grid> {
         let Bbox { lo, hi } = Bbox::of_many(xyz);
         let side = eps as f64 / 3f64.sqrt() * SHRINK;
         let inv = 1.0 / side;
         // 2.5 cells, so rounding cannot lose a padding cell below.
-        let lo = lo.map(|v| v as f64 - 2.5 * (1u64 << pad_shift) as f64 * side);
+        let lo = lo.map(|v| v as f64 - 2.5 * pad_factor as f64 * side);
         // Two empty cells of padding on each side: neighbour keys never
         // wrap into another row, so no bounds checks in the scan.
         let mut dims = [0u64; 3];
@@ -528,15 +541,15 @@ impl Grid {
         Some(Grid { lo, inv, dims, sy, sx, max_key: total - 1 })
     }
 
-    /// The grid whose cells are blocks of `2^j` of these cells per axis,
-    /// on the same origin: a cell of side `2^j` times this side, so the grid
-    /// of eps * 2^j (the factor is exact in floating point). Cell `c` of
-    /// this grid lies in block `c >> j`; the highest data block is the
-    /// highest data cell shifted, and two padding blocks stay above it (and
-    /// below it, by the origin that [`Grid::new`] set).
-    fn coarsened(&self, j: u32) -> Grid {
-        let dims = self.dims.map(|d| ((d - 3) >> j) + 3);
-        Grid::with_dims(self.lo, self.inv / (1u64 << j) as f64, dims).expect("fewer cells than the finer grid")
+    /// The grid whose cells are blocks of `k` of these cells per axis, on
+    /// the same origin: a cell of side `k` times this side, so the grid of
+    /// eps * k. Cell `c` of this grid lies in block `c / k` (its cells are
+    /// only ever found that way: `inv` is not used on points); the highest
+    /// data block is the highest data cell's, and two padding blocks stay
+    /// above it (and below it, by the origin that [`Grid::new`] set).
+    fn coarsened(&self, k: u32) -> Grid {
+        let dims = self.dims.map(|d| (d - 3) / k as u64 + 3);
+        Grid::with_dims(self.lo, self.inv / k as f64, dims).expect("fewer cells than the finer grid")
     }
 
     /// Integer cell coordinates of `p` (positive: the origin sits below the

@@ -1,7 +1,8 @@
 //! Raw-scan stages on a full KITTI sweep (000001 from ../shared when
 //! present, else a simulated HDL-64E sweep of the same size): ground
-//! removal, crops and re-centring, segment boxes, and `segment_scan` end
-//! to end (raw sweep to labels, geometric scorer) with its stage split.
+//! removal (the fit, re-attachment), crops and re-centring, the sweep
+//! hierarchy, segment boxes, and `segment_scan` end to end with its
+//! defaults (raw sweep to labels, geometric scorer) and its stage split.
 //!
 //! `cargo bench --bench rawscan`; `PTSEG_NUM_THREADS` caps the threads.
 
@@ -14,8 +15,9 @@ use ptseg_rs::PointCloud;
 use ptseg_rs::RawCloud;
 use ptseg_rs::SegmentOptions;
 use ptseg_rs::{describe_segments, BoxMethod};
+use ptseg_rs::{fit_ground, reattach_ground, remove_ground, GroundConfig};
 use ptseg_rs::{prepare_scan, segment_scan, ScanOptions};
-use ptseg_rs::{remove_ground, GroundConfig};
+use ptseg_rs::{HierarchyBuilder, DEFAULT_EPS, SWEEP_EPS, SWEEP_Z_SCALE};
 
 /// The sweep to measure, and where it came from.
 fn sweep() -> (PointCloud, String) {
@@ -39,8 +41,15 @@ fn bench(c: &mut Criterion) {
     let xyz = cloud.xyz_vec();
     let cfg = GroundConfig::default();
     c.bench_function("ground_removal", |b| b.iter(|| remove_ground(black_box(&xyz), &cfg).map(|g| g.num_ground())));
+    let fitted = fit_ground(&xyz, &cfg).expect("ground");
+    c.bench_function("ground re-attachment", |b| {
+        b.iter(|| {
+            let mut g = fitted.clone();
+            reattach_ground(black_box(&xyz), &mut g, cfg.reattach_height, cfg.reattach_radius)
+        })
+    });
     let raw = RawCloud::from_cloud(&cloud);
-    let opts = ScanOptions::kitti();
+    let opts = ScanOptions::default();
     c.bench_function("prepare_scan (recentre + ground)", |b| {
         b.iter(|| prepare_scan(black_box(&raw), &opts).map(|p| p.kept.len()))
     });
@@ -48,6 +57,15 @@ fn bench(c: &mut Criterion) {
     // non-ground points.
     let prepared = prepare_scan(&raw, &opts).expect("prepare");
     let kept = prepared.kept_xyz();
+    // The hierarchy on the kept points: the paper's ladder and the sweep's.
+    let paper = HierarchyBuilder::new().eps(&DEFAULT_EPS);
+    let sweep_h = HierarchyBuilder::new().eps(&SWEEP_EPS).z_scale(SWEEP_Z_SCALE);
+    c.bench_function("hierarchy on kept points, paper eps", |b| {
+        b.iter(|| paper.build(black_box(&kept)).map(|h| h.tree().len()))
+    });
+    c.bench_function("hierarchy on kept points, sweep eps and z_scale", |b| {
+        b.iter(|| sweep_h.build(black_box(&kept)).map(|h| h.tree().len()))
+    });
     let labels = ptseg_rs::euclidean_clusters(&kept, 0.5).expect("finite points");
     let mut segs: Vec<Vec<u32>> = vec![Vec::new(); labels.iter().copied().max().map_or(0, |m| m as usize + 1)];
     for (i, &l) in labels.iter().enumerate() {
@@ -58,17 +76,20 @@ fn bench(c: &mut Criterion) {
         b.iter(|| describe_segments(black_box(&kept), &segs, BoxMethod::LShape).len())
     });
 
-    // The whole raw-scan pipeline with the default (geometric) scorer, and
-    // the median stage split over 15 runs.
-    let seg_opts = SegmentOptions::default();
+    // The whole raw-scan pipeline with the sweep defaults and the geometric
+    // scorer, and the median stage split over 15 runs.
+    let seg_opts = SegmentOptions::sweep();
     let mut scorer = GeometricScorer::default();
-    let mut split: Vec<[f64; 6]> = Vec::new();
+    let mut split: Vec<[f64; 8]> = Vec::new();
     for _ in 0..15 {
         let t = std::time::Instant::now();
         let s = segment_scan(&raw, &mut scorer, &opts, &seg_opts).expect("segment_scan");
         let st = &s.segmentation.stats;
+        let pt = s.prepared.times;
         split.push([
-            s.prepare_s,
+            pt.crop_s,
+            pt.ground_s,
+            pt.reattach_s,
             st.hierarchy_s,
             st.preprocess_s,
             st.scoring_s,
@@ -82,10 +103,10 @@ fn bench(c: &mut Criterion) {
         v[v.len() / 2] * 1e3
     };
     eprintln!(
-        "rawscan: segment_scan stage split (median ms): prepare+ground {:.1}, hierarchy {:.1}, preprocess {:.1}, scoring {:.1}, search {:.1}, total {:.1}",
-        median(0), median(1), median(2), median(3), median(4), median(5)
+        "rawscan: segment_scan stage split (median ms): crop {:.1}, ground fit {:.1}, re-attachment {:.1}, hierarchy {:.1}, preprocess {:.1}, scoring {:.1}, search {:.1}, total {:.1}",
+        median(0), median(1), median(2), median(3), median(4), median(5), median(6), median(7)
     );
-    c.bench_function("segment_scan (geometric, avg)", |b| {
+    c.bench_function("segment_scan (geometric, sweep defaults)", |b| {
         b.iter(|| segment_scan(black_box(&raw), &mut scorer, &opts, &seg_opts).map(|s| s.len()))
     });
 }

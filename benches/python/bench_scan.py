@@ -1,70 +1,177 @@
-"""`segment_scan` speed on the shared raw KITTI sweeps with the embedded sweep
-model: per frame, the median of `--repeat` runs and its stage split
-(prepare = re-centring, crops and ground removal; then the search's
+"""`segment_scan` speed on the shared raw KITTI sweeps, its stage split, and
+the peers on the same sweeps in the same run.
+
+Per sweep, `--repeat` rounds; each round runs every method once, in turn,
+so a change in the machine's load touches them all alike. Printed per sweep:
+the median of `segment_scan` with its defaults (embedded sweep model) and
+the stage split of its median run (crop = re-centring and crops, ground =
+the ground model's fit, reattach = re-attachment, then the search's
 hierarchy, preprocessing, scoring = sampling indices + onnxruntime, and
-search), then the median over frames.
+search), the scored nodes; and the median of each peer:
+
+* `remove_ground + EC(1)`: the library's ground removal and one Euclidean
+  clustering at 1 m of what is left, the best single-threshold baseline;
+* `Patchwork++ + EC(1)`: pypatchworkpp's ground (KITTI parameters, one
+  frame) and the same clustering; only when `pypatchworkpp` imports (the
+  `bench` extra on Linux);
+* with `--baseline`, `segment_scan` with the previous release's defaults
+  (`PREVIOUS`: the paper's four levels, Euclidean distance, `avg`, 10
+  points, no re-attachment, gate or sharing), same model.
+
+Then the median over sweeps of each, and segment_scan's ratio to each peer.
 
     .venv/bin/python benches/python/bench_scan.py [--kitti DIR] [--repeat N]
-        [--objective avg] [--model PATH] [--spin] [--threads N]
+        [--model PATH] [--threads N] [--spin] [--no-peers] [segment_scan options as k=v ...]
 
-`--spin` lets onnxruntime's idle threads busy-wait (off by default; see
-`OnnxScorer`), `--threads` sets its intra-op threads.
+`--threads` sets onnxruntime's intra-op threads, `--spin` lets its idle
+threads busy-wait (off by default; see `OnnxScorer`). Extra `k=v` arguments
+are passed to `segment_scan` (`objective=avg`, `max_extent=inf`, ...).
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
 import os
 import statistics
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 import ptseg_rs
 from ptseg_rs.models import default_model_path
 
 ROOT = Path(__file__).resolve().parents[2]
-STAGES = ("prepare_s", "hierarchy_s", "preprocess_s", "scoring_s", "search_s")
+SHARED = Path(os.environ.get("PTSEG_SHARED", ROOT.parent / "shared"))
+#: segment_scan's defaults before the sweep defaults (for --baseline).
+PREVIOUS: dict[str, Any] = dict(
+    eps=ptseg_rs.DEFAULT_EPS,
+    z_scale=1.0,
+    objective="avg",
+    min_points=10,
+    reattach_radius=0.0,
+    max_extent=float("inf"),
+    max_height=float("inf"),
+    share_ratio=0.0,
+)
+STAGES = ("crop_s", "ground_fit_s", "reattach_s", "hierarchy_s", "preprocess_s", "scoring_s", "search_s")
+
+
+def ec_after_ground(points: np.ndarray) -> int:
+    """The library's baseline: `remove_ground`, then EC at 1 m."""
+    g = ptseg_rs.remove_ground(points)
+    rest = points[~np.asarray(g.mask)]
+    return len(np.unique(ptseg_rs.euclidean_clusters(rest, 1.0)))
+
+
+def patchwork_peer() -> Callable[[np.ndarray], int] | None:
+    """Patchwork++ (pypatchworkpp, KITTI parameters) then EC at 1 m, or None
+    when pypatchworkpp is not installed."""
+    try:
+        import pypatchworkpp as pw
+    except ImportError:
+        return None
+    params = pw.Parameters()
+    params.verbose = False
+    pp = pw.patchworkpp(params)
+
+    def run(points: np.ndarray) -> int:
+        pp.estimateGround(np.ascontiguousarray(points[:, :4], dtype=np.float64))
+        mask = np.ones(len(points), bool)
+        mask[np.asarray(pp.getGroundIndices())] = False
+        rest = points[mask]
+        return len(np.unique(ptseg_rs.euclidean_clusters(rest, 1.0)))
+
+    return run
+
+
+def parse_options(items: list[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for item in items:
+        k, _, v = item.partition("=")
+        try:
+            out[k] = ast.literal_eval(v)
+        except (ValueError, SyntaxError):
+            out[k] = float(v) if v in ("inf", "-inf") else v
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--kitti", default=str(ROOT.parent / "shared" / "data" / "kitti" / "training"))
+    ap.add_argument("--kitti", default=str(SHARED / "data" / "kitti" / "training"))
     ap.add_argument("--repeat", type=int, default=7)
-    ap.add_argument("--objective", default="avg")
     ap.add_argument("--model", default=None, help="an .onnx model (default: the embedded sweep model)")
     ap.add_argument("--spin", action="store_true")
     ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--no-peers", action="store_true", help="time segment_scan alone")
+    ap.add_argument("--baseline", action="store_true", help="also time segment_scan with the previous defaults")
+    ap.add_argument("options", nargs="*", help="segment_scan options, k=v")
     args = ap.parse_args()
     kitti = Path(args.kitti)
     if not kitti.is_dir():
         print(f"SKIPPED: {kitti} not found")
         return
+    options = parse_options(args.options)
     path = args.model or default_model_path("sweep")
     model = ptseg_rs.OnnxScorer(path, threads=args.threads, spin=args.spin)
+    methods: dict[str, Callable[[np.ndarray], object]] = {
+        "segment_scan": lambda p: ptseg_rs.segment_scan(p, model, **options),
+    }
+    if args.baseline:
+        methods["segment_scan, previous defaults"] = lambda p: ptseg_rs.segment_scan(p, model, **PREVIOUS)
+    if not args.no_peers:
+        methods["remove_ground + EC(1)"] = ec_after_ground
+        pw = patchwork_peer()
+        if pw is not None:
+            methods["Patchwork++ + EC(1)"] = pw
+        else:
+            print("Patchwork++: pypatchworkpp not installed, skipped (pip install pypatchworkpp)")
     print(
-        f"model {Path(path).name}, objective {args.objective}, spin {args.spin}, threads {args.threads}, "
-        f"{os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}"
+        f"model {Path(path).name}, options {options or 'defaults'}, spin {args.spin}, threads {args.threads}, "
+        f"{os.cpu_count()} CPUs, {ptseg_rs.num_threads()} Rust threads, load {os.getloadavg()[0]:.1f}"
     )
-    medians = []
+    per_method: dict[str, list[float]] = {m: [] for m in methods}
+    per_stage: dict[str, list[float]] = {k: [] for k in STAGES}
     for frame in ptseg_rs.KittiDataset(kitti):
         pts = frame.points
-        ptseg_rs.segment_scan(pts, model, objective=args.objective)  # warm-up
+        for fn in methods.values():
+            fn(pts)  # warm-up
+        times: dict[str, list[float]] = {m: [] for m in methods}
         runs = []
         for _ in range(args.repeat):
-            t0 = time.perf_counter()
-            res = ptseg_rs.segment_scan(pts, model, objective=args.objective)
-            runs.append((time.perf_counter() - t0, res.stats))
+            for name, fn in methods.items():
+                t0 = time.perf_counter()
+                res = fn(pts)
+                dt = time.perf_counter() - t0
+                times[name].append(dt)
+                if name == "segment_scan":
+                    runs.append((dt, res.stats))  # type: ignore[attr-defined]
         runs.sort(key=lambda r: r[0])
         wall, stats = runs[len(runs) // 2]
-        medians.append(wall)
         split = ", ".join(f"{k[:-2]} {stats[k] * 1e3:.1f}" for k in STAGES)
+        peers = "; ".join(f"{m} {statistics.median(t) * 1e3:.1f}" for m, t in times.items() if m != "segment_scan")
+        for m, t in times.items():
+            per_method[m].append(statistics.median(t))
+        for k in STAGES:
+            per_stage[k].append(stats[k])
         print(
-            f"{frame.id}: {stats['input']} points, {stats['kept']} kept, {stats['scorer_items']} scored; "
-            f"median {wall * 1e3:.1f} ms ({split} ms)",
+            f"{frame.id}: {stats['input']} points, {stats['kept']} kept ({stats['reattached']} re-attached), "
+            f"{stats['scorer_items']} scored, {stats['nodes_gated']} gated; segment_scan median {wall * 1e3:.1f} ms "
+            f"({split} ms)" + (f"; {peers} ms" if peers else ""),
             flush=True,
         )
-    median = statistics.median(medians) * 1e3
-    print(f"median over {len(medians)} frames: {median:.1f} ms, load {os.getloadavg()[0]:.1f}")
+    split = ", ".join(f"{k[:-2]} {statistics.median(v) * 1e3:.1f}" for k, v in per_stage.items())
+    print(f"stage medians over frames (ms): {split}")
+    ours = statistics.median(per_method["segment_scan"]) * 1e3
+    print(f"median over {len(per_method['segment_scan'])} frames: segment_scan {ours:.1f} ms", end="")
+    for m, t in per_method.items():
+        if m != "segment_scan":
+            med = statistics.median(t) * 1e3
+            print(f"; {m} {med:.1f} ms (segment_scan / it: {ours / med:.2f}x)", end="")
+    print(f"; load {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

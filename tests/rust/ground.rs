@@ -296,9 +296,10 @@ fn reattachment_keeps_simulated_objects_whole_and_the_road_ground() {
     // points, never costs recall beyond a few tenths of a percent, and the
     // counts add up in prepare_scan.
     let (mut lost_before, mut lost_after, mut objects) = (0, 0, 0);
-    for seed in 0..4 {
-        let cfg = SceneConfig { clutter: true, curbs: true, bumps: 8, ..SceneConfig::default() };
-        let frame = simulate_frame(&cfg, &Sensor::hdl64e(), 100 + seed);
+    let curbed = SceneConfig { clutter: true, curbs: true, bumps: 8, ..SceneConfig::default() };
+    let sloped = SceneConfig { clutter: true, max_slope: 0.05, ..SceneConfig::default() };
+    for (seed, cfg) in (0..4).map(|s| (s, &curbed)).chain((4..6).map(|s| (s, &sloped))) {
+        let frame = simulate_frame(cfg, &Sensor::hdl64e(), 100 + seed);
         let xyz = frame.scan.cloud.xyz_vec();
         let off = GroundConfig { reattach_radius: 0.0, ..GroundConfig::default() };
         let (a, b) = (remove_ground(&xyz, &off).unwrap(), remove_ground(&xyz, &GroundConfig::default()).unwrap());

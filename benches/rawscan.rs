@@ -45,7 +45,7 @@ fn bench(c: &mut Criterion) {
     c.bench_function("ground re-attachment", |b| {
         b.iter(|| {
             let mut g = fitted.clone();
-            reattach_ground(black_box(&xyz), &mut g, cfg.reattach_height, cfg.reattach_radius)
+            reattach_ground(black_box(&xyz), &mut g, cfg.reattach_height, cfg.reattach_radius).expect("checked")
         })
     });
     let raw = RawCloud::from_cloud(&cloud);

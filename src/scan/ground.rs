@@ -437,7 +437,7 @@ fn azimuth(x: f32, y: f32) -> f32 {
 /// count. Non-finite coordinates are rejected.
 pub fn remove_ground(xyz: &[[f32; 3]], cfg: &GroundConfig) -> Result<GroundSegmentation> {
     let mut g = fit_ground(xyz, cfg)?;
-    reattach_ground(xyz, &mut g, cfg.reattach_height, cfg.reattach_radius);
+    reattach_ground(xyz, &mut g, cfg.reattach_height, cfg.reattach_radius)?;
     Ok(g)
 }
 
@@ -533,7 +533,8 @@ pub fn fit_ground(xyz: &[[f32; 3]], cfg: &GroundConfig) -> Result<GroundSegmenta
 /// the points that were non-ground before the call vouch, so nothing
 /// chains along the road. Returns how many points changed (also added to
 /// `g.reattached`; each bin's `ground` count drops by its own); `radius`
-/// 0 changes nothing.
+/// 0 changes nothing. Fails when `xyz` is not the cloud of `g` (another
+/// length) or `height` or `radius` is not a finite value >= 0.
 ///
 /// Why: near an object, a bin's plane is pulled up by the object's own
 /// underside and bumpers (0.15-0.35 m on KITTI), so the lowest points of
@@ -547,11 +548,27 @@ pub fn fit_ground(xyz: &[[f32; 3]], cfg: &GroundConfig) -> Result<GroundSegmenta
 /// columns at least `radius` wide, over the candidates' box only (so
 /// neighbours are at most one column away), and each candidate tests the
 /// points of its 3 x 3 columns up to the first within reach.
-pub fn reattach_ground(xyz: &[[f32; 3]], g: &mut GroundSegmentation, height: f32, radius: f32) -> usize {
+pub fn reattach_ground(xyz: &[[f32; 3]], g: &mut GroundSegmentation, height: f32, radius: f32) -> Result<usize> {
+    if xyz.len() != g.mask.len() {
+        return Err(Error::invalid(
+            "points",
+            format!("expected the {} points the ground was fitted to, got {}", g.mask.len(), xyz.len()),
+        ));
+    }
+    for (name, v) in [("reattach_height", height), ("reattach_radius", radius)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(Error::invalid(name, format!("expected a finite value >= 0, got {v}")));
+        }
+    }
+    Ok(reattach_checked(xyz, g, height, radius))
+}
+
+/// [`reattach_ground`] on checked arguments.
+fn reattach_checked(xyz: &[[f32; 3]], g: &mut GroundSegmentation, height: f32, radius: f32) -> usize {
     // Columns per axis at most: a cloud kilometres wide gets wider columns,
     // never a larger grid.
     const MAX_COLUMNS: f64 = 1024.0;
-    if radius.is_nan() || radius <= 0.0 || xyz.len() != g.mask.len() {
+    if radius == 0.0 {
         return 0;
     }
     let cand: Vec<u32> =

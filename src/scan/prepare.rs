@@ -272,7 +272,7 @@ pub fn prepare_scan(raw: &RawCloud, options: &ScanOptions) -> Result<PreparedSca
             times.ground_s = t.elapsed().as_secs_f64();
             crate::interrupt::check()?;
             let t = Instant::now();
-            reattach_ground(&sub, &mut g, cfg.reattach_height, cfg.reattach_radius);
+            reattach_ground(&sub, &mut g, cfg.reattach_height, cfg.reattach_radius)?;
             times.reattach_s = t.elapsed().as_secs_f64();
             counts.reattached = g.reattached;
             Some(g)

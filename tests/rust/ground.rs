@@ -249,7 +249,7 @@ fn reattachment_gives_an_object_base_back() {
     g.height[chained] = 0.2;
     let bin = g.model.bin_index(xyz[base[0]][0], xyz[base[0]][1]).unwrap();
     let before = g.model.bins[bin].ground;
-    let n = reattach_ground(&xyz, &mut g, 0.1, 0.7);
+    let n = reattach_ground(&xyz, &mut g, 0.1, 0.7).unwrap();
     assert_eq!(n, base.len());
     assert_eq!(g.reattached, base.len());
     assert!(base.iter().all(|&i| !g.mask[i]), "the base is given back");
@@ -258,8 +258,12 @@ fn reattachment_gives_an_object_base_back() {
     assert_eq!(g.model.bins[bin].ground, before - back_here);
     // Radius 0 changes nothing.
     let mut off = fitted.clone();
-    assert_eq!(reattach_ground(&xyz, &mut off, 0.1, 0.0), 0);
+    assert_eq!(reattach_ground(&xyz, &mut off, 0.1, 0.0).unwrap(), 0);
     assert_eq!(off, fitted);
+    // Another cloud, or a bad threshold, is an error.
+    assert!(reattach_ground(&xyz[1..], &mut off, 0.1, 0.7).is_err());
+    assert!(reattach_ground(&xyz, &mut off, f32::NAN, 0.7).is_err());
+    assert!(reattach_ground(&xyz, &mut off, 0.1, -1.0).is_err());
 }
 
 #[test]
@@ -276,7 +280,7 @@ fn reattachment_matches_brute_force() {
     }
     for (h, r) in [(0.1, 0.7), (0.0, 2.0), (0.2, 0.3)] {
         let mut got = g.clone();
-        ptseg_rs::reattach_ground(&xyz, &mut got, h, r);
+        ptseg_rs::reattach_ground(&xyz, &mut got, h, r).unwrap();
         for i in 0..xyz.len() {
             let cand = g.mask[i] && g.height[i] > h;
             let near = (0..xyz.len()).any(|j| {

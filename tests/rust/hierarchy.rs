@@ -395,7 +395,8 @@ fn many_random_clouds_match_brute_force() {
 #[ignore = "slow randomised oracle check; run with --release -- --ignored"]
 fn many_random_hierarchies_match_brute_force() {
     // The hierarchy path (finest grid shared, coarser levels seeded) on the
-    // default thresholds, half the clouds snapped to a 0.125 lattice.
+    // default thresholds and on the sweep's (integer factors, z scaled),
+    // half the clouds snapped to a 0.125 lattice.
     let mut rng = Rng::new(4321);
     for round in 0..1000 {
         let n = 1 + rng.below(1200) as usize;
@@ -404,7 +405,11 @@ fn many_random_hierarchies_match_brute_force() {
         if round % 2 == 0 {
             xyz.iter_mut().for_each(|p| p.iter_mut().for_each(|v| *v = (*v * 8.0).round() / 8.0));
         }
-        check_hierarchy(&xyz, &DEFAULT_EPS, brute_force_clusters);
+        if round % 4 < 2 {
+            check_hierarchy(&xyz, &DEFAULT_EPS, brute_force_clusters);
+        } else {
+            check_scaled_hierarchy(&xyz, &SWEEP_EPS, SWEEP_Z_SCALE, scaled_oracle(SWEEP_Z_SCALE));
+        }
     }
 }
 

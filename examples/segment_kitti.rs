@@ -28,8 +28,8 @@ use std::time::Instant;
 
 use ptseg_rs::eval::GroundTruth;
 use ptseg_rs::{
-    describe_segments, read_calib, read_labels, read_points, segment, segment_scan, BoxMethod, Crop, GroundConfig,
-    OnnxScorer, RawCloud, ScanOptions, ScanSegmentation, SegmentGeometry, SegmentOptions, Segmentation,
+    describe_segments, read_calib, read_labels, read_points, segment, segment_scan, BoxMethod, OnnxScorer, RawCloud,
+    ScanOptions, ScanSegmentation, SegmentGeometry, SegmentOptions, Segmentation,
 };
 
 struct Args {
@@ -67,19 +67,6 @@ fn parse_args() -> Result<Args, String> {
     }
     let file = file.ok_or(USAGE)?;
     Ok(Args { file, foreground, model, labels, repeat, quiet })
-}
-
-/// What Python's `segment_scan(points)` does by default: the default
-/// origin, no crop, ground removal with the default ground model and the
-/// sensor height estimated from the sweep. Spelled out rather than taken
-/// from `ScanOptions::default()`.
-fn python_scan_defaults() -> ScanOptions {
-    ScanOptions {
-        origin: None,
-        crop: Crop::default(),
-        ground: Some(GroundConfig::default()),
-        estimate_sensor_height: true,
-    }
 }
 
 /// The KITTI label and calibration files of a `velodyne/ID.bin`.
@@ -161,14 +148,17 @@ impl Outcome {
 /// The call Python makes: `segment_scan(points)` or `segment(foreground)`,
 /// with the defaults, `P` and the small-node score from the model.
 fn run(input: &Input, scorer: &mut OnnxScorer) -> ptseg_rs::Result<Outcome> {
-    let mut options = SegmentOptions::default();
+    let mut options = match input {
+        Input::Foreground { .. } => SegmentOptions::default(),
+        Input::Sweep(_) => SegmentOptions::sweep(),
+    };
     options.features.num_points = scorer.num_points();
     if let Some(small) = scorer.small_score() {
         options.small_score = small;
     }
     Ok(match input {
         Input::Foreground { xyz, .. } => Outcome::Foreground(segment(xyz, scorer, &options)?),
-        Input::Sweep(raw) => Outcome::Sweep(segment_scan(raw, scorer, &python_scan_defaults(), &options)?),
+        Input::Sweep(raw) => Outcome::Sweep(segment_scan(raw, scorer, &ScanOptions::default(), &options)?),
     })
 }
 

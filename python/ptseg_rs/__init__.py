@@ -17,6 +17,7 @@ from ._ptseg_rs import (
     DEFAULT_EPS,
     DEFAULT_MIN_POINTS,
     DEFAULT_NUM_POINTS,
+    DEFAULT_Z_SCALE,
     FLOOR_HEIGHT,
     GROUND_LABEL,
     INVALID_LABEL,
@@ -25,9 +26,18 @@ from ._ptseg_rs import (
     MAX_VOTES,
     MIN_TRIMMED_POINTS,
     NOISE_LABEL,
+    REATTACH_HEIGHT,
+    REATTACH_RADIUS,
     SCORER_BATCH_FLOATS,
     SEMANTIC_KITTI_CLASSES,
     SENSOR_PRESETS,
+    SWEEP_EPS,
+    SWEEP_MAX_EXTENT,
+    SWEEP_MAX_HEIGHT,
+    SWEEP_MIN_POINTS,
+    SWEEP_OBJECTIVE,
+    SWEEP_SHARE_RATIO,
+    SWEEP_Z_SCALE,
     THING_CLASSES,
     APAccumulator,
     Calib,
@@ -99,7 +109,7 @@ from ._ptseg_rs import (
 )
 from ._warnings import PtsegWarning, SensorHeightWarning, WholeSweepWarning
 from .onnx import OnnxScorer
-from .scan import ScanSegmentation, segment_scan
+from .scan import SCAN_DEFAULTS, ScanSegmentation, segment_scan
 from .segment import OBJECTIVES, segment
 
 __version__: str = _ptseg_rs.__version__
@@ -113,6 +123,7 @@ __all__ = [
     "DEFAULT_EPS",
     "DEFAULT_MIN_POINTS",
     "DEFAULT_NUM_POINTS",
+    "DEFAULT_Z_SCALE",
     "FLOOR_HEIGHT",
     "GROUND_LABEL",
     "INVALID_LABEL",
@@ -121,9 +132,19 @@ __all__ = [
     "MAX_VOTES",
     "MIN_TRIMMED_POINTS",
     "NOISE_LABEL",
+    "REATTACH_HEIGHT",
+    "REATTACH_RADIUS",
+    "SCAN_DEFAULTS",
     "SCORER_BATCH_FLOATS",
     "SEMANTIC_KITTI_CLASSES",
     "SENSOR_PRESETS",
+    "SWEEP_EPS",
+    "SWEEP_MAX_EXTENT",
+    "SWEEP_MAX_HEIGHT",
+    "SWEEP_MIN_POINTS",
+    "SWEEP_OBJECTIVE",
+    "SWEEP_SHARE_RATIO",
+    "SWEEP_Z_SCALE",
     "THING_CLASSES",
     "APAccumulator",
     "Calib",

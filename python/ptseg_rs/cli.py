@@ -517,6 +517,7 @@ def _task_options(args: argparse.Namespace) -> Any:
         raise InvalidArgumentError(f"--min-segment-points: expected a count >= 0, got {args.min_segment_points}")
     return SegmentTaskOptions(
         model=args.model,
+        # None: each cloud takes the default of the function its mode picks.
         objective=args.objective,
         seed=args.seed,
         mode="sweep" if args.raw else "foreground" if args.foreground else "auto",
@@ -647,7 +648,13 @@ def _segment_args(s: argparse.ArgumentParser) -> None:
         help="ONNX objectness model (default: the embedded ones, the sweep model for whole sweeps; "
         "'geometric': size priors)",
     )
-    g.add_argument("--objective", default="avg", choices=list(OURS))
+    g.add_argument(
+        "--objective",
+        default=None,
+        choices=list(OURS),
+        help="the search's objective (default: segment's avg for a foreground cloud, segment_scan's sweep "
+        f"objective, {core.SWEEP_OBJECTIVE}, for a whole sweep)",
+    )
     g.add_argument("--seed", type=int, default=0)
     g.add_argument(
         "--min-segment-points",

@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PySlice, PyTuple};
 
 use super::arrays::{cloud_from_array, vec_to_array1};
-use crate::defaults::DEFAULT_EPS;
+use crate::defaults::{DEFAULT_EPS, DEFAULT_Z_SCALE};
 use crate::python::errors::guard;
 use crate::segment::cluster::{euclidean_clusters_with, ClusterMethod};
 use crate::segment::hierarchy::{Hierarchy, HierarchyBuilder};
@@ -225,18 +225,29 @@ impl PyHierarchy {
 /// thresholds in metres, positive, finite and strictly descending; level
 /// ``k`` holds the connected components of the graph "distance <= eps[k]",
 /// nested inside level ``k - 1``. ``method`` is ``"grid"`` (default, fastest)
-/// or ``"parry-bvh"``; both give the same hierarchy. Runs without the GIL.
+/// or ``"parry-bvh"``; both give the same hierarchy. ``z_scale`` (positive,
+/// finite) scales z for the connectivity only: the levels are the Euclidean
+/// clusterings of ``(x, y, z_scale * z)`` (each scaled z rounded to
+/// float32), the single-linkage dendrogram of ``sqrt(dx² + dy² + (z_scale
+/// dz)²)``; 1 is plain Euclidean distance, `segment_scan` uses
+/// ``SWEEP_Z_SCALE``. Runs without the GIL.
 ///
-/// Raises InvalidArgumentError for a bad ``eps``, ``method`` or array shape,
-/// NonFiniteError for a NaN or infinite coordinate. An empty cloud gives an
-/// empty hierarchy.
+/// Raises InvalidArgumentError for a bad ``eps``, ``z_scale``, ``method`` or
+/// array shape, NonFiniteError for a NaN or infinite coordinate. An empty
+/// cloud gives an empty hierarchy.
 #[pyfunction]
-#[pyo3(signature = (points, eps = DEFAULT_EPS.to_vec(), *, method = "grid"))]
-fn build_hierarchy(py: Python<'_>, points: &Bound<'_, PyAny>, eps: Vec<f32>, method: &str) -> PyResult<PyHierarchy> {
+#[pyo3(signature = (points, eps = DEFAULT_EPS.to_vec(), *, method = "grid", z_scale = DEFAULT_Z_SCALE))]
+fn build_hierarchy(
+    py: Python<'_>,
+    points: &Bound<'_, PyAny>,
+    eps: Vec<f32>,
+    method: &str,
+    z_scale: f32,
+) -> PyResult<PyHierarchy> {
     guard(|| {
         let method = parse_method(method)?;
         let xyz = xyz_of(points)?;
-        let builder = HierarchyBuilder::new().eps(&eps).method(method);
+        let builder = HierarchyBuilder::new().eps(&eps).method(method).z_scale(z_scale);
         let h = py.detach(|| builder.build(&xyz))?;
         PyHierarchy::new(py, h)
     })

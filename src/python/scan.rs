@@ -10,8 +10,11 @@ use super::options;
 use crate::io::formats::RawCloud;
 use crate::python::errors::guard;
 use crate::scan::ground::{remove_ground as rust_remove_ground, GroundConfig, GroundSegmentation};
-use crate::scan::prepare::{default_origin, prepare_scan as rust_prepare_scan, Crop, ScanOptions, StageCounts};
+use crate::scan::prepare::{
+    default_origin, prepare_scan as rust_prepare_scan, Crop, PrepareTimes, ScanOptions, StageCounts,
+};
 use crate::scan::sensor_height::{estimate_sensor_height as rust_estimate, SensorHeightEstimate};
+use crate::segment::pipeline::SegmentOptions;
 use crate::Error;
 
 /// An optional `(x, y, z)` origin; `None` picks [`default_origin`].
@@ -42,6 +45,10 @@ pub struct PyGroundResult {
     /// (nx, ny, nz, d) of the fallback plane n.p + d = 0 (sensor frame).
     #[pyo3(get)]
     global_plane: (f32, f32, f32, f32),
+    /// Points the planes called ground and re-attachment gave back (not
+    /// ground in `mask`).
+    #[pyo3(get)]
+    reattached: usize,
     inner: GroundSegmentation,
 }
 
@@ -100,7 +107,7 @@ fn bins_dict<'py>(py: Python<'py>, g: &GroundSegmentation) -> PyResult<Bound<'py
 }
 
 /// The ground-model options `remove_ground` and `prepare_scan` take.
-const GROUND_OPTIONS: [&str; 10] = [
+const GROUND_OPTIONS: [&str; 12] = [
     "sensor_height",
     "zone_edges",
     "rings_per_zone",
@@ -111,6 +118,8 @@ const GROUND_OPTIONS: [&str; 10] = [
     "max_step",
     "elevation",
     "flatness",
+    "reattach_height",
+    "reattach_radius",
 ];
 
 /// `GroundConfig` from keyword options (`None` values keep the default).
@@ -132,6 +141,8 @@ pub fn ground_config(options: Option<&Bound<'_, PyDict>>) -> PyResult<GroundConf
             "max_step" => cfg.max_step = options::extract(&key, &v)?,
             "elevation" => cfg.elevation = options::extract(&key, &v)?,
             "flatness" => cfg.flatness = options::extract(&key, &v)?,
+            "reattach_height" => cfg.reattach_height = options::extract(&key, &v)?,
+            "reattach_radius" => cfg.reattach_radius = options::extract(&key, &v)?,
             _ => return Err(options::unknown(&key, "ground", &GROUND_OPTIONS)),
         }
     }
@@ -152,6 +163,13 @@ pub fn ground_config(options: Option<&Bound<'_, PyDict>>) -> PyResult<GroundConf
 /// parameters with a 1.73 m sensor height: zone_edges [2.7, 12.36, 22.03,
 /// 41.35, 80], rings [2, 4, 4, 4], sectors [16, 32, 54, 32], distance and
 /// seed_margin 0.125 m, uprightness 0.707, max_step 0.25 m.
+///
+/// Then re-attachment gives object bases back: a ground point more than
+/// `reattach_height` (0.1 m) above the plane that judged it and within
+/// `reattach_radius` (0.7 m, 3-D) of a non-ground point becomes non-ground
+/// (one pass: only points that were non-ground vouch); the planes near an
+/// object are pulled up by its underside, which takes its lowest points.
+/// `reattach_radius=0` turns it off.
 ///
 /// `points` is (N, 3) or (N, 4+), float32 or float64, with the sensor at
 /// `origin` (default: (0, 0, 0) for clouds whose per-axis median point is
@@ -181,6 +199,7 @@ fn remove_ground(
             origin: (o[0], o[1], o[2]),
             num_ground: g.num_ground(),
             global_plane: (gp.normal[0], gp.normal[1], gp.normal[2], gp.offset),
+            reattached: g.reattached,
             inner: g,
         })
     })
@@ -228,7 +247,8 @@ pub struct PyPreparedScan {
     #[pyo3(get)]
     kept_points: Py<PyArray2<f32>>,
     /// input, invalid, cropped_range, cropped_height, ground, kept (input is
-    /// their sum).
+    /// their sum), and reattached: how many of the kept points re-attachment
+    /// gave back.
     #[pyo3(get)]
     counts: Py<PyDict>,
     /// Seconds spent re-centring, cropping and removing the ground.
@@ -240,6 +260,10 @@ pub struct PyPreparedScan {
     /// The estimate, when `estimate_sensor_height=True` asked for one.
     #[pyo3(get)]
     height_estimate: Option<Py<PySensorHeight>>,
+    /// The split of `ground_s` (seconds): crop_s (re-centring, crops),
+    /// ground_fit_s (the ground model), reattach_s (re-attachment).
+    #[pyo3(get)]
+    times: Py<PyDict>,
 }
 
 #[pymethods]
@@ -291,6 +315,7 @@ fn prepare_scan<'py>(
             ground_s: secs,
             sensor_height: p.sensor_height,
             height_estimate: p.height_estimate.map(|e| Py::new(py, PySensorHeight { inner: e })).transpose()?,
+            times: times_dict(py, &p.times)?.unbind(),
         })
     })
 }
@@ -482,7 +507,77 @@ pub fn counts_dict<'py>(py: Python<'py>, c: &StageCounts) -> PyResult<Bound<'py,
     d.set_item("cropped_height", c.cropped_height)?;
     d.set_item("ground", c.ground)?;
     d.set_item("kept", c.kept)?;
+    d.set_item("reattached", c.reattached)?;
     Ok(d)
+}
+
+/// The per-stage times of `prepare_scan` as a dict.
+fn times_dict<'py>(py: Python<'py>, t: &PrepareTimes) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("crop_s", t.crop_s)?;
+    d.set_item("ground_fit_s", t.ground_s)?;
+    d.set_item("reattach_s", t.reattach_s)?;
+    Ok(d)
+}
+
+/// An f32 as the f64 of its shortest decimal form (1.73, not
+/// 1.7300000190734863), as a Python default shows it.
+pub(super) fn f32_value(v: f32) -> f64 {
+    v.to_string().parse().unwrap_or(v as f64)
+}
+
+/// `segment_scan`'s defaults, from [`ScanOptions::default`] and
+/// [`SegmentOptions::sweep`], keyed by the name of Python's keyword
+/// argument: Python's `segment_scan` takes its defaults from here, and a
+/// test holds the two equal.
+fn scan_defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    let scan = ScanOptions::default();
+    let seg = SegmentOptions::sweep();
+    let g = scan.ground.clone().unwrap_or_default();
+    let d = PyDict::new(py);
+    d.set_item("origin", scan.origin.map(|o| (o[0], o[1], o[2])))?;
+    d.set_item("ground", scan.ground.is_some())?;
+    // None: estimated from the sweep, as ScanOptions::default() does.
+    let height = (!scan.estimate_sensor_height).then(|| f32_value(g.sensor_height));
+    d.set_item("sensor_height", height)?;
+    d.set_item("ground_distance", f32_value(g.distance))?;
+    d.set_item("max_step", f32_value(g.max_step))?;
+    d.set_item("reattach_height", f32_value(g.reattach_height))?;
+    d.set_item("reattach_radius", f32_value(g.reattach_radius))?;
+    d.set_item("min_range", f32_value(scan.crop.min_range))?;
+    d.set_item("max_range", f32_value(scan.crop.max_range))?;
+    d.set_item("min_z", f32_value(scan.crop.min_z))?;
+    d.set_item("max_z", f32_value(scan.crop.max_z))?;
+    d.set_item("eps", pyo3::types::PyTuple::new(py, seg.eps.iter().map(|&e| f32_value(e)))?)?;
+    d.set_item("z_scale", f32_value(seg.z_scale))?;
+    d.set_item("objective", seg.objective.name())?;
+    d.set_item("min_points", seg.min_points)?;
+    d.set_item("max_extent", f32_value(seg.max_extent))?;
+    d.set_item("max_height", f32_value(seg.max_height))?;
+    d.set_item("share_ratio", f32_value(seg.share_ratio))?;
+    Ok(d)
+}
+
+/// The Rust `segment_scan` with the Rust defaults (`ScanOptions::default()`,
+/// `SegmentOptions::sweep()`) and the geometric scorer: the labels, for the
+/// test that Python's defaults are Rust's.
+#[pyfunction]
+fn _segment_scan_rust_defaults<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray1<i64>>> {
+    guard(|| {
+        let raw = raw_from_array_with_invalid(points, "points")?;
+        let s = py.detach(|| {
+            crate::scan::prepare::segment_scan(
+                &raw,
+                &mut crate::GeometricScorer::default(),
+                &ScanOptions::default(),
+                &SegmentOptions::sweep(),
+            )
+        })?;
+        Ok(vec_to_array1(py, s.labels))
+    })
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -497,5 +592,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("INVALID_LABEL", crate::scan::prepare::INVALID_LABEL)?;
     m.add_function(wrap_pyfunction!(remove_ground, m)?)?;
     m.add_function(wrap_pyfunction!(crop_mask, m)?)?;
+    m.add_function(wrap_pyfunction!(_segment_scan_rust_defaults, m)?)?;
+    m.add("SCAN_DEFAULTS", scan_defaults(m.py())?)?;
     Ok(())
 }

@@ -674,7 +674,9 @@ class SegmentTaskOptions:
     ``min_segment_points`` labels smaller segments noise in both modes."""
 
     model: str | None = None
-    objective: str = "avg"
+    #: ``None``: the default of the function the mode picks (`segment`'s
+    #: avg, `segment_scan`'s sweep objective).
+    objective: str | None = None
     seed: int = 0
     raw: bool = False
     origin: tuple[float, float, float] | None = None
@@ -804,7 +806,9 @@ def _segment_cloud(points: npt.ArrayLike, opts: SegmentTaskOptions, models: dict
     if mode not in models:
         models[mode] = resolve_model(opts.model, sweep=mode == "sweep")
     model = models[mode]
-    common = {"objective": opts.objective, "seed": opts.seed, "min_segment_points": opts.min_segment_points}
+    common: dict[str, Any] = {"seed": opts.seed, "min_segment_points": opts.min_segment_points}
+    if opts.objective is not None:
+        common["objective"] = opts.objective
     if mode == "sweep":
         res = segment_scan(arr, model, **opts.scan_options(), **common)
         doc = {"detection": detection, **res.to_dict()}

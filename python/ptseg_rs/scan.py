@@ -80,8 +80,8 @@ class ScanSegmentation:
         sensor_height: the sensor height (m) the ground model used, ``None``
             with ``ground=False``.
         sensor_height_source: ``"given"`` (the argument), ``"estimated"``
-            (from the sweep), ``"default"`` (1.73 m: no ground plane was
-            found to estimate from) or ``None`` (no ground removal).
+            (from the sweep), ``"default"`` (1.73 m: no reliable ground
+            plane was found to estimate from) or ``None`` (no ground removal).
         height_estimate: the `SensorHeightEstimate` when one was made.
     """
 
@@ -113,7 +113,7 @@ class ScanSegmentation:
         elif estimate is None:
             self.sensor_height_source = "given"
         else:
-            self.sensor_height_source = "estimated" if estimate.height is not None else "default"
+            self.sensor_height_source = "estimated" if estimate.reliable else "default"
         if self.sensor_height is not None:
             stats["sensor_height"] = float(self.sensor_height)
             stats["sensor_height_estimated"] = self.sensor_height_source == "estimated"
@@ -268,7 +268,10 @@ def segment_scan(
             what = f"{estimate.doubt}: the ground model assumes 1.73 m"
         else:
             h = estimate.height
-            what = f"the sensor height estimated from the sweep, {h:.2f} m, is unreliable ({estimate.doubt})"
+            what = (
+                f"the sensor height estimated from the sweep, {h:.2f} m, is unreliable ({estimate.doubt}): "
+                "the ground model assumes 1.73 m"
+            )
         warnings.warn(f"{what}; pass sensor_height= (m)", SensorHeightWarning, stacklevel=2)
     segment_options.setdefault("warn_sweep", False)
     seg = segment(

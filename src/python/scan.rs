@@ -277,7 +277,7 @@ impl PyPreparedScan {
 /// the ground (zone-wise model with the given overrides; see
 /// `remove_ground`). With `estimate_sensor_height`, the sensor height is
 /// estimated from the cropped sweep (`estimate_sensor_height`) and replaces
-/// `sensor_height`, which is kept only when no ground plane is found. Rows
+/// `sensor_height`, which is kept when the estimate is not reliable. Rows
 /// with a NaN or infinite coordinate are labelled INVALID_LABEL and take no
 /// part. Every point is counted in exactly one stage. Unknown options raise
 /// InvalidArgumentError naming them.

@@ -150,7 +150,8 @@ pub struct ScanOptions {
     /// Estimate the sensor height from the sweep
     /// ([`estimate_sensor_height`], on the cropped points) and fit the
     /// ground with it instead of `ground`'s `sensor_height`, which is kept
-    /// only when no ground plane is found. On by default, as in Python's
+    /// only when the estimate is not reliable
+    /// ([`SensorHeightEstimate::reliable`]). On by default, as in Python's
     /// `segment_scan`; [`ScanOptions::kitti`] keeps KITTI's 1.73 m.
     pub estimate_sensor_height: bool,
 }
@@ -292,7 +293,10 @@ pub fn prepare_scan(raw: &RawCloud, options: &ScanOptions) -> Result<PreparedSca
             let mut cfg = std::borrow::Cow::Borrowed(cfg);
             if options.estimate_sensor_height {
                 let e = estimate_sensor_height(&sub);
-                if let Some(h) = e.height {
+                // An unreliable plane can sit metres off (a wall's foot, a
+                // slope seen in a few cells): the configured height is the
+                // safer guess then.
+                if let (Some(h), true) = (e.height, e.reliable()) {
                     cfg.to_mut().sensor_height = h;
                 }
                 height_estimate = Some(e);

@@ -265,6 +265,8 @@ def test_an_unreliable_estimate_warns() -> None:
     with pytest.warns(ptseg_rs.SensorHeightWarning, match="sensor_height="):
         res = ptseg_rs.segment_scan(objects, "geometric")
     assert res.height_estimate is not None and not res.height_estimate.reliable
+    # An unreliable plane is not used: the ground model keeps 1.73 m.
+    assert res.sensor_height == pytest.approx(1.73) and res.sensor_height_source == "default"
 
 
 @pytest.mark.parametrize("sensor", ptseg_rs.SENSOR_PRESETS)

@@ -13,7 +13,7 @@ from pathlib import Path
 __all__ = ["main", "DEFAULT_TRAIN_IDS", "DEFAULT_HELDOUT_IDS"]
 
 # The presets of ptseg_training.model, without importing torch for --help.
-PRESET_NAMES = ["compact", "faithful", "fast", "tiny"]
+PRESET_NAMES = ["brisk", "compact", "faithful", "fast", "lean", "tiny"]
 
 # The 8 shared KITTI object frames: three for training, five held out.
 DEFAULT_TRAIN_IDS = ("000000", "000001", "000002")
@@ -31,6 +31,12 @@ CROWDS_PER_SCENE = 2
 # side by side, queues, cyclists among pedestrians, prams, seated rows.
 PEOPLE_TRAIN_SEED, PEOPLE_VAL_SEED, PEOPLE_TEST_SEED = 9_000, 10_000, 11_000
 PEOPLE_GROUPS_PER_SCENE = 5
+# Sweeps (the sweep recipe): groups of people per scene, and the real
+# semantic scans (../shared/data/semantic/semantickitti: no instances, so
+# only their nodes of stuff points, as negatives) for training and
+# validation.
+SWEEP_PEOPLE_GROUPS = 3
+SEMANTIC_TRAIN_IDS, SEMANTIC_VAL_IDS = ("000700",), ("000750",)
 # The embedded models (see python/ptseg_rs/models/MODEL_CARD.md): the
 # defaults `reproduce --recipe NAME` fills in for the options left out.
 RECIPES: dict[str, dict[str, object]] = {
@@ -45,18 +51,24 @@ RECIPES: dict[str, dict[str, object]] = {
         "real_weight": 1,
         "epochs": 10,
         "small_score": 0.5,
+        "sweep_people_groups": 0,
+        "roadside": False,
+        "semantic": False,
     },
     "sweep": {
         "out": "python/ptseg_rs/models/sweep.onnx",
         "preset": "compact",
-        "sim_frames": 120,
+        "sim_frames": 0,
         "sweep_frames": 120,
         "crowd_frames": 0,
         "people_frames": 0,
-        "bodies": "capsules",
+        "bodies": "articulated",
         "real_weight": 2,
         "epochs": 12,
         "small_score": -1.0,
+        "sweep_people_groups": SWEEP_PEOPLE_GROUPS,
+        "roadside": False,
+        "semantic": True,
     },
 }
 
@@ -86,6 +98,7 @@ def _simulate(
     crowds: int = 0,
     people_groups: int = 0,
     bodies: str = "articulated",
+    roadside: bool = False,
 ) -> Path:
     from tqdm import tqdm
 
@@ -105,6 +118,9 @@ def _simulate(
         crowds=crowds,
         people_groups=people_groups,
         bodies=bodies,
+        # Sweeps also get per-point instances: `ptseg eval --raw` reads them.
+        semantic=sweep,
+        **({"roadside": True} if roadside else {}),
     )
     bar.close()
     return folder
@@ -178,6 +194,17 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _scene_tags(args: argparse.Namespace) -> tuple[str, str]:
+    """The suffixes of the scene folders: foreground and sweep scenes. Scenes
+    of the first simulator's bodies, and sweeps of another make, carry one,
+    so one work folder holds each kind apart (source names do not: they are
+    part of the model's metadata)."""
+    btag = "" if args.bodies == "articulated" else f"_{args.bodies}"
+    groups = getattr(args, "sweep_people_groups", None) or 0
+    stag = btag + (f"_g{groups}" if groups else "") + ("_roadside" if getattr(args, "roadside", None) else "")
+    return btag, stag
+
+
 def _reproduce_sources(args: argparse.Namespace, work: Path, shared: Path) -> tuple[list, list[str], list[str]]:
     """The sources of an embedded model: the simulated and real sets as
     foreground (the paper's protocol) and, with ``args.sweep_frames``, also
@@ -187,18 +214,20 @@ def _reproduce_sources(args: argparse.Namespace, work: Path, shared: Path) -> tu
 
     scenes = work / "scenes"
     bodies = args.bodies
-    # Scene folders of the first simulator's bodies carry a suffix, so one
-    # work folder holds both kinds apart (source names do not: they are
-    # part of the model's metadata).
-    btag = "" if bodies == "articulated" else f"_{bodies}"
+    btag, stag = _scene_tags(args)
     crowd_val = args.val_frames if args.crowd_frames else 0
     people_val = args.val_frames if args.people_frames else 0
+    # Foreground clouds (the paper's protocol) are trained on unless only
+    # sweeps are asked for.
+    foreground = bool(args.sim_frames) or not args.sweep_frames
+    groups = getattr(args, "sweep_people_groups", None) or 0
+    roadside = bool(getattr(args, "roadside", None))
     # (name, seed, frames, sweep, crowds per scene, people groups per scene)
     sim = [
         ("sim_train", SIM_TRAIN_SEED, args.sim_frames, False, 0, 0),
-        ("sim_val", SIM_VAL_SEED, args.val_frames, False, 0, 0),
-        ("sweep_train", SWEEP_TRAIN_SEED, args.sweep_frames, True, 0, 0),
-        ("sweep_val", SWEEP_VAL_SEED, args.val_frames if args.sweep_frames else 0, True, 0, 0),
+        ("sim_val", SIM_VAL_SEED, args.val_frames if foreground else 0, False, 0, 0),
+        ("sweep_train", SWEEP_TRAIN_SEED, args.sweep_frames, True, 0, groups),
+        ("sweep_val", SWEEP_VAL_SEED, args.val_frames if args.sweep_frames else 0, True, 0, groups),
     ]
     crowds = [
         ("crowd_train", CROWD_TRAIN_SEED, args.crowd_frames, False, CROWDS_PER_SCENE, 0),
@@ -213,7 +242,16 @@ def _reproduce_sources(args: argparse.Namespace, work: Path, shared: Path) -> tu
                 name,
                 "object",
                 str(
-                    _simulate(scenes / f"{name}{btag}", n, seed, sweep=sweep, crowds=c, people_groups=g, bodies=bodies)
+                    _simulate(
+                        scenes / f"{name}{stag if sweep else btag}",
+                        n,
+                        seed,
+                        sweep=sweep,
+                        crowds=c,
+                        people_groups=g,
+                        bodies=bodies,
+                        roadside=sweep and roadside,
+                    )
                 ),
                 scan=sweep,
             )
@@ -223,9 +261,18 @@ def _reproduce_sources(args: argparse.Namespace, work: Path, shared: Path) -> tu
 
     sources = simulated(sim)
     # Held out, for `ptseg eval` and benches/python/eval_rawscan.py only.
-    _simulate(scenes / f"sim_test{btag}", args.val_frames, SIM_TEST_SEED, bodies=bodies)
+    if foreground:
+        _simulate(scenes / f"sim_test{btag}", args.val_frames, SIM_TEST_SEED, bodies=bodies)
     if args.sweep_frames:
-        _simulate(scenes / f"sweep_test{btag}", args.val_frames, SWEEP_TEST_SEED, sweep=True, bodies=bodies)
+        _simulate(
+            scenes / f"sweep_test{stag}",
+            args.val_frames,
+            SWEEP_TEST_SEED,
+            sweep=True,
+            people_groups=groups,
+            bodies=bodies,
+            roadside=roadside,
+        )
     if args.crowd_frames:
         _simulate(
             scenes / f"crowd_test{btag}", args.val_frames, CROWD_TEST_SEED, crowds=CROWDS_PER_SCENE, bodies=bodies
@@ -240,7 +287,7 @@ def _reproduce_sources(args: argparse.Namespace, work: Path, shared: Path) -> tu
         )
     kitti = shared / "data" / "kitti" / "training"
     tracking = shared / "data" / "kitti_tracking" / "training"
-    for scan in (False, True) if args.sweep_frames else (False,):
+    for scan in [False] * foreground + [True] * bool(args.sweep_frames):
         tag = "_sweep" if scan else ""
         if tracking.is_dir():
             sources.append(
@@ -252,6 +299,10 @@ def _reproduce_sources(args: argparse.Namespace, work: Path, shared: Path) -> tu
             sources.append(
                 SourceSpec(f"kitti{tag}", "object", str(kitti), ids=list(DEFAULT_TRAIN_IDS), scan=scan, camera_fov=scan)
             )
+    semantic = shared / "data" / "semantic" / "semantickitti"
+    if getattr(args, "semantic", None) and semantic.is_dir():
+        for name, ids in (("semantic_train", SEMANTIC_TRAIN_IDS), ("semantic_val", SEMANTIC_VAL_IDS)):
+            sources.append(SourceSpec(name, "semantic", str(semantic), ids=list(ids), scan=True))
     # The crowd scenes come after the real frames: the order frames are
     # trained in, which the shipped default.onnx was trained with.
     sources += simulated(crowds)
@@ -279,6 +330,9 @@ def export_metadata(
         "crowd_frames": args.crowd_frames,
         "people_frames": args.people_frames,
         "bodies": args.bodies,
+        "sweep_people_groups": args.sweep_people_groups,
+        "roadside": args.roadside,
+        "semantic": args.semantic,
         "real_weight": args.real_weight,
         "thin": args.thin,
         "jitter": args.jitter,
@@ -341,6 +395,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     kitti = Path(args.shared) / "data" / "kitti" / "training"
     print(f"evaluate: ptseg eval {kitti} --split {work / 'heldout.txt'} --model {args.out}")
     print(f"          ptseg eval {work / 'scenes' / 'sim_test'} --model {args.out}")
+    if args.sweep_frames:
+        # The sweep recipe's selection figure (MODEL_CARD.md): the
+        # floor-trimmed total on the validation sweeps.
+        print(f"validate: ptseg eval --raw {work / 'scenes' / f'sweep_val{_scene_tags(args)[1]}'} --model {args.out}")
     print(f"done in {time.perf_counter() - t0:.0f} s")
     return 0
 
@@ -449,6 +507,25 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         choices=["articulated", "capsules"],
         help="how the simulated people are built (capsules: the first simulator's scenes)",
+    )
+    s.add_argument(
+        "--sweep-people-groups",
+        type=int,
+        default=None,
+        help="groups of people in each simulated sweep (simulate(people_groups=...))",
+    )
+    s.add_argument(
+        "--roadside",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="simulated sweeps with hedges and fences behind parked cars, bumper-to-bumper rows and people "
+        "beside cars (simulate(roadside=True))",
+    )
+    s.add_argument(
+        "--semantic",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="train and validate on the real semantic scans' nodes of stuff points (negatives)",
     )
     s.add_argument("--val-frames", type=int, default=20, help="simulated validation and test scenes, of each kind")
     s.add_argument("--run", default="run", help="subfolder of --work for the checkpoints and reports (default run)")

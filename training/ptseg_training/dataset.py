@@ -31,7 +31,18 @@ import numpy as np
 import ptseg_rs
 import ptseg_rs.stream
 
-__all__ = ["CLASSES", "CachedFrame", "SourceSpec", "build_cache", "load_cache", "make_batch_inputs"]
+__all__ = [
+    "CLASSES",
+    "CachedFrame",
+    "SourceSpec",
+    "StuffFrame",
+    "build_cache",
+    "load_cache",
+    "make_batch_inputs",
+    "scored_nodes",
+    "stuff_frames",
+    "sweep_tree",
+]
 
 DEFAULT_EPS = ptseg_rs.DEFAULT_EPS
 # A node's class (`CachedFrame.classes`) indexes this tuple: the KITTI class
@@ -45,6 +56,20 @@ CLASSES = ("Car", "Van", "Truck", "Pedestrian", "Person_sitting", "Cyclist", "Tr
 # inside it. Half the horizontal field of view of KITTI's colour cameras
 # (1242 px at fx ~ 721 px) is atan(621 / 721) ~ 40.7 degrees.
 CAMERA_HALF_FOV_TAN = 0.84
+# What of `ptseg_rs.SCAN_DEFAULTS` decides the tree and the nodes a sweep
+# source is sampled on.
+SWEEP_TREE_KEYS = (
+    "ground_distance",
+    "max_step",
+    "reattach_height",
+    "reattach_radius",
+    "eps",
+    "z_scale",
+    "min_points",
+    "max_extent",
+    "max_height",
+    "share_ratio",
+)
 
 
 @dataclass
@@ -57,7 +82,9 @@ class SourceSpec:
     ``scan``: sample the ground-removed whole sweep instead of the
     foreground; ``camera_fov``: with ``scan``, keep only nodes whose points
     all lie in the camera's view (real KITTI frames, whose objects are
-    labelled there only)."""
+    labelled there only). ``kind="semantic"``: real sweeps with a semantic
+    class per point and no instances (`StuffFrame`), whose nodes of stuff
+    points only are negatives (always sampled as sweeps)."""
 
     name: str
     kind: str
@@ -71,9 +98,12 @@ class SourceSpec:
         """What decides the cached arrays besides the global settings."""
         return {"scan": self.scan, "camera_fov": self.camera_fov}
 
-    def frames(self) -> Iterator[ptseg_rs.stream.LoadedFrame]:
+    def frames(self) -> Iterator[ptseg_rs.stream.LoadedFrame | StuffFrame]:
         from ptseg_rs.stream import open_source
 
+        if self.kind == "semantic":
+            yield from stuff_frames(self.root, self.ids)
+            return
         if self.kind == "tracking":
             source = open_source(self.root, sequence=self.sequence or "0000")
         elif self.kind == "object":
@@ -81,9 +111,85 @@ class SourceSpec:
         elif self.kind == "stream":
             source = open_source(self.root, sequence=self.sequence)
         else:
-            raise ValueError(f"source {self.name}: unknown kind {self.kind!r} (object, tracking or stream)")
+            raise ValueError(f"source {self.name}: unknown kind {self.kind!r} (object, tracking, stream or semantic)")
         for ref in source:
             yield ref.load(truth=True)
+
+
+# SemanticKITTI's learning map (the 20 training classes): 0 unlabeled,
+# 1-8 things (car ... motorcyclist), 9-19 stuff (road ... traffic-sign).
+LEARNING_THINGS = range(1, 9)
+# A node is a negative when none of its points is a thing and at most this
+# share is unlabeled (an unlabeled return may be part of an object).
+MAX_UNLABELED_SHARE = 0.1
+
+
+@dataclass
+class StuffFrame:
+    """A real sweep labelled per point with semantic classes only: ``thing``
+    marks the points of a thing class, ``unlabeled`` those without a class."""
+
+    id: str
+    points: np.ndarray
+    thing: np.ndarray
+    unlabeled: np.ndarray
+
+
+def stuff_frames(root: str | os.PathLike[str], ids: Sequence[str] | None = None) -> Iterator[StuffFrame]:
+    """The scans of a folder of semantic scans: ``ID_points.npy`` (N, 3 or
+    4) with ``ID_labels.npy`` (N or N, 1; learning-map ids), or the
+    SemanticKITTI layout ``velodyne/ID.bin`` with ``labels/ID.label`` (raw
+    class ids, checked by `ptseg_rs.read_semantic_label`)."""
+    root = Path(root)
+    npy = sorted(p.name.removesuffix("_points.npy") for p in root.glob("*_points.npy"))
+    bins = sorted(p.stem for p in (root / "velodyne").glob("*.bin")) if (root / "velodyne").is_dir() else []
+    found = npy or bins
+    if not found:
+        raise ValueError(f"{root}: no semantic scans (ID_points.npy with ID_labels.npy, or velodyne/ and labels/)")
+    for fid in ids if ids is not None else found:
+        if fid not in found:
+            raise ValueError(f"{root}: no scan {fid} (have {', '.join(found)})")
+        if npy:
+            pts = np.load(root / f"{fid}_points.npy").astype(np.float32)
+            cls = np.load(root / f"{fid}_labels.npy").reshape(-1)
+            if len(cls) != len(pts):
+                raise ValueError(f"{root / f'{fid}_labels.npy'}: {len(cls)} labels for {len(pts)} points")
+            thing = np.isin(cls, LEARNING_THINGS)
+            unlabeled = cls == 0
+        else:
+            pts = ptseg_rs.read_bin(root / "velodyne" / f"{fid}.bin")
+            raw = ptseg_rs.read_semantic_label(root / "labels" / f"{fid}.label", len(pts)) & 0xFFFF
+            thing = np.array([ptseg_rs.thing_class(int(c)) is not None for c in raw], bool)
+            unlabeled = raw <= 1  # 0 unlabeled, 1 outlier
+        if pts.shape[1] == 3:
+            pts = np.concatenate([pts, np.zeros((len(pts), 1), np.float32)], axis=1)
+        yield StuffFrame(fid, np.ascontiguousarray(pts[:, :4]), thing, unlabeled)
+
+
+def stuff_samples(frame: StuffFrame) -> dict[str, np.ndarray]:
+    """The negatives of a `StuffFrame`: the nodes `segment_scan` scores whose
+    points are all stuff (see `MAX_UNLABELED_SHARE`), target 0."""
+    kept, h = sweep_tree(frame.points)
+    xyz = np.ascontiguousarray(frame.points[kept, :3], dtype=np.float32)
+    if len(xyz) == 0:
+        return _empty_samples()
+    order = np.asarray(h.order)
+    prefix_thing = np.concatenate([[0], np.cumsum(frame.thing[kept][order])])
+    prefix_unl = np.concatenate([[0], np.cumsum(frame.unlabeled[kept][order])])
+    starts, ends = np.asarray(h.starts, np.int64), np.asarray(h.ends, np.int64)
+    things = prefix_thing[ends] - prefix_thing[starts]
+    unl = prefix_unl[ends] - prefix_unl[starts]
+    keep_mask = scored_nodes(h, xyz) & (things == 0) & (unl <= MAX_UNLABELED_SHARE * (ends - starts))
+    keep = np.flatnonzero(keep_mask).astype(np.uint32)
+    return dict(
+        points=xyz,
+        order=order.astype(np.uint32),
+        starts=starts[keep].astype(np.uint32),
+        ends=ends[keep].astype(np.uint32),
+        targets=np.zeros(len(keep), np.float32),
+        keys=keep,
+        classes=np.full(len(keep), -1, np.int8),
+    )
 
 
 @dataclass
@@ -118,6 +224,69 @@ def _in_camera_view(points: np.ndarray, calib: ptseg_rs.Calib) -> np.ndarray:
     return (rect[:, 2] > 0) & (np.abs(rect[:, 0]) < CAMERA_HALF_FOV_TAN * rect[:, 2])
 
 
+def _empty_samples() -> dict[str, np.ndarray]:
+    empty = np.zeros(0, np.uint32)
+    return dict(
+        points=np.zeros((0, 3), np.float32),
+        order=empty,
+        starts=empty,
+        ends=empty,
+        targets=np.zeros(0, np.float32),
+        keys=empty,
+        classes=np.zeros(0, np.int8),
+    )
+
+
+def sweep_tree(points: np.ndarray) -> tuple[np.ndarray, ptseg_rs.Hierarchy]:
+    """The candidate tree `segment_scan` builds with its defaults: the input
+    indices of the points it keeps (after the crops, the ground removal and
+    the re-attachment) and the hierarchy over them. The geometric scorer
+    keeps the search cheap; the tree does not depend on the scorer."""
+    res = ptseg_rs.segment_scan(points, model="geometric", keep_hierarchy=True)
+    h = res.segmentation.hierarchy
+    assert h is not None
+    return res.kept, h
+
+
+def scored_nodes(h: ptseg_rs.Hierarchy, xyz: np.ndarray, defaults: dict[str, Any] | None = None) -> np.ndarray:
+    """Which nodes of a `sweep_tree` the model scores in `segment_scan`: at
+    least ``min_points`` points, inside the size gates (``max_extent`` on the
+    xy box's diagonal, ``max_height``), and not sharing the score of the
+    nearest scored ancestor (``share_ratio``). What a sweep model meets,
+    hence what it is trained and validated on."""
+    d = ptseg_rs.SCAN_DEFAULTS if defaults is None else defaults
+    order = np.asarray(h.order, np.int64)
+    starts, ends = np.asarray(h.starts, np.int64), np.asarray(h.ends, np.int64)
+    sizes = ends - starts
+    n = len(sizes)
+    if n == 0:
+        return np.zeros(0, bool)
+    p = xyz[order].astype(np.float64)
+    # Nodes are nested ranges of `order`; only those the gates can change
+    # (at least min_points points) are measured.
+    ext = np.zeros((n, 3))
+    for k in np.flatnonzero(sizes >= d["min_points"]):
+        seg = p[starts[k] : ends[k]]
+        ext[k] = seg.max(axis=0) - seg.min(axis=0)
+    gated = (np.hypot(ext[:, 0], ext[:, 1]) > d["max_extent"]) | (ext[:, 2] > d["max_height"])
+    candidate = (sizes >= d["min_points"]) & ~gated
+    parents = np.asarray(h.parents, np.int64)
+    ratio = float(d["share_ratio"])
+    # Parents come before their children in node order, as in the search.
+    seen = np.full(n, -1, np.int64)
+    scored = np.zeros(n, bool)
+    for k in range(n):
+        if not candidate[k]:
+            continue
+        rep = seen[parents[k]] if parents[k] >= 0 else -1
+        if ratio > 0 and rep >= 0 and sizes[k] >= ratio * sizes[rep]:
+            seen[k] = rep
+        else:
+            seen[k] = k
+            scored[k] = True
+    return scored
+
+
 def frame_samples(
     frame: ptseg_rs.Frame | ptseg_rs.stream.LoadedFrame,
     *,
@@ -128,30 +297,25 @@ def frame_samples(
     camera_fov: bool = False,
 ) -> dict[str, np.ndarray]:
     """The arrays cached for one frame (see `SourceSpec` for ``scan`` and
-    ``camera_fov``)."""
+    ``camera_fov``). Foreground frames: every node of the hierarchy over
+    ``eps`` with at least ``min_points`` points. Sweeps: the nodes
+    `segment_scan` scores on its own tree (`sweep_tree`, `scored_nodes`;
+    ``eps`` and ``min_points`` are then segment_scan's)."""
     if scan:
         if frame.calib is None:
             raise ValueError(f"frame {frame.id}: a sweep source needs calib to place the boxes")
-        points = ptseg_rs.prepare_scan(frame.points).kept_points
+        kept, h = sweep_tree(frame.points)
+        points = np.ascontiguousarray(np.asarray(frame.points)[kept])
         truth = ptseg_rs.ground_truth(points, frame.labels or [], frame.calib)
     else:
         points, truth, _ = frame.ground_truth().foreground()
     xyz = np.ascontiguousarray(points[:, :3], dtype=np.float32)
     if len(xyz) == 0:
-        empty = np.zeros(0, np.uint32)
-        return dict(
-            points=xyz,
-            order=empty,
-            starts=empty,
-            ends=empty,
-            targets=np.zeros(0, np.float32),
-            keys=empty,
-            classes=np.zeros(0, np.int8),
-        )
-    h = ptseg_rs.build_hierarchy(points, list(eps))
+        return _empty_samples()
+    if not scan:
+        h = ptseg_rs.build_hierarchy(points, list(eps))
     target = ptseg_rs.node_objectness(h, truth, weighted=weighted)
-    sizes = np.asarray(h.sizes)
-    big = sizes >= min_points
+    big = scored_nodes(h, xyz) if scan else np.asarray(h.sizes) >= min_points
     if scan and camera_fov:
         # A node is in view when all its points are: count the out-of-view
         # points of each node range with a prefix sum over the order.
@@ -201,7 +365,16 @@ def build_cache(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     # "classes": caches written before the per-node classes are rebuilt.
-    settings = {"eps": [float(e) for e in eps], "min_points": min_points, "weighted": weighted, "classes": True}
+    # Sweep sources are sampled on segment_scan's tree: its settings are
+    # part of the cache's.
+    tree = {k: ptseg_rs.SCAN_DEFAULTS[k] for k in SWEEP_TREE_KEYS}
+    settings = {
+        "eps": [float(e) for e in eps],
+        "min_points": min_points,
+        "weighted": weighted,
+        "classes": True,
+        "sweep_tree": json.loads(json.dumps(tree, default=list)),
+    }
     index_path = out / "index.json"
     index = json.loads(index_path.read_text()) if index_path.exists() else {"settings": settings, "sources": {}}
     if index.get("settings") != settings:
@@ -219,9 +392,17 @@ def build_cache(
             name = f"{frame.id}"
             path = folder / f"{name}.npz"
             if not (path.exists() and src.name in index["sources"] and name in index["sources"][src.name]):
-                arrays = frame_samples(
-                    frame, eps=eps, min_points=min_points, weighted=weighted, scan=src.scan, camera_fov=src.camera_fov
-                )
+                if isinstance(frame, StuffFrame):
+                    arrays = stuff_samples(frame)
+                else:
+                    arrays = frame_samples(
+                        frame,
+                        eps=eps,
+                        min_points=min_points,
+                        weighted=weighted,
+                        scan=src.scan,
+                        camera_fov=src.camera_fov,
+                    )
                 tmp = folder / f".{name}.tmp.npz"
                 np.savez(tmp, **arrays)
                 os.replace(tmp, path)

@@ -126,6 +126,34 @@ PRESETS: dict[str, Preset] = {
         0.4,
         "PointNet++ MSG, reduced for CPU inference on whole sweeps",
     ),
+    # `compact` on half its points again: the sweep model's speed budget
+    # (about 80 us a node in segment_scan) with the same network.
+    "lean": Preset(
+        "lean",
+        32,
+        (
+            SetAbstraction(16, (0.3, 0.8), (8, 16), ((16, 32), (32, 64))),
+            SetAbstraction(8, (1.0, 2.5), (8, 16), ((48, 64), (48, 64))),
+        ),
+        (128, 256),
+        (128, 64),
+        0.4,
+        "PointNet++ MSG, compact on 32 points, for whole sweeps at sensor rate",
+    ),
+    # `compact` with half the samples per ball: the grouped tensors, hence
+    # the time, about halve (the centres, not the points, set the cost).
+    "brisk": Preset(
+        "brisk",
+        64,
+        (
+            SetAbstraction(16, (0.3, 0.8), (4, 8), ((16, 32), (32, 64))),
+            SetAbstraction(8, (1.0, 2.5), (4, 8), ((48, 64), (48, 64))),
+        ),
+        (128, 256),
+        (128, 64),
+        0.4,
+        "PointNet++ MSG, compact with half the samples per ball, for whole sweeps at sensor rate",
+    ),
     # For tests: tiny and quick.
     "tiny": Preset(
         "tiny",

@@ -62,20 +62,29 @@ def test_cache_loads_sources_in_the_order_asked(sim_cache, tmp_path):
         load_cache(cache, ["a", "c"])
 
 
-def test_sweep_sources_sample_the_ground_removed_cloud(tmp_path):
+def test_sweep_sources_sample_segment_scans_tree(tmp_path):
     ptseg_rs.simulate_dataset(tmp_path / "scenes", 2, 11, clutter=True, curbs=True)
     root = str(tmp_path / "scenes")
     cache = build_cache([SourceSpec("sweep", "object", root, scan=True)], tmp_path / "cache", progress=False)
     frame = next(iter(ptseg_rs.KittiDataset(root)))
     f = next(c for c in load_cache(cache) if c.name == f"sweep/{frame.id}")
-    # The whole non-ground cloud, not just the boxes' points ...
-    kept = ptseg_rs.prepare_scan(frame.points).kept_points
-    np.testing.assert_array_equal(f.points, kept)
+    # The whole cloud segment_scan keeps (ground removed, bases re-attached),
+    # not just the boxes' points ...
+    res = ptseg_rs.segment_scan(frame.points)
+    kept = frame.points[res.kept]
+    np.testing.assert_array_equal(f.points, kept[:, :3])
     fg = frame.ground_truth().foreground()[0]
     assert len(f.points) > len(fg) + 10_000
+    # ... its tree, rebuilt here from the sweep defaults ...
+    d = ptseg_rs.SCAN_DEFAULTS
+    h = ptseg_rs.build_hierarchy(kept, d["eps"], z_scale=d["z_scale"])
+    np.testing.assert_array_equal(f.order, h.order)
+    # ... the nodes its model scores (no small, gated or shared ones) ...
+    assert len(f) == res.segmentation.stats["scorer_items"]
+    sizes = np.asarray(h.sizes)[f.keys.astype(np.int64)]
+    assert sizes.min() >= d["min_points"]
     # ... with the background in the targets: walls and trees score 0.
     truth = ptseg_rs.ground_truth(kept, frame.labels, frame.calib)
-    h = ptseg_rs.build_hierarchy(kept, ptseg_rs.DEFAULT_EPS)
     np.testing.assert_array_equal(f.targets, np.asarray(ptseg_rs.node_objectness(h, truth))[f.keys.astype(np.int64)])
     assert (f.targets < 0.05).sum() > 10 and (f.targets > 0.5).sum() > 10
     # In-view only: every kept node lies in front of the camera; a changed
@@ -86,6 +95,34 @@ def test_sweep_sources_sample_the_ground_removed_cloud(tmp_path):
     rect = frame.calib.velo_to_rect(g.points)
     for seg in g.segments():
         assert (rect[seg, 2] > 0).all() and (np.abs(rect[seg, 0]) < 0.84 * rect[seg, 2]).all()
+
+
+def test_semantic_sources_keep_stuff_nodes_as_negatives(tmp_path):
+    from ptseg_training.dataset import MAX_UNLABELED_SHARE, stuff_frames
+
+    # A simulated sweep written as the shared semantic scans are: points and
+    # learning-map classes (cars 1, persons 6 ... things; walls 13 stuff).
+    f = ptseg_rs.simulate(5, clutter=True, curbs=True)
+    sem = f.semantic & 0xFFFF
+    learning = np.where(f.instance >= 0, 1, 13).astype(np.int32)
+    learning[sem == 0] = 0
+    learning[::97] = 0  # a few unlabeled returns
+    np.save(tmp_path / "000001_points.npy", f.points[:, :3])
+    np.save(tmp_path / "000001_labels.npy", learning[:, None])
+    cache = build_cache([SourceSpec("sem", "semantic", str(tmp_path), scan=True)], tmp_path / "cache", progress=False)
+    (c,) = load_cache(cache)
+    assert len(c) > 20 and (c.targets == 0).all() and (c.node_classes() == -1).all()
+    res = ptseg_rs.segment_scan(np.concatenate([f.points[:, :3], np.zeros((len(f.points), 1), np.float32)], 1))
+    lab = learning[res.kept]
+    for seg in c.segments():
+        assert not np.isin(lab[seg], range(1, 9)).any()
+        assert (lab[seg] == 0).mean() <= MAX_UNLABELED_SHARE
+    # Fewer nodes than segment_scan scores: those holding an object are left out.
+    assert len(c) < res.segmentation.stats["scorer_items"]
+    with pytest.raises(ValueError, match="no scan 000002"):
+        list(stuff_frames(tmp_path, ["000002"]))
+    with pytest.raises(ValueError, match="no semantic scans"):
+        list(stuff_frames(tmp_path / "cache"))
 
 
 def test_faithful_preset_is_the_paper_network():
@@ -191,6 +228,36 @@ def test_reproduce_keeps_validation_and_test_scenes_out_of_training(tmp_path):
     plain = ptseg_rs.simulate(ptseg_rs.frame_seed(9000, 0)).labels
     assert {x.type for x in people[len(plain) :]} <= {"Pedestrian", "Cyclist", "Person_sitting", "Misc"}
     assert len(people) > len(plain) + 5
+
+
+def test_the_sweep_recipe_trains_on_sweeps_only(tmp_path):
+    import argparse
+
+    from ptseg_training.cli import RECIPES, _reproduce_sources
+
+    shared = tmp_path / "shared"
+    sem = shared / "data" / "semantic" / "semantickitti"
+    sem.mkdir(parents=True)
+    for fid in ("000700", "000750"):
+        np.save(sem / f"{fid}_points.npy", np.zeros((5, 3), np.float32))
+        np.save(sem / f"{fid}_labels.npy", np.zeros((5, 1), np.int32))
+    recipe = dict(RECIPES["sweep"], sweep_frames=2, val_frames=1, roadside=False)
+    args = argparse.Namespace(**recipe)
+    sources, train_names, val_names = _reproduce_sources(args, tmp_path, shared)
+    # No foreground clouds: the sweeps, their people groups, the semantic scans.
+    assert train_names == ["sweep_train", "semantic_train"] and val_names == ["sweep_val", "semantic_val"]
+    assert all(s.scan for s in sources)
+    assert [s.ids for s in sources if s.kind == "semantic"] == [["000700"], ["000750"]]
+    g = recipe["sweep_people_groups"]
+    assert {s.root for s in sources if s.kind == "object"} == {
+        str(tmp_path / "scenes" / f"sweep_{k}_g{g}") for k in ("train", "val")
+    }
+    # Per-point instances for `ptseg eval --raw`, and the people groups.
+    scene = tmp_path / "scenes" / f"sweep_test_g{g}"
+    assert (scene / "labels" / "000000.label").is_file() and not (tmp_path / "scenes" / "sim_test").exists()
+    labels = ptseg_rs.KittiDataset(tmp_path / "scenes" / f"sweep_train_g{g}")["000000"].labels
+    plain = ptseg_rs.simulate(ptseg_rs.frame_seed(3000, 0), clutter=True, curbs=True).labels
+    assert len(labels) > len(plain)
 
 
 def test_reproduce_with_capsule_bodies_keeps_the_source_names(tmp_path):

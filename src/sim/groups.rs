@@ -10,7 +10,7 @@
 use std::f32::consts::{FRAC_PI_2, PI, TAU};
 
 use super::people::{pram_pusher, Body, Person, Pusher, Rider, Sitter, Walker, SIDE_MARGIN};
-use super::scene::{ObjectClass, Placer, CURB_Y, HALF_ROAD, WALK_Y};
+use super::scene::{ObjectClass, Placer, CURB_Y, HALF_ROAD, INSET, PARKING, WALK_Y};
 use crate::rng::Rng;
 
 /// Group centres lie this far from the sensor (m).
@@ -276,6 +276,52 @@ pub(super) fn place_group(placer: &mut Placer<'_>, rng: &mut Rng) {
             let across = row_offsets(&members, rng);
             let offsets: Vec<[f32; 2]> = across.iter().map(|&v| [rng.uniform(-0.1, 0.1), v]).collect();
             place(placer, centre, heading, &members, &offsets);
+        }
+    }
+}
+
+/// One pedestrian standing 0.2-0.6 m (body to solids) beside a parked
+/// vehicle or a cyclist ([`SceneConfig::roadside`]): at a door, at either
+/// end or by the rider, facing along it or towards it. Left out when no
+/// spot is free after a few draws.
+///
+/// [`SceneConfig::roadside`]: super::SceneConfig::roadside
+pub(super) fn place_beside(placer: &mut Placer<'_>, rng: &mut Rng) {
+    let lane = HALF_ROAD..HALF_ROAD + PARKING;
+    let anchors: Vec<(ObjectClass, [f32; 3], [f32; 3], f32)> = placer
+        .objects()
+        .iter()
+        .filter(|o| {
+            o.class == ObjectClass::Cyclist
+                || (matches!(o.class, ObjectClass::Car | ObjectClass::Van | ObjectClass::Truck)
+                    && lane.contains(&o.bottom_center[1].abs()))
+        })
+        .map(|o| (o.class, o.bottom_center, o.size, o.yaw))
+        .collect();
+    if anchors.is_empty() {
+        return;
+    }
+    let body = Person::Walker(walker(rng, false, 0.1)).body();
+    let [l, w, _] = body.box_size();
+    for _ in 0..6 {
+        let (class, at, size, yaw) = anchors[rng.below(anchors.len() as u32) as usize];
+        // How far the anchor's solids stand inside its box.
+        let inset = if class.is_person() { SIDE_MARGIN } else { INSET };
+        let gap = rng.uniform(0.2, 0.6) - SIDE_MARGIN - inset;
+        let turn = if rng.unit_f64() < 0.5 { 0.0 } else { FRAC_PI_2 } + rng.uniform(-0.3, 0.3);
+        // The person's half extents along and across the anchor's heading.
+        let (s, c) = turn.sin_cos();
+        let half = [(l / 2.0 * c).abs() + (w / 2.0 * s).abs(), (l / 2.0 * s).abs() + (w / 2.0 * c).abs()];
+        let sign = if rng.unit_f64() < 0.5 { -1.0 } else { 1.0 };
+        let local = if rng.unit_f64() < 0.7 {
+            [rng.uniform(-0.35, 0.35) * size[0], sign * (size[1] / 2.0 + gap + half[1])]
+        } else {
+            [sign * (size[0] / 2.0 + gap + half[0]), rng.uniform(-0.3, 0.3) * size[1]]
+        };
+        let (sy, cy) = yaw.sin_cos();
+        let xy = [at[0] + cy * local[0] - sy * local[1], at[1] + sy * local[0] + cy * local[1]];
+        if placer.try_place_body(ObjectClass::Pedestrian, xy, yaw + turn, &body) {
+            return;
         }
     }
 }

@@ -147,15 +147,21 @@ pub fn semantic_class(class: ObjectClass) -> u16 {
     }
 }
 
-/// The SemanticKITTI class of a clutter solid, told by its shape: a slab
-/// (thinner than it is long and wide) is sidewalk 48, any other box
-/// building 50; a thin cylinder is a pole 80, a thicker one a trunk 71; a
+/// The SemanticKITTI class of a clutter solid, told by its shape: an
+/// upright box at most 12 cm thick is a fence 51 (panels, posts and
+/// rails), a slab (thinner than it is long and wide) sidewalk 48, any
+/// other box building 50; a thin cylinder is a pole 80, a thicker one a trunk 71; a
 /// ball a tree crown, vegetation 70, unless it is large enough to be a road
 /// bump (road 40); anything else other-structure 52.
 fn clutter_class(part: &Part) -> u16 {
+    // Walls are 0.6 m thick and sidewalks tens of metres wide.
+    const FENCE_HALF_THICKNESS: f32 = 0.06;
     let shape = part.shape.as_ref();
     if let Some(c) = shape.as_cuboid() {
         let h = c.half_extents;
+        if h.x.min(h.y) <= FENCE_HALF_THICKNESS {
+            return 51;
+        }
         return if h.z < h.x && h.z < h.y { 48 } else { 50 };
     }
     if let Some(c) = shape.as_cylinder() {
@@ -171,7 +177,8 @@ fn clutter_class(part: &Part) -> u16 {
 /// instance << 16`): each object's points carry its class
 /// ([`semantic_class`]) and, for thing classes, instance id `index + 1` in
 /// scene order (capped at 65535); the ground is road (40) and clutter is
-/// classed by shape (building, sidewalk, pole, trunk, vegetation, road),
+/// classed by shape (building, fence, sidewalk, pole, trunk, vegetation,
+/// road),
 /// with instance 0.
 pub fn semantic_labels(frame: &SimFrame) -> Vec<u32> {
     let objects = &frame.scene.objects;
@@ -253,5 +260,20 @@ mod tests {
         write_semantic_frame(&dir, "000000", &frame).unwrap();
         assert_eq!(read_semantic_labels(dir.join("labels/000000.label"), labels.len()).unwrap(), labels);
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn roadside_hedges_are_vegetation_and_fences_fence() {
+        let cfg = SceneConfig { roadside: true, curbs: true, ..SceneConfig::default() };
+        let frame = simulate_frame(&cfg, &Sensor::hdl64e(), 22);
+        let mut seen = std::collections::BTreeSet::new();
+        for (&l, &part) in semantic_labels(&frame).iter().zip(&frame.scan.clutter) {
+            let (class, _) = unpack_semantic(l);
+            if part >= 0 {
+                seen.insert(class);
+            }
+        }
+        // Without `clutter`, no walls or trees: every box but the sidewalks is a fence.
+        assert_eq!(seen.into_iter().collect::<Vec<_>>(), [48, 51, 70]);
     }
 }

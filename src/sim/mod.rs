@@ -15,6 +15,7 @@ mod groups;
 mod kitti_out;
 mod lidar;
 mod people;
+mod roadside;
 mod scene;
 mod sensor;
 
@@ -29,6 +30,7 @@ pub use people::{
     pram, pram_pusher, Arms, Bicycle, Body, Carry, Person, Pusher, Rider, Sitter, Walker, BOTTOM_GAP, SIDE_MARGIN,
     TOP_MARGIN,
 };
+pub use roadside::{BEHIND_GAP, TIGHT_GAP};
 pub use scene::{generate, wrap_angle, Bodies, Ground, ObjectClass, Part, Scene, SceneConfig, SimObject};
 pub use sensor::{Sensor, SENSOR_PRESETS};
 
@@ -220,6 +222,7 @@ mod box_tests {
                 max_slope: 0.02,
                 people_groups: 4 * (seed as usize % 3),
                 crowds: (seed == 3) as usize,
+                roadside: seed >= 4,
                 ..SceneConfig::default()
             };
             let scene = generate(&cfg, seed);

@@ -6,6 +6,7 @@ use parry3d::shape::SharedShape;
 
 use super::groups;
 use super::people::{self, Body};
+use super::roadside;
 use crate::rng::Rng;
 
 /// The KITTI object classes.
@@ -206,6 +207,15 @@ pub struct SceneConfig {
     /// high and about 6 m across, on the road away from every object. 0 (the
     /// default) keeps older seeds' scenes unchanged.
     pub bumps: usize,
+    /// Streets as they crowd a scan: hedges (bumpy rows of shrubs, 0.8-2 m
+    /// high) and fences (thin panels or post-and-rail) right behind the
+    /// parked rows, 0.1-0.5 m from the nearest car; extra rows of cars
+    /// parked bumper to bumper (0.2-0.8 m apart); pedestrians standing
+    /// 0.2-0.6 m beside parked cars and cyclists. Hedges and fences are
+    /// unlabelled clutter, at least 0.1 m from every label box. Drawn from
+    /// a stream of their own: off (the default) keeps older seeds' scenes
+    /// unchanged.
+    pub roadside: bool,
 }
 
 impl Default for SceneConfig {
@@ -225,6 +235,7 @@ impl Default for SceneConfig {
             clutter: false,
             curbs: false,
             bumps: 0,
+            roadside: false,
         }
     }
 }
@@ -237,6 +248,9 @@ pub(super) const WALK_Y: f32 = HALF_ROAD + PARKING + 1.5;
 /// street's own draws fix: apart from the main stream, so that people's
 /// bodies move nothing else.
 const BODY_STREAM: u64 = 0x5EED_B0D1;
+/// The stream of [`SceneConfig::roadside`]'s draws, apart from the main one
+/// so that turning it on adds to a scene without moving what was there.
+const ROADSIDE_STREAM: u64 = 0x5EED_0AD5;
 
 /// Height of the raised sidewalks of [`SceneConfig::curbs`] above the road (m).
 pub const CURB_HEIGHT: f32 = 0.15;
@@ -336,6 +350,12 @@ pub fn generate(cfg: &SceneConfig, seed: u64) -> Scene {
     for _ in 0..cfg.people_groups {
         groups::place_group(&mut placer, &mut rng);
     }
+    let mut roadside_rng = Rng::for_item(seed, ROADSIDE_STREAM);
+    if cfg.roadside {
+        // Before the clutter, so that its trees and poles keep off these
+        // objects as they do off the others.
+        roadside::place_objects(&mut placer, &mut roadside_rng);
+    }
     let objects = placer.objects;
     let mut clutter = if cfg.clutter { clutter(cfg, &ground, &placer.footprints, &mut rng) } else { Vec::new() };
     if cfg.curbs {
@@ -346,6 +366,11 @@ pub fn generate(cfg: &SceneConfig, seed: u64) -> Scene {
     if cfg.bumps > 0 {
         // Last again, for the same reason.
         clutter.extend(bumps(cfg, &ground, &placer.footprints, &mut rng));
+    }
+    if cfg.roadside {
+        // Last, once every object's footprint is known: hedges and fences
+        // keep clear of all of them.
+        clutter.extend(roadside::clutter(cfg, &ground, &placer.footprints, &mut roadside_rng));
     }
     Scene { ground, objects, clutter }
 }
@@ -386,7 +411,7 @@ fn place_crowd(placer: &mut Placer<'_>, walk_y: f32, rng: &mut Rng) {
     }
 }
 
-fn pick(rng: &mut Rng, weights: &[(ObjectClass, f64)]) -> ObjectClass {
+pub(super) fn pick(rng: &mut Rng, weights: &[(ObjectClass, f64)]) -> ObjectClass {
     let total: f64 = weights.iter().map(|w| w.1).sum();
     let mut u = rng.unit_f64() * total;
     for &(c, w) in weights {
@@ -399,7 +424,7 @@ fn pick(rng: &mut Rng, weights: &[(ObjectClass, f64)]) -> ObjectClass {
 }
 
 /// Box sizes (l, w, h) after the KITTI class statistics.
-fn vehicle_size(class: ObjectClass, rng: &mut Rng) -> [f32; 3] {
+pub(super) fn vehicle_size(class: ObjectClass, rng: &mut Rng) -> [f32; 3] {
     match class {
         ObjectClass::Van => [rng.uniform(4.4, 5.8), rng.uniform(1.8, 2.1), rng.uniform(1.9, 2.5)],
         ObjectClass::Truck => [rng.uniform(6.5, 12.0), rng.uniform(2.3, 2.6), rng.uniform(2.8, 3.7)],
@@ -418,20 +443,20 @@ pub(super) struct Placer<'a> {
 
 /// An oriented rectangle on the ground, for overlap tests.
 #[derive(Debug, Clone, Copy)]
-struct Footprint {
-    c: [f32; 2],
-    half: [f32; 2],
-    yaw: f32,
+pub(super) struct Footprint {
+    pub(super) c: [f32; 2],
+    pub(super) half: [f32; 2],
+    pub(super) yaw: f32,
 }
 
 impl Footprint {
-    fn axes(&self) -> [[f32; 2]; 2] {
+    pub(super) fn axes(&self) -> [[f32; 2]; 2] {
         let (s, c) = self.yaw.sin_cos();
         [[c, s], [-s, c]]
     }
 
     /// Separating-axis test on the four edge normals.
-    fn overlaps(&self, o: &Footprint) -> bool {
+    pub(super) fn overlaps(&self, o: &Footprint) -> bool {
         let d = [o.c[0] - self.c[0], o.c[1] - self.c[1]];
         let (a, b) = (self.axes(), o.axes());
         for axis in a.iter().chain(b.iter()) {
@@ -450,10 +475,17 @@ impl Footprint {
 /// Inset of the solids from their label box on every side (m). Keeps every
 /// return of an object (range noise included) inside its own box, and the
 /// ground (under a sloped road) below it, so boxes recover the ids exactly.
-const INSET: f32 = 0.1;
+pub(super) const INSET: f32 = 0.1;
 
 impl Placer<'_> {
-    fn try_place(&mut self, class: ObjectClass, xy: [f32; 2], size: [f32; 3], yaw: f32, rng: &mut Rng) -> bool {
+    pub(super) fn try_place(
+        &mut self,
+        class: ObjectClass,
+        xy: [f32; 2],
+        size: [f32; 3],
+        yaw: f32,
+        rng: &mut Rng,
+    ) -> bool {
         let Some((xy, size, yaw, bottom)) = self.admit(xy, size, yaw) else { return false };
         let object = if class.is_person() && self.cfg.bodies == Bodies::Articulated {
             // The one draw the capsule bodies took from the main stream, so
@@ -467,6 +499,11 @@ impl Placer<'_> {
         };
         self.objects.push(object);
         true
+    }
+
+    /// The objects placed so far, in scene order.
+    pub(super) fn objects(&self) -> &[SimObject] {
+        &self.objects
     }
 
     /// Places a person (or a pram) built beforehand, its box tight around

@@ -28,3 +28,4 @@ mod formats;
 mod ground;
 mod segment_scan;
 mod sensor_height;
+mod sim;

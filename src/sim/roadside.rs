@@ -43,12 +43,12 @@ pub(super) fn place_objects(placer: &mut Placer<'_>, rng: &mut Rng) {
 }
 
 /// Four to nine cars (and the odd van) nose to tail in a parking lane,
-/// 0.2-0.8 m apart. The row slips past cars already parked there: where a
-/// car does not fit it moves on by a metre.
+/// 0.2-0.8 m apart, their outer sides 0.1-0.3 m from the lane's edge, as
+/// drivers park along a curb. The row slips past cars already parked
+/// there: where a car does not fit it moves on by a metre.
 fn tight_row(placer: &mut Placer<'_>, side: f32, rng: &mut Rng) {
     let max_range = placer.cfg.max_range;
     let cars = 4 + rng.below(6) as usize;
-    let y = side * (HALF_ROAD + PARKING / 2.0);
     let mut x = rng.uniform(-max_range, 0.5 * max_range);
     let (mut placed, mut tries) = (0, 0);
     while placed < cars && x < max_range && tries < 60 {
@@ -58,7 +58,8 @@ fn tight_row(placer: &mut Placer<'_>, side: f32, rng: &mut Rng) {
         // Tightly parked cars stand straight, or their corners would touch.
         let yaw = if rng.unit_f64() < 0.8 { 0.0 } else { std::f32::consts::PI } + rng.uniform(-0.02, 0.02);
         let cx = x + size[0] / 2.0;
-        if placer.try_place(class, [cx, y + rng.uniform(-0.15, 0.15)], size, yaw, rng) {
+        let y = side * (HALF_ROAD + PARKING - size[1] / 2.0 - rng.uniform(0.1, 0.3));
+        if placer.try_place(class, [cx, y], size, yaw, rng) {
             placed += 1;
             x = cx + size[0] / 2.0 + rng.uniform(TIGHT_GAP.0, TIGHT_GAP.1);
         } else {
@@ -68,7 +69,8 @@ fn tight_row(placer: &mut Placer<'_>, side: f32, rng: &mut Rng) {
 }
 
 /// Hedges and fences in runs along both parking lanes, set back from the
-/// road by the outermost parked vehicle beside each run plus 0.1-0.5 m;
+/// road by the outermost parked vehicle beside each run plus 0.1-0.5 m
+/// (mostly under 0.25 m: hedges grow and fences stand up to the cars);
 /// the solids that would come within [`MARGIN`] of any object are left
 /// out, which leaves gaps where people stand.
 pub(super) fn clutter(cfg: &SceneConfig, ground: &Ground, taken: &[Footprint], rng: &mut Rng) -> Vec<Part> {
@@ -78,14 +80,15 @@ pub(super) fn clutter(cfg: &SceneConfig, ground: &Ground, taken: &[Footprint], r
         while x < cfg.max_range {
             let fence = rng.unit_f64() < 0.45;
             let len = if fence { rng.uniform(5.0, 30.0) } else { rng.uniform(3.0, 20.0) };
-            if rng.unit_f64() < 0.8 {
+            if rng.unit_f64() < 0.85 {
                 let reach = parked_reach(taken, side, x, x + len).unwrap_or(HALF_ROAD + PARKING);
-                let inner = reach + rng.uniform(BEHIND_GAP.0, BEHIND_GAP.1);
-                let run = Run { cfg, ground, side, x0: x, len, inner };
+                let u = rng.unit_f64() as f32;
+                let gap = BEHIND_GAP.0 + (BEHIND_GAP.1 - BEHIND_GAP.0) * u * u;
+                let run = Run { cfg, ground, taken, side, x0: x, len, inner: reach + gap, gap };
                 let parts = if fence { run.fence(rng) } else { run.hedge(rng) };
                 out.extend(parts.into_iter().filter(|(fp, _)| !taken.iter().any(|f| f.overlaps(fp))).map(|p| p.1));
             }
-            x += len + rng.uniform(1.0, 12.0);
+            x += len + rng.uniform(0.5, 8.0);
         }
     }
     out
@@ -108,14 +111,17 @@ fn parked_reach(taken: &[Footprint], side: f32, x0: f32, x1: f32) -> Option<f32>
 }
 
 /// One hedge or fence: from `x0` along +x for `len`, its road-facing side
-/// `inner` from the road's centre line on `side`.
+/// `inner` from the road's centre line on `side`, `gap` behind the
+/// outermost parked vehicle beside it.
 struct Run<'a> {
     cfg: &'a SceneConfig,
     ground: &'a Ground,
+    taken: &'a [Footprint],
     side: f32,
     x0: f32,
     len: f32,
     inner: f32,
+    gap: f32,
 }
 
 impl Run<'_> {
@@ -133,30 +139,42 @@ impl Run<'_> {
 
     /// Overlapping balls 0.24-0.66 m across, irregular in size and place:
     /// a face towards the road, a top and two ends (the inside stays empty,
-    /// as no ray reaches it), 0.6-1.5 m deep and 0.8-2 m high. Balls read
-    /// as vegetation in the semantic labels.
+    /// as no ray reaches it), 0.6-1.5 m deep and 0.8-2 m high. The back is
+    /// straight; the face bulges up to 0.4 m towards the road where the
+    /// car beside it stands further in, as an untrimmed hedge does, keeping
+    /// the run's gap to each car. Balls read as vegetation in the semantic
+    /// labels.
     fn hedge(&self, rng: &mut Rng) -> Vec<(Footprint, Part)> {
         let depth = rng.uniform(0.6, 1.5);
         let height = rng.uniform(0.8, 2.0);
         let r = rng.uniform(0.3, 0.5).min(depth / 2.0).min(height / 2.0);
         let refl = rng.uniform(0.05, 0.3);
-        let across = (((depth - 2.0 * r) / (1.2 * r)).round() as usize) + 1;
+        // Room for the deepest column, where the face bulges.
+        let across = (((depth + 0.4 - 2.0 * r) / (1.2 * r)).round() as usize) + 1;
         let layers = (((height - 2.0 * r) / (1.2 * r)).round() as usize) + 1;
         let columns = ((self.len / r).round() as usize).max(2);
         let mut out = Vec::new();
+        let back = self.inner + depth;
         for col in 0..columns {
             let x = self.x0 + self.len * col as f32 / (columns - 1) as f32;
             let end = col == 0 || col == columns - 1;
+            let inner = parked_reach(self.taken, self.side, x - 1.5 * r, x + 1.5 * r)
+                .map_or(self.inner, |reach| (reach + self.gap).clamp(self.inner - 0.4, self.inner));
+            let depth = back - inner;
             for k in 0..across {
                 for layer in 0..layers {
                     let top = layer == layers - 1;
-                    if !(k == 0 || top || end) || (top && rng.unit_f64() < 0.15 && !end) {
+                    if !(k == 0 || top || end) {
+                        continue;
+                    }
+                    // Dips in the top line.
+                    if top && !end && rng.unit_f64() < 0.15 {
                         continue;
                     }
                     let radius = r * rng.uniform(0.8, 1.1);
                     let t = if across > 1 { k as f32 / (across - 1) as f32 } else { 0.0 };
                     // Nothing reaches nearer the road than `inner`.
-                    let d = self.inner + radius + t * (depth - 2.0 * r).max(0.0) + rng.uniform(0.0, 0.3 * r);
+                    let d = inner + radius + t * (depth - 2.0 * r).max(0.0) + rng.uniform(0.0, 0.3 * r);
                     let y = self.side * d;
                     let h = if layers > 1 { layer as f32 / (layers - 1) as f32 } else { 0.0 };
                     let z = self.base(x, y) + 0.8 * r + h * (height - 1.8 * r) + rng.uniform(-0.3, 0.3) * r;

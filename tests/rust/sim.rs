@@ -92,8 +92,8 @@ fn roadside_adds_hedges_fences_tight_rows_and_people_beside_cars() {
         let classes: Vec<u32> = semantic_labels(&f).iter().map(|l| l & 0xffff).collect();
         let background: Vec<[f32; 4]> =
             f.scan.cloud.points().iter().zip(&classes).filter(|(_, &c)| c == 70 || c == 51).map(|(p, _)| *p).collect();
-        hedged += classes.iter().any(|&c| c == 70) as usize;
-        fenced += classes.iter().any(|&c| c == 51) as usize;
+        hedged += classes.contains(&70) as usize;
+        fenced += classes.contains(&51) as usize;
         // Label boxes hold exactly their object's points.
         let pts = f.scan.cloud.points();
         for (p, &id) in pts.iter().zip(&f.scan.instance) {

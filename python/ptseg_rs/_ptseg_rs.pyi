@@ -533,8 +533,8 @@ class SimulatedFrame:
         seated persons 30, cyclist as bicyclist 31, each with instance id
         ``instance + 1``; misc objects other-object 99, the ground road 40,
         clutter by shape (walls building 50, curbs' sidewalks 48, poles 80,
-        trunks 71, tree crowns vegetation 70, road bumps road 40), all with
-        instance 0."""
+        trunks 71, tree crowns and roadside hedges vegetation 70, roadside
+        fences 51, road bumps road 40), all with instance 0."""
     @property
     def labels(self) -> list[Label]:
         """One KITTI label per object (rectified camera coordinates)."""
@@ -780,6 +780,10 @@ class _SimOptions(TypedDict, total=False):
     """Raise the sidewalks 0.15 m behind a curb; objects on them rise too [False]."""
     bumps: int
     """Gentle road bumps (8-15 cm high, about 6 m across) away from the objects [0]."""
+    roadside: bool
+    """Hedges and fences 0.1-0.5 m behind parked cars, cars parked bumper to
+    bumper (0.2-0.8 m apart), pedestrians 0.2-0.6 m beside parked cars and
+    cyclists [False]."""
     max_slope: float
     """Largest ground slope dz/dx and dz/dy, in [0, 0.1] [0.01]."""
     min_range: float

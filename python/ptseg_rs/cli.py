@@ -50,6 +50,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.crowds < 0:
         raise InvalidArgumentError(f"--crowds: expected a non-negative count, got {args.crowds}")
     options: dict[str, Any] = {"clutter": args.clutter}
+    if args.roadside:
+        options["roadside"] = True
     if args.crowds:
         options["crowds"] = args.crowds
     if args.people_groups:
@@ -808,6 +810,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--clutter", action="store_true", help="add walls, poles and trees (raw-scan use)")
+    s.add_argument(
+        "--roadside",
+        action="store_true",
+        help="hedges and fences right behind parked cars, bumper-to-bumper parking, people beside cars",
+    )
     s.add_argument("--crowds", type=int, default=0, help="pedestrian crowds (4-16 people) per scene")
     s.add_argument(
         "--semantic",

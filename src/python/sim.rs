@@ -33,8 +33,8 @@ pub struct PySimulatedFrame {
     /// seated persons 30, cyclist as bicyclist 31, each with instance id
     /// ``instance + 1``; misc objects other-object 99, the ground road 40,
     /// clutter by shape (walls building 50, curbs' sidewalks 48, poles 80,
-    /// trunks 71, tree crowns vegetation 70, road bumps road 40), all with
-    /// instance 0.
+    /// trunks 71, tree crowns and roadside hedges vegetation 70, roadside
+    /// fences 51, road bumps road 40), all with instance 0.
     #[pyo3(get)]
     semantic: Py<PyArray1<u32>>,
     /// One KITTI label per object (rectified camera coordinates).
@@ -73,10 +73,11 @@ struct Settings {
 }
 
 /// The keyword options both functions take, as the stub lists them.
-const OPTIONS: [&str; 15] = [
+const OPTIONS: [&str; 16] = [
     "clutter",
     "curbs",
     "bumps",
+    "roadside",
     "max_slope",
     "min_range",
     "max_range",
@@ -131,6 +132,7 @@ fn settings(options: Option<&Bound<'_, PyDict>>) -> PyResult<Settings> {
             "clutter" => scene.clutter = options::extract(&key, &v)?,
             "curbs" => scene.curbs = options::extract(&key, &v)?,
             "bumps" => scene.bumps = options::extract(&key, &v)?,
+            "roadside" => scene.roadside = options::extract(&key, &v)?,
             "max_slope" => scene.max_slope = options::extract(&key, &v)?,
             "min_range" => scene.min_range = options::extract(&key, &v)?,
             "max_range" => scene.max_range = options::extract(&key, &v)?,

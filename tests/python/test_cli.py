@@ -54,6 +54,16 @@ def test_simulate_people_options_match_the_library(tmp_path: Path) -> None:
         assert (out / sub).read_bytes() == (tmp_path / "lib" / sub).read_bytes()
 
 
+def test_simulate_roadside_matches_the_library(tmp_path: Path) -> None:
+    out = tmp_path / "cli"
+    assert main(["simulate", "--frames", "1", "--out", str(out), "--seed", "4", "--roadside", "--semantic"]) == 0
+    ptseg_rs.simulate_dataset(tmp_path / "lib", 1, seed=4, roadside=True, semantic=True)
+    for sub in ("velodyne/000000.bin", "label_2/000000.txt", "labels/000000.label"):
+        assert (out / sub).read_bytes() == (tmp_path / "lib" / sub).read_bytes()
+    ptseg_rs.simulate_dataset(tmp_path / "plain", 1, seed=4)
+    assert (out / "velodyne/000000.bin").read_bytes() != (tmp_path / "plain/velodyne/000000.bin").read_bytes()
+
+
 def test_errors_are_reported_not_raised(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     assert main(["show", str(tmp_path / "missing.bin")]) == 1
     err = capsys.readouterr().err

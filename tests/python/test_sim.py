@@ -72,6 +72,31 @@ def test_unknown_option_is_named() -> None:
         ptseg_rs.simulate(0, others="many")  # type: ignore[typeddict-item]
 
 
+def test_roadside_adds_hedges_fences_and_close_objects() -> None:
+    plain, road = ptseg_rs.simulate(6, roadside=False), ptseg_rs.simulate(6, roadside=True)
+    np.testing.assert_array_equal(plain.points, ptseg_rs.simulate(6).points)
+    assert plain.points.shape != road.points.shape or not np.array_equal(plain.points, road.points)
+    truth = ptseg_rs.ground_truth(road.points, road.labels, road.calib)
+    np.testing.assert_array_equal(truth.point_instance, road.instance)
+    # Objects are only added: cars bumper to bumper, pedestrians beside them.
+    n = len(plain.labels)
+    assert road.labels[:n] == plain.labels
+    added = {label.type for label in road.labels[n:]}
+    assert {"Car", "Pedestrian"} <= added
+    # Hedges (vegetation 70) and fences (51) are unlabelled background.
+    classes = road.semantic & 0xFFFF
+    for c in (51, 70):
+        hit = classes == c
+        assert hit.sum() > 100 and (road.instance[hit] == -1).all()
+    assert not np.isin(plain.semantic & 0xFFFF, [51, 70]).any()
+
+
+@pytest.mark.parametrize("value", ["yes", 2.5, [True]])
+def test_roadside_takes_a_bool(value: object) -> None:
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match="roadside"):
+        ptseg_rs.simulate(0, roadside=value)  # type: ignore[typeddict-item]
+
+
 def test_curbs_raise_the_sidewalk_and_keep_ids() -> None:
     flat = ptseg_rs.simulate(8)
     curbs = ptseg_rs.simulate(8, curbs=True, bumps=2)

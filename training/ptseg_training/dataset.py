@@ -94,9 +94,10 @@ class SourceSpec:
     scan: bool = False
     camera_fov: bool = False
 
-    def mode(self) -> dict[str, bool]:
-        """What decides the cached arrays besides the global settings."""
-        return {"scan": self.scan, "camera_fov": self.camera_fov}
+    def mode(self) -> dict[str, Any]:
+        """What decides the cached arrays besides the global settings: a
+        source read another way, or from another folder, is rebuilt."""
+        return {"scan": self.scan, "camera_fov": self.camera_fov, "root": str(Path(self.root).resolve())}
 
     def frames(self) -> Iterator[ptseg_rs.stream.LoadedFrame | StuffFrame]:
         from ptseg_rs.stream import open_source

@@ -189,13 +189,21 @@ class Mlp(nn.Module):
         self.linears = nn.ModuleList(nn.Linear(a, b, bias=not batchnorm) for a, b in pairwise(channels))
         self.norms = nn.ModuleList((nn.BatchNorm1d(b) if batchnorm else nn.Identity()) for b in channels[1:])
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        for lin, bn in zip(self.linears, self.norms, strict=True):
+    def forward(self, x: torch.Tensor, start: int = 0) -> torch.Tensor:
+        """The layers from ``start`` on (`SALevel`'s first-layer-first form
+        runs layer 0 itself)."""
+        # On rows of a 2-D view: exported so, each layer is one Gemm that
+        # onnxruntime fuses with its ReLU; on the grouped 4-D tensors the
+        # bias Add and the ReLU were separate passes costing as much as the
+        # MatMul itself.
+        shape = x.shape
+        x = x.reshape(-1, shape[-1])
+        for lin, bn in list(zip(self.linears, self.norms, strict=True))[start:]:
             x = lin(x)
             if isinstance(bn, nn.BatchNorm1d):
                 x = batchnorm_last(bn, x)
             x = torch.relu(x)
-        return x
+        return x.reshape(*shape[:-1], x.shape[-1])
 
 
 def batchnorm_last(bn: nn.BatchNorm1d, x: torch.Tensor) -> torch.Tensor:
@@ -222,6 +230,8 @@ class SALevel(nn.Module):
         super().__init__()
         self.mlps = nn.ModuleList(Mlp((in_channels + 3, *m)) for m in cfg.mlps)
         self.out_channels = sum(m[-1] for m in cfg.mlps)
+        # Set by `fuse_batchnorm` (folded first layers only): see `_first_layer_first`.
+        self.first_layer_first = False
 
     def forward(
         self, xyz: torch.Tensor, feats: torch.Tensor | None, fps: torch.Tensor, groups: list[torch.Tensor]
@@ -229,11 +239,28 @@ class SALevel(nn.Module):
         centres = gather(xyz, fps)  # (B, S, 3)
         outs = []
         for mlp, idx in zip(self.mlps, groups, strict=True):
+            if self.first_layer_first and feats is not None:
+                outs.append(mlp(_first_layer_first(mlp.linears[0], xyz, feats, centres, idx), start=1).amax(dim=2))
+                continue
             local = gather(xyz, idx) - centres.unsqueeze(2)  # (B, S, K, 3)
             if feats is not None:
                 local = torch.cat([local, gather(feats, idx)], dim=-1)
             outs.append(mlp(local).amax(dim=2))
         return centres, torch.cat(outs, dim=-1)
+
+
+def _first_layer_first(
+    lin: nn.Linear, xyz: torch.Tensor, feats: torch.Tensor, centres: torch.Tensor, idx: torch.Tensor
+) -> torch.Tensor:
+    """The first layer of a grouped MLP, ``relu(W [x_j - c; f_j] + b)``, as
+    ``relu(u_j - v_c)`` with ``u = W_x x + W_f f`` per point and ``v = W_x c
+    - b`` per centre: the same values (up to rounding), but the linear map
+    runs once per point instead of once per grouped sample, and the gather
+    moves the layer's outputs instead of its wider inputs."""
+    wx, wf = lin.weight[:, :3], lin.weight[:, 3:]
+    u = xyz @ wx.T + feats @ wf.T  # (B, N, C)
+    v = centres @ wx.T - lin.bias  # (B, S, C)
+    return torch.relu(gather(u, idx) - v.unsqueeze(2))
 
 
 class PointNet2(nn.Module):
@@ -287,7 +314,9 @@ def _fold(linear: nn.Linear, bn: nn.BatchNorm1d) -> nn.Linear:
 
 def fuse_batchnorm(model: PointNet2) -> PointNet2:
     """An eval-mode copy with every BatchNorm folded into the Linear before it
-    (same outputs; the exported graph has no BatchNormalization nodes)."""
+    and the set-abstraction levels past the first in their first-layer-first
+    form (same outputs up to rounding; the exported graph has no
+    BatchNormalization nodes and about a third fewer multiplies)."""
     m = copy.deepcopy(model).eval()
     for mod in m.modules():
         if isinstance(mod, Mlp):
@@ -295,6 +324,9 @@ def fuse_batchnorm(model: PointNet2) -> PointNet2:
                 if isinstance(bn, nn.BatchNorm1d):
                     mod.linears[i] = _fold(mod.linears[i], bn)
                     mod.norms[i] = nn.Identity()
+    for level in m.levels:
+        # Folded, every first layer has its bias and no norm after it.
+        level.first_layer_first = True
     layers = list(m.head)
     out: list[nn.Module] = []
     i = 0

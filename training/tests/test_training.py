@@ -97,6 +97,17 @@ def test_sweep_sources_sample_segment_scans_tree(tmp_path):
         assert (rect[seg, 2] > 0).all() and (np.abs(rect[seg, 0]) < 0.84 * rect[seg, 2]).all()
 
 
+def test_a_source_from_another_folder_is_rebuilt(tmp_path):
+    for seed, name in ((3, "x"), (4, "y")):
+        ptseg_rs.simulate_dataset(tmp_path / name, 1, seed)
+    cache = tmp_path / "cache"
+    build_cache([SourceSpec("s", "object", str(tmp_path / "x"))], cache, progress=False)
+    (a,) = load_cache(cache)
+    build_cache([SourceSpec("s", "object", str(tmp_path / "y"))], cache, progress=False)
+    (b,) = load_cache(cache)
+    assert a.name == b.name and len(a.points) != len(b.points)
+
+
 def test_semantic_sources_keep_stuff_nodes_as_negatives(tmp_path):
     from ptseg_training.dataset import MAX_UNLABELED_SHARE, stuff_frames
 

@@ -23,8 +23,8 @@ pub(super) const MARGIN: f32 = 0.1;
 pub const TIGHT_GAP: (f32, f32) = (0.2, 0.8);
 
 /// Gaps between a parked car's box and the hedge or fence behind it (m);
-/// the lower bound stays just above [`MARGIN`], which the solids' own
-/// footprint test needs.
+/// the lower bound stays just above the 0.1 m the solids keep from every
+/// label box, which their own footprint test needs.
 pub const BEHIND_GAP: (f32, f32) = (MARGIN + 0.01, 0.5);
 
 /// The objects: bumper-to-bumper rows, then people beside parked cars and

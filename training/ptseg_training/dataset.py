@@ -160,7 +160,8 @@ def stuff_frames(root: str | os.PathLike[str], ids: Sequence[str] | None = None)
         else:
             pts = ptseg_rs.read_bin(root / "velodyne" / f"{fid}.bin")
             raw = ptseg_rs.read_semantic_label(root / "labels" / f"{fid}.label", len(pts)) & 0xFFFF
-            thing = np.array([ptseg_rs.thing_class(int(c)) is not None for c in raw], bool)
+            ids_, inverse = np.unique(raw, return_inverse=True)
+            thing = np.array([ptseg_rs.thing_class(int(c)) is not None for c in ids_], bool)[inverse]
             unlabeled = raw <= 1  # 0 unlabeled, 1 outlier
         if pts.shape[1] == 3:
             pts = np.concatenate([pts, np.zeros((len(pts), 1), np.float32)], axis=1)
@@ -175,11 +176,9 @@ def stuff_samples(frame: StuffFrame) -> dict[str, np.ndarray]:
     if len(xyz) == 0:
         return _empty_samples()
     order = np.asarray(h.order)
-    prefix_thing = np.concatenate([[0], np.cumsum(frame.thing[kept][order])])
-    prefix_unl = np.concatenate([[0], np.cumsum(frame.unlabeled[kept][order])])
     starts, ends = np.asarray(h.starts, np.int64), np.asarray(h.ends, np.int64)
-    things = prefix_thing[ends] - prefix_thing[starts]
-    unl = prefix_unl[ends] - prefix_unl[starts]
+    things = _node_counts(h, frame.thing[kept])
+    unl = _node_counts(h, frame.unlabeled[kept])
     keep_mask = scored_nodes(h, xyz) & (things == 0) & (unl <= MAX_UNLABELED_SHARE * (ends - starts))
     keep = np.flatnonzero(keep_mask).astype(np.uint32)
     return dict(
@@ -223,6 +222,14 @@ class CachedFrame:
 def _in_camera_view(points: np.ndarray, calib: ptseg_rs.Calib) -> np.ndarray:
     rect = calib.velo_to_rect(points[:, :3])
     return (rect[:, 2] > 0) & (np.abs(rect[:, 0]) < CAMERA_HALF_FOV_TAN * rect[:, 2])
+
+
+def _node_counts(h: ptseg_rs.Hierarchy, flags: np.ndarray) -> np.ndarray:
+    """Per node, how many of its points are flagged (``flags`` per point of
+    the cloud): a prefix sum over the hierarchy's order, whose node ranges
+    are contiguous."""
+    prefix = np.concatenate([[0], np.cumsum(flags[np.asarray(h.order)])])
+    return prefix[np.asarray(h.ends)] - prefix[np.asarray(h.starts)]
 
 
 def _empty_samples() -> dict[str, np.ndarray]:
@@ -318,11 +325,8 @@ def frame_samples(
     target = ptseg_rs.node_objectness(h, truth, weighted=weighted)
     big = scored_nodes(h, xyz) if scan else np.asarray(h.sizes) >= min_points
     if scan and camera_fov:
-        # A node is in view when all its points are: count the out-of-view
-        # points of each node range with a prefix sum over the order.
-        outside = ~_in_camera_view(xyz, frame.calib)[np.asarray(h.order)]
-        prefix = np.concatenate([[0], np.cumsum(outside)])
-        big &= prefix[np.asarray(h.ends)] == prefix[np.asarray(h.starts)]
+        # A node is in view when all its points are.
+        big &= _node_counts(h, ~_in_camera_view(xyz, frame.calib)) == 0
     keep = np.flatnonzero(big).astype(np.uint32)
     starts = np.asarray(h.starts, np.uint32)[keep]
     ends = np.asarray(h.ends, np.uint32)[keep]

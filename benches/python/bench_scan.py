@@ -14,6 +14,8 @@ search), the scored nodes; and the median of each peer:
 * `Patchwork++ + EC(1)`: pypatchworkpp's ground (KITTI parameters, one
   frame) and the same clustering; only when `pypatchworkpp` imports (the
   `bench` extra on Linux);
+* `TRAVEL`: travel-seg's ground and object clustering (its defaults), only
+  when `travel-seg` imports;
 * with `--baseline`, `segment_scan` with the previous release's defaults
   (`PREVIOUS`: the paper's four levels, Euclidean distance, `avg`, 10
   points, no re-attachment, gate or sharing), same model.
@@ -88,6 +90,31 @@ def patchwork_peer() -> Callable[[np.ndarray], int] | None:
     return run
 
 
+def travel_peer() -> Callable[[np.ndarray], int] | None:
+    """TRAVEL (travel-seg, its default parameters: ground, then its range-image
+    object clustering), its two stages built once; None when travel-seg is
+    not installed. Its C++ side prints per frame: kept off the output. The
+    leftover attachment `ptseg eval --raw` adds is not timed (a scipy
+    query, about 10 ms)."""
+    try:
+        import travel_seg as ts
+    except ImportError:
+        return None
+    from ptseg_rs.stream.tasks import QuietNative
+
+    with QuietNative():
+        tgs, aos = ts.TravelGroundSeg(None), ts.ObjectCluster(None)
+
+    def run(points: np.ndarray) -> int:
+        pts = np.ascontiguousarray(points[:, :4], dtype=np.float32)
+        with QuietNative():
+            ground, _ = tgs.estimate_ground(pts)
+            labels = aos.segment_objects(pts[~ground])
+        return len(np.unique(labels))
+
+    return run
+
+
 def parse_options(items: list[str]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for item in items:
@@ -129,6 +156,11 @@ def main() -> None:
             methods["Patchwork++ + EC(1)"] = pw
         else:
             print("Patchwork++: pypatchworkpp not installed, skipped (pip install pypatchworkpp)")
+        tr = travel_peer()
+        if tr is not None:
+            methods["TRAVEL"] = tr
+        else:
+            print("TRAVEL: travel-seg not installed, skipped (pip install travel-seg)")
     print(
         f"model {Path(path).name}, options {options or 'defaults'}, spin {args.spin}, threads {args.threads}, "
         f"{os.cpu_count()} CPUs, {ptseg_rs.num_threads()} Rust threads, load {os.getloadavg()[0]:.1f}"

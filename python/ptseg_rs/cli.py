@@ -404,21 +404,34 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 #: The default methods of `ptseg eval` (the paper's protocol).
 PAPER_METHODS = ("ec", "oracle", "gt-min", "gt-avg", "min", "avg")
 PATCHWORK_NOTE = "Patchwork++ + EC skipped: pypatchworkpp is not installed (pip install 'ptseg-rs[peers]')"
+TRAVEL_NOTE = "TRAVEL skipped: travel-seg (and scipy) are not installed (pip install 'ptseg-rs[peers]')"
 
 
 def _cmd_eval_raw(args: argparse.Namespace) -> int:
     """`ptseg eval --raw`: the whole-sweep protocol (DESIGN.md)."""
     from .stream import open_source, run_frames
-    from .stream.tasks import EvalCache, RawEvalOptions, RawEvalStats, RawEvalTask, RawEvalTotals, patchwork_available
+    from .stream.tasks import (
+        EvalCache,
+        RawEvalOptions,
+        RawEvalStats,
+        RawEvalTask,
+        RawEvalTotals,
+        patchwork_available,
+        travel_available,
+    )
 
     if args.detections:
         raise InvalidArgumentError("--detections is a baseline of the paper's protocol, not of --raw")
     methods = tuple(dict.fromkeys(args.methods or RAW_METHODS))
     notes = []
-    if "patchwork" in methods and not patchwork_available():
-        methods = tuple(m for m in methods if m != "patchwork")
-        notes.append(PATCHWORK_NOTE)
-        print(f"ptseg eval: note: {PATCHWORK_NOTE}", file=sys.stderr)
+    for method, available, note in (
+        ("patchwork", patchwork_available, PATCHWORK_NOTE),
+        ("travel", travel_available, TRAVEL_NOTE),
+    ):
+        if method in methods and not available():
+            methods = tuple(m for m in methods if m != method)
+            notes.append(note)
+            print(f"ptseg eval: note: {note}", file=sys.stderr)
     opts = RawEvalOptions(
         methods=methods,
         model=args.model,
@@ -765,7 +778,7 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         default=None,
         help=f"any of {', '.join(BASELINES + OURS)} (default: {' '.join(PAPER_METHODS)}); with --raw any of "
-        f"{', '.join(RAW_METHODS)} (default: all; patchwork needs pypatchworkpp)",
+        f"{', '.join(RAW_METHODS)} (default: all; patchwork needs pypatchworkpp, travel travel-seg)",
     )
     s.add_argument(
         "--model",

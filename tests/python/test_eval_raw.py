@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import ptseg_rs
-from ptseg_rs.cli import PATCHWORK_NOTE, main
+from ptseg_rs.cli import PATCHWORK_NOTE, TRAVEL_NOTE, main
 
 HELD_OUT = ["000007", "000010", "000021", "000114", "004139"]
 FAST = ["--methods", "geometric", "ceiling", "ec", "--eps", "0.5", "1"]
@@ -167,6 +167,51 @@ def test_patchwork_rows_when_installed(sim: Path, capsys: pytest.CaptureFixture[
     doc = _json(capsys, ["eval", "--raw", str(sim), "--methods", "patchwork", "--eps", "1", "--format", "json"])
     (row,) = doc["methods"]
     assert row["method"] == "Patchwork++ + EC(1)" and row["objects"] > 30
+
+
+def test_travel_is_skipped_with_a_note(
+    sim: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from ptseg_rs.stream import tasks
+
+    monkeypatch.setattr(tasks, "travel_available", lambda: False)
+    assert main(["eval", "--raw", str(sim), "--methods", "ec", "travel", "--eps", "1"]) == 0
+    out = capsys.readouterr()
+    assert TRAVEL_NOTE in out.err and f"Note: {TRAVEL_NOTE}" in out.out
+    assert "TRAVEL (" not in out.out.split(TRAVEL_NOTE)[-1]
+
+
+def test_attach_to_nearest_is_brute_force() -> None:
+    pytest.importorskip("scipy")
+    from ptseg_rs.stream.tasks import attach_to_nearest
+
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(0, 4, (400, 3))
+    labels = rng.integers(-1, 5, 400)
+    labels[rng.random(400) < 0.3] = ptseg_rs.NOISE_LABEL
+    got = attach_to_nearest(pts, labels, 0.3)
+    seg = np.flatnonzero(labels >= 0)
+    for i in range(400):
+        if labels[i] != ptseg_rs.NOISE_LABEL:
+            assert got[i] == labels[i]
+            continue
+        d = np.linalg.norm(pts[seg] - pts[i], axis=1)
+        assert got[i] == (labels[seg[d.argmin()]] if d.min() <= 0.3 else ptseg_rs.NOISE_LABEL)
+
+
+def test_travel_row_when_installed(sim: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("travel_seg")
+    pytest.importorskip("scipy")
+    from ptseg_rs.stream.tasks import TRAVEL_NAME, travel_labels
+
+    doc = _json(capsys, ["eval", "--raw", str(sim), "--methods", "travel", "--format", "json"])
+    (row,) = doc["methods"]
+    assert row["method"] == TRAVEL_NAME and row["objects"] > 30
+    f = ptseg_rs.KittiDataset(sim)["000000"]
+    labels = travel_labels(f.points)
+    # One label per point; its ground takes most of the road; no stray output.
+    assert labels.shape == (len(f.points),) and (labels == ptseg_rs.GROUND_LABEL).mean() > 0.3
+    assert capsys.readouterr().out == ""
 
 
 def test_usage_errors(sim: Path, capsys: pytest.CaptureFixture[str]) -> None:

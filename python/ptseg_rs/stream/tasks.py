@@ -378,8 +378,13 @@ class EvalTask:
 
 #: Methods of `ptseg eval --raw`: `segment_scan` with the model, with the
 #: geometric scorer, the ceiling of segment_scan's candidate tree, EC after
-#: the library's ground removal, and Patchwork++ + EC (pypatchworkpp).
-RAW_METHODS = ("scan", "geometric", "ceiling", "ec", "patchwork")
+#: the library's ground removal, Patchwork++ + EC (pypatchworkpp) and TRAVEL
+#: (travel-seg).
+RAW_METHODS = ("scan", "geometric", "ceiling", "ec", "patchwork", "travel")
+#: TRAVEL's non-ground points outside its objects join the object of their
+#: nearest object point within this distance (m).
+TRAVEL_ATTACH = 0.5
+TRAVEL_NAME = f"TRAVEL (+ nearest object within {TRAVEL_ATTACH:g} m)"
 #: EC thresholds of the raw baselines (m).
 RAW_EC_EPS = (0.25, 0.5, 1.0, 2.0)
 #: The protocol's two modes: floor-trimmed (the main figure) and strict.
@@ -395,6 +400,13 @@ def patchwork_available() -> bool:
     import importlib.util
 
     return importlib.util.find_spec("pypatchworkpp") is not None
+
+
+def travel_available() -> bool:
+    """Whether `travel_seg` (TRAVEL, the ``peers`` extra) and scipy import."""
+    import importlib.util
+
+    return all(importlib.util.find_spec(m) is not None for m in ("travel_seg", "scipy"))
 
 
 def model_label(model: str | None) -> str:
@@ -452,6 +464,8 @@ class RawEvalOptions:
                 names += [f"ground + EC({e:g})" for e in sorted(self.eps)]
             elif m == "patchwork":
                 names += [f"Patchwork++ + EC({e:g})" for e in sorted(self.eps)]
+            elif m == "travel":
+                names.append(TRAVEL_NAME)
         return list(dict.fromkeys(names))
 
 
@@ -554,12 +568,30 @@ class RawEvalTotals:
                         acc[k] += counts[k]
 
 
+class QuietNative:
+    """Keeps what C++ peers print to the process's stdout and stderr (at
+    construction, per frame) off this process's output."""
+
+    def __enter__(self) -> None:
+        import sys
+
+        sys.stdout.flush()
+        sys.stderr.flush()
+        self.saved = [os.dup(1), os.dup(2)]
+        self.null = open(os.devnull, "w")  # noqa: SIM115 (closed in __exit__)
+        os.dup2(self.null.fileno(), 1)
+        os.dup2(self.null.fileno(), 2)
+
+    def __exit__(self, *exc: object) -> None:
+        for fd, saved in zip((1, 2), self.saved, strict=True):
+            os.dup2(saved, fd)
+            os.close(saved)
+        self.null.close()
+
+
 def patchwork_ground(points: Any) -> Any:
     """Patchwork++'s ground mask of a sweep (pypatchworkpp, its default
-    KITTI parameters, one frame). Its C++ side prints to stdout on
-    construction; that is kept off this process's stdout."""
-    import sys
-
+    KITTI parameters, one frame)."""
     import pypatchworkpp as pw
 
     pts = np.ascontiguousarray(points, dtype=np.float64)
@@ -569,20 +601,50 @@ def patchwork_ground(points: Any) -> Any:
         # would take the scan for noise.
         pts = np.concatenate([pts[:, :3], np.zeros((len(pts), 1))], axis=1)
         params.enable_RNR = False
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
-            pp = pw.patchworkpp(params)
-            pp.estimateGround(pts[:, :4])
-            ground = np.asarray(pp.getGroundIndices(), dtype=np.int64)
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
+    with QuietNative():
+        pp = pw.patchworkpp(params)
+        pp.estimateGround(pts[:, :4])
+        ground = np.asarray(pp.getGroundIndices(), dtype=np.int64)
     mask = np.zeros(len(pts), bool)
     mask[ground] = True
     return mask
+
+
+def attach_to_nearest(points: Any, labels: Any, radius: float) -> npt.NDArray[np.int64]:
+    """``labels`` with each point labelled `NOISE_LABEL` that lies within
+    ``radius`` (m) of a point of a segment (label >= 0) given the label of
+    its nearest such point; other labels are kept."""
+    from scipy.spatial import cKDTree
+
+    out = np.array(labels, dtype=np.int64)
+    xyz = np.asarray(points, dtype=np.float64)[:, :3]
+    seg = np.flatnonzero(out >= 0)
+    loose = np.flatnonzero(out == core.NOISE_LABEL)
+    if len(seg) == 0 or len(loose) == 0:
+        return out
+    dist, near = cKDTree(xyz[seg]).query(xyz[loose], distance_upper_bound=radius)
+    hit = np.isfinite(dist)
+    out[loose[hit]] = out[seg[near[hit]]]
+    return out
+
+
+def travel_labels(points: Any, attach: float = TRAVEL_ATTACH) -> npt.NDArray[np.int64]:
+    """TRAVEL's segmentation of a sweep (travel-seg, its default parameters)
+    as labels of every point: its ground `GROUND_LABEL`, each of its
+    objects a label, and the non-ground points it leaves outside every
+    object given the object of their nearest object point within ``attach``
+    m (`attach_to_nearest`), else `NOISE_LABEL`."""
+    import travel_seg as ts
+
+    pts = np.ascontiguousarray(points, dtype=np.float32)
+    if pts.shape[1] < 4:
+        pts = np.concatenate([pts[:, :3], np.zeros((len(pts), 1), np.float32)], axis=1)
+    with QuietNative():
+        res = ts.segment(pts[:, :4])
+    inst = np.asarray(res.instance_labels, dtype=np.int64)
+    labels = np.where(inst > 0, inst - 1, core.NOISE_LABEL)
+    labels[np.asarray(res.ground_mask, bool)] = core.GROUND_LABEL
+    return attach_to_nearest(pts, labels, attach)
 
 
 class RawEvalTask:
@@ -658,6 +720,9 @@ class RawEvalTask:
                     labels[keep] = core.euclidean_clusters(points[keep, :3], e)
                     out.add(f"Patchwork++ + EC({e:g})", truth, labels)
                 lap("patchwork_s")
+            if "travel" in methods:
+                out.add(TRAVEL_NAME, truth, travel_labels(points))
+                lap("travel_s")
             return {"stats": out, "stages": stages}
 
         return run

@@ -126,8 +126,9 @@ PRESETS: dict[str, Preset] = {
         0.4,
         "PointNet++ MSG, reduced for CPU inference on whole sweeps",
     ),
-    # `compact` on half its points again: the sweep model's speed budget
-    # (about 80 us a node in segment_scan) with the same network.
+    # `compact` on half its points again, same centres and samples: no
+    # faster than `compact` (the grouped tensors set the cost, not P); a
+    # candidate of the sweep model's selection (MODEL_CARD.md).
     "lean": Preset(
         "lean",
         32,

@@ -303,6 +303,20 @@ class EvalTotals:
         return {name: acc.result() for name, acc in self.ap.items()}
 
 
+class _Laps:
+    """Seconds per stage of one frame: each call adds the time since the
+    previous call (or since creation) to ``stages[name]``."""
+
+    def __init__(self) -> None:
+        self.stages: dict[str, float] = {}
+        self.t = time.perf_counter()
+
+    def __call__(self, name: str) -> None:
+        now = time.perf_counter()
+        self.stages[name] = self.stages.get(name, 0.0) + now - self.t
+        self.t = now
+
+
 class EvalTask:
     """`ptseg eval` on one frame: ground truth, the hierarchy, the chosen
     baselines and ptseg objectives; returns ``{"stats": EvalStats,
@@ -318,14 +332,8 @@ class EvalTask:
         def run(ref: FrameRef) -> dict[str, Any]:
             from ..segment import segment
 
-            stages: dict[str, float] = {}
-            t = time.perf_counter()
-
-            def lap(name: str) -> None:
-                nonlocal t
-                now = time.perf_counter()
-                stages[name] = stages.get(name, 0.0) + now - t
-                t = now
+            lap = _Laps()
+            stages = lap.stages
 
             frame = ref.load(truth=True)
             lap("load_s")
@@ -666,14 +674,8 @@ class RawEvalTask:
         def run(ref: FrameRef) -> dict[str, Any]:
             from ..scan import segment_scan
 
-            stages: dict[str, float] = {}
-            t = time.perf_counter()
-
-            def lap(name: str) -> None:
-                nonlocal t
-                now = time.perf_counter()
-                stages[name] = stages.get(name, 0.0) + now - t
-                t = now
+            lap = _Laps()
+            stages = lap.stages
 
             frame = ref.load(truth=True)
             lap("load_s")

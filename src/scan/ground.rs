@@ -402,7 +402,7 @@ fn bin_of(cfg: &GroundConfig, layout: &[ZoneLayout], x: f32, y: f32) -> Option<u
 /// atan on the octant, several times faster than `atan2`, which dominated
 /// the binning of a full sweep. A point within 1e-5 rad of a sector edge
 /// may land in the neighbouring sector, which changes nothing that matters.
-fn azimuth(x: f32, y: f32) -> f32 {
+pub(crate) fn azimuth(x: f32, y: f32) -> f32 {
     use std::f32::consts::{FRAC_PI_2, PI, TAU};
     let (ax, ay) = (x.abs(), y.abs());
     let (lo, hi) = if ax < ay { (ax, ay) } else { (ay, ax) };

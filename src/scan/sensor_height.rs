@@ -36,7 +36,7 @@
 use nalgebra::{Matrix3, SymmetricEigen};
 
 use crate::rng::Rng;
-use crate::scan::ground::Plane;
+use crate::scan::ground::{azimuth, Plane};
 
 /// Points closer than this (m, xy) are not used (the vehicle, the mount).
 pub const MIN_RANGE: f32 = 1.0;
@@ -170,35 +170,6 @@ fn cell_of(x: f32, y: f32, edges2: &[f32; RINGS + 1]) -> Option<usize> {
     let ring = edges2[1..RINGS].iter().take_while(|&&e| e <= r2).count();
     let sector = ((azimuth(x, y) / std::f32::consts::TAU) * SECTORS as f32) as usize;
     Some(ring * SECTORS + sector.min(SECTORS - 1))
-}
-
-/// Azimuth of `(x, y)` in `[0, 2 pi)` to about 1e-5 rad (a minimax atan
-/// on the octant; a point that close to a sector edge may land in the
-/// neighbouring sector, which changes nothing here).
-fn azimuth(x: f32, y: f32) -> f32 {
-    use std::f32::consts::{FRAC_PI_2, PI, TAU};
-    let (ax, ay) = (x.abs(), y.abs());
-    let (lo, hi) = if ax < ay { (ax, ay) } else { (ay, ax) };
-    if hi == 0.0 {
-        return 0.0;
-    }
-    let t = lo / hi;
-    let t2 = t * t;
-    let mut a = t * (0.999_866 + t2 * (-0.330_299_5 + t2 * (0.180_141 + t2 * (-0.085_133 + t2 * 0.020_835_1))));
-    if ax < ay {
-        a = FRAC_PI_2 - a;
-    }
-    if x < 0.0 {
-        a = PI - a;
-    }
-    if y < 0.0 {
-        a = TAU - a;
-    }
-    if a >= TAU {
-        0.0
-    } else {
-        a
-    }
 }
 
 /// The plane through three points with its normal up, `None` when they are

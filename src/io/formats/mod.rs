@@ -531,6 +531,27 @@ pub(crate) fn out_fields<'a>(
     out
 }
 
+/// Appends every point of `cloud` as rows of `fields`: little-endian
+/// bytes with `binary`, else one line of space-separated text per point
+/// (the PCD and PLY bodies).
+pub(crate) fn write_rows(cloud: &RawCloud, fields: &[OutField<'_>], binary: bool, out: &mut Vec<u8>) {
+    let mut line = String::new();
+    for row in 0..cloud.len() {
+        if binary {
+            for f in fields {
+                f.write_le(cloud, row, out);
+            }
+        } else {
+            line.clear();
+            for f in fields {
+                f.write_text(cloud, row, &mut line);
+            }
+            out.extend_from_slice(&line.as_bytes()[1..]);
+            out.push(b'\n');
+        }
+    }
+}
+
 impl OutField<'_> {
     /// Appends the values of point `row` as little-endian bytes.
     pub(crate) fn write_le(&self, cloud: &RawCloud, row: usize, out: &mut Vec<u8>) {

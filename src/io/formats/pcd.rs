@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use super::{out_fields, try_vec, Column, Field, PointFields, RawCloud, Scalar, WriteOptions};
+use super::{out_fields, try_vec, write_rows, Column, Field, PointFields, RawCloud, Scalar, WriteOptions};
 use crate::error::{Error, Result};
 
 /// LZF expands at most this much: a 3-byte back reference copies 264 bytes.
@@ -430,21 +430,7 @@ pub(crate) fn encode(cloud: &RawCloud, extra: &[Field], options: WriteOptions) -
         out.extend_from_slice(&packed);
         return Ok(out);
     }
-    let mut line = String::new();
-    for row in 0..cloud.len() {
-        if options.binary {
-            for f in &fields {
-                f.write_le(cloud, row, &mut out);
-            }
-        } else {
-            line.clear();
-            for f in &fields {
-                f.write_text(cloud, row, &mut line);
-            }
-            out.extend_from_slice(&line.as_bytes()[1..]);
-            out.push(b'\n');
-        }
-    }
+    write_rows(cloud, &fields, options.binary, &mut out);
     Ok(out)
 }
 

@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use super::{out_fields, Column, Field, PointFields, RawCloud, Scalar, WriteOptions};
+use super::{out_fields, write_rows, Column, Field, PointFields, RawCloud, Scalar, WriteOptions};
 use crate::error::{Error, Result};
 
 enum Prop {
@@ -304,21 +304,7 @@ pub(crate) fn encode(cloud: &RawCloud, extra: &[Field], options: WriteOptions) -
     }
     header.push_str("end_header\n");
     let mut out = header.into_bytes();
-    let mut line = String::new();
-    for row in 0..cloud.len() {
-        if options.binary {
-            for f in &fields {
-                f.write_le(cloud, row, &mut out);
-            }
-        } else {
-            line.clear();
-            for f in &fields {
-                f.write_text(cloud, row, &mut line);
-            }
-            out.extend_from_slice(&line.as_bytes()[1..]);
-            out.push(b'\n');
-        }
-    }
+    write_rows(cloud, &fields, options.binary, &mut out);
     Ok(out)
 }
 

@@ -14,6 +14,21 @@ KITTI_CLASSES = ("Car", "Van", "Truck", "Pedestrian", "Person_sitting", "Cyclist
 Extra = Mapping[str, Mapping[str, "float | None"]]
 
 
+#: Markdown headers of the tables' columns (the keys are the csv/json names).
+_COLUMN_NAMES = {
+    "under_all": "under",
+    "over_all": "over",
+    "total_all": "total",
+    "under_15m": "under 15m",
+    "over_15m": "over 15m",
+    "total_15m": "total 15m",
+    "class_mean_all": "class mean",
+    "class_mean_15m": "class mean 15m",
+    "objects_15m": "objects 15m",
+    "ceiling_all": "ceiling",
+}
+
+
 def _class_total(t: ErrorTable | None, c: str) -> float | None:
     pc = t.per_class.get(c) if t is not None else None
     return pc["all"]["total"] if pc else None
@@ -112,18 +127,7 @@ def format_tables(
         raise InvalidArgumentError(f"unknown format {fmt!r}: expected 'md', 'csv' or 'json'")
     if not rows:
         return "(no methods)"
-    names = {
-        "under_all": "under",
-        "over_all": "over",
-        "total_all": "total",
-        "under_15m": "under 15m",
-        "over_15m": "over 15m",
-        "total_15m": "total 15m",
-        "class_mean_all": "class mean",
-        "class_mean_15m": "class mean 15m",
-        "objects_15m": "objects 15m",
-        "ceiling_all": "ceiling",
-    }
+    names = _COLUMN_NAMES
 
     def title(k: str) -> str:
         if k in names:
@@ -230,17 +234,7 @@ def format_raw_tables(
         raise InvalidArgumentError(f"unknown format {fmt!r}: expected 'md', 'csv' or 'json'")
     if not rows:
         return "(no methods)"
-    names = {
-        "under_all": "under",
-        "over_all": "over",
-        "total_all": "total",
-        "under_15m": "under 15m",
-        "over_15m": "over 15m",
-        "total_15m": "total 15m",
-        "class_mean_all": "class mean",
-        "class_mean_15m": "class mean 15m",
-        "objects_15m": "objects 15m",
-    }
+    names = _COLUMN_NAMES
     head = [names.get(k, k.removeprefix("total_") if k.startswith("total_") else k) for k in rows[0]]
     out = _markdown(rows, head)
     if crows:

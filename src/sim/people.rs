@@ -188,6 +188,20 @@ impl Body {
         self.solids.extend(other.solids);
     }
 
+    /// A leg's thigh and shin, hip to knee to ankle.
+    fn leg(&mut self, p: &Proportions, hip: [f32; 3], knee: [f32; 3], ankle: [f32; 3], refl: f32) {
+        self.push(Prim::Capsule { a: hip, b: knee, r: p.thigh_r }, refl);
+        self.push(Prim::Capsule { a: knee, b: ankle, r: p.shin_r }, refl);
+    }
+
+    /// The flat shoe of a seated or riding person, `toe` (m) ahead of the ankle.
+    fn shoe(&mut self, ankle: [f32; 3], toe: f32) {
+        self.push(
+            Prim::RoundBox { c: add(ankle, [toe, 0.0, -0.04]), half: [0.12, 0.045, 0.035], border: 0.02, pitch: 0.0 },
+            0.08,
+        );
+    }
+
     /// Number of solids.
     pub fn len(&self) -> usize {
         self.solids.len()
@@ -394,8 +408,7 @@ impl Walker {
             let h0 = [0.0, side * p.hip_y, p.hip_z];
             let knee = add(h0, scale(down(theta, 0.02, side), p.thigh));
             let ankle = add(knee, scale(down(theta - knee_flex, 0.0, side), p.shin));
-            b.push(Prim::Capsule { a: h0, b: knee, r: p.thigh_r }, bottom);
-            b.push(Prim::Capsule { a: knee, b: ankle, r: p.shin_r }, bottom);
+            b.leg(&p, h0, knee, ankle, bottom);
             let foot_c = add(ankle, [0.3 * p.foot, 0.0, -0.02 * self.height]);
             b.push(
                 Prim::RoundBox {
@@ -541,17 +554,8 @@ impl Sitter {
             let h0 = [0.0, side * p.hip_y, hip[2]];
             let knee = [p.thigh, side * (p.hip_y + self.knees), hip[2] + 0.02];
             let ankle = [p.thigh + 0.06, side * (p.hip_y + self.knees * 0.7), 0.08];
-            b.push(Prim::Capsule { a: h0, b: knee, r: p.thigh_r }, bottom);
-            b.push(Prim::Capsule { a: knee, b: ankle, r: p.shin_r }, bottom);
-            b.push(
-                Prim::RoundBox {
-                    c: add(ankle, [0.07, 0.0, -0.04]),
-                    half: [0.12, 0.045, 0.035],
-                    border: 0.02,
-                    pitch: 0.0,
-                },
-                0.08,
-            );
+            b.leg(&p, h0, knee, ankle, bottom);
+            b.shoe(ankle, 0.07);
         }
         let torso_len = p.shoulder_z - p.hip_z;
         let chest_hi = hip[2] + torso_len + 0.03;
@@ -785,17 +789,8 @@ impl Rider {
                 None => add(pts.pedals[k], [0.0, 0.0, 0.06]),
             };
             let (knee, ankle) = two_link(h0, target, p.thigh, p.shin, [1.0, side * 0.15, 0.4]);
-            b.push(Prim::Capsule { a: h0, b: knee, r: p.thigh_r }, bottom);
-            b.push(Prim::Capsule { a: knee, b: ankle, r: p.shin_r }, bottom);
-            b.push(
-                Prim::RoundBox {
-                    c: add(ankle, [0.06, 0.0, -0.04]),
-                    half: [0.12, 0.045, 0.035],
-                    border: 0.02,
-                    pitch: 0.0,
-                },
-                0.08,
-            );
+            b.leg(&p, h0, knee, ankle, bottom);
+            b.shoe(ankle, 0.06);
         }
         let torso_len = p.shoulder_z - p.hip_z;
         let shoulder_c = pitch_about(add(hip, [0.0, 0.0, torso_len]), hip, self.lean);

@@ -331,8 +331,40 @@ def _source(args: argparse.Namespace, inputs: Any, suffixes: Sequence[str] | Non
     )
 
 
+def _run_eval(args: argparse.Namespace, name: str, source: Any, task: Any, totals: Any, store: Any) -> Any:
+    """Runs an evaluation task over `source`, merging each frame's counts
+    into `totals` (from `store` for frames it holds, committing the others
+    to it) and returning the run's summary."""
+    from .stream import run_frames
+
+    def keep(ref: Any, res: Any, digest: str) -> None:
+        stats = res.value["stats"]
+        if store is not None:
+            store.commit_stats(ref.id, digest, stats)
+        totals.merge(stats)
+
+    def skip(ref: Any) -> None:
+        # Parsed and checked when the store accepted the frame as done.
+        assert store is not None
+        totals.merge(store.cached(ref.id))
+
+    with _engine(args) as engine:
+        return run_frames(
+            name,
+            source,
+            len(source),
+            task,
+            engine,
+            store=store,
+            truth_digest=True,
+            on_result=keep,
+            on_skip=skip,
+            progress=args.progress,
+        )
+
+
 def _cmd_eval(args: argparse.Namespace) -> int:
-    from .stream import EvalOptions, EvalTask, EvalTotals, run_frames
+    from .stream import EvalOptions, EvalTask, EvalTotals
     from .stream.tasks import EvalCache
 
     if args.raw:
@@ -356,30 +388,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     totals = EvalTotals()
     store = EvalCache(args.cache, {"eval": opts.as_dict()}) if args.cache else None
 
-    def keep(ref: Any, res: Any, digest: str) -> None:
-        stats = res.value["stats"]
-        if store is not None:
-            store.commit_stats(ref.id, digest, stats)
-        totals.merge(stats)
-
-    def skip(ref: Any) -> None:
-        # Parsed and checked when the store accepted the frame as done.
-        assert store is not None
-        totals.merge(store.cached(ref.id))
-
-    with _engine(args) as engine:
-        summary = run_frames(
-            "eval",
-            source,
-            len(source),
-            EvalTask(opts),
-            engine,
-            store=store,
-            truth_digest=True,
-            on_result=keep,
-            on_skip=skip,
-            progress=args.progress,
-        )
+    summary = _run_eval(args, "eval", source, EvalTask(opts), totals, store)
     tables, extra, ap_results = totals.tables, totals.extra(), totals.ap_results()
     model = "embedded default model" if args.model is None else args.model
     ceilings = totals.ceilings
@@ -409,7 +418,7 @@ TRAVEL_NOTE = "TRAVEL skipped: travel-seg (and scipy) are not installed (pip ins
 
 def _cmd_eval_raw(args: argparse.Namespace) -> int:
     """`ptseg eval --raw`: the whole-sweep protocol (DESIGN.md)."""
-    from .stream import open_source, run_frames
+    from .stream import open_source
     from .stream.tasks import (
         EvalCache,
         RawEvalOptions,
@@ -451,29 +460,7 @@ def _cmd_eval_raw(args: argparse.Namespace) -> int:
     totals = RawEvalTotals()
     store = EvalCache(args.cache, {"eval": opts.as_dict()}, RawEvalStats) if args.cache else None
 
-    def keep(ref: Any, res: Any, digest: str) -> None:
-        stats = res.value["stats"]
-        if store is not None:
-            store.commit_stats(ref.id, digest, stats)
-        totals.merge(stats)
-
-    def skip(ref: Any) -> None:
-        assert store is not None
-        totals.merge(store.cached(ref.id))
-
-    with _engine(args) as engine:
-        summary = run_frames(
-            "eval --raw",
-            source,
-            len(source),
-            RawEvalTask(opts),
-            engine,
-            store=store,
-            truth_digest=True,
-            on_result=keep,
-            on_skip=skip,
-            progress=args.progress,
-        )
+    summary = _run_eval(args, "eval --raw", source, RawEvalTask(opts), totals, store)
     # Rows in the options' order, whatever order frames filled them in.
     order = {name: k for k, name in enumerate(opts.row_names())}
     tables = {

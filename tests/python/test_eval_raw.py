@@ -150,16 +150,29 @@ def test_cache_resumes_and_rejects_bad_entries(sim: Path, tmp_path: Path, capsys
     assert "3 done, 0 skipped" in capsys.readouterr().err
 
 
-def test_patchwork_is_skipped_with_a_note(
-    sim: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+@pytest.mark.parametrize(
+    ("method", "flag", "note", "row"),
+    [
+        ("patchwork", "patchwork_available", PATCHWORK_NOTE, "Patchwork++"),
+        ("travel", "travel_available", TRAVEL_NOTE, "TRAVEL ("),
+    ],
+)
+def test_a_missing_peer_is_skipped_with_a_note(
+    sim: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    method: str,
+    flag: str,
+    note: str,
+    row: str,
 ) -> None:
     from ptseg_rs.stream import tasks
 
-    monkeypatch.setattr(tasks, "patchwork_available", lambda: False)
-    assert main(["eval", "--raw", str(sim), "--methods", "ec", "patchwork", "--eps", "1"]) == 0
+    monkeypatch.setattr(tasks, flag, lambda: False)
+    assert main(["eval", "--raw", str(sim), "--methods", "ec", method, "--eps", "1"]) == 0
     out = capsys.readouterr()
-    assert PATCHWORK_NOTE in out.err and f"Note: {PATCHWORK_NOTE}" in out.out
-    assert "Patchwork++" not in out.out.split(PATCHWORK_NOTE)[-1]
+    assert note in out.err and f"Note: {note}" in out.out
+    assert row not in out.out.split(note)[-1]
 
 
 def test_patchwork_rows_when_installed(sim: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -167,18 +180,6 @@ def test_patchwork_rows_when_installed(sim: Path, capsys: pytest.CaptureFixture[
     doc = _json(capsys, ["eval", "--raw", str(sim), "--methods", "patchwork", "--eps", "1", "--format", "json"])
     (row,) = doc["methods"]
     assert row["method"] == "Patchwork++ + EC(1)" and row["objects"] > 30
-
-
-def test_travel_is_skipped_with_a_note(
-    sim: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
-) -> None:
-    from ptseg_rs.stream import tasks
-
-    monkeypatch.setattr(tasks, "travel_available", lambda: False)
-    assert main(["eval", "--raw", str(sim), "--methods", "ec", "travel", "--eps", "1"]) == 0
-    out = capsys.readouterr()
-    assert TRAVEL_NOTE in out.err and f"Note: {TRAVEL_NOTE}" in out.out
-    assert "TRAVEL (" not in out.out.split(TRAVEL_NOTE)[-1]
 
 
 def test_attach_to_nearest_is_brute_force() -> None:

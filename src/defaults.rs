@@ -40,8 +40,16 @@ pub const SWEEP_EPS: [f32; 6] = [3.0, 2.0, 1.5, 1.0, 0.5, 0.25];
 /// whole.
 pub const SWEEP_Z_SCALE: f32 = 0.5;
 
-/// The sweep objective: the exact maximiser of the mean score.
-pub const SWEEP_OBJECTIVE: Objective = Objective::AvgExact;
+/// The sweep objective: the sum of scores less [`SWEEP_SEGMENT_COST`] per
+/// segment (exact DP). The mean's optimum drops with the sweep's
+/// background (walls and bushes score near 0), and so does what it charges
+/// a merge; a fixed cost does not (`benches/README.md`, "Sweep objective").
+pub const SWEEP_OBJECTIVE: Objective = Objective::Sum;
+
+/// The sweep objective's cost per segment: chosen on validation sweeps
+/// (KITTI tracking 0001 and simulated seed 4000) among 0.05-0.2 by a rule
+/// written before the runs.
+pub const SWEEP_SEGMENT_COST: f32 = 0.08;
 
 /// Sweep size gate (m): a node whose horizontal extent (the diagonal of its
 /// axis-aligned xy box) exceeds this is no object; it gets score 0 without
@@ -67,3 +75,13 @@ pub const REATTACH_HEIGHT: f32 = 0.1;
 /// Ground re-attachment (m): a candidate within this distance (3-D) of a
 /// non-ground point goes back to non-ground. 0 disables re-attachment.
 pub const REATTACH_RADIUS: f32 = 0.7;
+
+/// Ground re-attachment, the floor rule (m): a ground point higher than
+/// this above the local floor (the lowest ground of the cells around it,
+/// [`crate::FLOOR_CELL`]) is a candidate to go back to the objects.
+pub const REATTACH_FLOOR_HEIGHT: f32 = 0.25;
+
+/// Ground re-attachment, the floor rule (m): such a candidate within this
+/// distance (3-D) of a non-ground point goes back to non-ground. 0
+/// disables the rule.
+pub const REATTACH_FLOOR_RADIUS: f32 = 0.5;

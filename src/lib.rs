@@ -142,8 +142,9 @@ mod python;
 // --- core types ---------------------------------------------------------------
 pub use cloud::{check_finite, PointCloud, FIELDS};
 pub use defaults::{
-    DEFAULT_EPS, DEFAULT_MIN_POINTS, DEFAULT_NUM_POINTS, DEFAULT_Z_SCALE, REATTACH_HEIGHT, REATTACH_RADIUS, SWEEP_EPS,
-    SWEEP_MAX_EXTENT, SWEEP_MAX_HEIGHT, SWEEP_MIN_POINTS, SWEEP_OBJECTIVE, SWEEP_SHARE_RATIO, SWEEP_Z_SCALE,
+    DEFAULT_EPS, DEFAULT_MIN_POINTS, DEFAULT_NUM_POINTS, DEFAULT_Z_SCALE, REATTACH_FLOOR_HEIGHT, REATTACH_FLOOR_RADIUS,
+    REATTACH_HEIGHT, REATTACH_RADIUS, SWEEP_EPS, SWEEP_MAX_EXTENT, SWEEP_MAX_HEIGHT, SWEEP_MIN_POINTS, SWEEP_OBJECTIVE,
+    SWEEP_SEGMENT_COST, SWEEP_SHARE_RATIO, SWEEP_Z_SCALE,
 };
 pub use error::{Error, Result};
 pub use interrupt::{check as check_interrupt, with_hook as with_interrupt_hook};
@@ -177,13 +178,13 @@ pub use scan::boxes::{
     LSHAPE_MAX_POINTS,
 };
 pub use scan::ground::{
-    fit_ground, reattach_ground, remove_ground, BinStatus, GroundBin, GroundConfig, GroundModel, GroundSegmentation,
-    Plane,
+    fit_ground, remove_ground, BinStatus, GroundBin, GroundConfig, GroundModel, GroundSegmentation, Plane,
 };
 pub use scan::prepare::{
     default_origin, prepare_scan, segment_scan, Crop, PrepareTimes, PreparedScan, ScanOptions, ScanSegmentation,
     StageCounts, CROPPED_LABEL, GROUND_LABEL, INVALID_LABEL, SENSOR_FRAME_RADIUS,
 };
+pub use scan::reattach::{reattach_ground, reattach_ground_with, Reattach, FLOOR_CELL};
 pub use scan::sensor_height::{estimate_sensor_height, SensorHeightEstimate};
 
 // --- segment: hierarchy, tree, scoring, search --------------------------------
@@ -201,7 +202,7 @@ pub use segment::score::{
 };
 pub use segment::search::{
     mean_score, search, search_avg, search_avg_exact, search_min, search_min_lazy, search_min_unpruned, search_sum,
-    Cut, MinStats, Objective,
+    search_sum_cost, search_with_cost, Cut, MinStats, Objective,
 };
 pub use segment::segmentation::{SearchStats, Segmentation, NOISE_LABEL, NOISE_POINT};
 pub use segment::tree::{Node, NodeId, Tree};

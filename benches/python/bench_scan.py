@@ -55,6 +55,7 @@ PREVIOUS: dict[str, Any] = dict(
     objective="avg",
     min_points=10,
     reattach_radius=0.0,
+    reattach_floor_radius=0.0,
     max_extent=float("inf"),
     max_height=float("inf"),
     share_ratio=0.0,

@@ -724,9 +724,12 @@ def detection_labels(
     within `eps` of detected points joins the nearest detection; the others
     stay segments of their own. Labels are dense, detections first."""
 
-def search_scores(hierarchy: Hierarchy, scores: npt.NDArray[np.float32], objective: str = "avg") -> Segmentation:
+def search_scores(
+    hierarchy: Hierarchy, scores: npt.NDArray[np.float32], objective: str = "avg", *, segment_cost: float = 0.0
+) -> Segmentation:
     """Searches `hierarchy` with given per-node scores in [0, 1] (one per node,
-    e.g. from `node_objectness`) as `segment` does with a model's."""
+    e.g. from `node_objectness`) as `segment` does with a model's;
+    `segment_cost` as for `segment` (the sum objective only)."""
 
 class _APResult(TypedDict):
     ap: float
@@ -920,10 +923,18 @@ SWEEP_MAX_HEIGHT: float
 SWEEP_MIN_POINTS: int
 #: `segment_scan`'s score sharing ratio (0: none).
 SWEEP_SHARE_RATIO: float
+#: `segment_scan`'s cost per segment of the sum objective.
+SWEEP_SEGMENT_COST: float
 #: Ground re-attachment: least height above the plane of a candidate (m).
 REATTACH_HEIGHT: float
 #: Ground re-attachment: reach to a non-ground point (m); 0 disables it.
 REATTACH_RADIUS: float
+#: Ground re-attachment, floor rule: least height above the local floor (m).
+REATTACH_FLOOR_HEIGHT: float
+#: Ground re-attachment, floor rule: reach to a non-ground point (m); 0 disables it.
+REATTACH_FLOOR_RADIUS: float
+#: Side (m) of the cells over which the local floor is the lowest ground point (3 x 3 of them).
+FLOOR_CELL: float
 #: `segment_scan`'s defaults by keyword (Rust's ScanOptions::default() and
 #: SegmentOptions::sweep()).
 SCAN_DEFAULTS: dict[str, Any]
@@ -1055,6 +1066,7 @@ def segment(
     max_extent: float = ...,
     max_height: float = ...,
     share_ratio: float = 0.0,
+    segment_cost: float = 0.0,
 ) -> Segmentation:
     """The pipeline behind `ptseg_rs.segment` (which documents the options);
     `scorer` must be a callable or None (geometric scorer)."""
@@ -1201,6 +1213,8 @@ class _GroundOptions(TypedDict, total=False):
     flatness: list[float] | None
     reattach_height: float | None
     reattach_radius: float | None
+    reattach_floor_height: float | None
+    reattach_floor_radius: float | None
 
 def remove_ground(
     points: npt.ArrayLike,
@@ -1224,10 +1238,13 @@ def remove_ground(
 
     Then re-attachment gives object bases back: a ground point more than
     `reattach_height` (0.1 m) above the plane that judged it and within
-    `reattach_radius` (0.7 m, 3-D) of a non-ground point becomes non-ground
+    `reattach_radius` (0.7 m, 3-D) of a non-ground point becomes non-ground,
+    and so does one more than `reattach_floor_height` (0.25 m) above the local
+    floor (the lowest ground point of the 3 x 3 cells of `FLOOR_CELL`, 0.5 m,
+    around it) and within `reattach_floor_radius` (0.5 m) of a non-ground point
     (one pass: only points that were non-ground vouch); the planes near an
     object are pulled up by its underside, which takes its lowest points.
-    `reattach_radius=0` turns it off.
+    `reattach_radius=0` and `reattach_floor_radius=0` turn the rules off.
 
     `points` is (N, 3) or (N, 4+), float32 or float64, with the sensor at
     `origin` (default: (0, 0, 0) for clouds whose per-axis median point is

@@ -655,7 +655,7 @@ def _segment_args(s: argparse.ArgumentParser) -> None:
         default=None,
         choices=list(OURS),
         help="the search's objective (default: segment's avg for a foreground cloud, segment_scan's sweep "
-        f"objective, {core.SWEEP_OBJECTIVE}, for a whole sweep)",
+        f"objective, {core.SWEEP_OBJECTIVE} less {core.SWEEP_SEGMENT_COST:g} per segment, for a whole sweep)",
     )
     g.add_argument("--seed", type=int, default=0)
     g.add_argument(

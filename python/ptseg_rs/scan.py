@@ -170,6 +170,8 @@ def segment_scan(
     max_step: float = _D["max_step"],
     reattach_height: float = _D["reattach_height"],
     reattach_radius: float = _D["reattach_radius"],
+    reattach_floor_height: float = _D["reattach_floor_height"],
+    reattach_floor_radius: float = _D["reattach_floor_radius"],
     min_range: float = _D["min_range"],
     max_range: float = _D["max_range"],
     min_z: float = _D["min_z"],
@@ -181,6 +183,7 @@ def segment_scan(
     max_extent: float = _D["max_extent"],
     max_height: float = _D["max_height"],
     share_ratio: float = _D["share_ratio"],
+    segment_cost: float | None = None,
     **segment_options: Any,
 ) -> ScanSegmentation:
     """Segments a raw LiDAR sweep: re-centring, crops, ground removal (with
@@ -190,7 +193,8 @@ def segment_scan(
     The defaults are the sweep defaults (``SCAN_DEFAULTS``, Rust's
     ``ScanOptions::default()`` and ``SegmentOptions::sweep()``), not
     `segment`'s: the anisotropic hierarchy ``SWEEP_EPS`` on ``(x, y,
-    SWEEP_Z_SCALE * z)``, ``objective=SWEEP_OBJECTIVE`` and the size gates.
+    SWEEP_Z_SCALE * z)``, ``objective=SWEEP_OBJECTIVE`` (the sum less
+    ``SWEEP_SEGMENT_COST`` per segment) and the size gates.
 
     Args:
         points: ``(N, 3)`` or ``(N, 4+)`` array, float32 or float64 (use
@@ -221,10 +225,19 @@ def segment_scan(
             more than ``reattach_height`` above its bin's plane and within
             ``reattach_radius`` of a non-ground point goes back to the
             objects; ``reattach_radius=0`` turns it off.
+        reattach_floor_height, reattach_floor_radius: re-attachment's second
+            rule (m): a ground point more than ``reattach_floor_height``
+            above the local floor (the lowest ground point of the 3 x 3
+            cells of ``FLOOR_CELL`` around it) and within
+            ``reattach_floor_radius`` of a non-ground point goes back too;
+            ``reattach_floor_radius=0`` turns it off.
         min_range, max_range: xy range crop around the origin (m).
         min_z, max_z: height crop (m, relative to the origin).
         eps, z_scale, objective, min_points, max_extent, max_height,
             share_ratio: as for `segment`, with the sweep defaults.
+        segment_cost: as for `segment`; ``None`` (the default) takes
+            ``SWEEP_SEGMENT_COST`` with ``objective="sum"`` and 0 with the
+            others.
         **segment_options: passed to `segment` (``votes``, ``seed``,
             ``min_segment_points``, ...; ``keep_hierarchy=True`` keeps the
             candidate set as ``segmentation.hierarchy``, over the points
@@ -259,6 +272,8 @@ def segment_scan(
         max_step=max_step,
         reattach_height=reattach_height,
         reattach_radius=reattach_radius,
+        reattach_floor_height=reattach_floor_height,
+        reattach_floor_radius=reattach_floor_radius,
         estimate_sensor_height=ground and sensor_height is None,
     )
     estimate = prepared.height_estimate
@@ -273,6 +288,8 @@ def segment_scan(
                 "the ground model assumes 1.73 m"
             )
         warnings.warn(f"{what}; pass sensor_height= (m)", SensorHeightWarning, stacklevel=2)
+    if segment_cost is None:
+        segment_cost = _D["segment_cost"] if objective == "sum" else 0.0
     segment_options.setdefault("warn_sweep", False)
     seg = segment(
         prepared.kept_points,
@@ -284,6 +301,7 @@ def segment_scan(
         max_extent=max_extent,
         max_height=max_height,
         share_ratio=share_ratio,
+        segment_cost=segment_cost,
         **segment_options,
     )
     return ScanSegmentation(prepared, seg, time.perf_counter() - t0, shape)

@@ -11,7 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _ptseg_rs
-from ._ptseg_rs import ModelError, Segmentation
+from ._ptseg_rs import InvalidArgumentError, ModelError, Segmentation
 from ._warnings import WholeSweepWarning
 from .models import ModelKind
 
@@ -86,6 +86,7 @@ def segment(
     max_extent: float = float("inf"),
     max_height: float = float("inf"),
     share_ratio: float = 0.0,
+    segment_cost: float = 0.0,
 ) -> Segmentation:
     """Segments a point cloud: hierarchy, objectness, tree search.
 
@@ -107,7 +108,8 @@ def segment(
         eps: hierarchy thresholds in metres, strictly descending.
         objective: ``"min"`` (worst case, exact, with early exit: scores
             only what it needs), ``"avg"`` (the paper's greedy), ``"avg-exact"``
-            (exact maximiser of the mean) or ``"sum"``.
+            (exact maximiser of the mean) or ``"sum"`` (exact; less
+            ``segment_cost`` per segment).
         min_points: nodes with fewer points are not given to the model; they
             get ``small_score`` and are never split further. 0 or 1 disables.
         small_score: the fixed score of such small nodes, in ``[0, 1]``;
@@ -156,6 +158,13 @@ def segment(
             scored takes that ancestor's score instead of being shown to the
             model (``stats["nodes_shared"]``); 0 (the default) shares
             nothing; `segment_scan` uses ``SWEEP_SHARE_RATIO``.
+        segment_cost: for ``objective="sum"``, the cost of a segment, in
+            ``[0, 1]``: the search maximises the sum over segments of
+            ``score - segment_cost``, so a split must raise the total score
+            by that much per extra segment. 0 (the default) is the plain
+            sum, which over-segments; `segment_scan` uses
+            ``SWEEP_SEGMENT_COST``. Other objectives take none (a non-zero
+            value is an `InvalidArgumentError`).
 
     Returns:
         A :class:`Segmentation`; for an empty cloud, an empty one.
@@ -167,6 +176,11 @@ def segment(
         ModelError: an ONNX file of the wrong shape.
         Exception: whatever the model itself raised, unchanged.
     """
+    if segment_cost != 0.0 and objective != "sum":
+        raise InvalidArgumentError(
+            f"segment_cost applies to objective 'sum' only, got objective {objective!r} "
+            f"with segment_cost {segment_cost}"
+        )
     if warn_sweep:
         _warn_if_sweep(points)
     scorer_np: int | None = None
@@ -201,6 +215,7 @@ def segment(
         max_extent=max_extent,
         max_height=max_height,
         share_ratio=share_ratio,
+        segment_cost=segment_cost,
     )
 
 

@@ -15,7 +15,7 @@ use crate::eval::{
     OverlapPolicy,
 };
 use crate::python::errors::guard;
-use crate::segment::search::{search, Objective};
+use crate::segment::search::{search_with_cost, Objective};
 use crate::segment::segmentation::Segmentation;
 use crate::Error;
 
@@ -303,14 +303,16 @@ fn worst_case_iou(truth: &PyGroundTruth, labels: &Bound<'_, PyAny>) -> PyResult<
 }
 
 /// Searches `hierarchy` with given per-node scores in [0, 1] (one per node,
-/// e.g. from `node_objectness`) as `segment` does with a model's.
+/// e.g. from `node_objectness`) as `segment` does with a model's;
+/// `segment_cost` as for `segment` (the sum objective only).
 #[pyfunction]
-#[pyo3(signature = (hierarchy, scores, objective = "avg"))]
+#[pyo3(signature = (hierarchy, scores, objective = "avg", *, segment_cost = 0.0))]
 fn search_scores(
     py: Python<'_>,
     hierarchy: &PyHierarchy,
     scores: PyReadonlyArray1<'_, f32>,
     objective: &str,
+    segment_cost: f32,
 ) -> PyResult<PySegmentation> {
     guard(|| {
         let objective: Objective = objective.parse()?;
@@ -320,7 +322,8 @@ fn search_scores(
         }
         let tree = hierarchy.rust().tree();
         let seg = py.detach(|| {
-            search(tree, &scores, objective).map(|cut| Segmentation::from_cut(tree, &cut, &scores, objective))
+            search_with_cost(tree, &scores, objective, segment_cost)
+                .map(|cut| Segmentation::from_cut(tree, &cut, &scores, objective))
         })?;
         Ok(PySegmentation::from_rust(seg))
     })

@@ -71,8 +71,12 @@ fn _ptseg_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SWEEP_MAX_HEIGHT", scan::f32_value(crate::SWEEP_MAX_HEIGHT))?;
     m.add("SWEEP_MIN_POINTS", crate::SWEEP_MIN_POINTS)?;
     m.add("SWEEP_SHARE_RATIO", scan::f32_value(crate::SWEEP_SHARE_RATIO))?;
+    m.add("SWEEP_SEGMENT_COST", scan::f32_value(crate::SWEEP_SEGMENT_COST))?;
     m.add("REATTACH_HEIGHT", scan::f32_value(crate::REATTACH_HEIGHT))?;
     m.add("REATTACH_RADIUS", scan::f32_value(crate::REATTACH_RADIUS))?;
+    m.add("REATTACH_FLOOR_HEIGHT", scan::f32_value(crate::REATTACH_FLOOR_HEIGHT))?;
+    m.add("REATTACH_FLOOR_RADIUS", scan::f32_value(crate::REATTACH_FLOOR_RADIUS))?;
+    m.add("FLOOR_CELL", scan::f32_value(crate::FLOOR_CELL))?;
     // The sizes refused before allocating (`crate::limits`).
     m.add("MAX_NUM_POINTS", crate::MAX_NUM_POINTS)?;
     m.add("MAX_VOTES", crate::MAX_VOTES)?;

@@ -107,7 +107,7 @@ fn bins_dict<'py>(py: Python<'py>, g: &GroundSegmentation) -> PyResult<Bound<'py
 }
 
 /// The ground-model options `remove_ground` and `prepare_scan` take.
-const GROUND_OPTIONS: [&str; 12] = [
+const GROUND_OPTIONS: [&str; 14] = [
     "sensor_height",
     "zone_edges",
     "rings_per_zone",
@@ -120,6 +120,8 @@ const GROUND_OPTIONS: [&str; 12] = [
     "flatness",
     "reattach_height",
     "reattach_radius",
+    "reattach_floor_height",
+    "reattach_floor_radius",
 ];
 
 /// `GroundConfig` from keyword options (`None` values keep the default).
@@ -143,6 +145,8 @@ pub fn ground_config(options: Option<&Bound<'_, PyDict>>) -> PyResult<GroundConf
             "flatness" => cfg.flatness = options::extract(&key, &v)?,
             "reattach_height" => cfg.reattach_height = options::extract(&key, &v)?,
             "reattach_radius" => cfg.reattach_radius = options::extract(&key, &v)?,
+            "reattach_floor_height" => cfg.reattach_floor_height = options::extract(&key, &v)?,
+            "reattach_floor_radius" => cfg.reattach_floor_radius = options::extract(&key, &v)?,
             _ => return Err(options::unknown(&key, "ground", &GROUND_OPTIONS)),
         }
     }
@@ -166,10 +170,13 @@ pub fn ground_config(options: Option<&Bound<'_, PyDict>>) -> PyResult<GroundConf
 ///
 /// Then re-attachment gives object bases back: a ground point more than
 /// `reattach_height` (0.1 m) above the plane that judged it and within
-/// `reattach_radius` (0.7 m, 3-D) of a non-ground point becomes non-ground
+/// `reattach_radius` (0.7 m, 3-D) of a non-ground point becomes non-ground,
+/// and so does one more than `reattach_floor_height` (0.25 m) above the local
+/// floor (the lowest ground point of the 3 x 3 cells of `FLOOR_CELL`, 0.5 m,
+/// around it) and within `reattach_floor_radius` (0.5 m) of a non-ground point
 /// (one pass: only points that were non-ground vouch); the planes near an
 /// object are pulled up by its underside, which takes its lowest points.
-/// `reattach_radius=0` turns it off.
+/// `reattach_radius=0` and `reattach_floor_radius=0` turn the rules off.
 ///
 /// `points` is (N, 3) or (N, 4+), float32 or float64, with the sensor at
 /// `origin` (default: (0, 0, 0) for clouds whose per-axis median point is
@@ -544,6 +551,8 @@ fn scan_defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("max_step", f32_value(g.max_step))?;
     d.set_item("reattach_height", f32_value(g.reattach_height))?;
     d.set_item("reattach_radius", f32_value(g.reattach_radius))?;
+    d.set_item("reattach_floor_height", f32_value(g.reattach_floor_height))?;
+    d.set_item("reattach_floor_radius", f32_value(g.reattach_floor_radius))?;
     d.set_item("min_range", f32_value(scan.crop.min_range))?;
     d.set_item("max_range", f32_value(scan.crop.max_range))?;
     d.set_item("min_z", f32_value(scan.crop.min_z))?;
@@ -555,6 +564,7 @@ fn scan_defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("max_extent", f32_value(seg.max_extent))?;
     d.set_item("max_height", f32_value(seg.max_height))?;
     d.set_item("share_ratio", f32_value(seg.share_ratio))?;
+    d.set_item("segment_cost", f32_value(seg.segment_cost))?;
     Ok(d)
 }
 

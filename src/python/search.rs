@@ -154,7 +154,8 @@ fn preprocess<'py>(
     points, scorer = None, *, eps = None, objective = "avg", min_points = 10, small_score = 0.0,
     num_points = 1024, votes = 1, seed = 0, clip_scores = false, compare_exact = true,
     batch_size = None, prune = true, scorer_num_points = None, keep_hierarchy = false, min_segment_points = 0,
-    z_scale = 1.0, max_extent = f32::INFINITY, max_height = f32::INFINITY, share_ratio = 0.0
+    z_scale = 1.0, max_extent = f32::INFINITY, max_height = f32::INFINITY, share_ratio = 0.0,
+    segment_cost = 0.0
 ))]
 #[allow(clippy::too_many_arguments)]
 fn segment(
@@ -179,6 +180,7 @@ fn segment(
     max_extent: f32,
     max_height: f32,
     share_ratio: f32,
+    segment_cost: f32,
 ) -> PyResult<PySegmentation> {
     guard(|| {
         let objective: Objective = objective.parse()?;
@@ -197,6 +199,7 @@ fn segment(
             max_extent,
             max_height,
             share_ratio,
+            segment_cost,
             ..SegmentOptions::default()
         };
         if let Some(eps) = eps {

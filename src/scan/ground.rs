@@ -38,8 +38,9 @@
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
-use crate::defaults::{REATTACH_HEIGHT, REATTACH_RADIUS};
+use crate::defaults::{REATTACH_FLOOR_HEIGHT, REATTACH_FLOOR_RADIUS, REATTACH_HEIGHT, REATTACH_RADIUS};
 use crate::error::{Error, Result};
+use crate::scan::reattach::{reattach_ground_with, Reattach};
 
 /// What [`remove_ground`] does, with defaults for KITTI's HDL-64E.
 #[derive(Debug, Clone, PartialEq)]
@@ -91,18 +92,27 @@ pub struct GroundConfig {
     /// lie on a line (one scan ring, the bottom edge of a truck's rear) and
     /// fix no plane, so the fallback plane judges the bin's points.
     pub min_spread: f32,
-    /// Re-attachment (see [`reattach_ground`]): a ground point more than
-    /// this (m) above the plane that judged it is a candidate.
+    /// Re-attachment (see [`crate::reattach_ground_with`]): a ground point
+    /// more than this (m) above the plane that judged it is a candidate.
     pub reattach_height: f32,
     /// Re-attachment: a candidate within this distance (m, 3-D) of a
     /// non-ground point goes back to non-ground; 0 disables re-attachment.
     pub reattach_radius: f32,
+    /// Re-attachment, second rule: a ground point more than this (m) above
+    /// the local floor (the lowest ground point of the 3 x 3 cells of 0.5 m
+    /// around it) is a candidate too, whatever its bin's plane says.
+    pub reattach_floor_height: f32,
+    /// Re-attachment, second rule: such a candidate within this distance
+    /// (m, 3-D) of a non-ground point goes back to non-ground; 0 disables
+    /// the rule.
+    pub reattach_floor_radius: f32,
 }
 
 impl Default for GroundConfig {
     /// Patchwork++'s published KITTI parameters (zones, sectors, seeds,
     /// thresholds), with a 1.73 m sensor height, a 0.25 m curb step and
-    /// re-attachment on ([`REATTACH_HEIGHT`], [`REATTACH_RADIUS`]).
+    /// both re-attachment rules on ([`REATTACH_HEIGHT`], [`REATTACH_RADIUS`],
+    /// [`REATTACH_FLOOR_HEIGHT`], [`REATTACH_FLOOR_RADIUS`]).
     fn default() -> Self {
         let (lo, hi) = (2.7f32, 80.0f32);
         GroundConfig {
@@ -126,6 +136,8 @@ impl Default for GroundConfig {
             min_spread: 0.01,
             reattach_height: REATTACH_HEIGHT,
             reattach_radius: REATTACH_RADIUS,
+            reattach_floor_height: REATTACH_FLOOR_HEIGHT,
+            reattach_floor_radius: REATTACH_FLOOR_RADIUS,
         }
     }
 }
@@ -148,6 +160,8 @@ impl GroundConfig {
         fin("min_spread", self.min_spread, 0.0)?;
         fin("reattach_height", self.reattach_height, 0.0)?;
         fin("reattach_radius", self.reattach_radius, 0.0)?;
+        fin("reattach_floor_height", self.reattach_floor_height, 0.0)?;
+        fin("reattach_floor_radius", self.reattach_floor_radius, 0.0)?;
         if self.max_jump.is_nan() || self.max_jump < 0.0 {
             return Err(Error::invalid("max_jump", format!("expected a value >= 0, got {}", self.max_jump)));
         }
@@ -355,14 +369,14 @@ impl GroundSegmentation {
 
 /// Per zone: first bin index, first ring index, ring width, sector width.
 #[derive(Debug, Clone, Copy)]
-struct ZoneLayout {
+pub(crate) struct ZoneLayout {
     first_bin: u32,
     first_ring: u32,
     ring_width: f32,
     sector_width: f32,
 }
 
-fn zone_layout(cfg: &GroundConfig) -> Vec<ZoneLayout> {
+pub(crate) fn zone_layout(cfg: &GroundConfig) -> Vec<ZoneLayout> {
     let mut out = Vec::with_capacity(cfg.rings_per_zone.len());
     let (mut bin, mut ring) = (0u32, 0u32);
     for z in 0..cfg.rings_per_zone.len() {
@@ -388,7 +402,7 @@ fn zone_of(cfg: &GroundConfig, r: f32) -> Option<usize> {
     (0..edges.len() - 1).find(|&z| r < edges[z + 1])
 }
 
-fn bin_of(cfg: &GroundConfig, layout: &[ZoneLayout], x: f32, y: f32) -> Option<u32> {
+pub(crate) fn bin_of(cfg: &GroundConfig, layout: &[ZoneLayout], x: f32, y: f32) -> Option<u32> {
     let r = (x * x + y * y).sqrt();
     let z = zone_of(cfg, r)?;
     let l = &layout[z];
@@ -430,14 +444,14 @@ pub(crate) fn azimuth(x: f32, y: f32) -> f32 {
 }
 
 /// Splits `xyz` into ground and the rest with the zone model of `cfg`,
-/// then gives object bases back ([`reattach_ground`] with
-/// `cfg.reattach_height` and `cfg.reattach_radius`).
+/// then gives object bases back ([`reattach_ground_with`] with the rules
+/// of `cfg`: [`Reattach::from_config`]).
 ///
 /// Runs the bins in parallel; the result does not depend on the thread
 /// count. Non-finite coordinates are rejected.
 pub fn remove_ground(xyz: &[[f32; 3]], cfg: &GroundConfig) -> Result<GroundSegmentation> {
     let mut g = fit_ground(xyz, cfg)?;
-    reattach_ground(xyz, &mut g, cfg.reattach_height, cfg.reattach_radius)?;
+    reattach_ground_with(xyz, &mut g, &Reattach::from_config(cfg))?;
     Ok(g)
 }
 
@@ -525,127 +539,6 @@ pub fn fit_ground(xyz: &[[f32; 3]], cfg: &GroundConfig) -> Result<GroundSegmenta
         }
     }
     Ok(GroundSegmentation { mask, height, model: GroundModel { bins, global, config: cfg.clone() }, reattached: 0 })
-}
-
-/// Gives object bases back: every ground point of `g` more than `height`
-/// (m) above the plane that judged it (`g.height`) and within `radius` (m,
-/// 3-D) of a point that is not ground becomes non-ground. One pass: only
-/// the points that were non-ground before the call vouch, so nothing
-/// chains along the road. Returns how many points changed (also added to
-/// `g.reattached`; each bin's `ground` count drops by its own); `radius`
-/// 0 changes nothing. Fails when `xyz` is not the cloud of `g` (another
-/// length) or `height` or `radius` is not a finite value >= 0.
-///
-/// Why: near an object, a bin's plane is pulled up by the object's own
-/// underside and bumpers (0.15-0.35 m on KITTI), so the lowest points of
-/// its base, within `distance` of that raised plane, are called ground,
-/// and an object that loses a point can no longer be segmented whole. The
-/// road itself lies on or under its plane and is far from most non-ground
-/// points, so little of it comes back (the figures are in
-/// `benches/README.md`).
-///
-/// Cost: the non-ground points near the candidates go into a 2-D grid of
-/// columns at least `radius` wide, over the candidates' box only (so
-/// neighbours are at most one column away), and each candidate tests the
-/// points of its 3 x 3 columns up to the first within reach.
-pub fn reattach_ground(xyz: &[[f32; 3]], g: &mut GroundSegmentation, height: f32, radius: f32) -> Result<usize> {
-    if xyz.len() != g.mask.len() {
-        return Err(Error::invalid(
-            "points",
-            format!("expected the {} points the ground was fitted to, got {}", g.mask.len(), xyz.len()),
-        ));
-    }
-    for (name, v) in [("reattach_height", height), ("reattach_radius", radius)] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(Error::invalid(name, format!("expected a finite value >= 0, got {v}")));
-        }
-    }
-    Ok(reattach_checked(xyz, g, height, radius))
-}
-
-/// [`reattach_ground`] on checked arguments.
-fn reattach_checked(xyz: &[[f32; 3]], g: &mut GroundSegmentation, height: f32, radius: f32) -> usize {
-    // Columns per axis at most: a cloud kilometres wide gets wider columns,
-    // never a larger grid.
-    const MAX_COLUMNS: f64 = 1024.0;
-    if radius == 0.0 {
-        return 0;
-    }
-    let cand: Vec<u32> =
-        (0..xyz.len() as u32).filter(|&i| g.mask[i as usize] && g.height[i as usize] > height).collect();
-    if cand.is_empty() {
-        return 0;
-    }
-    let r = radius as f64;
-    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-    for &i in &cand {
-        for a in 0..3 {
-            lo[a] = lo[a].min(xyz[i as usize][a] as f64 - r);
-            hi[a] = hi[a].max(xyz[i as usize][a] as f64 + r);
-        }
-    }
-    let side = r.max((hi[0] - lo[0]).max(hi[1] - lo[1]) / MAX_COLUMNS);
-    let nx = ((hi[0] - lo[0]) / side) as usize + 1;
-    let ny = ((hi[1] - lo[1]) / side) as usize + 1;
-    let column = |p: &[f32; 3]| {
-        let cx = (((p[0] as f64 - lo[0]) / side) as usize).min(nx - 1);
-        let cy = (((p[1] as f64 - lo[1]) / side) as usize).min(ny - 1);
-        (cx, cy)
-    };
-    let inside = |p: &[f32; 3]| (0..3).all(|a| p[a] as f64 >= lo[a] && p[a] as f64 <= hi[a]);
-    // Counting sort of the non-ground points inside the box by column.
-    let near: Vec<u32> = (0..xyz.len() as u32).filter(|&i| !g.mask[i as usize] && inside(&xyz[i as usize])).collect();
-    if near.is_empty() {
-        return 0;
-    }
-    let cols: Vec<u32> = near
-        .iter()
-        .map(|&i| {
-            let (cx, cy) = column(&xyz[i as usize]);
-            (cx * ny + cy) as u32
-        })
-        .collect();
-    let mut start = vec![0u32; nx * ny + 1];
-    for &c in &cols {
-        start[c as usize + 1] += 1;
-    }
-    for c in 0..nx * ny {
-        start[c + 1] += start[c];
-    }
-    let mut fill = start.clone();
-    let mut pts = vec![[0.0f32; 3]; near.len()];
-    for (k, &c) in cols.iter().enumerate() {
-        pts[fill[c as usize] as usize] = xyz[near[k] as usize];
-        fill[c as usize] += 1;
-    }
-    drop(fill);
-    let r2 = radius * radius;
-    let back: Vec<u32> = cand
-        .into_iter()
-        .filter(|&i| {
-            let p = &xyz[i as usize];
-            let (cx, cy) = column(p);
-            (cx.saturating_sub(1)..=(cx + 1).min(nx - 1)).any(|x| {
-                let row = x * ny;
-                let (a, b) = (row + cy.saturating_sub(1), row + (cy + 1).min(ny - 1));
-                pts[start[a] as usize..start[b + 1] as usize].iter().any(|q| {
-                    let d = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
-                    d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= r2
-                })
-            })
-        })
-        .collect();
-    let layout = zone_layout(&g.model.config);
-    for &i in &back {
-        let p = &xyz[i as usize];
-        g.mask[i as usize] = false;
-        if let Some(b) = bin_of(&g.model.config, &layout, p[0], p[1]) {
-            let bin = &mut g.model.bins[b as usize];
-            bin.ground = bin.ground.saturating_sub(1);
-        }
-    }
-    g.reattached += back.len();
-    back.len()
 }
 
 /// The continuity check of [`GroundConfig::max_jump`], ring by ring outwards

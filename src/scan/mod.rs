@@ -5,4 +5,5 @@
 pub(crate) mod boxes;
 pub(crate) mod ground;
 pub(crate) mod prepare;
+pub(crate) mod reattach;
 pub(crate) mod sensor_height;

@@ -18,7 +18,8 @@ use crate::cloud::PointCloud;
 use crate::error::{Error, Result};
 use crate::io::formats::RawCloud;
 use crate::scan::boxes::{describe_segments, BoxMethod, SegmentGeometry};
-use crate::scan::ground::{fit_ground, reattach_ground, GroundConfig, GroundSegmentation};
+use crate::scan::ground::{fit_ground, GroundConfig, GroundSegmentation};
+use crate::scan::reattach::{reattach_ground_with, Reattach};
 use crate::scan::sensor_height::{estimate_sensor_height, SensorHeightEstimate};
 use crate::segment::pipeline::{segment, SegmentOptions};
 use crate::segment::score::Objectness;
@@ -195,7 +196,7 @@ pub struct StageCounts {
     /// Left for segmentation.
     pub kept: usize,
     /// Of the kept points, those the ground model called ground and
-    /// re-attachment gave back ([`crate::reattach_ground`]).
+    /// re-attachment gave back ([`crate::reattach_ground_with`]).
     pub reattached: usize,
 }
 
@@ -206,7 +207,7 @@ pub struct PrepareTimes {
     pub crop_s: f64,
     /// The ground model's fit ([`crate::fit_ground`]).
     pub ground_s: f64,
-    /// Re-attachment ([`crate::reattach_ground`]).
+    /// Re-attachment ([`crate::reattach_ground_with`]).
     pub reattach_s: f64,
 }
 
@@ -307,7 +308,7 @@ pub fn prepare_scan(raw: &RawCloud, options: &ScanOptions) -> Result<PreparedSca
             times.ground_s = t.elapsed().as_secs_f64();
             crate::interrupt::check()?;
             let t = Instant::now();
-            reattach_ground(&sub, &mut g, cfg.reattach_height, cfg.reattach_radius)?;
+            reattach_ground_with(&sub, &mut g, &Reattach::from_config(&cfg))?;
             times.reattach_s = t.elapsed().as_secs_f64();
             counts.reattached = g.reattached;
             Some(g)

@@ -4,14 +4,14 @@ use std::time::Instant;
 
 use crate::defaults::{
     DEFAULT_EPS, DEFAULT_MIN_POINTS, DEFAULT_Z_SCALE, SWEEP_EPS, SWEEP_MAX_EXTENT, SWEEP_MAX_HEIGHT, SWEEP_MIN_POINTS,
-    SWEEP_OBJECTIVE, SWEEP_SHARE_RATIO, SWEEP_Z_SCALE,
+    SWEEP_OBJECTIVE, SWEEP_SEGMENT_COST, SWEEP_SHARE_RATIO, SWEEP_Z_SCALE,
 };
 use crate::error::{Error, Result};
 use crate::segment::features::{preprocess, FeatureConfig};
 use crate::segment::hierarchy::{validate_z_scale, Hierarchy, HierarchyBuilder};
 use crate::segment::score::{check_scores, Objectness};
 use crate::segment::search::{
-    search_avg, search_avg_exact, search_min_lazy, search_min_unpruned, search_sum, Objective,
+    check_cost, search_avg, search_avg_exact, search_min_lazy, search_min_unpruned, search_sum_cost, Objective,
 };
 use crate::segment::segmentation::{SearchStats, Segmentation};
 use crate::segment::tree::{Node, NodeId, Tree};
@@ -68,6 +68,12 @@ pub struct SegmentOptions {
     /// resampled points. 0 (the default) shares nothing; 1 only nodes
     /// equal in size.
     pub share_ratio: f32,
+    /// For the sum objective, the cost of a segment, in `[0, 1]`: the
+    /// search maximises the sum of `score - segment_cost` over the
+    /// segments, so a split must raise the total score by this much per
+    /// extra segment. 0 (the default) is the paper's sum; the other
+    /// objectives ignore it.
+    pub segment_cost: f32,
 }
 
 impl Default for SegmentOptions {
@@ -87,6 +93,7 @@ impl Default for SegmentOptions {
             max_extent: f32::INFINITY,
             max_height: f32::INFINITY,
             share_ratio: 0.0,
+            segment_cost: 0.0,
         }
     }
 }
@@ -94,7 +101,8 @@ impl Default for SegmentOptions {
 impl SegmentOptions {
     /// The sweep defaults of [`crate::segment_scan`] (and of Python's
     /// `segment_scan`): the anisotropic hierarchy ([`SWEEP_EPS`] on
-    /// `(x, y, SWEEP_Z_SCALE * z)`), [`SWEEP_OBJECTIVE`], the size gates
+    /// `(x, y, SWEEP_Z_SCALE * z)`), [`SWEEP_OBJECTIVE`] with
+    /// [`SWEEP_SEGMENT_COST`], the size gates
     /// [`SWEEP_MAX_EXTENT`] and [`SWEEP_MAX_HEIGHT`], [`SWEEP_MIN_POINTS`]
     /// and [`SWEEP_SHARE_RATIO`]; the rest as
     /// [`SegmentOptions::default`], the paper's foreground defaults.
@@ -106,6 +114,7 @@ impl SegmentOptions {
             max_extent: SWEEP_MAX_EXTENT,
             max_height: SWEEP_MAX_HEIGHT,
             share_ratio: SWEEP_SHARE_RATIO,
+            segment_cost: SWEEP_SEGMENT_COST,
             min_points: SWEEP_MIN_POINTS,
             ..SegmentOptions::default()
         }
@@ -113,6 +122,7 @@ impl SegmentOptions {
 
     fn validate(&self, scorer: &dyn Objectness) -> Result<()> {
         self.features.validate()?;
+        check_cost(self.segment_cost)?;
         validate_z_scale(self.z_scale)?;
         for (name, v) in [("max_extent", self.max_extent), ("max_height", self.max_height)] {
             if v.is_nan() || v < 0.0 {
@@ -206,7 +216,7 @@ pub fn segment_tree(
             crate::interrupt::check()?;
             let cut = match objective {
                 Objective::Min => search_min_unpruned(&stree, &scores)?,
-                Objective::Sum => search_sum(&stree, &scores)?,
+                Objective::Sum => search_sum_cost(&stree, &scores, options.segment_cost)?,
                 Objective::Avg => search_avg(&stree, &scores)?,
                 Objective::AvgExact => search_avg_exact(&stree, &scores)?,
             };

@@ -119,13 +119,19 @@ def test_unknown_ground_option_is_named() -> None:
 def test_reattachment_is_counted_and_can_be_turned_off() -> None:
     frame = ptseg_rs.simulate(3, clutter=True, curbs=True)
     on = ptseg_rs.remove_ground(frame.points)
-    off = ptseg_rs.remove_ground(frame.points, reattach_radius=0.0)
+    off = ptseg_rs.remove_ground(frame.points, reattach_radius=0.0, reattach_floor_radius=0.0)
     assert off.reattached == 0 and on.reattached > 0
     assert off.num_ground == on.num_ground + on.reattached
-    # Only points the fit called ground come back, and they lie above their plane.
+    # Only points the fit called ground come back, and each meets a rule:
+    # above its plane, or above the local floor (the floor rule alone).
     back = off.mask & ~on.mask
     assert back.sum() == on.reattached and not (on.mask & ~off.mask).any()
-    assert (off.height[back] > ptseg_rs.REATTACH_HEIGHT).all()
+    plane = ptseg_rs.remove_ground(frame.points, reattach_floor_radius=0.0)
+    floor = ptseg_rs.remove_ground(frame.points, reattach_radius=0.0)
+    assert 0 < floor.reattached < on.reattached
+    by_plane = off.mask & ~plane.mask
+    assert (off.height[by_plane] > ptseg_rs.REATTACH_HEIGHT).all()
+    assert not (back & ~by_plane & ~(off.mask & ~floor.mask)).any()
     # Few: the bases of objects, walls and poles (the Rust tests measure the
     # road recall against the simulator's plane).
     assert on.reattached < 0.01 * off.num_ground

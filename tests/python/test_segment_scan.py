@@ -133,14 +133,19 @@ def test_python_defaults_are_rusts(frame: ptseg_rs.SimulatedFrame) -> None:
 
     params = inspect.signature(ptseg_rs.segment_scan).parameters
     for name, value in ptseg_rs.SCAN_DEFAULTS.items():
-        assert params[name].default == value, name
+        # None: the sweep cost with the sum objective, 0 with the others.
+        expected = None if name == "segment_cost" else value
+        assert params[name].default == expected, name
     d = ptseg_rs.SCAN_DEFAULTS
     assert d["ground"] is True and d["origin"] is None
     assert d["eps"] == ptseg_rs.SWEEP_EPS and d["z_scale"] == ptseg_rs.SWEEP_Z_SCALE
     assert d["objective"] == ptseg_rs.SWEEP_OBJECTIVE and d["min_points"] == ptseg_rs.SWEEP_MIN_POINTS
     assert (d["max_extent"], d["max_height"]) == (ptseg_rs.SWEEP_MAX_EXTENT, ptseg_rs.SWEEP_MAX_HEIGHT)
     assert d["share_ratio"] == ptseg_rs.SWEEP_SHARE_RATIO
+    assert d["objective"] == "sum" and d["segment_cost"] == ptseg_rs.SWEEP_SEGMENT_COST
     assert (d["reattach_height"], d["reattach_radius"]) == (ptseg_rs.REATTACH_HEIGHT, ptseg_rs.REATTACH_RADIUS)
+    floor = (d["reattach_floor_height"], d["reattach_floor_radius"])
+    assert floor == (ptseg_rs.REATTACH_FLOOR_HEIGHT, ptseg_rs.REATTACH_FLOOR_RADIUS)
     g = ptseg_rs.remove_ground(frame.points).bins  # the ground model's own defaults
     assert len(g["zone"]) > 0
     rust = _ptseg_rs._segment_scan_rust_defaults(frame.points)
@@ -158,17 +163,44 @@ def test_sweep_options_reach_the_search(frame: ptseg_rs.SimulatedFrame) -> None:
     # Re-attachment is counted, and the prepare time is split.
     assert s["reattached"] == prep.counts["reattached"] > 0
     assert s["crop_s"] + s["ground_fit_s"] + s["reattach_s"] <= s["prepare_s"] + 1e-3
-    off = ptseg_rs.segment_scan(frame.points, "geometric", reattach_radius=0.0).stats
+    off = ptseg_rs.segment_scan(frame.points, "geometric", reattach_radius=0.0, reattach_floor_radius=0.0).stats
     assert off["reattached"] == 0 and off["ground"] == s["ground"] + s["reattached"]
     # The same as segment on the kept points with the sweep options.
     d = ptseg_rs.SCAN_DEFAULTS
-    opts = {k: d[k] for k in ("eps", "z_scale", "objective", "min_points", "max_extent", "max_height", "share_ratio")}
+    keys = ("eps", "z_scale", "objective", "segment_cost", "min_points", "max_extent", "max_height", "share_ratio")
+    opts = {k: d[k] for k in keys}
     seg = ptseg_rs.segment(prep.kept_points, "geometric", **opts)
     np.testing.assert_array_equal(res.labels[prep.kept], seg.labels)
     assert s["nodes"] == len(ptseg_rs.build_hierarchy(prep.kept_points, d["eps"], z_scale=d["z_scale"]))
     # The paper's options are one argument away.
     paper = ptseg_rs.segment_scan(frame.points, "geometric", eps=ptseg_rs.DEFAULT_EPS, z_scale=1.0)
     assert paper.stats["nodes"] == len(ptseg_rs.build_hierarchy(prep.kept_points, ptseg_rs.DEFAULT_EPS))
+
+
+def test_segment_cost_follows_the_objective(frame: ptseg_rs.SimulatedFrame) -> None:
+    # The sweep objective charges each segment SWEEP_SEGMENT_COST: more cost,
+    # fewer segments; the plain sum (cost 0) splits the most. Another
+    # objective takes no cost: segment_scan drops its default, and an
+    # explicit one is refused by name.
+    counts = {}
+    for cost in (0.0, ptseg_rs.SWEEP_SEGMENT_COST, 0.3):
+        counts[cost] = len(ptseg_rs.segment_scan(frame.points, "geometric", segment_cost=cost).segments)
+    assert counts[0.0] > counts[ptseg_rs.SWEEP_SEGMENT_COST] > counts[0.3]
+    default = ptseg_rs.segment_scan(frame.points, "geometric")
+    assert len(default.segments) == counts[ptseg_rs.SWEEP_SEGMENT_COST]
+    assert default.segmentation.objective == "sum"
+    avg = ptseg_rs.segment_scan(frame.points, "geometric", objective="avg-exact")
+    assert avg.segmentation.objective == "avg-exact"
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match="segment_cost"):
+        ptseg_rs.segment_scan(frame.points, "geometric", objective="avg", segment_cost=0.1)
+    for bad in (-0.1, 1.5, float("nan")):
+        with pytest.raises(ptseg_rs.InvalidArgumentError, match="segment_cost"):
+            ptseg_rs.segment_scan(frame.points, "geometric", segment_cost=bad)
+    # search_scores takes the same cost.
+    res = ptseg_rs.segment_scan(frame.points, "geometric", keep_hierarchy=True)
+    h = res.segmentation.hierarchy
+    flat = np.full(len(h), 0.5, np.float32)
+    assert len(ptseg_rs.search_scores(h, flat, "sum", segment_cost=0.6).segments) == len(h.roots)
 
 
 def test_size_gates_and_score_sharing(frame: ptseg_rs.SimulatedFrame) -> None:

@@ -295,6 +295,67 @@ fn reattachment_matches_brute_force() {
 }
 
 #[test]
+fn floor_rule_matches_brute_force() {
+    // The floor rule alone and with the plane rule, against a direct
+    // reading of its definition: the floor is the lowest ground point of
+    // the 3 x 3 cells of FLOOR_CELL (cells counted from -r, r the last zone
+    // edge, on both axes), and a candidate comes back when a point that was
+    // not ground lies within its rule's reach (the larger one when both
+    // apply).
+    use ptseg_rs::{reattach_ground_with, Reattach, FLOOR_CELL};
+    let mut rng = ptseg_rs::Rng::new(29);
+    let xyz: Vec<[f32; 3]> =
+        (0..2500).map(|_| [rng.uniform(-12.0, 12.0), rng.uniform(-12.0, 12.0), rng.uniform(-2.0, -1.2)]).collect();
+    let mut g = ptseg_rs::fit_ground(&xyz, &GroundConfig::default()).unwrap();
+    for i in 0..xyz.len() {
+        g.mask[i] = rng.below(4) > 0;
+        g.height[i] = rng.uniform(-0.1, 0.3);
+    }
+    let ground: Vec<usize> = (0..xyz.len()).filter(|&i| g.mask[i]).collect();
+    let edge = *GroundConfig::default().zone_edges.last().unwrap() as f64;
+    let lo = [-edge, -edge];
+    let cell = |p: &[f32; 3]| [0, 1].map(|a| ((p[a] as f64 - lo[a]) / FLOOR_CELL as f64) as i64);
+    let floor = |p: &[f32; 3]| {
+        let c = cell(p);
+        ground
+            .iter()
+            .filter(|&&j| {
+                let d = cell(&xyz[j]);
+                (d[0] - c[0]).abs() <= 1 && (d[1] - c[1]).abs() <= 1
+            })
+            .map(|&j| xyz[j][2])
+            .fold(f32::INFINITY, f32::min)
+    };
+    let within = |i: usize, r: f32| {
+        (0..xyz.len()).any(|j| !g.mask[j] && (0..3).map(|a| (xyz[i][a] - xyz[j][a]).powi(2)).sum::<f32>() <= r * r)
+    };
+    for rule in [
+        Reattach { height: 0.1, radius: 0.0, floor_height: 0.25, floor_radius: 0.5 },
+        Reattach { height: 0.1, radius: 0.3, floor_height: 0.2, floor_radius: 0.6 },
+        Reattach { height: 0.15, radius: 0.7, floor_height: 0.3, floor_radius: 0.35 },
+    ] {
+        let mut got = g.clone();
+        let n = reattach_ground_with(&xyz, &mut got, &rule).unwrap();
+        let mut expected = 0;
+        for (i, p) in xyz.iter().enumerate() {
+            let plane = rule.radius > 0.0 && g.mask[i] && g.height[i] > rule.height;
+            let raised = g.mask[i] && p[2] - floor(p) > rule.floor_height;
+            let reach = match (plane, raised) {
+                (true, true) => rule.radius.max(rule.floor_radius),
+                (true, false) => rule.radius,
+                (false, true) => rule.floor_radius,
+                (false, false) => -1.0,
+            };
+            let back = reach >= 0.0 && within(i, reach);
+            expected += back as usize;
+            assert_eq!(got.mask[i], g.mask[i] && !back, "point {i}, {rule:?}");
+        }
+        assert_eq!(n, expected);
+        assert!(n > 0, "{rule:?} gave nothing back: the test exercises nothing");
+    }
+}
+
+#[test]
 fn reattachment_keeps_simulated_objects_whole_and_the_road_ground() {
     // Simulated streets (clutter, curbs, bumps): re-attachment returns object
     // points, never costs recall beyond a few tenths of a percent, and the
@@ -305,7 +366,7 @@ fn reattachment_keeps_simulated_objects_whole_and_the_road_ground() {
     for (seed, cfg) in (0..4).map(|s| (s, &curbed)).chain((4..6).map(|s| (s, &sloped))) {
         let frame = simulate_frame(cfg, &Sensor::hdl64e(), 100 + seed);
         let xyz = frame.scan.cloud.xyz_vec();
-        let off = GroundConfig { reattach_radius: 0.0, ..GroundConfig::default() };
+        let off = GroundConfig { reattach_radius: 0.0, reattach_floor_radius: 0.0, ..GroundConfig::default() };
         let (a, b) = (remove_ground(&xyz, &off).unwrap(), remove_ground(&xyz, &GroundConfig::default()).unwrap());
         let road: Vec<usize> = (0..xyz.len())
             .filter(|&i| {

@@ -3,7 +3,8 @@
 
 use ptseg_rs::Segmentation;
 use ptseg_rs::{
-    search, search_avg, search_avg_exact, search_min, search_min_lazy, search_min_unpruned, search_sum, Objective,
+    search, search_avg, search_avg_exact, search_min, search_min_lazy, search_min_unpruned, search_sum,
+    search_sum_cost, search_with_cost, Objective,
 };
 use ptseg_rs::{Node, NodeId, Rng, Tree};
 
@@ -175,6 +176,21 @@ fn check_against_brute_force(seeds: std::ops::Range<u64>) {
         let sum = search_sum(&t, &s).unwrap();
         let best_sum = cuts.iter().map(|c| vals(c, &s).sum::<f64>()).fold(f64::MIN, f64::max);
         assert!((sum.value - best_sum).abs() < 1e-9, "seed {seed}: sum {} vs {best_sum}", sum.value);
+        for cost in [0.05f32, 0.25, 1.0] {
+            let costed = search_sum_cost(&t, &s, cost).unwrap();
+            let value = |c: &Vec<NodeId>| vals(c, &s).map(|v| v - cost as f64).sum::<f64>();
+            let best = cuts.iter().map(value).fold(f64::MIN, f64::max);
+            assert!((costed.value - best).abs() < 1e-9, "seed {seed}: sum less {cost}: {} vs {best}", costed.value);
+            assert!((costed.value - value(&costed.nodes)).abs() < 1e-9);
+            assert_partition(&t, &costed.nodes);
+            let via = search_with_cost(&t, &s, Objective::Sum, cost).unwrap();
+            assert_eq!(via, costed);
+            // The other objectives ignore the cost.
+            assert_eq!(
+                search_with_cost(&t, &s, Objective::Min, cost).unwrap(),
+                search(&t, &s, Objective::Min).unwrap()
+            );
+        }
 
         let avg = search_avg(&t, &s).unwrap();
         let plain: Vec<NodeId> = t.roots().iter().flat_map(|&r| plain_greedy(&t, &s, r)).collect();
@@ -186,6 +202,11 @@ fn check_against_brute_force(seeds: std::ops::Range<u64>) {
         assert!((exact.value - best_avg).abs() < 1e-9, "seed {seed}: avg-exact {} vs {best_avg}", exact.value);
         assert!((exact.value - mean(&exact.nodes)).abs() < 1e-12);
         assert!(exact.value >= avg.value - 1e-12, "seed {seed}");
+        // Dinkelbach: at a cost equal to the best mean, no cut beats 0.
+        if exact.value <= 1.0 {
+            let at = search_sum_cost(&t, &s, exact.value as f32).unwrap();
+            assert!(at.value.abs() < 1e-5, "seed {seed}: sum less the best mean is {}", at.value);
+        }
         greedy_misses += (exact.value > avg.value + 1e-9) as u32;
 
         for cut in [&min, &sum, &avg, &exact] {
@@ -301,4 +322,21 @@ fn empty_tree_and_bad_scores() {
     let t = small_tree();
     assert!(search(&t, &[0.5; 4], Objective::Avg).is_err());
     assert!(search(&t, &[0.5, 0.5, f32::NAN, 0.5, 0.5], Objective::Min).is_err());
+    for bad in [-0.1, 1.5, f32::NAN, f32::INFINITY] {
+        let e = search_sum_cost(&t, &[0.5; 5], bad).unwrap_err().to_string();
+        assert!(e.contains("segment_cost"), "{e}");
+        assert!(search_with_cost(&t, &[0.5; 5], Objective::Avg, bad).is_err());
+    }
+}
+
+#[test]
+fn a_segment_cost_buys_the_merge() {
+    // Two children at 0.5 beat their parent at 0.9 on the plain sum (1.0),
+    // not once each segment costs 0.2 (0.6 against 0.7).
+    let t = small_tree();
+    let s = [0.9, 0.5, 0.5, 0.0, 0.0];
+    assert_eq!(search_sum(&t, &s).unwrap().nodes, vec![NodeId(1), NodeId(2)]);
+    let costed = search_sum_cost(&t, &s, 0.2).unwrap();
+    assert_eq!(costed.nodes, vec![NodeId(0)]);
+    assert!((costed.value - 0.7).abs() < 1e-6);
 }

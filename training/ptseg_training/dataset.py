@@ -63,6 +63,8 @@ SWEEP_TREE_KEYS = (
     "max_step",
     "reattach_height",
     "reattach_radius",
+    "reattach_floor_height",
+    "reattach_floor_radius",
     "eps",
     "z_scale",
     "min_points",

@@ -29,7 +29,8 @@ mod sum;
 pub use avg::search_avg;
 pub use avg_exact::search_avg_exact;
 pub use min::{search_min, search_min_lazy, search_min_unpruned, MinStats};
-pub use sum::search_sum;
+pub(crate) use sum::check_cost;
+pub use sum::{search_sum, search_sum_cost};
 
 /// Which segmentation objective to optimise.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -40,7 +41,8 @@ pub enum Objective {
     Avg,
     /// The exact maximiser of the mean score (Dinkelbach over the sum DP).
     AvgExact,
-    /// Maximise the total score (exact DP).
+    /// Maximise the total score, less a cost per segment
+    /// ([`crate::SegmentOptions::segment_cost`]; exact DP).
     Sum,
 }
 
@@ -89,12 +91,20 @@ pub struct Cut {
 
 /// Runs `objective` on `tree` with every node's score known (`scores[id]`).
 pub fn search(tree: &Tree, scores: &[f32], objective: Objective) -> Result<Cut> {
+    search_with_cost(tree, scores, objective, 0.0)
+}
+
+/// [`search`] with a cost per segment for the sum objective
+/// ([`search_sum_cost`]); the other objectives ignore it. Fails on a cost
+/// outside `[0, 1]`, whatever the objective.
+pub fn search_with_cost(tree: &Tree, scores: &[f32], objective: Objective, segment_cost: f32) -> Result<Cut> {
+    check_cost(segment_cost)?;
     check_len(tree, scores)?;
     Ok(match objective {
         Objective::Min => search_min(tree, scores)?.0,
         Objective::Avg => search_avg(tree, scores)?,
         Objective::AvgExact => search_avg_exact(tree, scores)?,
-        Objective::Sum => search_sum(tree, scores)?,
+        Objective::Sum => search_sum_cost(tree, scores, segment_cost)?,
     })
 }
 

@@ -28,8 +28,8 @@ use std::time::Instant;
 
 use ptseg_rs::eval::GroundTruth;
 use ptseg_rs::{
-    describe_segments, read_calib, read_labels, read_points, segment, segment_scan, BoxMethod, OnnxScorer, RawCloud,
-    ScanOptions, ScanSegmentation, SegmentGeometry, SegmentOptions, Segmentation,
+    describe_segments, read_calib, read_labels, read_points, segment, segment_scan, BoxMethod, Objective, OnnxScorer,
+    RawCloud, ScanOptions, ScanSegmentation, SegmentGeometry, SegmentOptions, Segmentation,
 };
 
 struct Args {
@@ -146,14 +146,16 @@ impl Outcome {
 }
 
 /// The call Python makes: `segment_scan(points)` or `segment(foreground)`,
-/// with the defaults, `P` and the small-node score from the model.
+/// with the defaults, `P` and the small-node score from the model (not
+/// under the sweep's segment cost, where small nodes score 0, as in
+/// Python).
 fn run(input: &Input, scorer: &mut OnnxScorer) -> ptseg_rs::Result<Outcome> {
     let mut options = match input {
         Input::Foreground { .. } => SegmentOptions::default(),
         Input::Sweep(_) => SegmentOptions::sweep(),
     };
     options.features.num_points = scorer.num_points();
-    if let Some(small) = scorer.small_score() {
+    if let Some(small) = scorer.small_score().filter(|_| options.objective != Objective::Sum) {
         options.small_score = small;
     }
     Ok(match input {

@@ -237,7 +237,10 @@ def segment_scan(
             share_ratio: as for `segment`, with the sweep defaults.
         segment_cost: as for `segment`; ``None`` (the default) takes
             ``SWEEP_SEGMENT_COST`` with ``objective="sum"`` and 0 with the
-            others.
+            others. With ``objective="sum"``, nodes under ``min_points``
+            score 0 unless ``small_score`` is passed (a model's declared
+            small-node score is for the paper's objectives: above the cost,
+            every fragment would pay for its own split).
         **segment_options: passed to `segment` (``votes``, ``seed``,
             ``min_segment_points``, ...; ``keep_hierarchy=True`` keeps the
             candidate set as ``segmentation.hierarchy``, over the points
@@ -290,6 +293,12 @@ def segment_scan(
         warnings.warn(f"{what}; pass sensor_height= (m)", SensorHeightWarning, stacklevel=2)
     if segment_cost is None:
         segment_cost = _D["segment_cost"] if objective == "sum" else 0.0
+    if objective == "sum":
+        # Under a cost per segment a small node that scores more than the
+        # cost pays for its own split: a model's small-node score for the
+        # paper's objectives (default.onnx declares 0.5) would shatter a
+        # sweep into fragments.
+        segment_options.setdefault("small_score", 0.0)
     segment_options.setdefault("warn_sweep", False)
     seg = segment(
         prepared.kept_points,

@@ -72,7 +72,9 @@ pub struct SegmentOptions {
     /// search maximises the sum of `score - segment_cost` over the
     /// segments, so a split must raise the total score by this much per
     /// extra segment. 0 (the default) is the paper's sum; the other
-    /// objectives ignore it.
+    /// objectives ignore it. Keep `small_score` at or below it (0, the
+    /// default): a small node scoring more than the cost pays for its own
+    /// split, and a sweep shatters into fragments.
     pub segment_cost: f32,
 }
 

@@ -196,6 +196,14 @@ def test_segment_cost_follows_the_objective(frame: ptseg_rs.SimulatedFrame) -> N
     for bad in (-0.1, 1.5, float("nan")):
         with pytest.raises(ptseg_rs.InvalidArgumentError, match="segment_cost"):
             ptseg_rs.segment_scan(frame.points, "geometric", segment_cost=bad)
+    # Under the cost, small nodes score 0 whatever the model declares
+    # (default.onnx: 0.5, for the paper's objectives), unless given.
+    from ptseg_rs.models import default_model_path
+
+    m = ptseg_rs.OnnxScorer(default_model_path())
+    a = ptseg_rs.segment_scan(frame.points, m)
+    np.testing.assert_array_equal(a.labels, ptseg_rs.segment_scan(frame.points, m, small_score=0.0).labels)
+    assert len(ptseg_rs.segment_scan(frame.points, m, small_score=0.5).segments) > len(a.segments)
     # search_scores takes the same cost.
     res = ptseg_rs.segment_scan(frame.points, "geometric", keep_hierarchy=True)
     h = res.segmentation.hierarchy

@@ -51,6 +51,13 @@ pub const SWEEP_OBJECTIVE: Objective = Objective::Sum;
 /// written before the runs.
 pub const SWEEP_SEGMENT_COST: f32 = 0.08;
 
+/// Sweep fragments (m): after the search, a segment under
+/// [`SWEEP_MIN_POINTS`] points joins the segment of its nearest point
+/// within this distance that belongs to a larger segment: a few of an
+/// object's points cut off with the structure beside it. Chosen on
+/// validation sweeps among 0.5-1.5 by a rule written before the runs.
+pub const SWEEP_FRAGMENT_RADIUS: f32 = 1.5;
+
 /// Sweep size gate (m): a node whose horizontal extent (the diagonal of its
 /// axis-aligned xy box) exceeds this is no object; it gets score 0 without
 /// being shown to the model.
@@ -84,4 +91,4 @@ pub const REATTACH_FLOOR_HEIGHT: f32 = 0.25;
 /// Ground re-attachment, the floor rule (m): such a candidate within this
 /// distance (3-D) of a non-ground point goes back to non-ground. 0
 /// disables the rule.
-pub const REATTACH_FLOOR_RADIUS: f32 = 0.5;
+pub const REATTACH_FLOOR_RADIUS: f32 = 0.35;

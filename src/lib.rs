@@ -121,6 +121,7 @@
 mod cloud;
 mod defaults;
 mod error;
+mod grid;
 mod interrupt;
 mod io;
 mod limits;
@@ -143,8 +144,8 @@ mod python;
 pub use cloud::{check_finite, PointCloud, FIELDS};
 pub use defaults::{
     DEFAULT_EPS, DEFAULT_MIN_POINTS, DEFAULT_NUM_POINTS, DEFAULT_Z_SCALE, REATTACH_FLOOR_HEIGHT, REATTACH_FLOOR_RADIUS,
-    REATTACH_HEIGHT, REATTACH_RADIUS, SWEEP_EPS, SWEEP_MAX_EXTENT, SWEEP_MAX_HEIGHT, SWEEP_MIN_POINTS, SWEEP_OBJECTIVE,
-    SWEEP_SEGMENT_COST, SWEEP_SHARE_RATIO, SWEEP_Z_SCALE,
+    REATTACH_HEIGHT, REATTACH_RADIUS, SWEEP_EPS, SWEEP_FRAGMENT_RADIUS, SWEEP_MAX_EXTENT, SWEEP_MAX_HEIGHT,
+    SWEEP_MIN_POINTS, SWEEP_OBJECTIVE, SWEEP_SEGMENT_COST, SWEEP_SHARE_RATIO, SWEEP_Z_SCALE,
 };
 pub use error::{Error, Result};
 pub use interrupt::{check as check_interrupt, with_hook as with_interrupt_hook};

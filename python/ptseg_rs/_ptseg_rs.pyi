@@ -925,6 +925,8 @@ SWEEP_MIN_POINTS: int
 SWEEP_SHARE_RATIO: float
 #: `segment_scan`'s cost per segment of the sum objective.
 SWEEP_SEGMENT_COST: float
+#: `segment_scan`'s reach (m) for fragments to join a larger segment.
+SWEEP_FRAGMENT_RADIUS: float
 #: Ground re-attachment: least height above the plane of a candidate (m).
 REATTACH_HEIGHT: float
 #: Ground re-attachment: reach to a non-ground point (m); 0 disables it.
@@ -990,8 +992,9 @@ class Segmentation:
     @property
     def stats(self) -> dict[str, int | float]:
         """Counters (nodes, nodes_searched, nodes_scored, nodes_pruned, nodes_small,
-        scorer_calls, scorer_items, noise_segments, noise_points) and timings
-        in seconds (hierarchy_s, preprocess_s, scoring_s, search_s, total_s)."""
+        scorer_calls, scorer_items, noise_segments, noise_points,
+        fragments_absorbed, fragment_points) and timings in seconds
+        (hierarchy_s, preprocess_s, scoring_s, search_s, total_s)."""
     def to_dict(self, *, points: npt.ArrayLike | None = None) -> dict[str, object]:
         """The result as `ptseg segment` writes it per cloud: mode, objective,
         counts and timings, and per segment its label, score, points,
@@ -1067,6 +1070,7 @@ def segment(
     max_height: float = ...,
     share_ratio: float = 0.0,
     segment_cost: float = 0.0,
+    fragment_radius: float = 0.0,
 ) -> Segmentation:
     """The pipeline behind `ptseg_rs.segment` (which documents the options);
     `scorer` must be a callable or None (geometric scorer)."""
@@ -1241,7 +1245,7 @@ def remove_ground(
     `reattach_radius` (0.7 m, 3-D) of a non-ground point becomes non-ground,
     and so does one more than `reattach_floor_height` (0.25 m) above the local
     floor (the lowest ground point of the 3 x 3 cells of `FLOOR_CELL`, 0.5 m,
-    around it) and within `reattach_floor_radius` (0.5 m) of a non-ground point
+    around it) and within `reattach_floor_radius` (0.35 m) of a non-ground point
     (one pass: only points that were non-ground vouch); the planes near an
     object are pulled up by its underside, which takes its lowest points.
     `reattach_radius=0` and `reattach_floor_radius=0` turn the rules off.

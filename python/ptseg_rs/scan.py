@@ -184,6 +184,7 @@ def segment_scan(
     max_height: float = _D["max_height"],
     share_ratio: float = _D["share_ratio"],
     segment_cost: float | None = None,
+    fragment_radius: float = _D["fragment_radius"],
     **segment_options: Any,
 ) -> ScanSegmentation:
     """Segments a raw LiDAR sweep: re-centring, crops, ground removal (with
@@ -235,6 +236,10 @@ def segment_scan(
         min_z, max_z: height crop (m, relative to the origin).
         eps, z_scale, objective, min_points, max_extent, max_height,
             share_ratio: as for `segment`, with the sweep defaults.
+        fragment_radius: as for `segment`, with the sweep default: a
+            segment under ``min_points`` points joins the segment of its
+            nearest point within ``SWEEP_FRAGMENT_RADIUS`` (m) that belongs
+            to a larger one.
         segment_cost: as for `segment`; ``None`` (the default) takes
             ``SWEEP_SEGMENT_COST`` with ``objective="sum"`` and 0 with the
             others. With ``objective="sum"``, nodes under ``min_points``
@@ -311,6 +316,7 @@ def segment_scan(
         max_height=max_height,
         share_ratio=share_ratio,
         segment_cost=segment_cost,
+        fragment_radius=fragment_radius,
         **segment_options,
     )
     return ScanSegmentation(prepared, seg, time.perf_counter() - t0, shape)

@@ -87,6 +87,7 @@ def segment(
     max_height: float = float("inf"),
     share_ratio: float = 0.0,
     segment_cost: float = 0.0,
+    fragment_radius: float = 0.0,
 ) -> Segmentation:
     """Segments a point cloud: hierarchy, objectness, tree search.
 
@@ -165,6 +166,13 @@ def segment(
             sum, which over-segments; `segment_scan` uses
             ``SWEEP_SEGMENT_COST``. Other objectives take none (a non-zero
             value is an `InvalidArgumentError`).
+        fragment_radius: after the search, a segment under ``min_points``
+            points joins the segment of its nearest point within this
+            distance (m) that belongs to a larger segment (counted in
+            ``stats["fragments_absorbed"]`` and ``["fragment_points"]``);
+            the joined segment keeps its score. 0 (the default) keeps the
+            search's segments, as the paper's protocol needs;
+            `segment_scan` uses ``SWEEP_FRAGMENT_RADIUS``.
 
     Returns:
         A :class:`Segmentation`; for an empty cloud, an empty one.
@@ -216,6 +224,7 @@ def segment(
         max_height=max_height,
         share_ratio=share_ratio,
         segment_cost=segment_cost,
+        fragment_radius=fragment_radius,
     )
 
 

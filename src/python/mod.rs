@@ -72,6 +72,7 @@ fn _ptseg_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SWEEP_MIN_POINTS", crate::SWEEP_MIN_POINTS)?;
     m.add("SWEEP_SHARE_RATIO", scan::f32_value(crate::SWEEP_SHARE_RATIO))?;
     m.add("SWEEP_SEGMENT_COST", scan::f32_value(crate::SWEEP_SEGMENT_COST))?;
+    m.add("SWEEP_FRAGMENT_RADIUS", scan::f32_value(crate::SWEEP_FRAGMENT_RADIUS))?;
     m.add("REATTACH_HEIGHT", scan::f32_value(crate::REATTACH_HEIGHT))?;
     m.add("REATTACH_RADIUS", scan::f32_value(crate::REATTACH_RADIUS))?;
     m.add("REATTACH_FLOOR_HEIGHT", scan::f32_value(crate::REATTACH_FLOOR_HEIGHT))?;

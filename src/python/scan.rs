@@ -173,7 +173,7 @@ pub fn ground_config(options: Option<&Bound<'_, PyDict>>) -> PyResult<GroundConf
 /// `reattach_radius` (0.7 m, 3-D) of a non-ground point becomes non-ground,
 /// and so does one more than `reattach_floor_height` (0.25 m) above the local
 /// floor (the lowest ground point of the 3 x 3 cells of `FLOOR_CELL`, 0.5 m,
-/// around it) and within `reattach_floor_radius` (0.5 m) of a non-ground point
+/// around it) and within `reattach_floor_radius` (0.35 m) of a non-ground point
 /// (one pass: only points that were non-ground vouch); the planes near an
 /// object are pulled up by its underside, which takes its lowest points.
 /// `reattach_radius=0` and `reattach_floor_radius=0` turn the rules off.
@@ -565,6 +565,7 @@ fn scan_defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("max_height", f32_value(seg.max_height))?;
     d.set_item("share_ratio", f32_value(seg.share_ratio))?;
     d.set_item("segment_cost", f32_value(seg.segment_cost))?;
+    d.set_item("fragment_radius", f32_value(seg.fragment_radius))?;
     Ok(d)
 }
 

@@ -155,7 +155,7 @@ fn preprocess<'py>(
     num_points = 1024, votes = 1, seed = 0, clip_scores = false, compare_exact = true,
     batch_size = None, prune = true, scorer_num_points = None, keep_hierarchy = false, min_segment_points = 0,
     z_scale = 1.0, max_extent = f32::INFINITY, max_height = f32::INFINITY, share_ratio = 0.0,
-    segment_cost = 0.0
+    segment_cost = 0.0, fragment_radius = 0.0
 ))]
 #[allow(clippy::too_many_arguments)]
 fn segment(
@@ -181,6 +181,7 @@ fn segment(
     max_height: f32,
     share_ratio: f32,
     segment_cost: f32,
+    fragment_radius: f32,
 ) -> PyResult<PySegmentation> {
     guard(|| {
         let objective: Objective = objective.parse()?;
@@ -200,6 +201,7 @@ fn segment(
             max_height,
             share_ratio,
             segment_cost,
+            fragment_radius,
             ..SegmentOptions::default()
         };
         if let Some(eps) = eps {
@@ -363,8 +365,9 @@ impl PySegmentation {
     }
 
     /// Counters (nodes, nodes_searched, nodes_scored, nodes_pruned, nodes_small,
-    /// scorer_calls, scorer_items, noise_segments, noise_points) and timings
-    /// in seconds (hierarchy_s, preprocess_s, scoring_s, search_s, total_s).
+    /// scorer_calls, scorer_items, noise_segments, noise_points,
+    /// fragments_absorbed, fragment_points) and timings in seconds
+    /// (hierarchy_s, preprocess_s, scoring_s, search_s, total_s).
     #[getter]
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         guard(|| {
@@ -386,6 +389,8 @@ impl PySegmentation {
             d.set_item("total_s", s.total_s)?;
             d.set_item("noise_segments", s.noise_segments)?;
             d.set_item("noise_points", s.noise_points)?;
+            d.set_item("fragments_absorbed", s.fragments_absorbed)?;
+            d.set_item("fragment_points", s.fragment_points)?;
             Ok(d)
         })
     }

@@ -25,6 +25,7 @@
 //! little of it comes back (the figures are in `benches/README.md`).
 
 use crate::error::{Error, Result};
+use crate::grid::Columns;
 use crate::scan::ground::{bin_of, zone_layout, GroundConfig, GroundSegmentation};
 
 /// Side (m) of the cells of the local floor: 3 x 3 of them span 1-1.5 m
@@ -32,10 +33,6 @@ use crate::scan::ground::{bin_of, zone_layout, GroundConfig, GroundSegmentation}
 /// 40 m (rings 0.3 m apart there), narrow enough that a 5 % slope moves the
 /// floor by less than 0.08 m.
 pub const FLOOR_CELL: f32 = 0.5;
-
-/// Cells or columns per axis at most: a cloud kilometres wide gets wider
-/// cells, never a larger grid.
-const MAX_COLUMNS: f64 = 1024.0;
 
 /// The two re-attachment rules (see the module's text); a radius of 0
 /// turns its rule off.
@@ -166,7 +163,8 @@ fn candidates_back(xyz: &[[f32; 3]], g: &GroundSegmentation, rule: &Reattach) ->
         return Vec::new();
     }
     let columns = Columns::new([lo[0], lo[1]], [hi[0], hi[1]], r);
-    let (start, pts) = columns.sort(near.iter().map(|&i| xyz[i as usize]));
+    let near: Vec<[f32; 3]> = near.iter().map(|&i| xyz[i as usize]).collect();
+    let (start, pts) = columns.sort(&near, |p| *p);
     let chunks: Vec<&[(u32, f32)]> = cand.chunks(CHUNK).collect();
     crate::parallel::map(&chunks, |chunk| {
         chunk
@@ -185,65 +183,6 @@ fn candidates_back(xyz: &[[f32; 3]], g: &GroundSegmentation, rule: &Reattach) ->
             .collect::<Vec<u32>>()
     })
     .concat()
-}
-
-/// A 2-D grid of square columns over a box, at least `side` wide and at
-/// most [`MAX_COLUMNS`] per axis.
-struct Columns {
-    lo: [f64; 2],
-    side: f64,
-    nx: usize,
-    ny: usize,
-}
-
-impl Columns {
-    fn new(lo: [f64; 2], hi: [f64; 2], side: f64) -> Columns {
-        let side = side.max((hi[0] - lo[0]).max(hi[1] - lo[1]) / MAX_COLUMNS);
-        let nx = ((hi[0] - lo[0]) / side) as usize + 1;
-        let ny = ((hi[1] - lo[1]) / side) as usize + 1;
-        Columns { lo, side, nx, ny }
-    }
-
-    /// The column of `p`, clamped into the grid.
-    fn of(&self, p: &[f32; 3]) -> (usize, usize) {
-        let cx = (((p[0] as f64 - self.lo[0]) / self.side).max(0.0) as usize).min(self.nx - 1);
-        let cy = (((p[1] as f64 - self.lo[1]) / self.side).max(0.0) as usize).min(self.ny - 1);
-        (cx, cy)
-    }
-
-    fn index(&self, p: &[f32; 3]) -> usize {
-        let (cx, cy) = self.of(p);
-        cx * self.ny + cy
-    }
-
-    /// Counting sort of `pts` by column: `(start, sorted)`, column `c`
-    /// holding `sorted[start[c]..start[c + 1]]`.
-    fn sort(&self, pts: impl Iterator<Item = [f32; 3]> + Clone) -> (Vec<u32>, Vec<[f32; 3]>) {
-        let n = self.nx * self.ny;
-        let mut start = vec![0u32; n + 1];
-        for p in pts.clone() {
-            start[self.index(&p) + 1] += 1;
-        }
-        for c in 0..n {
-            start[c + 1] += start[c];
-        }
-        let mut fill = start.clone();
-        let mut sorted = vec![[0.0f32; 3]; start[n] as usize];
-        for p in pts {
-            let c = self.index(&p);
-            sorted[fill[c] as usize] = p;
-            fill[c] += 1;
-        }
-        (start, sorted)
-    }
-
-    /// The 3 x 3 columns around `p`, as one `(first, last)` column range per
-    /// grid row (columns of a row are contiguous).
-    fn neighbourhood(&self, p: &[f32; 3]) -> impl Iterator<Item = (usize, usize)> + '_ {
-        let (cx, cy) = self.of(p);
-        let (y0, y1) = (cy.saturating_sub(1), (cy + 1).min(self.ny - 1));
-        (cx.saturating_sub(1)..=(cx + 1).min(self.nx - 1)).map(move |x| (x * self.ny + y0, x * self.ny + y1))
-    }
 }
 
 /// The lowest ground point over the 3 x 3 [`FLOOR_CELL`] cells around each

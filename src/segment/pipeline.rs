@@ -3,8 +3,8 @@
 use std::time::Instant;
 
 use crate::defaults::{
-    DEFAULT_EPS, DEFAULT_MIN_POINTS, DEFAULT_Z_SCALE, SWEEP_EPS, SWEEP_MAX_EXTENT, SWEEP_MAX_HEIGHT, SWEEP_MIN_POINTS,
-    SWEEP_OBJECTIVE, SWEEP_SEGMENT_COST, SWEEP_SHARE_RATIO, SWEEP_Z_SCALE,
+    DEFAULT_EPS, DEFAULT_MIN_POINTS, DEFAULT_Z_SCALE, SWEEP_EPS, SWEEP_FRAGMENT_RADIUS, SWEEP_MAX_EXTENT,
+    SWEEP_MAX_HEIGHT, SWEEP_MIN_POINTS, SWEEP_OBJECTIVE, SWEEP_SEGMENT_COST, SWEEP_SHARE_RATIO, SWEEP_Z_SCALE,
 };
 use crate::error::{Error, Result};
 use crate::segment::features::{preprocess, FeatureConfig};
@@ -76,6 +76,12 @@ pub struct SegmentOptions {
     /// default): a small node scoring more than the cost pays for its own
     /// split, and a sweep shatters into fragments.
     pub segment_cost: f32,
+    /// After the search, a segment under `min_points` points joins the
+    /// segment of its nearest point within this distance (m, 3-D) that
+    /// belongs to a larger segment ([`Segmentation::absorb_fragments`]),
+    /// before `min_segment_points`. 0 (the default) keeps every segment
+    /// as the search chose it, as the paper's protocol needs.
+    pub fragment_radius: f32,
 }
 
 impl Default for SegmentOptions {
@@ -96,6 +102,7 @@ impl Default for SegmentOptions {
             max_height: f32::INFINITY,
             share_ratio: 0.0,
             segment_cost: 0.0,
+            fragment_radius: 0.0,
         }
     }
 }
@@ -104,7 +111,8 @@ impl SegmentOptions {
     /// The sweep defaults of [`crate::segment_scan`] (and of Python's
     /// `segment_scan`): the anisotropic hierarchy ([`SWEEP_EPS`] on
     /// `(x, y, SWEEP_Z_SCALE * z)`), [`SWEEP_OBJECTIVE`] with
-    /// [`SWEEP_SEGMENT_COST`], the size gates
+    /// [`SWEEP_SEGMENT_COST`], fragments absorbed within
+    /// [`SWEEP_FRAGMENT_RADIUS`], the size gates
     /// [`SWEEP_MAX_EXTENT`] and [`SWEEP_MAX_HEIGHT`], [`SWEEP_MIN_POINTS`]
     /// and [`SWEEP_SHARE_RATIO`]; the rest as
     /// [`SegmentOptions::default`], the paper's foreground defaults.
@@ -117,6 +125,7 @@ impl SegmentOptions {
             max_height: SWEEP_MAX_HEIGHT,
             share_ratio: SWEEP_SHARE_RATIO,
             segment_cost: SWEEP_SEGMENT_COST,
+            fragment_radius: SWEEP_FRAGMENT_RADIUS,
             min_points: SWEEP_MIN_POINTS,
             ..SegmentOptions::default()
         }
@@ -125,6 +134,12 @@ impl SegmentOptions {
     fn validate(&self, scorer: &dyn Objectness) -> Result<()> {
         self.features.validate()?;
         check_cost(self.segment_cost)?;
+        if !(self.fragment_radius.is_finite() && self.fragment_radius >= 0.0) {
+            return Err(Error::invalid(
+                "fragment_radius",
+                format!("expected a finite distance >= 0 (0 turns it off), got {}", self.fragment_radius),
+            ));
+        }
         validate_z_scale(self.z_scale)?;
         for (name, v) in [("max_extent", self.max_extent), ("max_height", self.max_height)] {
             if v.is_nan() || v < 0.0 {
@@ -247,6 +262,7 @@ pub fn segment_tree(
     stats.total_s = t0.elapsed().as_secs_f64();
     stats.search_s = (stats.total_s - stats.scoring_s - stats.preprocess_s).max(0.0);
     seg.stats = stats;
+    seg.absorb_fragments(xyz, options.min_points, options.fragment_radius);
     seg.drop_small(options.min_segment_points);
     Ok(seg)
 }

@@ -53,6 +53,12 @@ pub struct SearchStats {
     pub noise_segments: usize,
     /// Their points.
     pub noise_points: usize,
+    /// Segments under `min_points` points that joined a larger segment
+    /// within [`crate::SegmentOptions::fragment_radius`] (0 when the option
+    /// is off).
+    pub fragments_absorbed: usize,
+    /// Their points.
+    pub fragment_points: usize,
 }
 
 /// A segmentation of a point cloud: every point in exactly one segment, or,
@@ -160,6 +166,99 @@ impl Segmentation {
         (self.nodes, self.scores, self.indices, self.offsets) = (nodes, scores, indices, offsets);
     }
 
+    /// Joins every segment of fewer than `min_points` points (a fragment:
+    /// the search never showed it to the scorer) to the segment of the
+    /// nearest point, within `radius` (m, 3-D, on `xyz`), that belongs to a
+    /// segment of `min_points` points or more; a fragment with no such
+    /// point in reach stays. Fragments move whole and never join each other.
+    /// The joined segment keeps its node and score (it is no longer exactly
+    /// a node of the tree: its points are the node's and the fragments').
+    /// Segments keep their order; counts in `stats`. `radius` 0 or
+    /// `min_points` 0 or 1 changes nothing.
+    ///
+    /// Why: the objective counts a fragment as a segment of its own only
+    /// through its parent's split; where an object's node is split from the
+    /// structure beside it at a level that also cuts off a few of the
+    /// object's own points (a mirror, a wheel's edge), those points end up
+    /// alone, and the object is over-segmented by a handful of points.
+    pub fn absorb_fragments(&mut self, xyz: &[[f32; 3]], min_points: usize, radius: f32) {
+        if radius <= 0.0 || min_points <= 1 || xyz.len() != self.labels.len() {
+            return;
+        }
+        let big: Vec<u32> =
+            (0..self.len()).filter(|&k| self.segment(k).len() >= min_points).map(|k| k as u32).collect();
+        let small: Vec<usize> = (0..self.len()).filter(|&k| self.segment(k).len() < min_points).collect();
+        if big.is_empty() || small.is_empty() {
+            return;
+        }
+        // Big segments' points, with their segment, in columns over their box.
+        let members: Vec<(u32, u32)> =
+            big.iter().flat_map(|&k| self.segment(k as usize).iter().map(move |&p| (p, k))).collect();
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for &(p, _) in &members {
+            for a in 0..2 {
+                lo[a] = lo[a].min(xyz[p as usize][a] as f64);
+                hi[a] = hi[a].max(xyz[p as usize][a] as f64);
+            }
+        }
+        let columns = crate::grid::Columns::new(lo, hi, radius as f64);
+        let (start, sorted) = columns.sort(&members, |&(p, _)| xyz[p as usize]);
+        let r2 = radius * radius;
+        let target: Vec<Option<u32>> = crate::parallel::map(&small, |&k| {
+            let mut best: Option<(f32, u32)> = None;
+            for &p in self.segment(k) {
+                let q = &xyz[p as usize];
+                for (a, b) in columns.neighbourhood(q) {
+                    for &(m, seg) in &sorted[start[a] as usize..start[b + 1] as usize] {
+                        let o = &xyz[m as usize];
+                        let d = (q[0] - o[0]).powi(2) + (q[1] - o[1]).powi(2) + (q[2] - o[2]).powi(2);
+                        // Ties go to the lower segment: the result does not depend on the order of the scan.
+                        if d <= r2 && best.is_none_or(|(bd, bs)| d < bd || (d == bd && seg < bs)) {
+                            best = Some((d, seg));
+                        }
+                    }
+                }
+            }
+            best.map(|(_, seg)| seg)
+        });
+        let mut joins: Vec<Vec<usize>> = vec![Vec::new(); self.len()];
+        let mut gone = vec![false; self.len()];
+        for (&k, t) in small.iter().zip(&target) {
+            if let Some(t) = t {
+                joins[*t as usize].push(k);
+                gone[k] = true;
+                self.stats.fragments_absorbed += 1;
+                self.stats.fragment_points += self.segment(k).len();
+            }
+        }
+        if self.stats.fragments_absorbed == 0 {
+            return;
+        }
+        let mut new_label = vec![u32::MAX; self.len()];
+        let (mut nodes, mut scores, mut indices, mut offsets) = (Vec::new(), Vec::new(), Vec::new(), vec![0u32]);
+        for k in 0..self.len() {
+            if gone[k] {
+                continue;
+            }
+            let label = nodes.len() as u32;
+            new_label[k] = label;
+            nodes.push(self.nodes[k]);
+            scores.push(self.scores[k]);
+            indices.extend_from_slice(self.segment(k));
+            for &f in &joins[k] {
+                new_label[f] = label;
+                indices.extend_from_slice(self.segment(f));
+            }
+            offsets.push(indices.len() as u32);
+        }
+        for l in &mut self.labels {
+            if *l != NOISE_POINT {
+                *l = new_label[*l as usize];
+            }
+        }
+        (self.nodes, self.scores, self.indices, self.offsets) = (nodes, scores, indices, offsets);
+    }
+
     /// Indices of the noise points, ascending.
     pub fn noise(&self) -> Vec<u32> {
         (0..self.labels.len() as u32).filter(|&i| self.labels[i as usize] == NOISE_POINT).collect()
@@ -189,5 +288,29 @@ mod tests {
         assert_eq!((seg.stats.noise_segments, seg.stats.noise_points), (2, 3));
         assert_eq!(seg.noise().len(), 3);
         assert_eq!(seg.objective_value, 0.5);
+    }
+
+    #[test]
+    fn fragments_join_the_nearest_large_segment_within_reach() {
+        // Segments: 0 = points 0..4 at x 0..0.3, 1 = point 4 at x 0.8 (a
+        // fragment 0.5 m from segment 0), 2 = points 5..9 at x 3, 3 = point
+        // 9 at x 10 (out of reach of everything).
+        let xyz: Vec<[f32; 3]> =
+            [0.0, 0.1, 0.2, 0.3, 0.8, 3.0, 3.1, 3.2, 3.3, 10.0].iter().map(|&x| [x, 0.0, 0.0]).collect();
+        let tree = Tree::from_partitions(10, &[vec![0, 0, 0, 0, 1, 2, 2, 2, 2, 3]]).unwrap();
+        let cut = Cut { nodes: tree.ids().collect(), value: 0.25 };
+        let mut seg = Segmentation::from_cut(&tree, &cut, &[0.9, 0.0, 0.8, 0.0], Objective::Sum);
+        let before = seg.clone();
+        seg.absorb_fragments(&xyz, 3, 0.0);
+        assert_eq!(seg, before);
+        seg.absorb_fragments(&xyz, 3, 0.4);
+        assert_eq!(seg, before, "0.5 m is out of a 0.4 m reach");
+        seg.absorb_fragments(&xyz, 3, 0.6);
+        assert_eq!(seg.len(), 3);
+        assert_eq!(seg.segment(0), &[0, 1, 2, 3, 4]);
+        assert_eq!(seg.labels, vec![0, 0, 0, 0, 0, 1, 1, 1, 1, 2]);
+        assert_eq!(seg.scores, vec![0.9, 0.8, 0.0]);
+        assert_eq!((seg.stats.fragments_absorbed, seg.stats.fragment_points), (1, 1));
+        assert_eq!(seg.objective_value, 0.25);
     }
 }

@@ -167,7 +167,17 @@ def test_sweep_options_reach_the_search(frame: ptseg_rs.SimulatedFrame) -> None:
     assert off["reattached"] == 0 and off["ground"] == s["ground"] + s["reattached"]
     # The same as segment on the kept points with the sweep options.
     d = ptseg_rs.SCAN_DEFAULTS
-    keys = ("eps", "z_scale", "objective", "segment_cost", "min_points", "max_extent", "max_height", "share_ratio")
+    keys = (
+        "eps",
+        "z_scale",
+        "objective",
+        "segment_cost",
+        "fragment_radius",
+        "min_points",
+        "max_extent",
+        "max_height",
+        "share_ratio",
+    )
     opts = {k: d[k] for k in keys}
     seg = ptseg_rs.segment(prep.kept_points, "geometric", **opts)
     np.testing.assert_array_equal(res.labels[prep.kept], seg.labels)
@@ -209,6 +219,44 @@ def test_segment_cost_follows_the_objective(frame: ptseg_rs.SimulatedFrame) -> N
     h = res.segmentation.hierarchy
     flat = np.full(len(h), 0.5, np.float32)
     assert len(ptseg_rs.search_scores(h, flat, "sum", segment_cost=0.6).segments) == len(h.roots)
+
+
+def test_fragments_join_a_larger_segment(frame: ptseg_rs.SimulatedFrame) -> None:
+    # A segment under min_points points joins the segment of its nearest
+    # point within SWEEP_FRAGMENT_RADIUS that belongs to a larger segment,
+    # checked against scipy's KD-tree; the rest is the search's own result.
+    from scipy.spatial import cKDTree
+
+    off = ptseg_rs.segment_scan(frame.points, "geometric", fragment_radius=0.0)
+    on = ptseg_rs.segment_scan(frame.points, "geometric")
+    k, r = ptseg_rs.SWEEP_MIN_POINTS, ptseg_rs.SWEEP_FRAGMENT_RADIUS
+    n = on.stats["fragments_absorbed"]
+    assert n > 0 and off.stats["fragments_absorbed"] == 0
+    assert len(on.segments) == len(off.segments) - n
+    pts = frame.points[:, :3].astype(np.float64)
+    big = [s for s in off.segments if len(s) >= k]
+    big_pts = np.concatenate(big)
+    owner = np.concatenate([np.full(len(s), j) for j, s in enumerate(big)])
+    tree = cKDTree(pts[big_pts])
+    moved = 0
+    for s in off.segments:
+        got = np.unique(on.labels[s])
+        assert len(got) == 1  # fragments move whole
+        if len(s) >= k:
+            continue
+        d, j = tree.query(pts[s])
+        near = d <= r + 1e-6
+        if near.any():
+            moved += len(s)
+            # The segment of the nearest large-segment point, whichever fragment point is nearest.
+            target = big[owner[j[np.argmin(d)]]]
+            assert on.labels[target[0]] == got[0]
+        else:
+            assert len(on.segments[got[0]]) == len(s)
+    assert moved == on.stats["fragment_points"]
+    for bad in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(ptseg_rs.InvalidArgumentError, match="fragment_radius"):
+            ptseg_rs.segment_scan(frame.points, "geometric", fragment_radius=bad)
 
 
 def test_size_gates_and_score_sharing(frame: ptseg_rs.SimulatedFrame) -> None:

@@ -57,7 +57,7 @@ RECIPES: dict[str, dict[str, object]] = {
     },
     "sweep": {
         "out": "python/ptseg_rs/models/sweep.onnx",
-        "preset": "compact",
+        "preset": "brisk",
         "sim_frames": 0,
         "sweep_frames": 120,
         "crowd_frames": 0,

@@ -335,7 +335,7 @@ def test_recipes_fill_only_the_options_left_out():
 
     args = build_parser().parse_args(["reproduce", "--work", "w", "--recipe", "sweep", "--epochs", "3"])
     _apply_recipe(args)
-    assert (args.preset, args.sweep_frames, args.epochs) == ("compact", 120, 3)
+    assert (args.preset, args.sweep_frames, args.epochs) == ("brisk", 120, 3)
     assert set(RECIPES["foreground"]) == set(RECIPES["sweep"])
 
 

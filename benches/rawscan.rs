@@ -80,7 +80,7 @@ fn bench(c: &mut Criterion) {
     // scorer, and the median stage split over 15 runs.
     let seg_opts = SegmentOptions::sweep();
     let mut scorer = GeometricScorer::default();
-    let mut split: Vec<[f64; 8]> = Vec::new();
+    let mut split: Vec<[f64; 9]> = Vec::new();
     for _ in 0..15 {
         let t = std::time::Instant::now();
         let s = segment_scan(&raw, &mut scorer, &opts, &seg_opts).expect("segment_scan");
@@ -88,6 +88,7 @@ fn bench(c: &mut Criterion) {
         let pt = s.prepared.times;
         split.push([
             pt.crop_s,
+            pt.sensor_height_s,
             pt.ground_s,
             pt.reattach_s,
             st.hierarchy_s,
@@ -103,8 +104,8 @@ fn bench(c: &mut Criterion) {
         v[v.len() / 2] * 1e3
     };
     eprintln!(
-        "rawscan: segment_scan stage split (median ms): crop {:.1}, ground fit {:.1}, re-attachment {:.1}, hierarchy {:.1}, preprocess {:.1}, scoring {:.1}, search {:.1}, total {:.1}",
-        median(0), median(1), median(2), median(3), median(4), median(5), median(6), median(7)
+        "rawscan: segment_scan stage split (median ms): crop {:.1}, sensor height {:.1}, ground fit {:.1}, re-attachment {:.1}, hierarchy {:.1}, preprocess {:.1}, scoring {:.1}, search {:.1}, total {:.1}",
+        median(0), median(1), median(2), median(3), median(4), median(5), median(6), median(7), median(8)
     );
     c.bench_function("segment_scan (geometric, sweep defaults)", |b| {
         b.iter(|| segment_scan(black_box(&raw), &mut scorer, &opts, &seg_opts).map(|s| s.len()))

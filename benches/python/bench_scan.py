@@ -4,8 +4,9 @@ the peers on the same sweeps in the same run.
 Per sweep, `--repeat` rounds; each round runs every method once, in turn,
 so a change in the machine's load touches them all alike. Printed per sweep:
 the median of `segment_scan` with its defaults (embedded sweep model) and
-the stage split of its median run (crop = re-centring and crops, ground =
-the ground model's fit, reattach = re-attachment, then the search's
+the stage split of its median run (crop = re-centring and crops,
+sensor_height = the sensor-height estimate, ground = the ground model's
+fit, reattach = re-attachment, then the search's
 hierarchy, preprocessing, scoring = sampling indices + onnxruntime, and
 search), the scored nodes; and the median of each peer:
 
@@ -60,7 +61,16 @@ PREVIOUS: dict[str, Any] = dict(
     max_height=float("inf"),
     share_ratio=0.0,
 )
-STAGES = ("crop_s", "ground_fit_s", "reattach_s", "hierarchy_s", "preprocess_s", "scoring_s", "search_s")
+STAGES = (
+    "crop_s",
+    "sensor_height_s",
+    "ground_fit_s",
+    "reattach_s",
+    "hierarchy_s",
+    "preprocess_s",
+    "scoring_s",
+    "search_s",
+)
 
 
 def ec_after_ground(points: np.ndarray) -> int:

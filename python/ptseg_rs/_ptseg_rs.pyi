@@ -1449,7 +1449,8 @@ class PreparedScan:
     @property
     def times(self) -> dict[str, float]:
         """The split of `ground_s` (seconds): crop_s (re-centring, crops),
-        ground_fit_s (the ground model), reattach_s (re-attachment)."""
+        sensor_height_s (the sensor-height estimate), ground_fit_s (the
+        ground model), reattach_s (re-attachment)."""
 
 def prepare_scan(
     points: npt.ArrayLike,

@@ -65,7 +65,8 @@ class ScanSegmentation:
             cropped_height + ground + kept``; ``reattached`` of the kept
             points were given back by re-attachment) and timings in seconds
             (``prepare_s`` for re-centring, crop and ground removal, split
-            into ``crop_s``, ``ground_fit_s`` and ``reattach_s``; the
+            into ``crop_s``, ``sensor_height_s``, ``ground_fit_s`` and
+            ``reattach_s``; the
             search's ``hierarchy_s``,
             ``preprocess_s``, ``scoring_s``, ``search_s``, and ``total_s``
             for the whole call), plus the search's node counters,
@@ -100,8 +101,8 @@ class ScanSegmentation:
         stats: dict[str, float] = dict(prepared.counts)
         stats["segments"] = len(self.segments)
         stats["prepare_s"] = prepared.ground_s
-        # The split of prepare_s: re-centring and crops, the ground model's
-        # fit, re-attachment.
+        # The split of prepare_s: re-centring and crops, the sensor-height
+        # estimate, the ground model's fit, re-attachment.
         stats.update(prepared.times)
         stats.update(seg.stats)
         stats["total_s"] = total_s

@@ -268,7 +268,8 @@ pub struct PyPreparedScan {
     #[pyo3(get)]
     height_estimate: Option<Py<PySensorHeight>>,
     /// The split of `ground_s` (seconds): crop_s (re-centring, crops),
-    /// ground_fit_s (the ground model), reattach_s (re-attachment).
+    /// sensor_height_s (the sensor-height estimate), ground_fit_s (the
+    /// ground model), reattach_s (re-attachment).
     #[pyo3(get)]
     times: Py<PyDict>,
 }
@@ -522,6 +523,7 @@ pub fn counts_dict<'py>(py: Python<'py>, c: &StageCounts) -> PyResult<Bound<'py,
 fn times_dict<'py>(py: Python<'py>, t: &PrepareTimes) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("crop_s", t.crop_s)?;
+    d.set_item("sensor_height_s", t.sensor_height_s)?;
     d.set_item("ground_fit_s", t.ground_s)?;
     d.set_item("reattach_s", t.reattach_s)?;
     Ok(d)

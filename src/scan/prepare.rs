@@ -205,6 +205,9 @@ pub struct StageCounts {
 pub struct PrepareTimes {
     /// Re-centring, finite check and crops.
     pub crop_s: f64,
+    /// The sensor-height estimate, when asked for
+    /// ([`ScanOptions::estimate_sensor_height`]).
+    pub sensor_height_s: f64,
     /// The ground model's fit ([`crate::fit_ground`]).
     pub ground_s: f64,
     /// Re-attachment ([`crate::reattach_ground_with`]).
@@ -293,7 +296,9 @@ pub fn prepare_scan(raw: &RawCloud, options: &ScanOptions) -> Result<PreparedSca
             times.crop_s = t0.elapsed().as_secs_f64();
             let mut cfg = std::borrow::Cow::Borrowed(cfg);
             if options.estimate_sensor_height {
+                let t = Instant::now();
                 let e = estimate_sensor_height(&sub);
+                times.sensor_height_s = t.elapsed().as_secs_f64();
                 // An unreliable plane can sit metres off (a wall's foot, a
                 // slope seen in a few cells): the configured height is the
                 // safer guess then.

@@ -162,7 +162,8 @@ def test_sweep_options_reach_the_search(frame: ptseg_rs.SimulatedFrame) -> None:
     s = res.stats
     # Re-attachment is counted, and the prepare time is split.
     assert s["reattached"] == prep.counts["reattached"] > 0
-    assert s["crop_s"] + s["ground_fit_s"] + s["reattach_s"] <= s["prepare_s"] + 1e-3
+    parts = s["crop_s"] + s["sensor_height_s"] + s["ground_fit_s"] + s["reattach_s"]
+    assert parts <= s["prepare_s"] + 1e-3 and s["sensor_height_s"] > 0
     off = ptseg_rs.segment_scan(frame.points, "geometric", reattach_radius=0.0, reattach_floor_radius=0.0).stats
     assert off["reattached"] == 0 and off["ground"] == s["ground"] + s["reattached"]
     # The same as segment on the kept points with the sweep options.

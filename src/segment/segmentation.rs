@@ -143,19 +143,41 @@ impl Segmentation {
         if min_points <= 1 {
             return;
         }
+        let into: Vec<Option<usize>> = (0..self.len())
+            .map(|k| {
+                let n = self.segment(k).len();
+                if n < min_points {
+                    self.stats.noise_segments += 1;
+                    self.stats.noise_points += n;
+                }
+                (n >= min_points).then_some(k)
+            })
+            .collect();
+        self.regroup(&into);
+    }
+
+    /// Rebuilds the segments from `into`, one entry per segment: segment
+    /// `k` stays when `into[k] == Some(k)` (numbered `0..` in order),
+    /// joins surviving segment `t` when `into[k] == Some(t)` (its points
+    /// after `t`'s own, in segment order), and becomes noise when `None`.
+    fn regroup(&mut self, into: &[Option<usize>]) {
+        let mut joins: Vec<Vec<usize>> = vec![Vec::new(); self.len()];
+        for (k, t) in into.iter().enumerate() {
+            match *t {
+                Some(t) if t != k => joins[t].push(k),
+                _ => {}
+            }
+        }
         let mut new_label = vec![NOISE_POINT; self.len()];
         let (mut nodes, mut scores, mut indices, mut offsets) = (Vec::new(), Vec::new(), Vec::new(), vec![0u32]);
-        for (k, label) in new_label.iter_mut().enumerate() {
-            let pts = &self.indices[self.offsets[k] as usize..self.offsets[k + 1] as usize];
-            if pts.len() < min_points {
-                self.stats.noise_segments += 1;
-                self.stats.noise_points += pts.len();
-                continue;
-            }
-            *label = nodes.len() as u32;
+        for k in (0..self.len()).filter(|&k| into[k] == Some(k)) {
+            let label = nodes.len() as u32;
             nodes.push(self.nodes[k]);
             scores.push(self.scores[k]);
-            indices.extend_from_slice(pts);
+            for &j in std::iter::once(&k).chain(&joins[k]) {
+                new_label[j] = label;
+                indices.extend_from_slice(self.segment(j));
+            }
             offsets.push(indices.len() as u32);
         }
         for l in &mut self.labels {
@@ -221,42 +243,19 @@ impl Segmentation {
             }
             best.map(|(_, seg)| seg)
         });
-        let mut joins: Vec<Vec<usize>> = vec![Vec::new(); self.len()];
-        let mut gone = vec![false; self.len()];
+        let mut into: Vec<Option<usize>> = (0..self.len()).map(Some).collect();
+        let mut absorbed = 0;
         for (&k, t) in small.iter().zip(&target) {
-            if let Some(t) = t {
-                joins[*t as usize].push(k);
-                gone[k] = true;
-                self.stats.fragments_absorbed += 1;
+            if let Some(t) = *t {
+                into[k] = Some(t as usize);
+                absorbed += 1;
                 self.stats.fragment_points += self.segment(k).len();
             }
         }
-        if self.stats.fragments_absorbed == 0 {
-            return;
+        self.stats.fragments_absorbed += absorbed;
+        if absorbed > 0 {
+            self.regroup(&into);
         }
-        let mut new_label = vec![u32::MAX; self.len()];
-        let (mut nodes, mut scores, mut indices, mut offsets) = (Vec::new(), Vec::new(), Vec::new(), vec![0u32]);
-        for k in 0..self.len() {
-            if gone[k] {
-                continue;
-            }
-            let label = nodes.len() as u32;
-            new_label[k] = label;
-            nodes.push(self.nodes[k]);
-            scores.push(self.scores[k]);
-            indices.extend_from_slice(self.segment(k));
-            for &f in &joins[k] {
-                new_label[f] = label;
-                indices.extend_from_slice(self.segment(f));
-            }
-            offsets.push(indices.len() as u32);
-        }
-        for l in &mut self.labels {
-            if *l != NOISE_POINT {
-                *l = new_label[*l as usize];
-            }
-        }
-        (self.nodes, self.scores, self.indices, self.offsets) = (nodes, scores, indices, offsets);
     }
 
     /// Indices of the noise points, ascending.

@@ -15,7 +15,7 @@ the level's input points (level 1: the ``P`` points; level ``l + 1``: the
 from __future__ import annotations
 
 import copy
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from itertools import pairwise
 
 import torch
@@ -84,6 +84,22 @@ class Preset:
         )
 
 
+# `fast` on half the points: inference time follows the grouped tensors'
+# size (points x centres x samples) more than the multiply count. The sweep
+# presets below are variations of it.
+_COMPACT = Preset(
+    "compact",
+    64,
+    (
+        SetAbstraction(16, (0.3, 0.8), (8, 16), ((16, 32), (32, 64))),
+        SetAbstraction(8, (1.0, 2.5), (8, 16), ((48, 64), (48, 64))),
+    ),
+    (128, 256),
+    (128, 64),
+    0.4,
+    "PointNet++ MSG, reduced for CPU inference on whole sweeps",
+)
+
 PRESETS: dict[str, Preset] = {
     # The paper's network, exactly as DESIGN.md lists it (~8 GFLOP a segment).
     "faithful": Preset(
@@ -112,48 +128,23 @@ PRESETS: dict[str, Preset] = {
         0.4,
         "PointNet++ MSG, reduced for CPU inference",
     ),
-    # `fast` on half the points: inference time follows the grouped tensors'
-    # size (points x centres x samples) more than the multiply count.
-    "compact": Preset(
-        "compact",
-        64,
-        (
-            SetAbstraction(16, (0.3, 0.8), (8, 16), ((16, 32), (32, 64))),
-            SetAbstraction(8, (1.0, 2.5), (8, 16), ((48, 64), (48, 64))),
-        ),
-        (128, 256),
-        (128, 64),
-        0.4,
-        "PointNet++ MSG, reduced for CPU inference on whole sweeps",
-    ),
+    "compact": _COMPACT,
     # `compact` on half its points again, same centres and samples: no
     # faster than `compact` (the grouped tensors set the cost, not P); a
     # candidate of the sweep model's selection (MODEL_CARD.md).
-    "lean": Preset(
-        "lean",
-        32,
-        (
-            SetAbstraction(16, (0.3, 0.8), (8, 16), ((16, 32), (32, 64))),
-            SetAbstraction(8, (1.0, 2.5), (8, 16), ((48, 64), (48, 64))),
-        ),
-        (128, 256),
-        (128, 64),
-        0.4,
-        "PointNet++ MSG, compact on 32 points, for whole sweeps at sensor rate",
+    "lean": replace(
+        _COMPACT,
+        name="lean",
+        num_points=32,
+        description="PointNet++ MSG, compact on 32 points, for whole sweeps at sensor rate",
     ),
     # `compact` with half the samples per ball: the grouped tensors, hence
     # the time, about halve (the centres, not the points, set the cost).
-    "brisk": Preset(
-        "brisk",
-        64,
-        (
-            SetAbstraction(16, (0.3, 0.8), (4, 8), ((16, 32), (32, 64))),
-            SetAbstraction(8, (1.0, 2.5), (4, 8), ((48, 64), (48, 64))),
-        ),
-        (128, 256),
-        (128, 64),
-        0.4,
-        "PointNet++ MSG, compact with half the samples per ball, for whole sweeps at sensor rate",
+    "brisk": replace(
+        _COMPACT,
+        name="brisk",
+        levels=tuple(replace(lv, samples=tuple(k // 2 for k in lv.samples)) for lv in _COMPACT.levels),
+        description="PointNet++ MSG, compact with half the samples per ball, for whole sweeps at sensor rate",
     ),
     # For tests: tiny and quick.
     "tiny": Preset(

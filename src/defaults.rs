@@ -43,7 +43,8 @@ pub const SWEEP_Z_SCALE: f32 = 0.5;
 /// The sweep objective: the sum of scores less [`SWEEP_SEGMENT_COST`] per
 /// segment (exact DP). The mean's optimum drops with the sweep's
 /// background (walls and bushes score near 0), and so does what it charges
-/// a merge; a fixed cost does not (`benches/README.md`, "Sweep objective").
+/// a merge; a fixed cost does not (`benches/README.md`, "Re-attachment's floor rule, the
+/// sweep objective's segment cost, fragments").
 pub const SWEEP_OBJECTIVE: Objective = Objective::Sum;
 
 /// The sweep objective's cost per segment: chosen on validation sweeps

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import os
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from ._ptseg_rs import MAX_BATCH_FLOATS, MAX_NUM_POINTS, InvalidArgumentError, ModelError
+from ._ptseg_rs import MAX_BATCH_FLOATS, MAX_NUM_POINTS, InvalidArgumentError, ModelError, num_threads
 
 __all__ = ["OnnxScorer"]
 
@@ -20,6 +21,9 @@ def _dim(d: Any) -> int | str | None:
 
 #: Segments per onnxruntime call for a model with a dynamic batch.
 DEFAULT_CHUNK = 64
+
+#: Chunks per worker in one wave of `OnnxScorer.__call__`.
+_WAVE_CHUNKS = 4
 
 #: The element types a model's input and output may have.
 _FLOAT_TYPES = ("tensor(float)", "tensor(float16)", "tensor(double)")
@@ -38,6 +42,15 @@ def _threads(threads: int | None) -> int | None:
     # is ignored there too.
     env = os.environ.get("PTSEG_NUM_THREADS", "").strip()
     return int(env) if env.isdigit() and int(env) > 0 else None
+
+
+def _workers(workers: int | None, threads: int | None, providers: list[str] | None) -> int:
+    """Chunks run at once: as given, else one per thread of the Rust core's
+    budget on the CPU with the intra-op threads left unset, else one."""
+    if workers is not None:
+        return _positive_or_none("workers", workers) or 1
+    on_cpu = not providers or list(providers) == ["CPUExecutionProvider"]
+    return num_threads() if on_cpu and threads is None else 1
 
 
 class OnnxScorer:
@@ -60,12 +73,24 @@ class OnnxScorer:
     A model with a fixed batch size ``b`` is fed in chunks of ``b`` segments,
     the last one padded by repeating its first item.
 
+    By default the chunks of a batch run side by side, one per thread of
+    the Rust core's budget (:func:`ptseg_rs.num_threads`), each on one
+    onnxruntime thread: the embedded models' layers are too small to split
+    well across threads, and on 2 cores a batch of 400 segments took about
+    10 ms this way against 22 ms with 2 intra-op threads on one chunk at a
+    time (``benches/README.md``). Scores do not depend on ``workers``: each
+    chunk is the same call either way.
+
     Args:
         path: the ``.onnx`` file.
         providers: onnxruntime execution providers; ``None`` uses the CPU.
-        threads: onnxruntime's intra-op threads; ``None`` takes
+        threads: onnxruntime's intra-op threads per chunk; ``None``: one
+            when chunks run side by side (``workers`` above one), else
             ``PTSEG_NUM_THREADS`` when set (the Rust core's thread count),
             else onnxruntime's own default (one per physical core).
+        workers: chunks run at once, each from its own thread (onnxruntime
+            releases the GIL); ``None``: :func:`ptseg_rs.num_threads` on
+            the CPU provider when ``threads`` is not given, else 1.
         spin: let idle intra-op threads busy-wait for work. Off by default:
             spinning threads compete with the Rust work and with other
             processes for the cores, and on a loaded 2-core machine a batch
@@ -77,6 +102,7 @@ class OnnxScorer:
     Attributes:
         num_points: ``P``, the points per segment the model takes.
         batch_size: the fixed batch size, or ``None`` when dynamic.
+        workers: how many chunks run at once.
         sampling: the model's sampling configuration (``levels`` of
             :func:`ptseg_rs.sampling_indices`), or ``None`` for a model with
             one input.
@@ -89,6 +115,7 @@ class OnnxScorer:
         providers: list[str] | None = None,
         *,
         threads: int | None = None,
+        workers: int | None = None,
         spin: bool = False,
         chunk_size: int | None = DEFAULT_CHUNK,
     ) -> None:
@@ -102,7 +129,8 @@ class OnnxScorer:
         # One thread budget for the Rust stages and the model: a Ray worker
         # reserving N CPUs (or a user capping threads) must not get a session
         # that spins up a thread per core.
-        threads = _threads(threads)
+        self.workers: int = _workers(workers, threads, providers)
+        threads = 1 if threads is None and self.workers > 1 else _threads(threads)
         if threads is not None:
             options.intra_op_num_threads = threads
         options.add_session_config_entry("session.intra_op.allow_spinning", "1" if spin else "0")
@@ -160,6 +188,8 @@ class OnnxScorer:
         self.batch_size: int | None = batch if isinstance(batch, int) else None
         self._input, self._output = inp.name, out.name
         self._dtype = {"tensor(float16)": np.float16, "tensor(double)": np.float64}.get(inp.type, np.float32)
+        self._pool: ThreadPoolExecutor | None = None
+        self._pool_pid = 0
 
     def _sampling_inputs(self, inputs: list[Any], found: str) -> Any:
         """Checks a multi-input model against its ``ptseg.sampling`` metadata;
@@ -210,25 +240,54 @@ class OnnxScorer:
         # then stay in cache. A fixed batch size is a chunk that must be full.
         size = fixed if fixed is not None else self.chunk_size
         if size is None or x.shape[0] == size or (fixed is None and x.shape[0] < size):
-            return self._run(x)
+            return self._run(x, self._indices(x))
         parts = []
-        for start in range(0, x.shape[0], size):
-            chunk = x[start : start + size]
-            n = chunk.shape[0]
-            if fixed is not None and n < size:
-                chunk = np.concatenate([chunk, np.repeat(chunk[:1], size - n, axis=0)])
-            parts.append(self._run(chunk)[:n])
+        # In waves of a few chunks per worker: the wave's sampling indices
+        # in one call (parallel in Rust; from the workers' threads at once
+        # the calls would contend for the same Rust threads), then its
+        # chunks side by side. A wave bounds the indices held at once.
+        wave = size * self.workers * _WAVE_CHUNKS
+        for w0 in range(0, x.shape[0], wave):
+            xs = x[w0 : w0 + wave]
+            idx = self._indices(xs)
+            chunks = []
+            for start in range(0, xs.shape[0], size):
+                n = min(size, xs.shape[0] - start)
+                take = {k: a[start : start + n] for k, a in idx.items()}
+                chunk = xs[start : start + n]
+                if fixed is not None and n < size:
+                    # An item's indices depend on its own points only.
+                    pad = lambda a: np.concatenate([a, np.repeat(a[:1], size - n, axis=0)])  # noqa: E731
+                    chunk, take = pad(chunk), {k: pad(a) for k, a in take.items()}
+                chunks.append((chunk, take, n))
+            if len(chunks) > 1:
+                parts += self._executor().map(lambda c: self._run(c[0], c[1])[: c[2]], chunks)
+            else:
+                parts += [self._run(c, t)[:n] for c, t, n in chunks]
         return np.concatenate(parts) if parts else np.zeros(0, np.float32)
 
-    def _run(self, x: npt.NDArray[Any]) -> npt.NDArray[np.float32]:
-        feeds: dict[str, npt.NDArray[Any]] = {self._input: x}
-        if self.sampling is not None:
-            from ._ptseg_rs import sampling_indices
+    def _executor(self) -> ThreadPoolExecutor:
+        # A forked child inherits the pool without its threads: it gets its own.
+        if self._pool is None or self._pool_pid != os.getpid():
+            self._pool = ThreadPoolExecutor(self.workers, thread_name_prefix="ptseg-onnx")
+            self._pool_pid = os.getpid()
+        return self._pool
 
-            idx = sampling_indices(x, self.sampling)
-            feeds.update((name, idx[name]) for name in self._index_inputs)
-        (y,) = self._session.run([self._output], feeds)
+    def _indices(self, x: npt.NDArray[Any]) -> dict[str, npt.NDArray[np.int64]]:
+        """The sampling-index inputs of ``x`` (none for a one-input model)."""
+        if self.sampling is None:
+            return {}
+        from ._ptseg_rs import sampling_indices
+
+        idx = sampling_indices(x, self.sampling)
+        return {name: idx[name] for name in self._index_inputs}
+
+    def _run(self, x: npt.NDArray[Any], idx: dict[str, npt.NDArray[np.int64]]) -> npt.NDArray[np.float32]:
+        (y,) = self._session.run([self._output], {self._input: x, **idx})
         return np.asarray(y, dtype=np.float32).reshape(-1)
 
     def __repr__(self) -> str:
-        return f"OnnxScorer({self.path!r}, num_points={self.num_points}, batch_size={self.batch_size})"
+        return (
+            f"OnnxScorer({self.path!r}, num_points={self.num_points}, batch_size={self.batch_size}, "
+            f"workers={self.workers})"
+        )

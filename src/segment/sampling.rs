@@ -187,6 +187,17 @@ pub struct SampledBatch {
 /// batch, in parallel over items. The result depends only on the
 /// coordinates, never on the thread count.
 pub fn sample_batch(points: &[f32], num_points: usize, config: &SamplingConfig) -> Result<SampledBatch> {
+    sample_batch_on(points, num_points, config, true)
+}
+
+/// [`sample_batch`], on the calling thread alone unless `parallel`: for
+/// callers that already run one batch per thread.
+pub(crate) fn sample_batch_on(
+    points: &[f32],
+    num_points: usize,
+    config: &SamplingConfig,
+    parallel: bool,
+) -> Result<SampledBatch> {
     config.validate()?;
     if num_points == 0 || !points.len().is_multiple_of(num_points * 3) {
         return Err(Error::invalid(
@@ -201,10 +212,12 @@ pub fn sample_batch(points: &[f32], num_points: usize, config: &SamplingConfig) 
     let what = format!("sampling indices for {items} items");
     // Gathered per item, then copied into the arrays: two u32 per index.
     check_alloc("points", &what, items.checked_mul(config.item_len()), 8, MAX_BATCH_FLOATS)?;
-    let per: Vec<Vec<u32>> = crate::parallel::map_range(items, |i| {
+    let item = |i: usize| {
         let item = &points[i * num_points * 3..(i + 1) * num_points * 3];
         sample_item(item.as_chunks::<3>().0, config)
-    });
+    };
+    let per: Vec<Vec<u32>> =
+        if parallel { crate::parallel::map_range(items, item) } else { (0..items).map(item).collect() };
     let outputs = config.outputs();
     let mut arrays: Vec<(String, Vec<usize>, Vec<u32>)> = outputs
         .into_iter()

@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 
+import ptseg_rs
 from ptseg_rs import InvalidArgumentError, ModelError, OnnxScorer, preprocess, segment
 
 onnx = pytest.importorskip("onnx")
@@ -149,11 +150,51 @@ def test_onnx_chunks_of_a_dynamic_batch_give_the_same_scores(tmp_path):
             OnnxScorer(path, chunk_size=bad)
 
 
+def test_onnx_workers_give_the_same_scores():
+    from ptseg_rs.models import default_model_path
+
+    path = default_model_path("sweep")
+    x = np.random.default_rng(3).normal(size=(300, 64, 3)).astype(np.float32)
+    base = OnnxScorer(path, workers=1, threads=1)(x)
+    for kw in ({"workers": 2}, {"workers": 3, "chunk_size": 7}, {"workers": 8}, {}):
+        s = OnnxScorer(path, **kw)
+        np.testing.assert_allclose(s(x), base, atol=1e-6)
+    assert OnnxScorer(path).workers == ptseg_rs.num_threads()
+    assert OnnxScorer(path, threads=2).workers == 1
+    assert "workers=" in repr(OnnxScorer(path, workers=2))
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="workers"):
+            OnnxScorer(path, workers=bad)
+
+
+def test_onnx_workers_in_a_forked_child():
+    """A child forked after the parent scored has no pool threads: it must
+    make its own instead of waiting forever."""
+    import multiprocessing as mp
+
+    from ptseg_rs.models import default_model_path
+
+    s = OnnxScorer(default_model_path("sweep"), workers=2)
+    x = np.random.default_rng(4).normal(size=(200, 64, 3)).astype(np.float32)
+    want = s(x)
+    ctx = mp.get_context("fork")
+    queue = ctx.Queue()
+    # A fork start pickles nothing: the child has the scorer and its dead pool.
+    child = ctx.Process(target=lambda: queue.put(s(x)))
+    child.start()
+    got = queue.get(timeout=60)
+    child.join(timeout=10)
+    np.testing.assert_allclose(got, want, atol=1e-6)
+
+
 def test_onnx_fixed_batch_and_column_output(tmp_path):
     s = OnnxScorer(make_model(tmp_path / "fixed.onnx", [2, 32, 3], "col"))
     assert s.batch_size == 2
     x = np.random.default_rng(0).normal(size=(5, 32, 3)).astype(np.float32)
     assert np.allclose(s(x), 1 / (1 + np.exp(-x.mean(axis=(1, 2)))), atol=1e-6)
+    for workers in (1, 2, 3):
+        w = OnnxScorer(s.path, workers=workers)
+        assert np.allclose(w(x), 1 / (1 + np.exp(-x.mean(axis=(1, 2)))), atol=1e-6)
 
 
 @pytest.mark.parametrize(

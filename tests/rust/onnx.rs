@@ -95,6 +95,29 @@ fn scores_do_not_depend_on_the_chunking() {
 }
 
 #[test]
+fn scores_do_not_depend_on_the_workers() {
+    let Some(opts) = options() else { return };
+    let b = batch(300, 64, 4);
+    let one = OnnxOptions { workers: Some(1), threads: Some(1), ..opts.clone() };
+    let reference = OnnxScorer::embedded_with(EmbeddedModel::Sweep, &one).unwrap().score(&b).unwrap();
+    for (workers, chunk) in [(2, 64), (3, 7), (4, 1000), (8, 64)] {
+        let o = OnnxOptions { workers: Some(workers), chunk_size: Some(chunk), ..opts.clone() };
+        let mut s = OnnxScorer::embedded_with(EmbeddedModel::Sweep, &o).unwrap();
+        assert_eq!(s.workers(), workers);
+        let got = s.score(&b).unwrap();
+        let worst = got.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+        assert!(worst < 1e-6, "{workers} workers, chunk {chunk}: max |diff| {worst}");
+    }
+    // The default runs one chunk per thread of the crate's budget.
+    let s = OnnxScorer::embedded_with(EmbeddedModel::Sweep, &opts).unwrap();
+    assert_eq!(s.workers(), ptseg_rs::num_threads());
+    let given = OnnxOptions { threads: Some(2), ..opts.clone() };
+    assert_eq!(OnnxScorer::embedded_with(EmbeddedModel::Sweep, &given).unwrap().workers(), 1);
+    let e = OnnxScorer::embedded_with(EmbeddedModel::Sweep, &OnnxOptions { workers: Some(0), ..opts });
+    assert!(matches!(&e, Err(Error::InvalidArgument { .. })) && e.unwrap_err().to_string().contains("workers"));
+}
+
+#[test]
 fn bad_inputs_and_options_are_errors() {
     let Some(opts) = options() else { return };
     let mut s = OnnxScorer::embedded_with(EmbeddedModel::Foreground, &opts).unwrap();

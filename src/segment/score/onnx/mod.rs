@@ -24,7 +24,7 @@ pub use runtime::{onnxruntime_candidates, ORT_DYLIB_ENV};
 use crate::error::{Error, Result};
 use crate::parallel::NUM_THREADS_ENV;
 use crate::segment::features::Features;
-use crate::segment::sampling::{sample_batch, SamplingConfig};
+use crate::segment::sampling::{sample_batch_on, SamplingConfig};
 use crate::segment::score::Objectness;
 use signature::{Elem, Port, Signature, SAMPLING_KEY, SMALL_SCORE_KEY};
 
@@ -70,10 +70,18 @@ impl EmbeddedModel {
 /// How an [`OnnxScorer`] runs its model.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct OnnxOptions {
-    /// ONNX Runtime's intra-op threads; `None` takes `PTSEG_NUM_THREADS`
+    /// ONNX Runtime's intra-op threads per chunk; `None`: one when chunks
+    /// run side by side (`workers` above one), else `PTSEG_NUM_THREADS`
     /// when set (the crate's thread count), else ONNX Runtime's default
     /// (one per physical core).
     pub threads: Option<usize>,
+    /// Chunks scored at once, each by its own thread with its own session;
+    /// `None`: [`crate::num_threads`] when `threads` is not given, else 1.
+    /// The embedded models' layers are too small to split well across
+    /// intra-op threads: on 2 cores, side-by-side chunks scored a sweep's
+    /// nodes about 1.7x as fast (`benches/README.md`). Scores do not depend
+    /// on it: each chunk is the same call either way.
+    pub workers: Option<usize>,
     /// Let idle intra-op threads busy-wait for work. Off by default: they
     /// would compete with the clustering and preprocessing for the cores.
     pub spin: bool,
@@ -89,7 +97,7 @@ pub struct OnnxOptions {
 
 impl Default for OnnxOptions {
     fn default() -> Self {
-        OnnxOptions { threads: None, spin: false, chunk_size: Some(DEFAULT_CHUNK), library: None }
+        OnnxOptions { threads: None, workers: None, spin: false, chunk_size: Some(DEFAULT_CHUNK), library: None }
     }
 }
 
@@ -121,7 +129,8 @@ impl Default for OnnxOptions {
 /// ```
 #[derive(Debug)]
 pub struct OnnxScorer {
-    session: Session,
+    /// One per worker: a run needs its session to itself.
+    sessions: Vec<Session>,
     signature: Signature,
     chunk_size: Option<usize>,
     name: String,
@@ -177,7 +186,7 @@ impl OnnxScorer {
     fn load(
         name: String,
         options: &OnnxOptions,
-        commit: impl FnOnce(&mut ort::session::builder::SessionBuilder) -> ort::Result<Session>,
+        commit: impl Fn(&mut ort::session::builder::SessionBuilder) -> ort::Result<Session>,
     ) -> Result<OnnxScorer> {
         if options.chunk_size == Some(0) {
             return Err(Error::invalid("chunk_size", "expected at least 1 segment per call"));
@@ -185,21 +194,32 @@ impl OnnxScorer {
         if options.threads == Some(0) {
             return Err(Error::invalid("threads", "expected at least 1 thread"));
         }
+        if options.workers == Some(0) {
+            return Err(Error::invalid("workers", "expected at least 1 worker"));
+        }
         let env = runtime::ensure_loaded(options.library.as_deref())?;
         let fail = |e: String| Error::Model(format!("cannot load ONNX model {name}: {e}"));
+        let workers = options.workers.unwrap_or(if options.threads.is_none() { crate::num_threads() } else { 1 });
         let threads = options.threads.or_else(|| {
+            if workers > 1 {
+                return Some(1);
+            }
             // Read as the rest of the crate reads it: a value that is not a
             // positive integer is ignored.
             std::env::var(NUM_THREADS_ENV).ok().and_then(|v| v.trim().parse::<usize>().ok()).filter(|&n| n > 0)
         });
-        let mut builder = Session::builder(&env).map_err(|e| fail(e.to_string()))?;
-        if let Some(n) = threads {
-            builder = builder.with_intra_threads(n).map_err(|e| fail(e.to_string()))?;
+        let mut sessions = Vec::with_capacity(workers);
+        for _ in 0..workers {
+            let mut builder = Session::builder(&env).map_err(|e| fail(e.to_string()))?;
+            if let Some(n) = threads {
+                builder = builder.with_intra_threads(n).map_err(|e| fail(e.to_string()))?;
+            }
+            builder = builder
+                .with_config_entry("session.intra_op.allow_spinning", if options.spin { "1" } else { "0" })
+                .map_err(|e| fail(e.to_string()))?;
+            sessions.push(commit(&mut builder).map_err(|e| fail(e.to_string()))?);
         }
-        builder = builder
-            .with_config_entry("session.intra_op.allow_spinning", if options.spin { "1" } else { "0" })
-            .map_err(|e| fail(e.to_string()))?;
-        let session = commit(&mut builder).map_err(|e| fail(e.to_string()))?;
+        let session = &sessions[0];
         let inputs: Vec<Port> = session.inputs().iter().map(|o| port(o.name(), o.dtype())).collect();
         let outputs: Vec<Port> = session.outputs().iter().map(|o| port(o.name(), o.dtype())).collect();
         let (sampling, small_score) = {
@@ -208,7 +228,7 @@ impl OnnxScorer {
         };
         let small_score = signature::small_score(&name, small_score.as_deref())?;
         let signature = signature::check(&name, &inputs, &outputs, sampling.as_deref())?;
-        Ok(OnnxScorer { session, signature, chunk_size: options.chunk_size, name, small_score })
+        Ok(OnnxScorer { sessions, signature, chunk_size: options.chunk_size, name, small_score })
     }
 
     /// `P`, the points per segment the model takes: set
@@ -242,27 +262,49 @@ impl OnnxScorer {
         &self.name
     }
 
-    /// Scores `items` preprocessed segments (row-major `(items, P, 3)`) in
-    /// one call of the model.
-    fn run(&mut self, points: &[f32], items: usize) -> Result<Vec<f32>> {
-        let p = self.signature.num_points;
-        let fail = |e: ort::Error| Error::Scorer(format!("{}: {e}", self.name));
-        let mut inputs: Vec<(Cow<'_, str>, SessionInputValue<'_>)> = Vec::new();
-        let tensor = Tensor::from_array(([items, p, 3], points.to_vec())).map_err(fail)?;
-        inputs.push((Cow::Borrowed(self.signature.points.as_str()), tensor.into()));
-        if let Some(config) = &self.signature.sampling {
-            let batch = sample_batch(points, p, config)?;
-            for (name, shape, idx) in batch.arrays {
-                let mut full = vec![items];
-                full.extend(shape);
-                let data: Vec<i64> = idx.into_iter().map(i64::from).collect();
-                inputs.push((Cow::Owned(name), Tensor::from_array((full, data)).map_err(fail)?.into()));
-            }
-        }
-        let outputs = self.session.run(inputs).map_err(fail)?;
-        let (_, scores) = outputs[self.signature.output.as_str()].try_extract_tensor::<f32>().map_err(fail)?;
-        Ok(scores.to_vec())
+    /// How many chunks run at once.
+    pub fn workers(&self) -> usize {
+        self.sessions.len()
     }
+}
+
+/// Scores `items` preprocessed segments (row-major `(items, P, 3)`) in one
+/// call of the model; pads a short chunk of a fixed-batch model, and
+/// returns the chunk's own `items` scores.
+fn run_chunk(session: &mut Session, sig: &Signature, name: &str, chunk: &[f32], items: usize) -> Result<Vec<f32>> {
+    let p = sig.num_points;
+    let w = p * 3;
+    let (points, fed) = match sig.batch_size {
+        Some(b) if items < b => {
+            let mut padded = chunk.to_vec();
+            for _ in items..b {
+                padded.extend_from_slice(&chunk[..w]);
+            }
+            (Cow::Owned(padded), b)
+        }
+        _ => (Cow::Borrowed(chunk), items),
+    };
+    let fail = |e: ort::Error| Error::Scorer(format!("{name}: {e}"));
+    let mut inputs: Vec<(Cow<'_, str>, SessionInputValue<'_>)> = Vec::new();
+    let tensor = Tensor::from_array(([fed, p, 3], points.to_vec())).map_err(fail)?;
+    inputs.push((Cow::Borrowed(sig.points.as_str()), tensor.into()));
+    if let Some(config) = &sig.sampling {
+        // One chunk per thread already: the chunk's indices on this one.
+        let batch = sample_batch_on(&points, p, config, false)?;
+        for (name, shape, idx) in batch.arrays {
+            let mut full = vec![fed];
+            full.extend(shape);
+            let data: Vec<i64> = idx.into_iter().map(i64::from).collect();
+            inputs.push((Cow::Owned(name), Tensor::from_array((full, data)).map_err(fail)?.into()));
+        }
+    }
+    let outputs = session.run(inputs).map_err(fail)?;
+    let (_, scores) = outputs[sig.output.as_str()].try_extract_tensor::<f32>().map_err(fail)?;
+    if scores.len() < items {
+        return Err(Error::Scorer(format!("{name}: expected {items} scores from the model, got {}", scores.len())));
+    }
+    let keep = if sig.batch_size.is_some() { items } else { scores.len() };
+    Ok(scores[..keep].to_vec())
 }
 
 /// An input or output as the load checks see it.
@@ -294,32 +336,47 @@ impl Objectness for OnnxScorer {
         if items == 0 {
             return Ok(Vec::new());
         }
-        let fixed = self.signature.batch_size;
-        let size = fixed.or(self.chunk_size).unwrap_or(items);
+        let size = self.signature.batch_size.or(self.chunk_size).unwrap_or(items);
         let w = p * 3;
-        let mut out = Vec::with_capacity(items);
-        for start in (0..items).step_by(size) {
-            let n = size.min(items - start);
-            let chunk = &batch.points[start * w..(start + n) * w];
-            let scores = match fixed {
-                Some(b) if n < b => {
-                    let mut padded = chunk.to_vec();
-                    for _ in n..b {
-                        padded.extend_from_slice(&chunk[..w]);
-                    }
-                    self.run(&padded, b)?
-                }
-                _ => self.run(chunk, n)?,
-            };
-            if scores.len() < n {
-                return Err(Error::Scorer(format!(
-                    "{}: expected {n} scores from the model, got {}",
-                    self.name,
-                    scores.len()
-                )));
+        let chunks: Vec<(usize, usize)> = (0..items).step_by(size).map(|s| (s, size.min(items - s))).collect();
+        let (sig, name) = (&self.signature, self.name.as_str());
+        let workers = self.sessions.len().min(chunks.len());
+        if workers <= 1 {
+            let session = &mut self.sessions[0];
+            let mut out = Vec::with_capacity(items);
+            for &(s, n) in &chunks {
+                out.extend(run_chunk(session, sig, name, &batch.points[s * w..(s + n) * w], n)?);
             }
-            let keep = if fixed.is_some() { n } else { scores.len() };
-            out.extend_from_slice(&scores[..keep]);
+            return Ok(out);
+        }
+        // Worker k scores chunks k, k + workers, ...; the scores are put
+        // back in chunk order.
+        let per: Vec<Result<Vec<Vec<f32>>>> = std::thread::scope(|scope| {
+            let handles: Vec<_> = self.sessions[..workers]
+                .iter_mut()
+                .enumerate()
+                .map(|(k, session)| {
+                    let chunks = &chunks;
+                    let points = &batch.points;
+                    scope.spawn(move || {
+                        chunks
+                            .iter()
+                            .skip(k)
+                            .step_by(workers)
+                            .map(|&(s, n)| run_chunk(session, sig, name, &points[s * w..(s + n) * w], n))
+                            .collect::<Result<Vec<_>>>()
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|_| Err(Error::Scorer(format!("{name}: a scoring thread panicked")))))
+                .collect()
+        });
+        let per = per.into_iter().collect::<Result<Vec<_>>>()?;
+        let mut out = Vec::with_capacity(items);
+        for c in 0..chunks.len() {
+            out.extend_from_slice(&per[c % workers][c / workers]);
         }
         Ok(out)
     }

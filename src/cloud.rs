@@ -29,6 +29,12 @@ impl PointCloud {
         Ok(PointCloud { data })
     }
 
+    /// A cloud from a flat `N x 4` buffer its maker knows to be finite.
+    pub(crate) fn from_finite_flat(data: Vec<f32>) -> Self {
+        debug_assert!(data.len().is_multiple_of(FIELDS) && data.iter().all(|v| v.is_finite()));
+        PointCloud { data }
+    }
+
     /// A cloud from xyz triples; reflectance is set to 0.
     pub fn from_xyz(xyz: &[[f32; 3]], what: &str) -> Result<Self> {
         let mut data = Vec::with_capacity(xyz.len() * FIELDS);

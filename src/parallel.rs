@@ -99,6 +99,25 @@ where
     data.chunks_mut(chunk_len).enumerate().for_each(|(i, c)| f(i, c));
 }
 
+/// `f(i, a_chunk, b_chunk)` for chunk `i` of `a` (`a_len` long) and chunk
+/// `i` of `b` (`b_len` long): two buffers filled side by side, on the
+/// thread pool when parallel. Both must hold the same number of chunks.
+pub fn for_each_chunk_pair_mut<A, B, F>(a: &mut [A], a_len: usize, b: &mut [B], b_len: usize, f: F)
+where
+    A: Send,
+    B: Send,
+    F: Fn(usize, &mut [A], &mut [B]) + Sync + Send,
+{
+    debug_assert_eq!(a.len().div_ceil(a_len.max(1)), b.len().div_ceil(b_len.max(1)));
+    #[cfg(feature = "parallel")]
+    if is_parallel() {
+        use rayon::prelude::*;
+        a.par_chunks_mut(a_len).zip(b.par_chunks_mut(b_len)).enumerate().for_each(|(i, (x, y))| f(i, x, y));
+        return;
+    }
+    a.chunks_mut(a_len).zip(b.chunks_mut(b_len)).enumerate().for_each(|(i, (x, y))| f(i, x, y));
+}
+
 /// Runs `a` and `b`, in parallel when allowed, and returns both results.
 pub fn join<A, B, RA, RB>(a: A, b: B) -> (RA, RB)
 where

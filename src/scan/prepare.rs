@@ -78,19 +78,19 @@ impl Crop {
     /// Per point: 0 kept, 1 outside the range limits, 2 outside the height
     /// limits (range is checked first).
     pub fn classify(&self, xyz: &[[f32; 3]]) -> Vec<u8> {
-        let (lo2, hi2) = (self.min_range * self.min_range, self.max_range * self.max_range);
-        xyz.iter()
-            .map(|p| {
-                let r2 = p[0] * p[0] + p[1] * p[1];
-                if r2 < lo2 || r2 > hi2 {
-                    1
-                } else if p[2] < self.min_z || p[2] > self.max_z {
-                    2
-                } else {
-                    0
-                }
-            })
-            .collect()
+        xyz.iter().map(|p| self.code(p)).collect()
+    }
+
+    /// [`Crop::classify`] of one point.
+    fn code(&self, p: &[f32; 3]) -> u8 {
+        let r2 = p[0] * p[0] + p[1] * p[1];
+        if r2 < self.min_range * self.min_range || r2 > self.max_range * self.max_range {
+            1
+        } else if p[2] < self.min_z || p[2] > self.max_z {
+            2
+        } else {
+            0
+        }
     }
 }
 
@@ -113,11 +113,8 @@ pub fn default_origin(xyz: &[[f64; 3]]) -> [f64; 3] {
     // within SENSOR_FRAME_RADIUS, so one pass settles a sensor-frame sweep
     // without the three selections.
     let half = SENSOR_FRAME_RADIUS / 3f64.sqrt();
-    let largest = xyz
-        .iter()
-        .filter(|p| p.iter().all(|v| v.is_finite()))
-        .fold(0.0f64, |m, p| m.max(p[0].abs()).max(p[1].abs()).max(p[2].abs()));
-    if largest <= half {
+    let inside = |p: &[f64; 3]| p.iter().all(|v| v.abs() <= half);
+    if xyz.iter().all(|p| inside(p) || !p.iter().all(|v| v.is_finite())) {
         return [0.0; 3];
     }
     let finite: Vec<&[f64; 3]> = xyz.iter().filter(|p| p.iter().all(|v| v.is_finite())).collect();
@@ -262,19 +259,19 @@ pub fn prepare_scan(raw: &RawCloud, options: &ScanOptions) -> Result<PreparedSca
     if origin.iter().any(|v| !v.is_finite()) {
         return Err(Error::invalid("origin", format!("expected finite coordinates, got {origin:?}")));
     }
-    let (cloud, valid) = raw.recentred_keeping_invalid(origin)?;
-    let xyz = cloud.xyz_vec();
-    let crop = options.crop.classify(&xyz);
+    let (cloud, mut xyz) = raw.recentred_with_xyz(origin)?;
     crate::interrupt::check()?;
     let mut class = vec![0i64; xyz.len()];
     let mut counts = StageCounts { input: xyz.len(), ..StageCounts::default() };
     let mut cropped_kept = Vec::with_capacity(xyz.len());
-    for (i, &c) in crop.iter().enumerate() {
-        if !valid[i] {
+    for (i, p) in xyz.iter().enumerate() {
+        // An invalid row's xyz is NaN.
+        if p[0].is_nan() {
             class[i] = INVALID_LABEL;
             counts.invalid += 1;
             continue;
         }
+        let c = options.crop.code(p);
         match c {
             0 => cropped_kept.push(i as u32),
             1 => counts.cropped_range += 1,
@@ -289,7 +286,7 @@ pub fn prepare_scan(raw: &RawCloud, options: &ScanOptions) -> Result<PreparedSca
     let ground = match &options.ground {
         Some(cfg) => {
             let sub: Vec<[f32; 3]> = if cropped_kept.len() == xyz.len() {
-                xyz
+                std::mem::take(&mut xyz)
             } else {
                 cropped_kept.iter().map(|&i| xyz[i as usize]).collect()
             };

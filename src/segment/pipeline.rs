@@ -259,11 +259,13 @@ pub fn segment_tree(
     }
     stats.nodes_scored = known.iter().filter(|s| !s.is_nan()).count();
     stats.nodes_pruned = stats.nodes_searched - stats.nodes_scored;
-    stats.total_s = t0.elapsed().as_secs_f64();
-    stats.search_s = (stats.total_s - stats.scoring_s - stats.preprocess_s).max(0.0);
     seg.stats = stats;
     seg.absorb_fragments(xyz, options.min_points, options.fragment_radius);
     seg.drop_small(options.min_segment_points);
+    // The search's time includes what follows the cut: fragments, noise.
+    let s = &mut seg.stats;
+    s.total_s = t0.elapsed().as_secs_f64();
+    s.search_s = (s.total_s - s.scoring_s - s.preprocess_s).max(0.0);
     Ok(seg)
 }
 

@@ -44,7 +44,8 @@ pub struct SearchStats {
     pub preprocess_s: f64,
     /// Seconds in the scorer.
     pub scoring_s: f64,
-    /// Seconds in the search itself (scoring and preprocessing excluded).
+    /// Seconds in the search itself (scoring and preprocessing excluded),
+    /// with what follows the cut: fragment absorption and noise labelling.
     pub search_s: f64,
     /// Seconds in total.
     pub total_s: f64,
@@ -207,42 +208,69 @@ impl Segmentation {
         if radius <= 0.0 || min_points <= 1 || xyz.len() != self.labels.len() {
             return;
         }
-        let big: Vec<u32> =
-            (0..self.len()).filter(|&k| self.segment(k).len() >= min_points).map(|k| k as u32).collect();
         let small: Vec<usize> = (0..self.len()).filter(|&k| self.segment(k).len() < min_points).collect();
-        if big.is_empty() || small.is_empty() {
+        if small.is_empty() || small.len() == self.len() {
             return;
         }
-        // Big segments' points, with their segment, in columns over their box.
-        let members: Vec<(u32, u32)> =
-            big.iter().flat_map(|&k| self.segment(k as usize).iter().map(move |&p| (p, k))).collect();
+        // The fragments' points (a few hundred) in columns over their box;
+        // every big segment's point looks for them in its 3 x 3 columns.
+        let pieces: Vec<(u32, u32)> =
+            small.iter().enumerate().flat_map(|(j, &k)| self.segment(k).iter().map(move |&p| (p, j as u32))).collect();
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for &(p, _) in &members {
+        for &(p, _) in &pieces {
             for a in 0..2 {
                 lo[a] = lo[a].min(xyz[p as usize][a] as f64);
                 hi[a] = hi[a].max(xyz[p as usize][a] as f64);
             }
         }
         let columns = crate::grid::Columns::new(lo, hi, radius as f64);
-        let (start, sorted) = columns.sort(&members, |&(p, _)| xyz[p as usize]);
+        let (start, sorted) = columns.sort(&pieces, |&(p, _)| xyz[p as usize]);
+        // Columns within reach of a fragment's point: the only ones whose
+        // points can matter.
+        let mut wanted = vec![false; columns.nx * columns.ny];
+        for &(p, _) in &pieces {
+            for (a, b) in columns.neighbourhood(&xyz[p as usize]) {
+                wanted[a..=b].iter_mut().for_each(|w| *w = true);
+            }
+        }
+        let is_big: Vec<bool> = (0..self.len()).map(|k| self.segment(k).len() >= min_points).collect();
+        const CHUNK: usize = 16 * 1024;
         let r2 = radius * radius;
-        let target: Vec<Option<u32>> = crate::parallel::map(&small, |&k| {
-            let mut best: Option<(f32, u32)> = None;
-            for &p in self.segment(k) {
-                let q = &xyz[p as usize];
-                for (a, b) in columns.neighbourhood(q) {
-                    for &(m, seg) in &sorted[start[a] as usize..start[b + 1] as usize] {
-                        let o = &xyz[m as usize];
+        // Per fragment, the nearest big segment's point within the radius;
+        // ties go to the lower segment, so the result depends on neither
+        // the scan's order nor the threads.
+        let closer = |a: Option<(f32, u32)>, d: f32, seg: u32| a.is_none_or(|(bd, bs)| d < bd || (d == bd && seg < bs));
+        let parts = crate::parallel::map_range(xyz.len().div_ceil(CHUNK), |c| {
+            let mut best: Vec<Option<(f32, u32)>> = vec![None; small.len()];
+            for m in c * CHUNK..xyz.len().min((c + 1) * CHUNK) {
+                let seg = self.labels[m];
+                let o = &xyz[m];
+                if !is_big.get(seg as usize).copied().unwrap_or(false) || !wanted[columns.index(o)] {
+                    continue;
+                }
+                for (a, b) in columns.neighbourhood(o) {
+                    for &(p, j) in &sorted[start[a] as usize..start[b + 1] as usize] {
+                        let q = &xyz[p as usize];
                         let d = (q[0] - o[0]).powi(2) + (q[1] - o[1]).powi(2) + (q[2] - o[2]).powi(2);
-                        // Ties go to the lower segment: the result does not depend on the order of the scan.
-                        if d <= r2 && best.is_none_or(|(bd, bs)| d < bd || (d == bd && seg < bs)) {
-                            best = Some((d, seg));
+                        if d <= r2 && closer(best[j as usize], d, seg) {
+                            best[j as usize] = Some((d, seg));
                         }
                     }
                 }
             }
-            best.map(|(_, seg)| seg)
+            best
         });
+        let mut nearest: Vec<Option<(f32, u32)>> = vec![None; small.len()];
+        for part in &parts {
+            for (n, b) in nearest.iter_mut().zip(part) {
+                if let Some((d, seg)) = *b {
+                    if closer(*n, d, seg) {
+                        *n = Some((d, seg));
+                    }
+                }
+            }
+        }
+        let target: Vec<Option<u32>> = nearest.iter().map(|b| b.map(|(_, seg)| seg)).collect();
         let mut into: Vec<Option<usize>> = (0..self.len()).map(Some).collect();
         let mut absorbed = 0;
         for (&k, t) in small.iter().zip(&target) {
@@ -311,5 +339,62 @@ mod tests {
         assert_eq!(seg.scores, vec![0.9, 0.8, 0.0]);
         assert_eq!((seg.stats.fragments_absorbed, seg.stats.fragment_points), (1, 1));
         assert_eq!(seg.objective_value, 0.25);
+    }
+
+    /// The definition, by brute force: each fragment joins the segment of
+    /// the nearest point of a large segment within reach, ties to the
+    /// lower segment.
+    fn absorbed_by_brute_force(seg: &Segmentation, xyz: &[[f32; 3]], min_points: usize, r: f32) -> Vec<Option<usize>> {
+        (0..seg.len())
+            .map(|k| {
+                if seg.segment(k).len() >= min_points {
+                    return None;
+                }
+                let mut best: Option<(f32, usize)> = None;
+                for &p in seg.segment(k) {
+                    for (m, o) in xyz.iter().enumerate() {
+                        let t = seg.labels[m] as usize;
+                        if seg.segment(t).len() < min_points {
+                            continue;
+                        }
+                        let q = &xyz[p as usize];
+                        let d = (q[0] - o[0]).powi(2) + (q[1] - o[1]).powi(2) + (q[2] - o[2]).powi(2);
+                        if d <= r * r && best.is_none_or(|(bd, bt)| d < bd || (d == bd && t < bt)) {
+                            best = Some((d, t));
+                        }
+                    }
+                }
+                best.map(|(_, t)| t)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn fragments_match_brute_force_on_random_clouds() {
+        for seed in 0..20u64 {
+            let mut rng = crate::rng::Rng::new(seed);
+            let n = 300 + rng.below(300) as usize;
+            // Coordinates on a coarse lattice: equal distances (ties) are common.
+            let xyz: Vec<[f32; 3]> = (0..n)
+                .map(|_| [rng.below(40) as f32 * 0.25, rng.below(40) as f32 * 0.25, rng.below(3) as f32 * 0.25])
+                .collect();
+            let parts = 5 + rng.below(60);
+            let labels: Vec<u32> = (0..n).map(|_| rng.below(parts)).collect();
+            let tree = Tree::from_partitions(n, &[labels]).unwrap();
+            let cut = Cut { nodes: tree.ids().collect(), value: 0.0 };
+            let scores = vec![0.5; tree.len()];
+            let base = Segmentation::from_cut(&tree, &cut, &scores, Objective::Sum);
+            let (min_points, r) = (3 + rng.below(10) as usize, 0.2 + rng.below(100) as f32 * 0.02);
+            let want = absorbed_by_brute_force(&base, &xyz, min_points, r);
+            let mut seg = base.clone();
+            seg.absorb_fragments(&xyz, min_points, r);
+            // Every point ends where the definition sends its segment.
+            for (i, &l) in base.labels.iter().enumerate() {
+                let home = want[l as usize].unwrap_or(l as usize);
+                let (a, b) = (seg.labels[i] as usize, seg.labels[base.segment(home)[0] as usize] as usize);
+                assert_eq!(a, b, "seed {seed}: point {i}");
+            }
+            assert_eq!(seg.stats.fragments_absorbed, want.iter().filter(|t| t.is_some()).count(), "seed {seed}");
+        }
     }
 }

@@ -158,16 +158,85 @@ fn sq_dist(a: &[f32; 3], b: &[f32; 3]) -> f32 {
 
 /// The cascade of one item (`points` of one preprocessed segment): the
 /// arrays of [`SamplingConfig::outputs`], concatenated in that order.
+///
+/// The same indices as [`farthest_point_sample`] then [`ball_query`] per
+/// radius, level by level, computed in one pass per level: the distances
+/// farthest-point sampling computes from each pick are the ball queries'
+/// distances, kept and reused.
 pub fn sample_item(points: &[[f32; 3]], config: &SamplingConfig) -> Vec<u32> {
     let mut out = Vec::with_capacity(config.item_len());
     let mut level_points: Vec<[f32; 3]> = points.to_vec();
+    let mut rows = Vec::new();
     for level in &config.levels {
-        let centres = farthest_point_sample(&level_points, level.centres);
+        let centres = fps_with_rows(&level_points, level.centres, &mut rows);
         out.extend_from_slice(&centres);
+        let n = level_points.len();
         for (&r, &k) in level.radii.iter().zip(&level.samples) {
-            out.extend(ball_query(&level_points, &centres, r, k));
+            let r2 = r * r;
+            for j in 0..centres.len() {
+                let start = out.len();
+                // 64 points at a time: a bit mask of those within reach,
+                // then its lowest bits in order.
+                'row: for (b, block) in rows[j * n..(j + 1) * n].chunks(64).enumerate() {
+                    let mut mask = 0u64;
+                    for (i, &d) in block.iter().enumerate() {
+                        mask |= ((d < r2) as u64) << i;
+                    }
+                    while mask != 0 {
+                        out.push((b * 64) as u32 + mask.trailing_zeros());
+                        if out.len() - start == k {
+                            break 'row;
+                        }
+                        mask &= mask - 1;
+                    }
+                }
+                let first = out.get(start).copied().unwrap_or(0);
+                out.resize(start + k, first);
+            }
         }
         level_points = centres.iter().map(|&c| level_points[c as usize]).collect();
+    }
+    out
+}
+
+/// [`farthest_point_sample`], also leaving in `rows` (row-major `(n,
+/// points.len())`) each pick's squared distances to every point, computed
+/// as [`ball_query`] computes them. The distances, the running minimum and
+/// the arg-max are separate loops over coordinate columns, which the
+/// compiler vectorises; the arithmetic is the reference's, in its order.
+fn fps_with_rows(points: &[[f32; 3]], n: usize, rows: &mut Vec<f32>) -> Vec<u32> {
+    rows.clear();
+    if points.is_empty() {
+        return Vec::new();
+    }
+    let len = points.len();
+    rows.resize(n * len, 0.0);
+    let (xs, ys, zs): (Vec<f32>, Vec<f32>, Vec<f32>) = (
+        points.iter().map(|p| p[0]).collect(),
+        points.iter().map(|p| p[1]).collect(),
+        points.iter().map(|p| p[2]).collect(),
+    );
+    let mut dist = vec![f32::INFINITY; len];
+    let mut out = Vec::with_capacity(n);
+    let mut last = 0usize;
+    for row in rows.chunks_exact_mut(len) {
+        out.push(last as u32);
+        let c = points[last];
+        for (((e, x), y), z) in row.iter_mut().zip(&xs).zip(&ys).zip(&zs) {
+            let (dx, dy, dz) = (x - c[0], y - c[1], z - c[2]);
+            *e = dx * dx + dy * dy + dz * dz;
+        }
+        for (d, &e) in dist.iter_mut().zip(row.iter()) {
+            *d = if e < *d { e } else { *d };
+        }
+        let (mut best, mut best_d) = (0usize, -1.0f32);
+        for (i, &d) in dist.iter().enumerate() {
+            if d > best_d {
+                best_d = d;
+                best = i;
+            }
+        }
+        last = best;
     }
     out
 }
@@ -285,6 +354,44 @@ mod tests {
         // 0.1 is not strictly within 0.1.
         assert_eq!(ball_query(&pts, &[0, 2], 0.1, 4), vec![0, 1, 3, 0, 2, 2, 2, 2]);
         assert_eq!(ball_query(&pts, &[3], 0.1, 2), vec![0, 3]);
+    }
+
+    /// The cascade as the reference kernels compute it, one call each.
+    fn cascade_reference(points: &[[f32; 3]], config: &SamplingConfig) -> Vec<u32> {
+        let mut out = Vec::new();
+        let mut level_points = points.to_vec();
+        for level in &config.levels {
+            let centres = farthest_point_sample(&level_points, level.centres);
+            out.extend_from_slice(&centres);
+            for (&r, &k) in level.radii.iter().zip(&level.samples) {
+                out.extend(ball_query(&level_points, &centres, r, k));
+            }
+            level_points = centres.iter().map(|&c| level_points[c as usize]).collect();
+        }
+        out
+    }
+
+    #[test]
+    fn sample_item_equals_the_reference_kernels() {
+        let config = SamplingConfig {
+            levels: vec![
+                SaLevel { centres: 16, radii: vec![0.3, 0.8], samples: vec![4, 8] },
+                SaLevel { centres: 8, radii: vec![1.0, 2.5], samples: vec![4, 8] },
+            ],
+        };
+        for seed in 0..200u64 {
+            let mut rng = Rng::for_item(seed, 1);
+            let n = 1 + rng.below(80) as usize;
+            // Coarse coordinates repeat points and distances: ties and
+            // fewer distinct points than centres happen.
+            let step = if seed % 2 == 0 { 0.25 } else { 0.0137 };
+            let mut pts: Vec<[f32; 3]> =
+                (0..n).map(|_| [0, 1, 2].map(|_| (rng.below(12) as f32 - 6.0) * step)).collect();
+            if seed % 17 == 0 {
+                pts[0][1] = f32::NAN;
+            }
+            assert_eq!(sample_item(&pts, &config), cascade_reference(&pts, &config), "seed {seed}, {n} points");
+        }
     }
 
     #[test]

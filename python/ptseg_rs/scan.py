@@ -88,7 +88,9 @@ class ScanSegmentation:
 
     def __init__(self, prepared: Any, seg: Any, total_s: float, shape: tuple[int, ...] | None = None) -> None:
         kept = prepared.kept
-        labels = np.array(prepared.labels, dtype=np.int64)
+        # The prepared scan is segment_scan's own and goes with this call:
+        # its label array (a fresh int64 array) is filled in place.
+        labels = np.asarray(prepared.labels, dtype=np.int64)
         labels[kept] = np.asarray(seg.labels, dtype=np.int64)
         self.labels: npt.NDArray[np.int64] = labels if shape is None else labels.reshape(shape)
         self.segments: list[npt.NDArray[np.int64]] = [kept[np.asarray(s, dtype=np.int64)] for s in seg.segments]

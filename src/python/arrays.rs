@@ -172,9 +172,17 @@ pub fn raw_from_array_with_invalid(obj: &Bound<'_, PyAny>, argument: &str) -> Py
         let arr = points_array::<f32>(obj, argument, "float32")?;
         let cols = arr.shape()[1];
         if let Ok(flat) = arr.as_slice() {
-            let rows = flat.chunks_exact(cols);
-            let xyz = rows.clone().map(|r| [r[0] as f64, r[1] as f64, r[2] as f64]).collect();
-            let intensity = (cols > 3).then(|| rows.map(|r| r[3]).collect());
+            // Widened in parallel chunks: a sweep's 3 MB of f64 is mostly
+            // page faults, which two threads take in half the time.
+            const ROWS: usize = 16 * 1024;
+            let n = flat.len() / cols;
+            let mut xyz = vec![[0f64; 3]; n];
+            crate::parallel::for_each_chunk_mut(&mut xyz, ROWS, |c, out| {
+                for (o, r) in out.iter_mut().zip(flat[c * ROWS * cols..].chunks_exact(cols)) {
+                    *o = [r[0] as f64, r[1] as f64, r[2] as f64];
+                }
+            });
+            let intensity = (cols > 3).then(|| flat.chunks_exact(cols).map(|r| r[3]).collect());
             return Ok(RawCloud::new(xyz, intensity));
         }
     }

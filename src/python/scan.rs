@@ -310,13 +310,13 @@ fn prepare_scan<'py>(
         let ground = if ground { Some(ground_config(ground_options)?) } else { None };
         let crop = Crop { min_range, max_range, min_z, max_z };
         let options = ScanOptions { origin, crop, ground, estimate_sensor_height };
-        let (p, secs) = py.detach(|| {
+        let (mut p, secs) = py.detach(|| {
             let t = std::time::Instant::now();
             super::signals::interruptible(|| rust_prepare_scan(&raw, &options)).map(|p| (p, t.elapsed().as_secs_f64()))
         })?;
         Ok(PyPreparedScan {
             origin: (p.origin[0], p.origin[1], p.origin[2]),
-            labels: vec_to_array1(py, p.class.clone()).unbind(),
+            labels: vec_to_array1(py, std::mem::take(&mut p.class)).unbind(),
             kept: vec_to_array1(py, p.kept.iter().map(|&i| i as i64).collect()).unbind(),
             kept_points: vec_to_array2(py, p.kept_xyz().into_iter().flatten().collect(), 3)?.unbind(),
             counts: counts_dict(py, &p.counts)?.unbind(),

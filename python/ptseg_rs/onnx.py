@@ -53,6 +53,11 @@ def _workers(workers: int | None, threads: int | None, providers: list[str] | No
     return num_threads() if on_cpu and threads is None else 1
 
 
+def _pad(a: npt.NDArray[Any], size: int) -> npt.NDArray[Any]:
+    """``a`` padded to ``size`` items by repeating its first."""
+    return np.concatenate([a, np.repeat(a[:1], size - len(a), axis=0)])
+
+
 class OnnxScorer:
     """An objectness model in an ONNX file, callable on preprocessed batches.
 
@@ -257,8 +262,7 @@ class OnnxScorer:
                 chunk = xs[start : start + n]
                 if fixed is not None and n < size:
                     # An item's indices depend on its own points only.
-                    pad = lambda a: np.concatenate([a, np.repeat(a[:1], size - n, axis=0)])  # noqa: E731
-                    chunk, take = pad(chunk), {k: pad(a) for k, a in take.items()}
+                    chunk, take = _pad(chunk, size), {k: _pad(a, size) for k, a in take.items()}
                 chunks.append((chunk, take, n))
             if len(chunks) > 1:
                 parts += self._executor().map(lambda c: self._run(c[0], c[1])[: c[2]], chunks)

@@ -110,7 +110,7 @@ impl Default for OnnxOptions {
 /// (`fps{l}`, `group{l}_{k}`, see [`SamplingConfig::outputs`]), described by
 /// its metadata `ptseg.sampling` (JSON `[[centres, radii, samples], ...]`);
 /// the float input is then named `points`, and the scorer computes the
-/// indices with [`sample_batch`] for each chunk. Loading checks all this and
+/// indices with [`sample_batch`](crate::sample_batch) for each chunk. Loading checks all this and
 /// fails with [`Error::Model`] saying what was expected and what was found.
 ///
 /// A model with a fixed batch size `b` is fed chunks of `b` segments, the

@@ -16,7 +16,7 @@ use ptseg_rs::RawCloud;
 use ptseg_rs::SegmentOptions;
 use ptseg_rs::{describe_segments, BoxMethod};
 use ptseg_rs::{fit_ground, reattach_ground, remove_ground, GroundConfig};
-use ptseg_rs::{prepare_scan, segment_scan, ScanOptions};
+use ptseg_rs::{prepare_scan, prepare_scan_f32, segment_scan, ScanOptions};
 use ptseg_rs::{HierarchyBuilder, DEFAULT_EPS, SWEEP_EPS, SWEEP_Z_SCALE};
 
 /// The sweep to measure, and where it came from.
@@ -52,6 +52,9 @@ fn bench(c: &mut Criterion) {
     let opts = ScanOptions::default();
     c.bench_function("prepare_scan (recentre + ground)", |b| {
         b.iter(|| prepare_scan(black_box(&raw), &opts).map(|p| p.kept.len()))
+    });
+    c.bench_function("prepare_scan_f32 (the float32 rows, recentre + ground)", |b| {
+        b.iter(|| prepare_scan_f32(black_box(cloud.as_flat()), 4, &opts).map(|p| p.kept.len()))
     });
     // Boxes for a sweep's worth of segments: EC(0.5 m) components of the
     // non-ground points.

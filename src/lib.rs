@@ -182,8 +182,8 @@ pub use scan::ground::{
     fit_ground, remove_ground, BinStatus, GroundBin, GroundConfig, GroundModel, GroundSegmentation, Plane,
 };
 pub use scan::prepare::{
-    default_origin, prepare_scan, segment_scan, Crop, PrepareTimes, PreparedScan, ScanOptions, ScanSegmentation,
-    StageCounts, CROPPED_LABEL, GROUND_LABEL, INVALID_LABEL, SENSOR_FRAME_RADIUS,
+    default_origin, prepare_scan, prepare_scan_f32, segment_scan, Crop, PrepareTimes, PreparedScan, ScanOptions,
+    ScanSegmentation, StageCounts, CROPPED_LABEL, GROUND_LABEL, INVALID_LABEL, SENSOR_FRAME_RADIUS,
 };
 pub use scan::reattach::{reattach_ground, reattach_ground_with, Reattach, FLOOR_CELL};
 pub use scan::sensor_height::{estimate_sensor_height, SensorHeightEstimate};

@@ -162,6 +162,19 @@ pub fn raw_from_array(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<RawClo
     Ok(raw)
 }
 
+/// A contiguous float32 points array copied as it is, `(values, columns)`;
+/// `None` for any other input, which [`raw_from_array_with_invalid`] reads.
+/// The copy is what the binding needs to release the GIL safely, and it is
+/// a third of the float64 widening's bytes.
+pub fn f32_rows(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<Option<(Vec<f32>, usize)>> {
+    if obj.extract::<PyReadonlyArray2<'_, f32>>().is_err() {
+        return Ok(None);
+    }
+    let arr = points_array::<f32>(obj, argument, "float32")?;
+    let cols = arr.shape()[1];
+    Ok(arr.as_slice().ok().map(|flat| (flat.to_vec(), cols)))
+}
+
 /// Like [`raw_from_array`], but rows with a NaN or infinite coordinate are
 /// kept (invalid rows: see [`RawCloud::is_valid`]). An intensity that does
 /// not fit float32 is an `InvalidArgumentError`.

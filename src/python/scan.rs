@@ -5,13 +5,13 @@ use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::arrays::{raw_from_array, raw_from_array_with_invalid, vec_to_array1, vec_to_array2};
+use super::arrays::{f32_rows, raw_from_array, raw_from_array_with_invalid, vec_to_array1, vec_to_array2};
 use super::options;
 use crate::io::formats::RawCloud;
 use crate::python::errors::guard;
 use crate::scan::ground::{remove_ground as rust_remove_ground, GroundConfig, GroundSegmentation};
 use crate::scan::prepare::{
-    default_origin, prepare_scan as rust_prepare_scan, Crop, PrepareTimes, ScanOptions, StageCounts,
+    default_origin, prepare_scan as rust_prepare_scan, prepare_scan_f32, Crop, PrepareTimes, ScanOptions, StageCounts,
 };
 use crate::scan::sensor_height::{estimate_sensor_height as rust_estimate, SensorHeightEstimate};
 use crate::segment::pipeline::SegmentOptions;
@@ -306,13 +306,26 @@ fn prepare_scan<'py>(
     ground_options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<PyPreparedScan> {
     guard(|| {
-        let raw = raw_from_array_with_invalid(points, "points")?;
+        // A float32 sweep (what the readers return) is read as it is; any
+        // other input is widened to a RawCloud.
+        enum Input {
+            F32(Vec<f32>, usize),
+            Raw(RawCloud),
+        }
+        let input = match f32_rows(points, "points")? {
+            Some((rows, cols)) => Input::F32(rows, cols),
+            None => Input::Raw(raw_from_array_with_invalid(points, "points")?),
+        };
         let ground = if ground { Some(ground_config(ground_options)?) } else { None };
         let crop = Crop { min_range, max_range, min_z, max_z };
         let options = ScanOptions { origin, crop, ground, estimate_sensor_height };
         let (mut p, secs) = py.detach(|| {
             let t = std::time::Instant::now();
-            super::signals::interruptible(|| rust_prepare_scan(&raw, &options)).map(|p| (p, t.elapsed().as_secs_f64()))
+            super::signals::interruptible(|| match &input {
+                Input::F32(rows, cols) => prepare_scan_f32(rows, *cols, &options),
+                Input::Raw(raw) => rust_prepare_scan(raw, &options),
+            })
+            .map(|p| (p, t.elapsed().as_secs_f64()))
         })?;
         Ok(PyPreparedScan {
             origin: (p.origin[0], p.origin[1], p.origin[2]),

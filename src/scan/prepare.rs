@@ -112,9 +112,7 @@ pub fn default_origin(xyz: &[[f64; 3]]) -> [f64; 3] {
     // inside the cube of half-side SENSOR_FRAME_RADIUS / sqrt(3) puts it
     // within SENSOR_FRAME_RADIUS, so one pass settles a sensor-frame sweep
     // without the three selections.
-    let half = SENSOR_FRAME_RADIUS / 3f64.sqrt();
-    let inside = |p: &[f64; 3]| p.iter().all(|v| v.abs() <= half);
-    if xyz.iter().all(|p| inside(p) || !p.iter().all(|v| v.is_finite())) {
+    if xyz.iter().all(|p| near_sensor(*p)) {
         return [0.0; 3];
     }
     let finite: Vec<&[f64; 3]> = xyz.iter().filter(|p| p.iter().all(|v| v.is_finite())).collect();
@@ -131,6 +129,62 @@ pub fn default_origin(xyz: &[[f64; 3]]) -> [f64; 3] {
         [0.0; 3]
     } else {
         c.map(f64::round)
+    }
+}
+
+/// Whether a row leaves a sensor-frame cloud's origin at zero (see
+/// [`default_origin`]): within the cube of half-side `SENSOR_FRAME_RADIUS /
+/// sqrt(3)`, or invalid.
+fn near_sensor(p: [f64; 3]) -> bool {
+    let half = SENSOR_FRAME_RADIUS / 3f64.sqrt();
+    p.iter().all(|v| v.abs() <= half) || !p.iter().all(|v| v.is_finite())
+}
+
+/// The points [`prepare_scan`] reads: a [`RawCloud`], or the rows of a
+/// float32 array (`cols` values a row: x, y, z, then intensity), read as
+/// they are instead of widened into a `RawCloud` first. Both give the same
+/// result to the bit: widening a float32 is exact.
+#[derive(Debug, Clone, Copy)]
+enum ScanPoints<'a> {
+    /// A cloud in `f64`.
+    Raw(&'a RawCloud),
+    /// Row-major float32 rows of `cols >= 3` values.
+    F32 { rows: &'a [f32], cols: usize },
+}
+
+impl ScanPoints<'_> {
+    fn len(&self) -> usize {
+        match self {
+            ScanPoints::Raw(raw) => raw.len(),
+            ScanPoints::F32 { rows, cols } => rows.len() / cols,
+        }
+    }
+
+    fn widened(rows: &[f32], cols: usize, i: usize) -> [f64; 3] {
+        let r = &rows[i * cols..i * cols + 3];
+        [r[0] as f64, r[1] as f64, r[2] as f64]
+    }
+
+    fn default_origin(&self) -> [f64; 3] {
+        match *self {
+            ScanPoints::Raw(raw) => default_origin(&raw.xyz),
+            ScanPoints::F32 { rows, cols } => {
+                let n = self.len();
+                if (0..n).all(|i| near_sensor(Self::widened(rows, cols, i))) {
+                    return [0.0; 3];
+                }
+                default_origin(&(0..n).map(|i| Self::widened(rows, cols, i)).collect::<Vec<_>>())
+            }
+        }
+    }
+
+    fn recentred_with_xyz(&self, origin: [f64; 3]) -> Result<(PointCloud, Vec<[f32; 3]>)> {
+        match *self {
+            ScanPoints::Raw(raw) => raw.recentred_with_xyz(origin),
+            ScanPoints::F32 { rows, cols } => crate::io::formats::recentre_rows(self.len(), origin, |i| {
+                (Self::widened(rows, cols, i), if cols > 3 { rows[i * cols + 3] } else { 0.0 })
+            }),
+        }
     }
 }
 
@@ -249,17 +303,37 @@ impl PreparedScan {
 /// Re-centres, crops and removes the ground of `raw`. Rows with a NaN or
 /// infinite coordinate are labelled [`INVALID_LABEL`] and take no part.
 pub fn prepare_scan(raw: &RawCloud, options: &ScanOptions) -> Result<PreparedScan> {
+    prepare_points(ScanPoints::Raw(raw), options)
+}
+
+/// [`prepare_scan`] of float32 rows (`rows`: row-major, `cols >= 3`
+/// values a row: x, y, z, then intensity, the KITTI `.bin` layout of a
+/// [`PointCloud`]'s [`as_flat`](PointCloud::as_flat) with `cols` 4), read
+/// as they are instead of widened into a [`RawCloud`]: the same result to
+/// the bit (widening a float32 is exact), without the float64 copy.
+pub fn prepare_scan_f32(rows: &[f32], cols: usize, options: &ScanOptions) -> Result<PreparedScan> {
+    if cols < 3 || !rows.len().is_multiple_of(cols) {
+        return Err(Error::invalid(
+            "points",
+            format!("expected rows of at least 3 values (x, y, z, ...), got {} values in rows of {cols}", rows.len()),
+        ));
+    }
+    prepare_points(ScanPoints::F32 { rows, cols }, options)
+}
+
+/// [`prepare_scan`] of either kind of [`ScanPoints`].
+fn prepare_points(points: ScanPoints<'_>, options: &ScanOptions) -> Result<PreparedScan> {
     let t0 = Instant::now();
     let mut times = PrepareTimes::default();
     options.crop.validate()?;
     if let Some(g) = &options.ground {
         g.validate()?;
     }
-    let origin = options.origin.unwrap_or_else(|| default_origin(&raw.xyz));
+    let origin = options.origin.unwrap_or_else(|| points.default_origin());
     if origin.iter().any(|v| !v.is_finite()) {
         return Err(Error::invalid("origin", format!("expected finite coordinates, got {origin:?}")));
     }
-    let (cloud, mut xyz) = raw.recentred_with_xyz(origin)?;
+    let (cloud, mut xyz) = points.recentred_with_xyz(origin)?;
     crate::interrupt::check()?;
     let mut class = vec![0i64; xyz.len()];
     let mut counts = StageCounts { input: xyz.len(), ..StageCounts::default() };
@@ -414,6 +488,38 @@ mod tests {
         assert_eq!(default_origin(&[[1.0, 2.0, 3.0], [50.0, -3.0, 1.0], [2e8, 0.0, 0.0]]), [0.0; 3]);
         let far = [[4e5, 3e5, 1.0], [4e5 + 1.0, 3e5, 2.0], [4e5 + 2.0, 3e5 + 1.0, 2.0], [1e12, 0.0, 1e12]];
         assert_eq!(default_origin(&far), [400002.0, 300000.0, 2.0]);
+    }
+
+    #[test]
+    fn float32_rows_prepare_as_the_widened_cloud() {
+        let mut rng = crate::rng::Rng::new(7);
+        let mut rows = Vec::new();
+        for k in 0..5000 {
+            let (a, r) = (rng.uniform(0.0, std::f32::consts::TAU), rng.uniform(2.0, 60.0));
+            let z = if k % 3 == 0 { rng.uniform(-0.5, 2.0) } else { -1.73 + rng.uniform(-0.03, 0.03) };
+            rows.extend_from_slice(&[r * a.cos(), r * a.sin(), z, rng.uniform(0.0, 1.0)]);
+        }
+        rows[4 * 17 + 1] = f32::NAN; // an invalid row
+        rows[4 * 40 + 3] = f32::INFINITY; // a bad intensity
+        let raw = RawCloud::new(
+            rows.chunks_exact(4).map(|r| [r[0] as f64, r[1] as f64, r[2] as f64]).collect(),
+            Some(rows.chunks_exact(4).map(|r| r[3]).collect()),
+        );
+        let crop = Crop { min_range: 3.0, max_range: 50.0, min_z: -3.0, max_z: 1.5 };
+        for options in [ScanOptions::default(), ScanOptions { crop, ..ScanOptions::kitti() }] {
+            let (a, b) = (prepare_scan(&raw, &options).unwrap(), prepare_scan_f32(&rows, 4, &options).unwrap());
+            assert_eq!((a.class, a.kept, a.counts, a.origin), (b.class, b.kept, b.counts, b.origin));
+            assert_eq!(a.cloud, b.cloud);
+            assert_eq!(a.sensor_height, b.sensor_height);
+        }
+        // Far from the origin, both re-centre on the same median.
+        let far: Vec<f32> = rows.chunks_exact(4).flat_map(|r| [r[0] + 4e5, r[1], r[2]]).collect();
+        let raw = RawCloud::new(far.chunks_exact(3).map(|r| [r[0] as f64, r[1] as f64, r[2] as f64]).collect(), None);
+        let opts = ScanOptions { ground: None, ..ScanOptions::default() };
+        let (a, b) = (prepare_scan(&raw, &opts).unwrap(), prepare_scan_f32(&far, 3, &opts).unwrap());
+        assert_eq!((a.origin, a.cloud, a.class), (b.origin, b.cloud, b.class));
+        assert!(prepare_scan_f32(&far[..7], 3, &opts).is_err());
+        assert!(prepare_scan_f32(&far, 2, &opts).is_err());
     }
 
     #[test]

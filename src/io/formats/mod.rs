@@ -133,34 +133,7 @@ impl RawCloud {
     /// cloud zeros), every other row finite. A sweep's first stage: the
     /// three passes it replaces cost a 120k-point sweep about 2.3 ms.
     pub fn recentred_with_xyz(&self, origin: [f64; 3]) -> Result<(PointCloud, Vec<[f32; 3]>)> {
-        use crate::cloud::FIELDS;
-        use std::sync::atomic::{AtomicUsize, Ordering};
-        const ROWS: usize = 16 * 1024;
-        let n = self.len();
-        let mut data = vec![0f32; n * FIELDS];
-        let mut xyz = vec![[f32::NAN; 3]; n];
-        let overflow = AtomicUsize::new(usize::MAX);
-        crate::parallel::for_each_chunk_pair_mut(&mut data, ROWS * FIELDS, &mut xyz, ROWS, |c, rows, out| {
-            for (k, (row, o)) in rows.chunks_exact_mut(FIELDS).zip(out.iter_mut()).enumerate() {
-                let i = c * ROWS + k;
-                let p = &self.xyz[i];
-                if !p.iter().all(|v| v.is_finite()) {
-                    continue;
-                }
-                let q = [(p[0] - origin[0]) as f32, (p[1] - origin[1]) as f32, (p[2] - origin[2]) as f32];
-                if !q.iter().all(|v| v.is_finite()) {
-                    overflow.fetch_min(i, Ordering::Relaxed);
-                    continue;
-                }
-                let v = self.intensity.as_ref().map_or(0.0, |v| v[i]);
-                row.copy_from_slice(&[q[0], q[1], q[2], if v.is_finite() { v } else { 0.0 }]);
-                *o = q;
-            }
-        });
-        match overflow.into_inner() {
-            usize::MAX => Ok((PointCloud::from_finite_flat(data), xyz)),
-            index => Err(Error::NonFinite { what: "points minus origin".into(), index, value: f32::INFINITY }),
-        }
+        recentre_rows(self.len(), origin, |i| (self.xyz[i], self.intensity.as_ref().map_or(0.0, |v| v[i])))
     }
 
     /// Fails when a finite coordinate or intensity would overflow `f32`
@@ -178,6 +151,44 @@ impl RawCloud {
             }
         }
         Ok(())
+    }
+}
+
+/// The pass behind [`RawCloud::recentred_with_xyz`] over any rows:
+/// `row(i)` is row `i`'s coordinates and intensity. Coordinates minus
+/// `origin` are narrowed to `f32` after the subtraction; an invalid row (a
+/// NaN or infinite coordinate) gets zeros in the cloud and NaN in the xyz,
+/// a non-finite intensity 0.
+pub(crate) fn recentre_rows(
+    n: usize,
+    origin: [f64; 3],
+    row: impl Fn(usize) -> ([f64; 3], f32) + Sync,
+) -> Result<(PointCloud, Vec<[f32; 3]>)> {
+    use crate::cloud::FIELDS;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    const ROWS: usize = 16 * 1024;
+    let mut data = vec![0f32; n * FIELDS];
+    let mut xyz = vec![[f32::NAN; 3]; n];
+    let overflow = AtomicUsize::new(usize::MAX);
+    crate::parallel::for_each_chunk_pair_mut(&mut data, ROWS * FIELDS, &mut xyz, ROWS, |c, rows, out| {
+        for (k, (cells, o)) in rows.chunks_exact_mut(FIELDS).zip(out.iter_mut()).enumerate() {
+            let i = c * ROWS + k;
+            let (p, v) = row(i);
+            if !p.iter().all(|v| v.is_finite()) {
+                continue;
+            }
+            let q = [(p[0] - origin[0]) as f32, (p[1] - origin[1]) as f32, (p[2] - origin[2]) as f32];
+            if !q.iter().all(|v| v.is_finite()) {
+                overflow.fetch_min(i, Ordering::Relaxed);
+                continue;
+            }
+            cells.copy_from_slice(&[q[0], q[1], q[2], if v.is_finite() { v } else { 0.0 }]);
+            *o = q;
+        }
+    });
+    match overflow.into_inner() {
+        usize::MAX => Ok((PointCloud::from_finite_flat(data), xyz)),
+        index => Err(Error::NonFinite { what: "points minus origin".into(), index, value: f32::INFINITY }),
     }
 }
 

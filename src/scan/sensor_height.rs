@@ -242,8 +242,38 @@ fn acceptable(p: &Plane) -> Option<f32> {
 /// frame); non-finite points are ignored. See the module docs for the
 /// method and [`SensorHeightEstimate`] for what it reports.
 pub fn estimate_sensor_height(xyz: &[[f32; 3]]) -> SensorHeightEstimate {
-    let finite = |p: &&[f32; 3]| p.iter().all(|v| v.is_finite());
-    let points = xyz.iter().filter(finite).count();
+    // Candidates: below the sensor (the ground cannot be above it), in
+    // range, bucketed by cell: a counting sort whose cells and counts are
+    // found in parallel chunks, then one serial pass places the points.
+    const ROWS: usize = 16 * 1024;
+    const CELLS: usize = RINGS * SECTORS;
+    let edges2 = ring_edges2();
+    let mut cell_ids = vec![u16::MAX; xyz.len()];
+    // Per chunk: the cells' counts, then the chunk's finite and in-range points.
+    let mut counts = vec![0u32; xyz.len().div_ceil(ROWS) * (CELLS + 2)];
+    crate::parallel::for_each_chunk_pair_mut(&mut cell_ids, ROWS, &mut counts, CELLS + 2, |c, ids, count| {
+        for (p, id) in xyz[c * ROWS..].iter().zip(ids.iter_mut()) {
+            if !p.iter().all(|v| v.is_finite()) {
+                continue;
+            }
+            count[CELLS] += 1;
+            let Some(cell) = cell_of(p[0], p[1], &edges2) else { continue };
+            count[CELLS + 1] += 1;
+            if p[2] < -MIN_HEIGHT + BAND && p[2] > -MAX_HEIGHT - 1.0 {
+                *id = cell as u16;
+                count[cell] += 1;
+            }
+        }
+    });
+    let mut start = vec![0u32; CELLS + 1];
+    let (mut points, mut range_points) = (0usize, 0usize);
+    for count in counts.chunks_exact(CELLS + 2) {
+        for c in 0..CELLS {
+            start[c + 1] += count[c];
+        }
+        points += count[CELLS] as usize;
+        range_points += count[CELLS + 1] as usize;
+    }
     let mut out = SensorHeightEstimate {
         height: None,
         plane: None,
@@ -256,31 +286,12 @@ pub fn estimate_sensor_height(xyz: &[[f32; 3]]) -> SensorHeightEstimate {
         range_points: 0,
         points,
     };
-    // Candidates: below the sensor (the ground cannot be above it), in
-    // range, bucketed by cell (a counting sort: two passes, one buffer).
-    let edges2 = ring_edges2();
-    let mut cell_ids = Vec::with_capacity(xyz.len());
-    let mut start = vec![0u32; RINGS * SECTORS + 1];
-    let mut range_points = 0usize;
-    for p in xyz.iter().filter(finite) {
-        let c = cell_of(p[0], p[1], &edges2);
-        range_points += c.is_some() as usize;
-        let below = p[2] < -MIN_HEIGHT + BAND && p[2] > -MAX_HEIGHT - 1.0;
-        let id = match c {
-            Some(c) if below => {
-                start[c + 1] += 1;
-                c as u16
-            }
-            _ => u16::MAX,
-        };
-        cell_ids.push(id);
-    }
-    for c in 0..RINGS * SECTORS {
+    for c in 0..CELLS {
         start[c + 1] += start[c];
     }
     let mut fill = start.clone();
-    let mut near = vec![[0f32; 3]; start[RINGS * SECTORS] as usize];
-    for (p, &c) in xyz.iter().filter(finite).zip(&cell_ids) {
+    let mut near = vec![[0f32; 3]; start[CELLS] as usize];
+    for (p, &c) in xyz.iter().zip(&cell_ids) {
         if c != u16::MAX {
             near[fill[c as usize] as usize] = *p;
             fill[c as usize] += 1;

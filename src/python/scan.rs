@@ -510,11 +510,8 @@ fn estimate_sensor_height(
     guard(|| {
         let raw = raw_from_array_with_invalid(points, "points")?;
         let o = origin_of(origin, &raw)?;
-        let inner = py.detach(|| -> crate::Result<SensorHeightEstimate> {
-            let (cloud, _) = raw.recentred_keeping_invalid(o)?;
-            let xyz: Vec<[f32; 3]> = (0..raw.len()).filter(|&k| raw.is_valid(k)).map(|k| cloud.xyz(k)).collect();
-            Ok(rust_estimate(&xyz))
-        })?;
+        // The estimate ignores the invalid rows, NaN in the re-centred xyz.
+        let inner = py.detach(|| raw.recentred_with_xyz(o).map(|(_, xyz)| rust_estimate(&xyz)))?;
         Ok(PySensorHeight { inner })
     })
 }

@@ -10,6 +10,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 static FORKED: AtomicBool = AtomicBool::new(false);
 
+/// Points per chunk of the per-point parallel passes (re-centring, the
+/// sensor-height cells, the ground bins' ids, fragment absorption): large
+/// enough that a chunk's work dwarfs its dispatch, small enough that two
+/// threads share a sweep evenly.
+pub(crate) const CHUNK_POINTS: usize = 16 * 1024;
+
 /// Environment variable that caps the number of worker threads.
 pub const NUM_THREADS_ENV: &str = "PTSEG_NUM_THREADS";
 

@@ -187,7 +187,7 @@ pub fn raw_from_array_with_invalid(obj: &Bound<'_, PyAny>, argument: &str) -> Py
         if let Ok(flat) = arr.as_slice() {
             // Widened in parallel chunks: a sweep's 3 MB of f64 is mostly
             // page faults, which two threads take in half the time.
-            const ROWS: usize = 16 * 1024;
+            use crate::parallel::CHUNK_POINTS as ROWS;
             let n = flat.len() / cols;
             let mut xyz = vec![[0f64; 3]; n];
             crate::parallel::for_each_chunk_mut(&mut xyz, ROWS, |c, out| {

@@ -466,7 +466,7 @@ pub fn fit_ground(xyz: &[[f32; 3]], cfg: &GroundConfig) -> Result<GroundSegmenta
     let nbins = cfg.num_bins();
     // Counting sort of the points by bin: one pass to count, one to place,
     // so every bin is a contiguous slice of `order`.
-    let chunks: Vec<&[[f32; 3]]> = xyz.chunks(16384).collect();
+    let chunks: Vec<&[[f32; 3]]> = xyz.chunks(crate::parallel::CHUNK_POINTS).collect();
     let bin_ids: Vec<u32> = crate::parallel::map(&chunks, |c| {
         c.iter().map(|p| bin_of(cfg, &layout, p[0], p[1]).unwrap_or(u32::MAX)).collect::<Vec<u32>>()
     })

@@ -245,7 +245,7 @@ pub fn estimate_sensor_height(xyz: &[[f32; 3]]) -> SensorHeightEstimate {
     // Candidates: below the sensor (the ground cannot be above it), in
     // range, bucketed by cell: a counting sort whose cells and counts are
     // found in parallel chunks, then one serial pass places the points.
-    const ROWS: usize = 16 * 1024;
+    use crate::parallel::CHUNK_POINTS as ROWS;
     const CELLS: usize = RINGS * SECTORS;
     let edges2 = ring_edges2();
     let mut cell_ids = vec![u16::MAX; xyz.len()];

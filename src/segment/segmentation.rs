@@ -234,7 +234,7 @@ impl Segmentation {
             }
         }
         let is_big: Vec<bool> = (0..self.len()).map(|k| self.segment(k).len() >= min_points).collect();
-        const CHUNK: usize = 16 * 1024;
+        use crate::parallel::CHUNK_POINTS as CHUNK;
         let r2 = radius * radius;
         // Per fragment, the nearest big segment's point within the radius;
         // ties go to the lower segment, so the result depends on neither

@@ -165,8 +165,8 @@ pub(crate) fn recentre_rows(
     row: impl Fn(usize) -> ([f64; 3], f32) + Sync,
 ) -> Result<(PointCloud, Vec<[f32; 3]>)> {
     use crate::cloud::FIELDS;
+    use crate::parallel::CHUNK_POINTS as ROWS;
     use std::sync::atomic::{AtomicUsize, Ordering};
-    const ROWS: usize = 16 * 1024;
     let mut data = vec![0f32; n * FIELDS];
     let mut xyz = vec![[f32::NAN; 3]; n];
     let overflow = AtomicUsize::new(usize::MAX);

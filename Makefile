@@ -6,7 +6,7 @@ SHARED ?= ../shared
 MATURIN := "maturin>=1.9,<2"
 
 .PHONY: all install install-test dev demo test test-rust test-onnx test-python test-training test-slow test-wheel test-sdist \
-	install-training lint lint-rust lint-python lint-workflows msrv doc docs format format-check bench bench-python \
+	install-training lint lint-rust lint-python lint-workflows msrv doc docs format format-check bench bench-python bench-scan \
 	bench-model dist-tools wheel sdist check-crate fuzz test-open3d clean
 
 all: format lint test
@@ -146,6 +146,12 @@ bench-python:
 	$(BENCH_VENV)/bin/python -m pip install --quiet ".[bench]"
 	@ldconfig -p | grep -q libusb-1.0 || echo "note: open3d needs libusb-1.0 (apt-get install libusb-1.0-0); it is skipped without it"
 	$(BENCH_VENV)/bin/python benches/python/bench_hierarchy.py
+
+# segment_scan against the sweep peers, on the release wheel users get.
+bench-scan:
+	test -x $(BENCH_VENV)/bin/python || $(PYTHON) -m venv $(BENCH_VENV)
+	$(BENCH_VENV)/bin/python -m pip install --quiet ".[bench]"
+	$(BENCH_VENV)/bin/python benches/python/bench_scan.py
 
 # Distribution: one abi3 wheel for every CPython >= 3.10, and the sdist,
 # built with the pinned tools of requirements-dist.txt in $(DIST_VENV).

@@ -1,8 +1,15 @@
 """`segment_scan` speed on the shared raw KITTI sweeps, its stage split, and
 the peers on the same sweeps in the same run.
 
-Per sweep, `--repeat` rounds; each round runs every method once, in turn,
-so a change in the machine's load touches them all alike. Printed per sweep:
+Per sweep, every method runs once to warm up and then `--repeat` times in
+a row, the methods in turn (the order rotates from sweep to sweep), so each
+is timed as a user running it on a stream of sweeps sees it, and a change
+in the machine's load over a few seconds touches them all alike. With
+`--interleave`, each of `--repeat` rounds runs every method once instead:
+each call then follows another method's, whose memory traffic has evicted
+its caches (TRAVEL's slows the `segment_scan` call after it by 10-20 %;
+see `benches/README.md`), so both figures are worth printing. Printed per
+sweep:
 the median of `segment_scan` with its defaults (embedded sweep model) and
 the stage split of its median run (crop = re-centring and crops,
 sensor_height = the sensor-height estimate, ground = the ground model's
@@ -24,7 +31,12 @@ search), the scored nodes; and the median of each peer:
 Then the median over sweeps of each, and segment_scan's ratio to each peer.
 
     .venv/bin/python benches/python/bench_scan.py [--kitti DIR] [--repeat N]
-        [--model PATH] [--threads N] [--spin] [--no-peers] [segment_scan options as k=v ...]
+        [--model PATH] [--threads N] [--spin] [--no-peers] [--interleave]
+        [segment_scan options as k=v ...]
+
+Time the wheel users get (a release build: `make bench-scan` installs it
+into `.venv-bench` with the peers and runs this script); `make dev`'s
+editable build is built for fast rebuilds and runs a few per cent slower.
 
 `--threads` sets onnxruntime's intra-op threads, `--spin` lets its idle
 threads busy-wait (off by default; see `OnnxScorer`). Extra `k=v` arguments
@@ -146,6 +158,9 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--no-peers", action="store_true", help="time segment_scan alone")
     ap.add_argument("--baseline", action="store_true", help="also time segment_scan with the previous defaults")
+    ap.add_argument(
+        "--interleave", action="store_true", help="one call of each method per round instead of a block per method"
+    )
     ap.add_argument("options", nargs="*", help="segment_scan options, k=v")
     args = ap.parse_args()
     kitti = Path(args.kitti)
@@ -178,20 +193,31 @@ def main() -> None:
     )
     per_method: dict[str, list[float]] = {m: [] for m in methods}
     per_stage: dict[str, list[float]] = {k: [] for k in STAGES}
-    for frame in ptseg_rs.KittiDataset(kitti):
+    print(f"timing: {'one call of each method per round' if args.interleave else 'a block of calls per method'}")
+    for f, frame in enumerate(ptseg_rs.KittiDataset(kitti)):
         pts = frame.points
-        for fn in methods.values():
-            fn(pts)  # warm-up
+        names = list(methods)
+        names = names[f % len(names) :] + names[: f % len(names)]
         times: dict[str, list[float]] = {m: [] for m in methods}
         runs = []
-        for _ in range(args.repeat):
-            for name, fn in methods.items():
-                t0 = time.perf_counter()
-                res = fn(pts)
-                dt = time.perf_counter() - t0
-                times[name].append(dt)
-                if name == "segment_scan":
-                    runs.append((dt, res.stats))  # type: ignore[attr-defined]
+
+        if args.interleave:
+            for name in names:
+                methods[name](pts)  # warm-up
+            schedule = [name for _ in range(args.repeat) for name in names]
+        else:
+            schedule = [name for name in names for _ in range(args.repeat + 1)]
+        warm: set[str] = set(methods) if args.interleave else set()
+        for name in schedule:
+            t0 = time.perf_counter()
+            res = methods[name](pts)
+            dt = time.perf_counter() - t0
+            if name not in warm:
+                warm.add(name)  # the block's first call warms it up
+                continue
+            times[name].append(dt)
+            if name == "segment_scan":
+                runs.append((dt, res.stats))  # type: ignore[attr-defined]
         runs.sort(key=lambda r: r[0])
         wall, stats = runs[len(runs) // 2]
         split = ", ".join(f"{k[:-2]} {stats[k] * 1e3:.1f}" for k in STAGES)

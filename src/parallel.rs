@@ -138,3 +138,54 @@ where
     }
     (a(), b())
 }
+
+/// `items` work items (the segments of a scorer's batch) cut into `(start,
+/// len)` chunks of at most `size`, as even as they come, their count a
+/// multiple of `workers` (when there are that many items): worker `k` takes
+/// chunks `k, k + workers, ...`, so every worker gets the same number of
+/// items, give or take one per chunk. Cut by `size` alone, 300 segments in
+/// chunks of 64 on 2 workers leave one worker 172 and the other 128.
+#[cfg_attr(not(feature = "onnx"), allow(dead_code))]
+pub(crate) fn balanced_chunks(items: usize, size: usize, workers: usize) -> Vec<(usize, usize)> {
+    let (size, workers) = (size.max(1), workers.max(1));
+    let count = items.div_ceil(size).div_ceil(workers).saturating_mul(workers).min(items);
+    let mut chunks = Vec::with_capacity(count);
+    let mut start = 0;
+    for c in 0..count {
+        let n = items / count + usize::from(c < items % count);
+        chunks.push((start, n));
+        start += n;
+    }
+    chunks
+}
+
+#[cfg(test)]
+mod tests {
+    use super::balanced_chunks;
+
+    #[test]
+    fn balanced_chunks_cover_the_items_evenly() {
+        for items in 0..300 {
+            for size in [1, 7, 64] {
+                for workers in 1..5 {
+                    let chunks = balanced_chunks(items, size, workers);
+                    let mut next = 0;
+                    for &(s, n) in &chunks {
+                        assert_eq!(s, next, "{items} {size} {workers}");
+                        assert!((1..=size).contains(&n), "{items} {size} {workers}: {n}");
+                        next += n;
+                    }
+                    assert_eq!(next, items);
+                    let (lo, hi) = (chunks.iter().map(|c| c.1).min(), chunks.iter().map(|c| c.1).max());
+                    assert!(hi.unwrap_or(0) - lo.unwrap_or(0) <= 1, "{items} {size} {workers}: {chunks:?}");
+                    if items.div_ceil(size).div_ceil(workers) * workers <= items {
+                        assert_eq!(chunks.len() % workers, 0, "{items} {size} {workers}");
+                    }
+                    // No more chunks than the size and the workers ask for.
+                    assert!(chunks.len() <= items.div_ceil(size).div_ceil(workers) * workers);
+                }
+            }
+        }
+        assert_eq!(balanced_chunks(300, 64, 2), vec![(0, 50), (50, 50), (100, 50), (150, 50), (200, 50), (250, 50)]);
+    }
+}

@@ -13,7 +13,10 @@ together) and the ratio to the default, plus the sampling indices alone.
 * `one chunk at a time`: `workers=1`, onnxruntime's own intra-op threads
   (the scorer before side-by-side chunks);
 * `one chunk at a time, 1 thread`: `workers=1, threads=1`;
-* `chunk N`: the default with chunks of N segments.
+* `chunk N`: the default with chunks of N segments;
+* `chunks cut by size alone`: the default's chunks before they were
+  balanced over the workers (full chunks of 64 and one short one, so on 2
+  workers one worker may get a chunk more than the other).
 
     .venv/bin/python benches/python/bench_scoring.py [--kitti DIR] [--repeat N] [--model PATH]
 """
@@ -49,6 +52,24 @@ class Recorder:
         return self.scorer(x)
 
 
+class SizeCut:
+    """A scorer whose chunks are cut by the chunk size alone, not balanced
+    over the workers (the scorer's rule before balancing)."""
+
+    def __init__(self, scorer: ptseg_rs.OnnxScorer) -> None:
+        self.scorer = scorer
+
+    def __call__(self, x: np.ndarray) -> Any:
+        import ptseg_rs.onnx as onnx
+
+        balanced = onnx._balanced_chunks
+        onnx._balanced_chunks = lambda n, size, _w: [(s, min(size, n - s)) for s in range(0, n, size)]
+        try:
+            return self.scorer(x)
+        finally:
+            onnx._balanced_chunks = balanced
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--kitti", default=str(SHARED / "data" / "kitti" / "training"))
@@ -70,6 +91,7 @@ def main() -> None:
         "one chunk at a time, 1 thread": ptseg_rs.OnnxScorer(path, workers=1, threads=1),
         "chunk 32": ptseg_rs.OnnxScorer(path, chunk_size=32),
         "chunk 128": ptseg_rs.OnnxScorer(path, chunk_size=128),
+        "chunks cut by size alone": SizeCut(ptseg_rs.OnnxScorer(path)),
     }
     sampling = variants["default"].sampling
     spent = dict.fromkeys([*variants, "sampling indices alone"], 0.0)
@@ -87,7 +109,7 @@ def main() -> None:
                 ptseg_rs.sampling_indices(x, sampling)
                 spent["sampling indices alone"] += time.perf_counter() - t0
     segments = args.repeat * sum(len(x) for x in batches)
-    w = variants["default"].workers
+    w = ptseg_rs.OnnxScorer(path).workers
     print(
         f"model {Path(path).name}: {len(batches)} batches, {sum(len(x) for x in batches)} segments, "
         f"{os.cpu_count()} CPUs, default {w} workers, load {os.getloadavg()[0]:.1f}"

@@ -29,6 +29,21 @@ _WAVE_CHUNKS = 4
 _FLOAT_TYPES = ("tensor(float)", "tensor(float16)", "tensor(double)")
 
 
+def _balanced_chunks(items: int, size: int, workers: int) -> list[tuple[int, int]]:
+    """``items`` segments cut into ``(start, len)`` chunks of at most
+    ``size``, as even as they come, their count a multiple of ``workers``
+    (when there are that many items), so the workers get the same number of
+    segments give or take one per chunk (the Rust scorer's rule)."""
+    wanted = -(-items // size)  # ceil(items / size)
+    count = min(-(-wanted // workers) * workers, items)
+    chunks, start = [], 0
+    for c in range(count):
+        n = items // count + (c < items % count)
+        chunks.append((start, n))
+        start += n
+    return chunks
+
+
 def _positive_or_none(name: str, value: int | None) -> int | None:
     if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
         raise InvalidArgumentError(f"{name}: expected a positive int or None, got {value!r}")
@@ -244,7 +259,8 @@ class OnnxScorer:
         # intermediates (about 130 KB per segment for the embedded models)
         # then stay in cache. A fixed batch size is a chunk that must be full.
         size = fixed if fixed is not None else self.chunk_size
-        if size is None or x.shape[0] == size or (fixed is None and x.shape[0] < size):
+        # A dynamic batch of one chunk is still split over the workers.
+        if size is None or (x.shape[0] == size if fixed is not None else self.workers == 1 and x.shape[0] <= size):
             return self._run(x, self._indices(x))
         parts = []
         # In waves of a few chunks per worker: the wave's sampling indices
@@ -256,8 +272,11 @@ class OnnxScorer:
             xs = x[w0 : w0 + wave]
             idx = self._indices(xs)
             chunks = []
-            for start in range(0, xs.shape[0], size):
-                n = min(size, xs.shape[0] - start)
+            if fixed is not None:
+                cuts = [(s, min(size, xs.shape[0] - s)) for s in range(0, xs.shape[0], size)]
+            else:
+                cuts = _balanced_chunks(xs.shape[0], size, self.workers)
+            for start, n in cuts:
                 take = {k: a[start : start + n] for k, a in idx.items()}
                 chunk = xs[start : start + n]
                 if fixed is not None and n < size:

@@ -159,12 +159,33 @@ def test_onnx_workers_give_the_same_scores():
     for kw in ({"workers": 2}, {"workers": 3, "chunk_size": 7}, {"workers": 8}, {}):
         s = OnnxScorer(path, **kw)
         np.testing.assert_allclose(s(x), base, atol=1e-6)
+        # Batches of one chunk or less are split over the workers too.
+        for n in (1, 2, 5, 64, 65):
+            np.testing.assert_allclose(s(x[:n]), base[:n], atol=1e-6)
     assert OnnxScorer(path).workers == ptseg_rs.num_threads()
     assert OnnxScorer(path, threads=2).workers == 1
     assert "workers=" in repr(OnnxScorer(path, workers=2))
     for bad in (0, -1, 1.5, True):
         with pytest.raises(ValueError, match="workers"):
             OnnxScorer(path, workers=bad)
+
+
+def test_onnx_chunks_are_balanced_over_the_workers():
+    from ptseg_rs.onnx import _balanced_chunks
+
+    assert _balanced_chunks(300, 64, 2) == [(s, 50) for s in range(0, 300, 50)]
+    assert _balanced_chunks(0, 64, 2) == []
+    for items in range(0, 200, 7):
+        for size, workers in ((64, 1), (64, 2), (7, 3), (1, 2)):
+            chunks = _balanced_chunks(items, size, workers)
+            assert [s for s, _ in chunks] == list(np.cumsum([0] + [n for _, n in chunks])[:-1])
+            assert sum(n for _, n in chunks) == items
+            assert all(1 <= n <= size for _, n in chunks)
+            if chunks:
+                assert max(n for _, n in chunks) - min(n for _, n in chunks) <= 1
+            wanted = -(-items // size)
+            if -(-wanted // workers) * workers <= items:
+                assert len(chunks) % workers == 0
 
 
 def test_onnx_workers_in_a_forked_child():

@@ -336,9 +336,12 @@ impl Objectness for OnnxScorer {
         if items == 0 {
             return Ok(Vec::new());
         }
-        let size = self.signature.batch_size.or(self.chunk_size).unwrap_or(items);
         let w = p * 3;
-        let chunks: Vec<(usize, usize)> = (0..items).step_by(size).map(|s| (s, size.min(items - s))).collect();
+        let chunks = match self.signature.batch_size {
+            // A fixed batch is fed whole chunks (the last one padded).
+            Some(b) => (0..items).step_by(b).map(|s| (s, b.min(items - s))).collect(),
+            None => crate::parallel::balanced_chunks(items, self.chunk_size.unwrap_or(items), self.sessions.len()),
+        };
         let (sig, name) = (&self.signature, self.name.as_str());
         let workers = self.sessions.len().min(chunks.len());
         if workers <= 1 {

@@ -160,16 +160,19 @@ fn ring_edges2() -> [f32; RINGS + 1] {
     e
 }
 
-/// Which cell of the grid holds `(x, y)`, if any (`edges2`: [`ring_edges2`]).
-/// Squared ranges and a polynomial azimuth: this runs for every point.
-fn cell_of(x: f32, y: f32, edges2: &[f32; RINGS + 1]) -> Option<usize> {
-    let r2 = x * x + y * y;
-    if !(r2 >= edges2[0] && r2 < edges2[RINGS]) {
-        return None;
-    }
+/// Whether the squared xy range `r2` lies in the grid (`edges2`:
+/// [`ring_edges2`]).
+fn in_grid(r2: f32, edges2: &[f32; RINGS + 1]) -> bool {
+    r2 >= edges2[0] && r2 < edges2[RINGS]
+}
+
+/// The cell of the grid holding `(x, y)`, whose squared range `r2` is
+/// [`in_grid`]. Squared ranges and a polynomial azimuth: this runs for
+/// every point below the sensor.
+fn cell_of(x: f32, y: f32, r2: f32, edges2: &[f32; RINGS + 1]) -> usize {
     let ring = edges2[1..RINGS].iter().take_while(|&&e| e <= r2).count();
     let sector = ((azimuth(x, y) / std::f32::consts::TAU) * SECTORS as f32) as usize;
-    Some(ring * SECTORS + sector.min(SECTORS - 1))
+    ring * SECTORS + sector.min(SECTORS - 1)
 }
 
 /// The plane through three points with its normal up, `None` when they are
@@ -257,9 +260,14 @@ pub fn estimate_sensor_height(xyz: &[[f32; 3]]) -> SensorHeightEstimate {
                 continue;
             }
             count[CELLS] += 1;
-            let Some(cell) = cell_of(p[0], p[1], &edges2) else { continue };
+            let r2 = p[0] * p[0] + p[1] * p[1];
+            if !in_grid(r2, &edges2) {
+                continue;
+            }
             count[CELLS + 1] += 1;
+            // Only candidates need their cell (the azimuth is the cost).
             if p[2] < -MIN_HEIGHT + BAND && p[2] > -MAX_HEIGHT - 1.0 {
+                let cell = cell_of(p[0], p[1], r2, &edges2);
                 *id = cell as u16;
                 count[cell] += 1;
             }

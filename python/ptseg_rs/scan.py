@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 import time
 import warnings
@@ -93,7 +94,6 @@ class ScanSegmentation:
         labels = np.asarray(prepared.labels, dtype=np.int64)
         labels[kept] = np.asarray(seg.labels, dtype=np.int64)
         self.labels: npt.NDArray[np.int64] = labels if shape is None else labels.reshape(shape)
-        self.segments: list[npt.NDArray[np.int64]] = [kept[np.asarray(s, dtype=np.int64)] for s in seg.segments]
         self.scores: npt.NDArray[np.float32] = np.asarray(seg.scores, dtype=np.float32)
         self.origin: tuple[float, float, float] = prepared.origin
         self.segmentation = seg
@@ -101,7 +101,7 @@ class ScanSegmentation:
         self._kept_points = prepared.kept_points
         self._kept_labels = np.asarray(seg.labels, dtype=np.int64)
         stats: dict[str, float] = dict(prepared.counts)
-        stats["segments"] = len(self.segments)
+        stats["segments"] = len(seg)
         stats["prepare_s"] = prepared.ground_s
         # The split of prepare_s: re-centring and crops, the sensor-height
         # estimate, the ground model's fit, re-attachment.
@@ -122,8 +122,16 @@ class ScanSegmentation:
             stats["sensor_height_estimated"] = self.sensor_height_source == "estimated"
         self.stats = stats
 
+    @functools.cached_property
+    def segments(self) -> list[npt.NDArray[np.int64]]:
+        """Per segment, the ``int64`` input indices of its points (built on
+        first use: a sweep's few hundred arrays cost about half a
+        millisecond, which a caller of ``labels`` alone need not pay)."""
+        kept = self.kept
+        return [kept[np.asarray(s, dtype=np.int64)] for s in self.segmentation.segments]
+
     def __len__(self) -> int:
-        return len(self.segments)
+        return len(self.segmentation)
 
     @property
     def ground_mask(self) -> npt.NDArray[np.bool_]:

@@ -8,8 +8,8 @@ in the machine's load over a few seconds touches them all alike. With
 `--interleave`, each of `--repeat` rounds runs every method once instead:
 each call then follows another method's, whose memory traffic has evicted
 its caches (TRAVEL's slows the `segment_scan` call after it by 10-20 %;
-see `benches/README.md`), so both figures are worth printing. Printed per
-sweep:
+see `benches/README.md`; `--after` measures it), so both figures are worth
+printing. Printed per sweep:
 the median of `segment_scan` with its defaults (embedded sweep model) and
 the stage split of its median run (crop = re-centring and crops,
 sensor_height = the sensor-height estimate, ground = the ground model's
@@ -31,7 +31,7 @@ search), the scored nodes; and the median of each peer:
 Then the median over sweeps of each, and segment_scan's ratio to each peer.
 
     .venv/bin/python benches/python/bench_scan.py [--kitti DIR] [--repeat N]
-        [--model PATH] [--threads N] [--spin] [--no-peers] [--interleave]
+        [--model PATH] [--threads N] [--spin] [--no-peers] [--interleave | --after]
         [segment_scan options as k=v ...]
 
 Time the wheel users get (a release build: `make bench-scan` installs it
@@ -149,6 +149,31 @@ def parse_options(items: list[str]) -> dict[str, Any]:
     return out
 
 
+def time_after(methods: dict[str, Callable[[np.ndarray], object]], kitti: Path, repeat: int) -> None:
+    """`segment_scan` timed right after one call of each other method (and
+    after nothing), `repeat` times per sweep, the predecessors in turn:
+    the median over sweeps of the per-sweep medians, per predecessor."""
+    ours = methods["segment_scan"]
+    before: dict[str, Callable[[np.ndarray], object] | None] = {"nothing": None}
+    before.update({m: fn for m, fn in methods.items() if m != "segment_scan"})
+    per: dict[str, list[float]] = {m: [] for m in before}
+    for frame in ptseg_rs.KittiDataset(kitti):
+        pts = frame.points
+        ours(pts)  # warm-up
+        times: dict[str, list[float]] = {m: [] for m in before}
+        for _ in range(repeat):
+            for name, fn in before.items():
+                if fn is not None:
+                    fn(pts)
+                t0 = time.perf_counter()
+                ours(pts)
+                times[name].append(time.perf_counter() - t0)
+        for name, t in times.items():
+            per[name].append(statistics.median(t))
+    line = "; ".join(f"after {m} {statistics.median(t) * 1e3:.1f} ms" for m, t in per.items())
+    print(f"segment_scan median over {len(per['nothing'])} frames: {line}; load {os.getloadavg()[0]:.1f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--kitti", default=str(SHARED / "data" / "kitti" / "training"))
@@ -160,6 +185,11 @@ def main() -> None:
     ap.add_argument("--baseline", action="store_true", help="also time segment_scan with the previous defaults")
     ap.add_argument(
         "--interleave", action="store_true", help="one call of each method per round instead of a block per method"
+    )
+    ap.add_argument(
+        "--after",
+        action="store_true",
+        help="time segment_scan right after each other method's call instead (what a peer's call costs the next one)",
     )
     ap.add_argument("options", nargs="*", help="segment_scan options, k=v")
     args = ap.parse_args()
@@ -191,6 +221,9 @@ def main() -> None:
         f"model {Path(path).name}, options {options or 'defaults'}, spin {args.spin}, threads {args.threads}, "
         f"{os.cpu_count()} CPUs, {ptseg_rs.num_threads()} Rust threads, load {os.getloadavg()[0]:.1f}"
     )
+    if args.after:
+        time_after(methods, kitti, args.repeat)
+        return
     per_method: dict[str, list[float]] = {m: [] for m in methods}
     per_stage: dict[str, list[float]] = {k: [] for k in STAGES}
     print(f"timing: {'one call of each method per round' if args.interleave else 'a block of calls per method'}")

@@ -407,10 +407,12 @@ def _validation_folders(work: Path, names: Sequence[str]) -> dict[str, Path]:
     return {n: work / "scenes" / n for n in names if (work / "scenes" / n / "velodyne").is_dir()}
 
 
-def _report_validation(model: object, folders: dict[str, Path], out: Path | None) -> dict:
+def _report_validation(
+    model: object, folders: dict[str, Path], out: Path | None, *, seed: int = 0, votes: int = 1
+) -> dict:
     from .validate import format_report, validation_report
 
-    report = validation_report(model, folders)
+    report = validation_report(model, folders, seed=seed, votes=votes)
     print(format_report(report))
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -430,7 +432,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         raise SystemExit(f"no validation scenes under {work / 'scenes'}")
     from ptseg_rs.models import default_model_path
 
-    _report_validation(args.model or str(default_model_path()), folders, Path(args.out) if args.out else None)
+    out = Path(args.out) if args.out else None
+    _report_validation(args.model or str(default_model_path()), folders, out, seed=args.seed, votes=args.votes)
     return 0
 
 
@@ -550,6 +553,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--model", default=None, help="ONNX model (default: the embedded default.onnx)")
     s.add_argument("--sources", nargs="+", default=None, help="validation scene folders (default: all *_val)")
     s.add_argument("--out", default=None, help="also write the report as JSON here")
+    s.add_argument("--seed", type=int, default=0, help="segment's resampling seed")
+    s.add_argument("--votes", type=int, default=1, help="segment's resamplings per segment")
     s.set_defaults(func=_cmd_validate)
     return p
 

@@ -34,7 +34,9 @@ def _row(table: ptseg_rs.ErrorTable) -> dict[str, object]:
     return row
 
 
-def _tables(frames: Sequence[tuple[np.ndarray, ptseg_rs.GroundTruth]], model: object, objectives, seed: int):
+def _tables(
+    frames: Sequence[tuple[np.ndarray, ptseg_rs.GroundTruth]], model: object, objectives, seed: int, votes: int = 1
+):
     tables: dict[str, ptseg_rs.ErrorTable] = {}
 
     def add(name: str, truth: ptseg_rs.GroundTruth, labels: object) -> None:
@@ -48,7 +50,7 @@ def _tables(frames: Sequence[tuple[np.ndarray, ptseg_rs.GroundTruth]], model: ob
         scores = ptseg_rs.node_objectness(h, truth)
         for o in objectives:
             add(f"gt-{o}", truth, ptseg_rs.search_scores(h, scores, o).labels)
-            add(o, truth, ptseg_rs.segment(points, model, objective=o, seed=seed).labels)
+            add(o, truth, ptseg_rs.segment(points, model, objective=o, seed=seed, votes=votes).labels)
     return tables
 
 
@@ -70,19 +72,21 @@ def validation_report(
     *,
     objectives: Sequence[str] = ("min", "avg"),
     seed: int = 0,
+    votes: int = 1,
 ) -> dict[str, dict[str, dict[str, object]]]:
     """``{source: {method: row}}`` for each folder and ``"pooled"``; a row
     holds the total error over all objects (``all``), per class of
     `REPORT_CLASSES` and the object counts. Methods: the objectives, their
     ground-truth ceilings (``gt-min``, ``gt-avg``) and ``best EC`` (the best
-    threshold per column, which may differ between columns)."""
+    threshold per column, which may differ between columns). `seed` and
+    `votes` are `segment`'s."""
     if isinstance(model, (str, os.PathLike)) and str(model) != "geometric":
         model = ptseg_rs.OnnxScorer(model)
     report: dict[str, dict[str, dict[str, object]]] = {}
     pooled: dict[str, ptseg_rs.ErrorTable] = {}
     for name, folder in folders.items():
         frames = [f.ground_truth().foreground()[:2] for f in ptseg_rs.KittiDataset(Path(folder))]
-        tables = _tables(frames, model, objectives, seed)
+        tables = _tables(frames, model, objectives, seed, votes)
         report[name] = _summary(tables, objectives)
         for k, t in tables.items():
             pooled[k] = pooled[k].merged(t) if k in pooled else t

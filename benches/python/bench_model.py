@@ -3,6 +3,11 @@ frames, split into hierarchy, preprocessing, inference (sampling indices +
 onnxruntime) and search; and the faithful PointNet++ MSG preset's time per
 frame for comparison (needs `ptseg_training` and torch to export it).
 
+"segment ms" is `segment(points)` as users call it, the scorer's chunks
+side by side on its workers. The split comes from separate runs through a
+timing wrapper that scores each batch in one onnxruntime call on one
+thread, so its "total ms" is the one-call figure, not the user's.
+
     .venv/bin/python benches/python/bench_model.py [--kitti DIR] [--repeat N] [--faithful]
 """
 
@@ -75,22 +80,34 @@ def bench(scorer: OnnxScorer, clouds, repeat: int, objective: str) -> list[dict]
                 )
             )
         med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
-        rows.append(dict(frame=fid, points=len(points), **med))
+        walls = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            ptseg_rs.segment(points, scorer, objective=objective)
+            walls.append(time.perf_counter() - t0)
+        rows.append(dict(frame=fid, points=len(points), segment=statistics.median(walls), **med))
     return rows
 
 
 def show(title: str, rows: list[dict]) -> None:
     print(f"\n{title}")
-    print("| frame | points | segments scored | total ms | hierarchy | preprocess | sampling | onnxruntime | search |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print(
+        "| frame | points | segments scored | **segment ms** | total ms (one call) | hierarchy | preprocess | "
+        "sampling | onnxruntime | search |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(
-            f"| {r['frame']} | {r['points']} | {r['scored']:.0f} | {r['total'] * 1e3:.1f} | "
+            f"| {r['frame']} | {r['points']} | {r['scored']:.0f} | **{r['segment'] * 1e3:.1f}** | "
+            f"{r['total'] * 1e3:.1f} | "
             f"{r['hierarchy'] * 1e3:.1f} | {r['preprocess'] * 1e3:.1f} | {r['sampling'] * 1e3:.1f} | "
             f"{r['onnx'] * 1e3:.1f} | {r['search'] * 1e3:.2f} |"
         )
-    tot = [r["total"] for r in rows]
-    print(f"median over frames {statistics.median(tot) * 1e3:.1f} ms, max {max(tot) * 1e3:.1f} ms")
+    seg, tot = [r["segment"] for r in rows], [r["total"] for r in rows]
+    print(
+        f"median over frames: segment {statistics.median(seg) * 1e3:.1f} ms, max {max(seg) * 1e3:.1f} ms; "
+        f"one call per batch {statistics.median(tot) * 1e3:.1f} ms, max {max(tot) * 1e3:.1f} ms"
+    )
 
 
 def main() -> int:

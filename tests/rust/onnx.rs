@@ -108,6 +108,17 @@ fn scores_do_not_depend_on_the_workers() {
         let worst = got.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
         assert!(worst < 1e-6, "{workers} workers, chunk {chunk}: max |diff| {worst}");
     }
+    // Batches of one chunk or less are split over the workers too.
+    let mut two =
+        OnnxScorer::embedded_with(EmbeddedModel::Sweep, &OnnxOptions { workers: Some(2), ..opts.clone() }).unwrap();
+    let mut single = OnnxScorer::embedded_with(EmbeddedModel::Sweep, &one).unwrap();
+    for n in [1, 2, 5, 64, 65] {
+        let small = batch(n, 64, 5);
+        let (got, want) = (two.score(&small).unwrap(), single.score(&small).unwrap());
+        assert_eq!(got.len(), n);
+        let worst = got.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+        assert!(worst < 1e-6, "{n} segments: max |diff| {worst}");
+    }
     // The default runs one chunk per thread of the crate's budget.
     let s = OnnxScorer::embedded_with(EmbeddedModel::Sweep, &opts).unwrap();
     assert_eq!(s.workers(), ptseg_rs::num_threads());

@@ -98,8 +98,11 @@ class OnnxScorer:
     onnxruntime thread: the embedded models' layers are too small to split
     well across threads, and on 2 cores a batch of 400 segments took about
     10 ms this way against 22 ms with 2 intra-op threads on one chunk at a
-    time (``benches/README.md``). Scores do not depend on ``workers``: each
-    chunk is the same call either way.
+    time (``benches/README.md``). A dynamic batch is cut into chunks of at
+    most ``chunk_size`` as even as they come, their count a multiple of the
+    workers, so each worker gets the same share (a batch of one chunk or
+    less is split too). Scores do not depend on ``workers`` beyond float
+    rounding: each segment's score is the same call either way.
 
     Args:
         path: the ``.onnx`` file.

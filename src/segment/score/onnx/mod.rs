@@ -79,8 +79,11 @@ pub struct OnnxOptions {
     /// `None`: [`crate::num_threads`] when `threads` is not given, else 1.
     /// The embedded models' layers are too small to split well across
     /// intra-op threads: on 2 cores, side-by-side chunks scored a sweep's
-    /// nodes about 1.7x as fast (`benches/README.md`). Scores do not depend
-    /// on it: each chunk is the same call either way.
+    /// nodes about 1.7x as fast (`benches/README.md`). A dynamic batch is
+    /// cut into chunks of at most `chunk_size`, as even as they come and a
+    /// multiple of the workers in number, so each worker gets the same
+    /// share (a batch of one chunk or less is split too). Scores do not
+    /// depend on it beyond float rounding.
     pub workers: Option<usize>,
     /// Let idle intra-op threads busy-wait for work. Off by default: they
     /// would compete with the clustering and preprocessing for the cores.

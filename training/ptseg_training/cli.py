@@ -408,11 +408,17 @@ def _validation_folders(work: Path, names: Sequence[str]) -> dict[str, Path]:
 
 
 def _report_validation(
-    model: object, folders: dict[str, Path], out: Path | None, *, seed: int = 0, votes: int = 1
+    model: object,
+    folders: dict[str, Path],
+    out: Path | None,
+    *,
+    seed: int = 0,
+    votes: int = 1,
+    options: dict[str, object] | None = None,
 ) -> dict:
     from .validate import format_report, validation_report
 
-    report = validation_report(model, folders, seed=seed, votes=votes)
+    report = validation_report(model, folders, seed=seed, votes=votes, options=options)
     print(format_report(report))
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -433,7 +439,13 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     from ptseg_rs.models import default_model_path
 
     out = Path(args.out) if args.out else None
-    _report_validation(args.model or str(default_model_path()), folders, out, seed=args.seed, votes=args.votes)
+    options: dict[str, object] = {}
+    if args.min_points is not None:
+        options["min_points"] = args.min_points
+    if args.small_score is not None:
+        options["small_score"] = args.small_score
+    model = args.model or str(default_model_path())
+    _report_validation(model, folders, out, seed=args.seed, votes=args.votes, options=options)
     return 0
 
 
@@ -555,6 +567,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default=None, help="also write the report as JSON here")
     s.add_argument("--seed", type=int, default=0, help="segment's resampling seed")
     s.add_argument("--votes", type=int, default=1, help="segment's resamplings per segment")
+    s.add_argument("--min-points", type=int, default=None, help="segment's min_points (default: its own)")
+    s.add_argument(
+        "--small-score", type=float, default=None, help="score of nodes under min_points (default: the model's)"
+    )
     s.set_defaults(func=_cmd_validate)
     return p
 

@@ -35,7 +35,12 @@ def _row(table: ptseg_rs.ErrorTable) -> dict[str, object]:
 
 
 def _tables(
-    frames: Sequence[tuple[np.ndarray, ptseg_rs.GroundTruth]], model: object, objectives, seed: int, votes: int = 1
+    frames: Sequence[tuple[np.ndarray, ptseg_rs.GroundTruth]],
+    model: object,
+    objectives,
+    seed: int,
+    votes: int = 1,
+    options: Mapping[str, object] | None = None,
 ):
     tables: dict[str, ptseg_rs.ErrorTable] = {}
 
@@ -50,7 +55,8 @@ def _tables(
         scores = ptseg_rs.node_objectness(h, truth)
         for o in objectives:
             add(f"gt-{o}", truth, ptseg_rs.search_scores(h, scores, o).labels)
-            add(o, truth, ptseg_rs.segment(points, model, objective=o, seed=seed, votes=votes).labels)
+            seg = ptseg_rs.segment(points, model, objective=o, seed=seed, votes=votes, **(options or {}))
+            add(o, truth, seg.labels)
     return tables
 
 
@@ -73,20 +79,22 @@ def validation_report(
     objectives: Sequence[str] = ("min", "avg"),
     seed: int = 0,
     votes: int = 1,
+    options: Mapping[str, object] | None = None,
 ) -> dict[str, dict[str, dict[str, object]]]:
     """``{source: {method: row}}`` for each folder and ``"pooled"``; a row
     holds the total error over all objects (``all``), per class of
     `REPORT_CLASSES` and the object counts. Methods: the objectives, their
     ground-truth ceilings (``gt-min``, ``gt-avg``) and ``best EC`` (the best
-    threshold per column, which may differ between columns). `seed` and
-    `votes` are `segment`'s."""
+    threshold per column, which may differ between columns). `seed`,
+    `votes` and `options` (more keywords, ``min_points``, ``small_score``,
+    ...) are `segment`'s."""
     if isinstance(model, (str, os.PathLike)) and str(model) != "geometric":
         model = ptseg_rs.OnnxScorer(model)
     report: dict[str, dict[str, dict[str, object]]] = {}
     pooled: dict[str, ptseg_rs.ErrorTable] = {}
     for name, folder in folders.items():
         frames = [f.ground_truth().foreground()[:2] for f in ptseg_rs.KittiDataset(Path(folder))]
-        tables = _tables(frames, model, objectives, seed, votes)
+        tables = _tables(frames, model, objectives, seed, votes, options)
         report[name] = _summary(tables, objectives)
         for k, t in tables.items():
             pooled[k] = pooled[k].merged(t) if k in pooled else t

@@ -373,3 +373,11 @@ def test_validation_report_per_class(tmp_path):
         assert all(method[k] is None or 0.0 <= method[k] <= 100.0 for k in ("all", "Car", "Pedestrian"))
     assert rows["best EC"]["all_threshold"].startswith("EC(")
     assert "| avg |" in format_report(report)
+    # segment's own keywords pass through: the same as calling it with them.
+    base = validation_report("geometric", {"val": tmp_path / "val"}, seed=1, votes=2, options={"min_points": 15})
+    frames = [f.ground_truth().foreground()[:2] for f in ptseg_rs.KittiDataset(tmp_path / "val")]
+    table = ptseg_rs.ErrorTable()
+    for points, truth in frames:
+        seg = ptseg_rs.segment(points, "geometric", objective="avg", seed=1, votes=2, min_points=15)
+        table = table.merged(ptseg_rs.error_table(truth, np.asarray(seg.labels, np.int64)))
+    assert base["pooled"]["avg"]["all"] == table.all["total"]

@@ -233,20 +233,18 @@ def main() -> None:
         names = names[f % len(names) :] + names[: f % len(names)]
         times: dict[str, list[float]] = {m: [] for m in methods}
         runs = []
-
+        # A method's first call warms it up and is not timed.
         if args.interleave:
-            for name in names:
-                methods[name](pts)  # warm-up
-            schedule = [name for _ in range(args.repeat) for name in names]
+            schedule = [name for _ in range(args.repeat + 1) for name in names]
         else:
             schedule = [name for name in names for _ in range(args.repeat + 1)]
-        warm: set[str] = set(methods) if args.interleave else set()
+        warm: set[str] = set()
         for name in schedule:
             t0 = time.perf_counter()
             res = methods[name](pts)
             dt = time.perf_counter() - t0
             if name not in warm:
-                warm.add(name)  # the block's first call warms it up
+                warm.add(name)
                 continue
             times[name].append(dt)
             if name == "segment_scan":

@@ -109,7 +109,7 @@ def main() -> None:
                 ptseg_rs.sampling_indices(x, sampling)
                 spent["sampling indices alone"] += time.perf_counter() - t0
     segments = args.repeat * sum(len(x) for x in batches)
-    w = ptseg_rs.OnnxScorer(path).workers
+    w = variants["default"].workers
     print(
         f"model {Path(path).name}: {len(batches)} batches, {sum(len(x) for x in batches)} segments, "
         f"{os.cpu_count()} CPUs, default {w} workers, load {os.getloadavg()[0]:.1f}"

@@ -92,14 +92,14 @@ class ScanSegmentation:
         # The prepared scan is segment_scan's own and goes with this call:
         # its label array (a fresh int64 array) is filled in place.
         labels = np.asarray(prepared.labels, dtype=np.int64)
-        labels[kept] = np.asarray(seg.labels, dtype=np.int64)
+        self._kept_labels = np.asarray(seg.labels, dtype=np.int64)
+        labels[kept] = self._kept_labels
         self.labels: npt.NDArray[np.int64] = labels if shape is None else labels.reshape(shape)
         self.scores: npt.NDArray[np.float32] = np.asarray(seg.scores, dtype=np.float32)
         self.origin: tuple[float, float, float] = prepared.origin
         self.segmentation = seg
         self.kept: npt.NDArray[np.int64] = np.asarray(kept, dtype=np.int64)
         self._kept_points = prepared.kept_points
-        self._kept_labels = np.asarray(seg.labels, dtype=np.int64)
         stats: dict[str, float] = dict(prepared.counts)
         stats["segments"] = len(seg)
         stats["prepare_s"] = prepared.ground_s

@@ -413,12 +413,11 @@ def _report_validation(
     out: Path | None,
     *,
     seed: int = 0,
-    votes: int = 1,
     options: dict[str, object] | None = None,
 ) -> dict:
     from .validate import format_report, validation_report
 
-    report = validation_report(model, folders, seed=seed, votes=votes, options=options)
+    report = validation_report(model, folders, seed=seed, options=options)
     print(format_report(report))
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -439,13 +438,10 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     from ptseg_rs.models import default_model_path
 
     out = Path(args.out) if args.out else None
-    options: dict[str, object] = {}
-    if args.min_points is not None:
-        options["min_points"] = args.min_points
-    if args.small_score is not None:
-        options["small_score"] = args.small_score
+    given = {"votes": args.votes, "min_points": args.min_points, "small_score": args.small_score}
+    options: dict[str, object] = {k: v for k, v in given.items() if v is not None}
     model = args.model or str(default_model_path())
-    _report_validation(model, folders, out, seed=args.seed, votes=args.votes, options=options)
+    _report_validation(model, folders, out, seed=args.seed, options=options)
     return 0
 
 
@@ -566,7 +562,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--sources", nargs="+", default=None, help="validation scene folders (default: all *_val)")
     s.add_argument("--out", default=None, help="also write the report as JSON here")
     s.add_argument("--seed", type=int, default=0, help="segment's resampling seed")
-    s.add_argument("--votes", type=int, default=1, help="segment's resamplings per segment")
+    s.add_argument("--votes", type=int, default=None, help="segment's resamplings per segment (default: its own)")
     s.add_argument("--min-points", type=int, default=None, help="segment's min_points (default: its own)")
     s.add_argument(
         "--small-score", type=float, default=None, help="score of nodes under min_points (default: the model's)"

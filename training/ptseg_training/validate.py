@@ -39,7 +39,6 @@ def _tables(
     model: object,
     objectives,
     seed: int,
-    votes: int = 1,
     options: Mapping[str, object] | None = None,
 ):
     tables: dict[str, ptseg_rs.ErrorTable] = {}
@@ -55,7 +54,7 @@ def _tables(
         scores = ptseg_rs.node_objectness(h, truth)
         for o in objectives:
             add(f"gt-{o}", truth, ptseg_rs.search_scores(h, scores, o).labels)
-            seg = ptseg_rs.segment(points, model, objective=o, seed=seed, votes=votes, **(options or {}))
+            seg = ptseg_rs.segment(points, model, objective=o, seed=seed, **(options or {}))
             add(o, truth, seg.labels)
     return tables
 
@@ -78,15 +77,14 @@ def validation_report(
     *,
     objectives: Sequence[str] = ("min", "avg"),
     seed: int = 0,
-    votes: int = 1,
     options: Mapping[str, object] | None = None,
 ) -> dict[str, dict[str, dict[str, object]]]:
     """``{source: {method: row}}`` for each folder and ``"pooled"``; a row
     holds the total error over all objects (``all``), per class of
     `REPORT_CLASSES` and the object counts. Methods: the objectives, their
     ground-truth ceilings (``gt-min``, ``gt-avg``) and ``best EC`` (the best
-    threshold per column, which may differ between columns). `seed`,
-    `votes` and `options` (more keywords, ``min_points``, ``small_score``,
+    threshold per column, which may differ between columns). `seed` and
+    `options` (more keywords: ``votes``, ``min_points``, ``small_score``,
     ...) are `segment`'s."""
     if isinstance(model, (str, os.PathLike)) and str(model) != "geometric":
         model = ptseg_rs.OnnxScorer(model)
@@ -94,7 +92,7 @@ def validation_report(
     pooled: dict[str, ptseg_rs.ErrorTable] = {}
     for name, folder in folders.items():
         frames = [f.ground_truth().foreground()[:2] for f in ptseg_rs.KittiDataset(Path(folder))]
-        tables = _tables(frames, model, objectives, seed, votes, options)
+        tables = _tables(frames, model, objectives, seed, options)
         report[name] = _summary(tables, objectives)
         for k, t in tables.items():
             pooled[k] = pooled[k].merged(t) if k in pooled else t

@@ -374,7 +374,7 @@ def test_validation_report_per_class(tmp_path):
     assert rows["best EC"]["all_threshold"].startswith("EC(")
     assert "| avg |" in format_report(report)
     # segment's own keywords pass through: the same as calling it with them.
-    base = validation_report("geometric", {"val": tmp_path / "val"}, seed=1, votes=2, options={"min_points": 15})
+    base = validation_report("geometric", {"val": tmp_path / "val"}, seed=1, options={"votes": 2, "min_points": 15})
     frames = [f.ground_truth().foreground()[:2] for f in ptseg_rs.KittiDataset(tmp_path / "val")]
     table = ptseg_rs.ErrorTable()
     for points, truth in frames:

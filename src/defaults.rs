@@ -59,6 +59,16 @@ pub const SWEEP_SEGMENT_COST: f32 = 0.08;
 /// validation sweeps among 0.5-1.5 by a rule written before the runs.
 pub const SWEEP_FRAGMENT_RADIUS: f32 = 1.5;
 
+/// The sweep hierarchy's bases (m): a kept point less than this above the
+/// ground model's plane links only through higher points
+/// ([`crate::SegmentOptions::base_height`]; chosen on validation sweeps,
+/// `benches/README.md`). 0 turns bases off.
+pub const SWEEP_BASE_HEIGHT: f32 = 0.0;
+
+/// How far (m) a base looks for the raised point it follows
+/// ([`crate::SegmentOptions::base_radius`]).
+pub const SWEEP_BASE_RADIUS: f32 = 0.0;
+
 /// Sweep size gate (m): a node whose horizontal extent (the diagonal of its
 /// axis-aligned xy box) exceeds this is no object; it gets score 0 without
 /// being shown to the model.

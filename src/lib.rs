@@ -144,7 +144,7 @@ mod python;
 pub use cloud::{check_finite, PointCloud, FIELDS};
 pub use defaults::{
     DEFAULT_EPS, DEFAULT_MIN_POINTS, DEFAULT_NUM_POINTS, DEFAULT_Z_SCALE, REATTACH_FLOOR_HEIGHT, REATTACH_FLOOR_RADIUS,
-    REATTACH_HEIGHT, REATTACH_RADIUS, SWEEP_EPS, SWEEP_FRAGMENT_RADIUS, SWEEP_MAX_EXTENT, SWEEP_MAX_HEIGHT,
+    REATTACH_HEIGHT, REATTACH_RADIUS, SWEEP_BASE_HEIGHT, SWEEP_BASE_RADIUS, SWEEP_EPS, SWEEP_FRAGMENT_RADIUS, SWEEP_MAX_EXTENT, SWEEP_MAX_HEIGHT,
     SWEEP_MIN_POINTS, SWEEP_OBJECTIVE, SWEEP_SEGMENT_COST, SWEEP_SHARE_RATIO, SWEEP_Z_SCALE,
 };
 pub use error::{Error, Result};
@@ -192,7 +192,7 @@ pub use scan::sensor_height::{estimate_sensor_height, SensorHeightEstimate};
 pub use segment::cluster::{euclidean_clusters, euclidean_clusters_with, ClusterMethod};
 pub use segment::features::{preprocess, FeatureConfig, Features};
 pub use segment::hierarchy::{Hierarchy, HierarchyBuilder};
-pub use segment::pipeline::{segment, segment_tree, segment_with_hierarchy, SegmentOptions};
+pub use segment::pipeline::{segment, segment_tree, segment_with_heights, segment_with_hierarchy, SegmentOptions};
 pub use segment::sampling::{
     ball_query, farthest_point_sample, sample_batch, sample_item, SaLevel, SampledBatch, SamplingConfig,
 };

@@ -927,6 +927,10 @@ SWEEP_SHARE_RATIO: float
 SWEEP_SEGMENT_COST: float
 #: `segment_scan`'s reach (m) for fragments to join a larger segment.
 SWEEP_FRAGMENT_RADIUS: float
+#: `segment_scan`'s bases: kept points less than this above the ground (m) link only through higher ones (0: none).
+SWEEP_BASE_HEIGHT: float
+#: `segment_scan`'s reach (m) for a base to find the raised point it follows.
+SWEEP_BASE_RADIUS: float
 #: Ground re-attachment: least height above the plane of a candidate (m).
 REATTACH_HEIGHT: float
 #: Ground re-attachment: reach to a non-ground point (m); 0 disables it.
@@ -1071,6 +1075,9 @@ def segment(
     share_ratio: float = 0.0,
     segment_cost: float = 0.0,
     fragment_radius: float = 0.0,
+    heights: npt.ArrayLike | None = None,
+    base_height: float = 0.0,
+    base_radius: float = 0.0,
 ) -> Segmentation:
     """The pipeline behind `ptseg_rs.segment` (which documents the options);
     `scorer` must be a callable or None (geometric scorer)."""
@@ -1432,6 +1439,10 @@ class PreparedScan:
     @property
     def kept_points(self) -> npt.NDArray[np.float32]:
         """(K, 3) the kept points, re-centred (origin subtracted)."""
+    @property
+    def kept_heights(self) -> npt.NDArray[np.float32] | None:
+        """(K,) the kept points' heights above the ground model (m), or None
+        without ground removal."""
     @property
     def counts(self) -> dict[str, int]:
         """input, invalid, cropped_range, cropped_height, ground, kept (input is

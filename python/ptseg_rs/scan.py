@@ -196,6 +196,8 @@ def segment_scan(
     share_ratio: float = _D["share_ratio"],
     segment_cost: float | None = None,
     fragment_radius: float = _D["fragment_radius"],
+    base_height: float = _D["base_height"],
+    base_radius: float = _D["base_radius"],
     **segment_options: Any,
 ) -> ScanSegmentation:
     """Segments a raw LiDAR sweep: re-centring, crops, ground removal (with
@@ -251,6 +253,10 @@ def segment_scan(
             segment under ``min_points`` points joins the segment of its
             nearest point within ``SWEEP_FRAGMENT_RADIUS`` (m) that belongs
             to a larger one.
+        base_height, base_radius: as for `segment`, on the kept points'
+            heights above the ground model (``SWEEP_BASE_HEIGHT`` and
+            ``SWEEP_BASE_RADIUS``; without ground removal there are no
+            heights and no bases).
         segment_cost: as for `segment`; ``None`` (the default) takes
             ``SWEEP_SEGMENT_COST`` with ``objective="sum"`` and 0 with the
             others. With ``objective="sum"``, nodes under ``min_points``
@@ -328,6 +334,9 @@ def segment_scan(
         share_ratio=share_ratio,
         segment_cost=segment_cost,
         fragment_radius=fragment_radius,
+        heights=prepared.kept_heights,
+        base_height=base_height,
+        base_radius=base_radius,
         **segment_options,
     )
     return ScanSegmentation(prepared, seg, time.perf_counter() - t0, shape)

@@ -88,6 +88,9 @@ def segment(
     share_ratio: float = 0.0,
     segment_cost: float = 0.0,
     fragment_radius: float = 0.0,
+    heights: npt.ArrayLike | None = None,
+    base_height: float = 0.0,
+    base_radius: float = 0.0,
 ) -> Segmentation:
     """Segments a point cloud: hierarchy, objectness, tree search.
 
@@ -173,6 +176,18 @@ def segment(
             the joined segment keeps its score. 0 (the default) keeps the
             search's segments, as the paper's protocol needs;
             `segment_scan` uses ``SWEEP_FRAGMENT_RADIUS``.
+        heights, base_height, base_radius: bases. ``heights`` is ``(N,)``,
+            each point's height above the ground (m; ``remove_ground(...)
+            .height`` of the points kept); a point less than
+            ``base_height`` high is a base, which links only through the
+            raised points: it follows its nearest raised point within
+            ``base_radius`` (m, on ``(x, y, z_scale * z)``) into all of
+            that point's nodes, and the bases with none in reach are
+            clustered among themselves. A strip of ground-level points
+            (a curb, grass, an object's re-attached base) then no longer
+            joins a car to the pole beside it. ``None`` or a 0 turns bases
+            off (the default); `segment_scan` passes its kept points'
+            heights with ``SWEEP_BASE_HEIGHT`` and ``SWEEP_BASE_RADIUS``.
 
     Returns:
         A :class:`Segmentation`; for an empty cloud, an empty one.
@@ -225,6 +240,9 @@ def segment(
         share_ratio=share_ratio,
         segment_cost=segment_cost,
         fragment_radius=fragment_radius,
+        heights=heights,
+        base_height=base_height,
+        base_radius=base_radius,
     )
 
 

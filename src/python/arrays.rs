@@ -106,6 +106,28 @@ pub fn int_vec(obj: &Bound<'_, PyAny>, argument: &str, what: &str) -> PyResult<V
     Ok(arr.as_array().to_vec())
 }
 
+/// A 1-d array-like of numbers as `f32` (any integer, bool or float
+/// dtype); errors name `argument`, and `what` says what the array holds.
+/// Finiteness is the caller's to check.
+pub fn float_vec(obj: &Bound<'_, PyAny>, argument: &str, what: &str) -> PyResult<Vec<f32>> {
+    let expected = || format!("expected a 1-d float array, {what}");
+    let np = obj.py().import("numpy")?;
+    let arr =
+        np.call_method1("asarray", (obj,)).map_err(|e| Error::invalid(argument, format!("{}, got {e}", expected())))?;
+    let ndim: usize = arr.getattr("ndim")?.extract()?;
+    let dtype = arr.getattr("dtype")?;
+    let kind: String = dtype.getattr("kind")?.extract()?;
+    if ndim != 1 {
+        let shape = arr.getattr("shape")?.to_string();
+        return Err(Error::invalid(argument, format!("{}, got shape {shape}", expected())).into());
+    }
+    if !matches!(kind.as_str(), "f" | "i" | "u" | "b") {
+        return Err(Error::invalid(argument, format!("{}, got dtype {dtype}", expected())).into());
+    }
+    let arr: numpy::PyReadonlyArray1<'_, f32> = arr.call_method1("astype", ("float32",))?.extract()?;
+    Ok(arr.as_array().to_vec())
+}
+
 /// A point cloud from an `(N, 3)` or `(N, 4+)` float array (float32 or
 /// float64; extra columns past reflectance are ignored). The data is copied,
 /// so nothing the caller does while Rust runs without the GIL can change it.

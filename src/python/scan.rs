@@ -253,6 +253,10 @@ pub struct PyPreparedScan {
     /// (K, 3) the kept points, re-centred (origin subtracted).
     #[pyo3(get)]
     kept_points: Py<PyArray2<f32>>,
+    /// (K,) the kept points' heights above the ground model (m), or None
+    /// without ground removal.
+    #[pyo3(get)]
+    kept_heights: Option<Py<PyArray1<f32>>>,
     /// input, invalid, cropped_range, cropped_height, ground, kept (input is
     /// their sum), and reattached: how many of the kept points re-attachment
     /// gave back.
@@ -332,6 +336,7 @@ fn prepare_scan<'py>(
             labels: vec_to_array1(py, std::mem::take(&mut p.class)).unbind(),
             kept: vec_to_array1(py, p.kept.iter().map(|&i| i as i64).collect()).unbind(),
             kept_points: vec_to_array2(py, p.kept_xyz().into_iter().flatten().collect(), 3)?.unbind(),
+            kept_heights: p.kept_heights().map(|h| vec_to_array1(py, h).unbind()),
             counts: counts_dict(py, &p.counts)?.unbind(),
             ground_s: secs,
             sensor_height: p.sensor_height,
@@ -578,6 +583,8 @@ fn scan_defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("share_ratio", f32_value(seg.share_ratio))?;
     d.set_item("segment_cost", f32_value(seg.segment_cost))?;
     d.set_item("fragment_radius", f32_value(seg.fragment_radius))?;
+    d.set_item("base_height", f32_value(seg.base_height))?;
+    d.set_item("base_radius", f32_value(seg.base_radius))?;
     Ok(d)
 }
 

@@ -11,12 +11,12 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::python::args;
-use crate::python::arrays::{cloud_from_array, int_vec, vec_to_array1};
+use crate::python::arrays::{cloud_from_array, float_vec, int_vec, vec_to_array1};
 use crate::python::errors::guard;
 use crate::python::hierarchy::PyHierarchy;
 use crate::python::signals::interruptible;
 use crate::segment::features::{preprocess as rs_preprocess, FeatureConfig, Features};
-use crate::segment::pipeline::{segment_with_hierarchy, SegmentOptions};
+use crate::segment::pipeline::{segment_with_heights, SegmentOptions};
 use crate::segment::score::{GeometricScorer, Objectness};
 use crate::segment::search::Objective;
 use crate::segment::segmentation::{Segmentation, NOISE_LABEL, NOISE_POINT};
@@ -155,7 +155,7 @@ fn preprocess<'py>(
     num_points = 1024, votes = 1, seed = 0, clip_scores = false, compare_exact = true,
     batch_size = None, prune = true, scorer_num_points = None, keep_hierarchy = false, min_segment_points = 0,
     z_scale = 1.0, max_extent = f32::INFINITY, max_height = f32::INFINITY, share_ratio = 0.0,
-    segment_cost = 0.0, fragment_radius = 0.0
+    segment_cost = 0.0, fragment_radius = 0.0, heights = None, base_height = 0.0, base_radius = 0.0
 ))]
 #[allow(clippy::too_many_arguments)]
 fn segment(
@@ -182,10 +182,14 @@ fn segment(
     share_ratio: f32,
     segment_cost: f32,
     fragment_radius: f32,
+    heights: Option<&Bound<'_, PyAny>>,
+    base_height: f32,
+    base_radius: f32,
 ) -> PyResult<PySegmentation> {
     guard(|| {
         let objective: Objective = objective.parse()?;
         let xyz = super::arrays::foreground_cloud(points, "points")?.xyz_vec();
+        let heights = heights.map(|h| float_vec(h, "heights", "one height above the ground per point")).transpose()?;
         let mut options = SegmentOptions {
             objective,
             min_points,
@@ -202,6 +206,8 @@ fn segment(
             share_ratio,
             segment_cost,
             fragment_radius,
+            base_height,
+            base_radius,
             ..SegmentOptions::default()
         };
         if let Some(eps) = eps {
@@ -217,7 +223,7 @@ fn segment(
                 Scorer::Python(PyScorer { callable, num_points: scorer_num_points, raised: None })
             }
         };
-        let result = py.detach(|| interruptible(|| segment_with_hierarchy(&xyz, scorer.as_dyn(), &options)));
+        let result = py.detach(|| interruptible(|| segment_with_heights(&xyz, heights.as_deref(), scorer.as_dyn(), &options)));
         match result {
             Ok((seg, hierarchy)) => {
                 let hierarchy = match keep_hierarchy {

@@ -21,7 +21,7 @@ use crate::scan::boxes::{describe_segments, BoxMethod, SegmentGeometry};
 use crate::scan::ground::{fit_ground, GroundConfig, GroundSegmentation};
 use crate::scan::reattach::{reattach_ground_with, Reattach};
 use crate::scan::sensor_height::{estimate_sensor_height, SensorHeightEstimate};
-use crate::segment::pipeline::{segment, SegmentOptions};
+use crate::segment::pipeline::{segment_with_heights, SegmentOptions};
 use crate::segment::score::Objectness;
 use crate::segment::segmentation::{Segmentation, NOISE_LABEL, NOISE_POINT};
 
@@ -298,6 +298,14 @@ impl PreparedScan {
     pub fn kept_xyz(&self) -> Vec<[f32; 3]> {
         self.kept.iter().map(|&i| self.cloud.xyz(i as usize)).collect()
     }
+
+    /// The kept points' heights above the ground model (m; the plane that
+    /// judged each, [`GroundSegmentation::height`]), in `kept`'s order;
+    /// `None` without ground removal.
+    pub fn kept_heights(&self) -> Option<Vec<f32>> {
+        let g = self.ground.as_ref()?;
+        Some((0..self.cropped_kept.len()).filter(|&k| !g.mask[k]).map(|k| g.height[k]).collect())
+    }
 }
 
 /// Re-centres, crops and removes the ground of `raw`. Rows with a NaN or
@@ -445,8 +453,9 @@ impl ScanSegmentation {
 }
 
 /// A raw sweep to segments: [`prepare_scan`] (re-centring, crops, ground
-/// removal), then [`crate::segment::pipeline::segment`] (hierarchy, objectness,
-/// search) on the kept points. Ground points are labelled [`GROUND_LABEL`],
+/// removal), then [`crate::segment::pipeline::segment_with_heights`]
+/// (hierarchy, objectness, search) on the kept points and their heights
+/// above the ground, which `options.base_height` turns into bases. Ground points are labelled [`GROUND_LABEL`],
 /// cropped points [`CROPPED_LABEL`], invalid rows (NaN or infinite
 /// coordinates) [`INVALID_LABEL`]; the counts say how many each stage took.
 pub fn segment_scan(
@@ -460,7 +469,8 @@ pub fn segment_scan(
     let prepare_s = t0.elapsed().as_secs_f64();
     crate::interrupt::check()?;
     let kept_xyz = prepared.kept_xyz();
-    let segmentation = segment(&kept_xyz, scorer, options)?;
+    let heights = prepared.kept_heights();
+    let (segmentation, _) = segment_with_heights(&kept_xyz, heights.as_deref(), scorer, options)?;
     let mut labels = prepared.class.clone();
     for (k, &i) in prepared.kept.iter().enumerate() {
         let l = segmentation.labels[k];

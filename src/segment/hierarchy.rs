@@ -98,6 +98,14 @@ impl HierarchyBuilder {
         self
     }
 
+    pub(crate) fn eps_of(&self) -> &[f32] {
+        &self.eps
+    }
+
+    pub(crate) fn z_scale_of(&self) -> f32 {
+        self.z_scale
+    }
+
     /// Builds the hierarchy of `xyz`. Fails when the thresholds are not
     /// positive, finite and strictly descending, `z_scale` is not positive
     /// and finite, or a coordinate is NaN or infinite (also once scaled);
@@ -168,6 +176,10 @@ pub struct Hierarchy {
 }
 
 impl Hierarchy {
+    pub(crate) fn from_tree(tree: Tree, eps: Vec<f32>, z_scale: f32) -> Hierarchy {
+        Hierarchy { tree, eps, z_scale }
+    }
+
     /// Builds with the default thresholds.
     pub fn build(xyz: &[[f32; 3]]) -> Result<Hierarchy> {
         HierarchyBuilder::new().build(xyz)

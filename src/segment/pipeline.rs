@@ -3,7 +3,7 @@
 use std::time::Instant;
 
 use crate::defaults::{
-    DEFAULT_EPS, DEFAULT_MIN_POINTS, DEFAULT_Z_SCALE, SWEEP_EPS, SWEEP_FRAGMENT_RADIUS, SWEEP_MAX_EXTENT,
+    DEFAULT_EPS, DEFAULT_MIN_POINTS, DEFAULT_Z_SCALE, SWEEP_BASE_HEIGHT, SWEEP_BASE_RADIUS, SWEEP_EPS, SWEEP_FRAGMENT_RADIUS, SWEEP_MAX_EXTENT,
     SWEEP_MAX_HEIGHT, SWEEP_MIN_POINTS, SWEEP_OBJECTIVE, SWEEP_SEGMENT_COST, SWEEP_SHARE_RATIO, SWEEP_Z_SCALE,
 };
 use crate::error::{Error, Result};
@@ -82,6 +82,17 @@ pub struct SegmentOptions {
     /// before `min_segment_points`. 0 (the default) keeps every segment
     /// as the search chose it, as the paper's protocol needs.
     pub fragment_radius: f32,
+    /// Bases (m): with the points' heights above the ground
+    /// ([`segment_with_heights`]), a point less than this high is a base,
+    /// which links only through the raised points: it follows its nearest
+    /// raised point within `base_radius` into all of that point's nodes
+    /// ([`HierarchyBuilder::build_with_bases`]), so a strip of ground-level
+    /// points cannot join the car and the pole it touches. 0 (the default)
+    /// turns bases off.
+    pub base_height: f32,
+    /// How far (m, on `(x, y, z_scale * z)`) a base looks for the raised
+    /// point it follows; 0 (the default) turns bases off.
+    pub base_radius: f32,
 }
 
 impl Default for SegmentOptions {
@@ -103,6 +114,8 @@ impl Default for SegmentOptions {
             share_ratio: 0.0,
             segment_cost: 0.0,
             fragment_radius: 0.0,
+            base_height: 0.0,
+            base_radius: 0.0,
         }
     }
 }
@@ -112,7 +125,8 @@ impl SegmentOptions {
     /// `segment_scan`): the anisotropic hierarchy ([`SWEEP_EPS`] on
     /// `(x, y, SWEEP_Z_SCALE * z)`), [`SWEEP_OBJECTIVE`] with
     /// [`SWEEP_SEGMENT_COST`], fragments absorbed within
-    /// [`SWEEP_FRAGMENT_RADIUS`], the size gates
+    /// [`SWEEP_FRAGMENT_RADIUS`], bases below [`SWEEP_BASE_HEIGHT`]
+    /// following within [`SWEEP_BASE_RADIUS`], the size gates
     /// [`SWEEP_MAX_EXTENT`] and [`SWEEP_MAX_HEIGHT`], [`SWEEP_MIN_POINTS`]
     /// and [`SWEEP_SHARE_RATIO`]; the rest as
     /// [`SegmentOptions::default`], the paper's foreground defaults.
@@ -126,6 +140,8 @@ impl SegmentOptions {
             share_ratio: SWEEP_SHARE_RATIO,
             segment_cost: SWEEP_SEGMENT_COST,
             fragment_radius: SWEEP_FRAGMENT_RADIUS,
+            base_height: SWEEP_BASE_HEIGHT,
+            base_radius: SWEEP_BASE_RADIUS,
             min_points: SWEEP_MIN_POINTS,
             ..SegmentOptions::default()
         }
@@ -141,6 +157,11 @@ impl SegmentOptions {
             ));
         }
         validate_z_scale(self.z_scale)?;
+        for (name, v) in [("base_height", self.base_height), ("base_radius", self.base_radius)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::invalid(name, format!("expected a finite value >= 0 (0 turns bases off), got {v}")));
+            }
+        }
         for (name, v) in [("max_extent", self.max_extent), ("max_height", self.max_height)] {
             if v.is_nan() || v < 0.0 {
                 return Err(Error::invalid(name, format!("expected a size >= 0 (inf turns the gate off), got {v}")));
@@ -181,9 +202,41 @@ pub fn segment_with_hierarchy(
     scorer: &mut dyn Objectness,
     options: &SegmentOptions,
 ) -> Result<(Segmentation, Hierarchy)> {
+    segment_with_heights(xyz, None, scorer, options)
+}
+
+/// [`segment_with_hierarchy`] with each point's height above the ground
+/// (m; `remove_ground`'s, as [`crate::segment_scan`] passes them), which
+/// `options.base_height` and `options.base_radius` turn into bases; `None`
+/// (or either option 0) builds the plain hierarchy. Fails for heights that
+/// are not one finite value per point.
+pub fn segment_with_heights(
+    xyz: &[[f32; 3]],
+    heights: Option<&[f32]>,
+    scorer: &mut dyn Objectness,
+    options: &SegmentOptions,
+) -> Result<(Segmentation, Hierarchy)> {
     options.validate(scorer)?;
+    if let Some(h) = heights {
+        if h.len() != xyz.len() {
+            return Err(Error::invalid(
+                "heights",
+                format!("expected one height per point, got {} heights for {} points", h.len(), xyz.len()),
+            ));
+        }
+        if let Some(i) = h.iter().position(|v| !v.is_finite()) {
+            return Err(Error::invalid("heights", format!("expected finite heights, got {} at point {i}", h[i])));
+        }
+    }
     let t0 = Instant::now();
-    let hierarchy = HierarchyBuilder::new().eps(&options.eps).z_scale(options.z_scale).build(xyz)?;
+    let builder = HierarchyBuilder::new().eps(&options.eps).z_scale(options.z_scale);
+    let hierarchy = match heights {
+        Some(h) if options.base_height > 0.0 && options.base_radius > 0.0 => {
+            let bases: Vec<bool> = h.iter().map(|&v| v < options.base_height).collect();
+            builder.build_with_bases(xyz, &bases, options.base_radius)?
+        }
+        _ => builder.build(xyz)?,
+    };
     let hierarchy_s = t0.elapsed().as_secs_f64();
     crate::interrupt::check()?;
     let mut seg = segment_tree(xyz, hierarchy.tree(), scorer, options)?;

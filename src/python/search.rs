@@ -223,7 +223,8 @@ fn segment(
                 Scorer::Python(PyScorer { callable, num_points: scorer_num_points, raised: None })
             }
         };
-        let result = py.detach(|| interruptible(|| segment_with_heights(&xyz, heights.as_deref(), scorer.as_dyn(), &options)));
+        let result =
+            py.detach(|| interruptible(|| segment_with_heights(&xyz, heights.as_deref(), scorer.as_dyn(), &options)));
         match result {
             Ok((seg, hierarchy)) => {
                 let hierarchy = match keep_hierarchy {

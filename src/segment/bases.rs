@@ -222,9 +222,9 @@ mod tests {
                 if !bases[i] {
                     return None;
                 }
-                (0..n).filter(|&j| !bases[j] && d2(i, j) <= radius * radius).min_by(|&a, &b| {
-                    d2(i, a).partial_cmp(&d2(i, b)).unwrap().then(a.cmp(&b))
-                })
+                (0..n)
+                    .filter(|&j| !bases[j] && d2(i, j) <= radius * radius)
+                    .min_by(|&a, &b| d2(i, a).partial_cmp(&d2(i, b)).unwrap().then(a.cmp(&b)))
             })
             .collect();
         eps.iter()
@@ -248,8 +248,8 @@ mod tests {
                         }
                     }
                 }
-                for i in 0..n {
-                    if let Some(j) = follow[i] {
+                for (i, f) in follow.iter().enumerate() {
+                    if let Some(j) = *f {
                         let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
                         parent[ri] = rj;
                     }

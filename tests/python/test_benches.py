@@ -37,3 +37,14 @@ def test_bench_scan_runs_in_blocks_and_after_the_peers(kitti_dir):
     assert "median over 8 frames: segment_scan" in out, out
     out = run("bench_scan.py", "--repeat", "1", "--after", "--no-peers")
     assert "segment_scan median over 8 frames: after nothing" in out, out
+
+
+def test_eval_bases_prints_the_grid_rows(tmp_path):
+    shared_or_skip(SHARED / "data" / "kitti_tracking" / "training", "KITTI tracking sequence")
+    out = run("eval_bases.py", "--frames", "2", "--only", "off", "0.3,1.5", "--work", str(tmp_path))
+    rows = [line for line in out.splitlines() if line.startswith(("| off", "| 0.3, 1.5"))]
+    assert len(rows) == 2, out
+    for row in rows:
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        totals = [float(c.split()[0]) for c in cells[2:-1]]
+        assert len(totals) == 2 and abs(sum(totals) - float(cells[-1])) < 0.11, row

@@ -146,6 +146,7 @@ def test_python_defaults_are_rusts(frame: ptseg_rs.SimulatedFrame) -> None:
     assert (d["reattach_height"], d["reattach_radius"]) == (ptseg_rs.REATTACH_HEIGHT, ptseg_rs.REATTACH_RADIUS)
     floor = (d["reattach_floor_height"], d["reattach_floor_radius"])
     assert floor == (ptseg_rs.REATTACH_FLOOR_HEIGHT, ptseg_rs.REATTACH_FLOOR_RADIUS)
+    assert (d["base_height"], d["base_radius"]) == (ptseg_rs.SWEEP_BASE_HEIGHT, ptseg_rs.SWEEP_BASE_RADIUS)
     g = ptseg_rs.remove_ground(frame.points).bins  # the ground model's own defaults
     assert len(g["zone"]) > 0
     rust = _ptseg_rs._segment_scan_rust_defaults(frame.points)
@@ -282,3 +283,126 @@ def test_size_gates_and_score_sharing(frame: ptseg_rs.SimulatedFrame) -> None:
     for bad in (dict(max_extent=-1.0), dict(max_height=float("nan")), dict(share_ratio=1.5), dict(z_scale=0.0)):
         with pytest.raises(ptseg_rs.InvalidArgumentError):
             ptseg_rs.segment(pts, model, num_points=32, **bad)
+
+
+def _bases_reference(
+    xyz: np.ndarray, bases: np.ndarray, eps: list[float], radius: float, zs: float
+) -> list[np.ndarray]:
+    """Bases by scipy: raised points clustered per threshold, each base with
+    its nearest raised point within `radius`, the others among themselves."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    s = np.asarray(xyz[:, :3], np.float32).copy()
+    s[:, 2] *= np.float32(zs)
+    s = s.astype(np.float64)
+    raised, low = np.flatnonzero(~bases), np.flatnonzero(bases)
+    d, j = cKDTree(s[raised]).query(s[low], distance_upper_bound=radius)
+    follows = np.isfinite(d)
+    alone = low[~follows]
+    out = []
+    for e in eps:
+        rows, cols = [], []
+        for group in (raised, alone):
+            pairs = cKDTree(s[group]).query_pairs(e, output_type="ndarray")
+            rows.append(group[pairs[:, 0]])
+            cols.append(group[pairs[:, 1]])
+        rows.append(low[follows])
+        cols.append(raised[j[follows]])
+        r, c = np.concatenate(rows), np.concatenate(cols)
+        graph = coo_matrix((np.ones(len(r)), (r, c)), shape=(len(s), len(s)))
+        out.append(connected_components(graph, directed=False)[1])
+    return out
+
+
+def _same_partition(a: np.ndarray, b: np.ndarray) -> bool:
+    pairs = np.unique(np.stack([a, b], axis=1), axis=0)
+    return len(pairs) == len(np.unique(a)) == len(np.unique(b))
+
+
+def test_bases_link_only_through_raised_points_as_scipy_says() -> None:
+    rng = np.random.default_rng(3)
+    eps = [1.5, 0.8, 0.4, 0.2]
+    for trial in range(6):
+        xyz = rng.uniform([0, 0, 0], [6, 6, 1.5], size=(300, 3)).astype(np.float32)
+        heights = xyz[:, 2] - 0.05
+        radius, zs = [0.3, 0.6, 1.0][trial % 3], [1.0, 0.5][trial % 2]
+        seg = ptseg_rs.segment(
+            xyz,
+            "geometric",
+            eps=eps,
+            z_scale=zs,
+            keep_hierarchy=True,
+            heights=heights,
+            base_height=0.35,
+            base_radius=radius,
+        )
+        h = seg.hierarchy
+        assert h is not None
+        want = _bases_reference(xyz, heights < 0.35, eps, radius, zs)
+        for level, w in enumerate(want):
+            assert _same_partition(np.asarray(h.labels(level)), w), (trial, level)
+
+
+def test_a_ground_strip_no_longer_joins_two_objects() -> None:
+    # Two 0.5 m blocks 2.5 m apart on a dense strip 0.05 m above the road.
+    g = np.stack(np.meshgrid(np.arange(5) * 0.1, np.arange(5) * 0.1, np.arange(5) * 0.1 + 0.4), -1).reshape(-1, 3)
+    strip = np.stack([np.linspace(0.3, 3.2, 60), np.zeros(60), np.full(60, 0.05)], 1)
+    xyz = np.concatenate([g, g + [3.0, 0, 0], strip]).astype(np.float32)
+    heights = xyz[:, 2].copy()
+    plain = ptseg_rs.segment(xyz, "geometric", eps=[1.0, 0.5, 0.25], keep_hierarchy=True)
+    assert plain.hierarchy is not None and len(plain.hierarchy.roots) == 1
+    based = ptseg_rs.segment(
+        xyz, "geometric", eps=[1.0, 0.5, 0.25], keep_hierarchy=True, heights=heights, base_height=0.2, base_radius=0.5
+    )
+    assert based.hierarchy is not None
+    fine = np.asarray(based.hierarchy.labels(2))
+    assert fine[0] != fine[125], "the blocks stay apart"
+    # Off: no heights, or either option 0.
+    for kw in ({}, {"heights": heights, "base_radius": 0.5}, {"heights": heights, "base_height": 0.2}):
+        again = ptseg_rs.segment(xyz, "geometric", eps=[1.0, 0.5, 0.25], keep_hierarchy=True, **kw)
+        np.testing.assert_array_equal(again.labels, plain.labels)
+
+
+def test_bad_heights_and_base_options_are_named() -> None:
+    xyz = np.random.default_rng(0).uniform(0, 3, size=(50, 3)).astype(np.float32)
+    h = np.zeros(50, np.float32)
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match=r"heights.*49 heights for 50 points"):
+        ptseg_rs.segment(xyz, "geometric", heights=h[1:], base_height=0.3, base_radius=1.0)
+    bad = h.copy()
+    bad[7] = np.nan
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match=r"heights.*NaN at point 7"):
+        ptseg_rs.segment(xyz, "geometric", heights=bad, base_height=0.3, base_radius=1.0)
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match=r"heights.*shape"):
+        ptseg_rs.segment(xyz, "geometric", heights=h.reshape(5, 10), base_height=0.3, base_radius=1.0)
+    for name in ("base_height", "base_radius"):
+        with pytest.raises(ptseg_rs.InvalidArgumentError, match=name):
+            ptseg_rs.segment(xyz, "geometric", heights=h, **{name: -1.0})
+
+
+def test_segment_scan_passes_the_kept_heights(frame: ptseg_rs.SimulatedFrame) -> None:
+    prep = ptseg_rs.prepare_scan(frame.points, estimate_sensor_height=True)
+    g = ptseg_rs.remove_ground(frame.points, sensor_height=prep.sensor_height)
+    assert prep.kept_heights is not None
+    np.testing.assert_array_equal(prep.kept_heights, np.asarray(g.height)[prep.kept])
+    assert ptseg_rs.prepare_scan(frame.points, ground=False).kept_heights is None
+    opts = {"base_height": 0.3, "base_radius": 1.0}
+    res = ptseg_rs.segment_scan(frame.points, "geometric", **opts)
+    d = ptseg_rs.SCAN_DEFAULTS
+    keys = (
+        "eps",
+        "z_scale",
+        "objective",
+        "segment_cost",
+        "fragment_radius",
+        "min_points",
+        "max_extent",
+        "max_height",
+        "share_ratio",
+    )
+    seg = ptseg_rs.segment(
+        prep.kept_points, "geometric", warn_sweep=False, heights=prep.kept_heights, **{k: d[k] for k in keys}, **opts
+    )
+    np.testing.assert_array_equal(res.labels[prep.kept], seg.labels)
+    assert not np.array_equal(res.labels, ptseg_rs.segment_scan(frame.points, "geometric").labels)

@@ -334,7 +334,8 @@ def segment_scan(
         share_ratio=share_ratio,
         segment_cost=segment_cost,
         fragment_radius=fragment_radius,
-        heights=prepared.kept_heights,
+        # Bases off: no heights to hand over and check.
+        heights=prepared.kept_heights if base_height > 0 and base_radius > 0 else None,
         base_height=base_height,
         base_radius=base_radius,
         **segment_options,

@@ -2,7 +2,7 @@
 total error on the validation sweeps, bases off and on.
 
     .venv/bin/python benches/python/eval_bases.py [--seeds 0 1 2] [--frames N]
-        [--work DIR] [--only off 0.3,1.5 ...]
+        [--work DIR] [--only off 0.3,1.5 ...] [--model PATH]
 
 Validation sets: KITTI tracking 0001 (all 31 frames, from ../shared) and the
 20 simulated validation sweeps of the sweep recipe (seed 4000, clutter and
@@ -75,12 +75,13 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=None, help="the first N sweeps of each set only")
     ap.add_argument("--work", default=None, help="folder for the simulated sweeps (default: a temporary one)")
     ap.add_argument("--only", nargs="+", default=None, help="settings: off, or HEIGHT,RADIUS (default: the grid)")
+    ap.add_argument("--model", default=None, help="an .onnx sweep model (default: the embedded sweep.onnx)")
     args = ap.parse_args()
     warnings.simplefilter("ignore", ptseg_rs.SensorHeightWarning)
     settings = [parse_setting(s) for s in args.only] if args.only else [None, *GRID]
     with tempfile.TemporaryDirectory() as tmp:
         sets = validation_sets(Path(args.work or tmp), args.frames)
-        model = ptseg_rs.OnnxScorer(ptseg_rs.models.default_model_path("sweep"))
+        model = ptseg_rs.OnnxScorer(args.model or ptseg_rs.models.default_model_path("sweep"))
         names = list(sets)
         print("| bases | seed | " + " | ".join(f"{n} ({len(sets[n])} sweeps)" for n in names) + " | sum |")
         print("|---|---|" + "---|" * len(names) + "---|")

@@ -340,12 +340,33 @@ def export_metadata(
         "best_epoch": best_epoch,
         "seed": args.seed,
     }
+    tree = _tree_overrides(getattr(args, "tree", None))
+    if tree:
+        note["tree"] = tree
     if small is not None:
         note["small_score"] = small
     meta = {"ptseg.training": json.dumps(note)}
     if small is not None:
         meta["ptseg.small_score"] = repr(float(small))
     return meta
+
+
+def _tree_overrides(items: Sequence[str] | None) -> dict[str, object]:
+    """``--tree KEY=VALUE`` as segment_scan options: numbers, or comma lists
+    of numbers (``eps``); unknown keys and bad values raise SystemExit."""
+    from .dataset import SWEEP_TREE_KEYS
+
+    out: dict[str, object] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or key not in SWEEP_TREE_KEYS:
+            raise SystemExit(f"--tree: expected KEY=VALUE with KEY one of {', '.join(SWEEP_TREE_KEYS)}, got {item!r}")
+        try:
+            nums = [float(v) for v in value.split(",")]
+        except ValueError:
+            raise SystemExit(f"--tree {key}: expected a number or comma-separated numbers, got {value!r}") from None
+        out[key] = tuple(nums) if key == "eps" else int(nums[0]) if key == "min_points" else nums[0]
+    return out
 
 
 def _apply_recipe(args: argparse.Namespace) -> None:
@@ -367,7 +388,11 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     _apply_recipe(args)
     work = Path(args.work)
     sources, train_names, val_names = _reproduce_sources(args, work, Path(args.shared))
-    cache = build_cache(sources, work / ("cache" if args.bodies == "articulated" else f"cache_{args.bodies}"))
+    tree = _tree_overrides(args.tree)
+    # A cache per tree: the sweep nodes depend on it.
+    name = "cache" if args.bodies == "articulated" else f"cache_{args.bodies}"
+    name += "".join(f"_{k}-{','.join(map(str, v)) if isinstance(v, tuple) else v}" for k, v in sorted(tree.items()))
+    cache = build_cache(sources, work / name, tree=tree)
     tr, va = load_cache(cache, train_names), load_cache(cache, val_names)
     # Real frames are few next to the simulated ones: optionally repeat them.
     tr += [f for f in tr if not f.name.startswith(("sim_", "sweep_", "crowd_", "people_"))] * (args.real_weight - 1)
@@ -398,7 +423,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.sweep_frames:
         # The sweep recipe's selection figure (MODEL_CARD.md): the
         # floor-trimmed total on the validation sweeps.
-        print(f"validate: ptseg eval --raw {work / 'scenes' / f'sweep_val{_scene_tags(args)[1]}'} --model {args.out}")
+        val = work / "scenes" / f"sweep_val{_scene_tags(args)[1]}"
+        if tree:
+            opts = " ".join(f"{k}={v}" for k, v in tree.items())
+            print(f"validate: benches/python/eval_bases.py --model {args.out} (segment_scan with {opts}; {val})")
+        else:
+            print(f"validate: ptseg eval --raw {val} --model {args.out}")
     print(f"done in {time.perf_counter() - t0:.0f} s")
     return 0
 
@@ -537,6 +567,14 @@ def build_parser() -> argparse.ArgumentParser:
         action=argparse.BooleanOptionalAction,
         default=None,
         help="train and validate on the real semantic scans' nodes of stuff points (negatives)",
+    )
+    s.add_argument(
+        "--tree",
+        nargs="+",
+        default=None,
+        metavar="KEY=VALUE",
+        help="sweep sources: segment_scan options the nodes are sampled with, over its defaults "
+        "(e.g. base_height=0.35 base_radius=1.5; eps=3,2,1): a model for that tree",
     )
     s.add_argument("--val-frames", type=int, default=20, help="simulated validation and test scenes, of each kind")
     s.add_argument("--run", default="run", help="subfolder of --work for the checkpoints and reports (default run)")

@@ -42,6 +42,7 @@ __all__ = [
     "scored_nodes",
     "stuff_frames",
     "sweep_tree",
+    "sweep_tree_options",
 ]
 
 DEFAULT_EPS = ptseg_rs.DEFAULT_EPS
@@ -71,7 +72,19 @@ SWEEP_TREE_KEYS = (
     "max_extent",
     "max_height",
     "share_ratio",
+    "base_height",
+    "base_radius",
 )
+
+
+def sweep_tree_options(overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The `segment_scan` options of `SWEEP_TREE_KEYS` a sweep source is
+    sampled with: `ptseg_rs.SCAN_DEFAULTS`, with `overrides` (a model for a
+    tree other than the default one). Unknown keys raise ValueError."""
+    bad = sorted(set(overrides or {}) - set(SWEEP_TREE_KEYS))
+    if bad:
+        raise ValueError(f"unknown sweep tree options {bad}; expected some of {list(SWEEP_TREE_KEYS)}")
+    return {**{k: ptseg_rs.SCAN_DEFAULTS[k] for k in SWEEP_TREE_KEYS}, **(overrides or {})}
 
 
 @dataclass
@@ -170,10 +183,11 @@ def stuff_frames(root: str | os.PathLike[str], ids: Sequence[str] | None = None)
         yield StuffFrame(fid, np.ascontiguousarray(pts[:, :4]), thing, unlabeled)
 
 
-def stuff_samples(frame: StuffFrame) -> dict[str, np.ndarray]:
+def stuff_samples(frame: StuffFrame, tree: dict[str, Any] | None = None) -> dict[str, np.ndarray]:
     """The negatives of a `StuffFrame`: the nodes `segment_scan` scores whose
-    points are all stuff (see `MAX_UNLABELED_SHARE`), target 0."""
-    kept, h = sweep_tree(frame.points)
+    points are all stuff (see `MAX_UNLABELED_SHARE`), target 0; ``tree`` as
+    for `sweep_tree`."""
+    kept, h = sweep_tree(frame.points, tree)
     xyz = np.ascontiguousarray(frame.points[kept, :3], dtype=np.float32)
     if len(xyz) == 0:
         return _empty_samples()
@@ -181,7 +195,7 @@ def stuff_samples(frame: StuffFrame) -> dict[str, np.ndarray]:
     starts, ends = np.asarray(h.starts, np.int64), np.asarray(h.ends, np.int64)
     things = _node_counts(h, frame.thing[kept])
     unl = _node_counts(h, frame.unlabeled[kept])
-    keep_mask = scored_nodes(h, xyz) & (things == 0) & (unl <= MAX_UNLABELED_SHARE * (ends - starts))
+    keep_mask = scored_nodes(h, xyz, sweep_tree_options(tree)) & (things == 0) & (unl <= MAX_UNLABELED_SHARE * (ends - starts))
     keep = np.flatnonzero(keep_mask).astype(np.uint32)
     return dict(
         points=xyz,
@@ -247,12 +261,13 @@ def _empty_samples() -> dict[str, np.ndarray]:
     )
 
 
-def sweep_tree(points: np.ndarray) -> tuple[np.ndarray, ptseg_rs.Hierarchy]:
-    """The candidate tree `segment_scan` builds with its defaults: the input
-    indices of the points it keeps (after the crops, the ground removal and
-    the re-attachment) and the hierarchy over them. The geometric scorer
-    keeps the search cheap; the tree does not depend on the scorer."""
-    res = ptseg_rs.segment_scan(points, model="geometric", keep_hierarchy=True)
+def sweep_tree(points: np.ndarray, tree: dict[str, Any] | None = None) -> tuple[np.ndarray, ptseg_rs.Hierarchy]:
+    """The candidate tree `segment_scan` builds with its defaults (or with
+    the options ``tree``, see `sweep_tree_options`): the input indices of
+    the points it keeps (after the crops, the ground removal and the
+    re-attachment) and the hierarchy over them. The geometric scorer keeps
+    the search cheap; the tree does not depend on the scorer."""
+    res = ptseg_rs.segment_scan(points, model="geometric", keep_hierarchy=True, **sweep_tree_options(tree))
     h = res.segmentation.hierarchy
     assert h is not None
     return res.kept, h
@@ -305,16 +320,17 @@ def frame_samples(
     weighted: bool = True,
     scan: bool = False,
     camera_fov: bool = False,
+    tree: dict[str, Any] | None = None,
 ) -> dict[str, np.ndarray]:
     """The arrays cached for one frame (see `SourceSpec` for ``scan`` and
     ``camera_fov``). Foreground frames: every node of the hierarchy over
     ``eps`` with at least ``min_points`` points. Sweeps: the nodes
     `segment_scan` scores on its own tree (`sweep_tree`, `scored_nodes`;
-    ``eps`` and ``min_points`` are then segment_scan's)."""
+    ``eps`` and ``min_points`` are then segment_scan's, or ``tree``'s)."""
     if scan:
         if frame.calib is None:
             raise ValueError(f"frame {frame.id}: a sweep source needs calib to place the boxes")
-        kept, h = sweep_tree(frame.points)
+        kept, h = sweep_tree(frame.points, tree)
         points = np.ascontiguousarray(np.asarray(frame.points)[kept])
         truth = ptseg_rs.ground_truth(points, frame.labels or [], frame.calib)
     else:
@@ -325,7 +341,7 @@ def frame_samples(
     if not scan:
         h = ptseg_rs.build_hierarchy(points, list(eps))
     target = ptseg_rs.node_objectness(h, truth, weighted=weighted)
-    big = scored_nodes(h, xyz) if scan else np.asarray(h.sizes) >= min_points
+    big = scored_nodes(h, xyz, sweep_tree_options(tree)) if scan else np.asarray(h.sizes) >= min_points
     if scan and camera_fov:
         # A node is in view when all its points are.
         big &= _node_counts(h, ~_in_camera_view(xyz, frame.calib)) == 0
@@ -364,9 +380,12 @@ def build_cache(
     min_points: int = 10,
     weighted: bool = True,
     progress: bool = True,
+    tree: dict[str, Any] | None = None,
 ) -> Path:
     """Writes ``out/<source>/<frame>.npz`` and ``out/index.json``; frames
-    already cached with the same settings are kept. Returns ``out``."""
+    already cached with the same settings are kept. Sweep sources are
+    sampled on `segment_scan`'s tree, with the options ``tree`` overriding
+    its defaults (`sweep_tree_options`). Returns ``out``."""
     from tqdm import tqdm
 
     out = Path(out)
@@ -374,7 +393,7 @@ def build_cache(
     # "classes": caches written before the per-node classes are rebuilt.
     # Sweep sources are sampled on segment_scan's tree: its settings are
     # part of the cache's.
-    tree = {k: ptseg_rs.SCAN_DEFAULTS[k] for k in SWEEP_TREE_KEYS}
+    tree = sweep_tree_options(tree)
     settings = {
         "eps": [float(e) for e in eps],
         "min_points": min_points,
@@ -400,7 +419,7 @@ def build_cache(
             path = folder / f"{name}.npz"
             if not (path.exists() and src.name in index["sources"] and name in index["sources"][src.name]):
                 if isinstance(frame, StuffFrame):
-                    arrays = stuff_samples(frame)
+                    arrays = stuff_samples(frame, tree)
                 else:
                     arrays = frame_samples(
                         frame,
@@ -409,6 +428,7 @@ def build_cache(
                         weighted=weighted,
                         scan=src.scan,
                         camera_fov=src.camera_fov,
+                        tree=tree,
                     )
                 tmp = folder / f".{name}.tmp.npz"
                 np.savez(tmp, **arrays)

@@ -195,7 +195,8 @@ def stuff_samples(frame: StuffFrame, tree: dict[str, Any] | None = None) -> dict
     starts, ends = np.asarray(h.starts, np.int64), np.asarray(h.ends, np.int64)
     things = _node_counts(h, frame.thing[kept])
     unl = _node_counts(h, frame.unlabeled[kept])
-    keep_mask = scored_nodes(h, xyz, sweep_tree_options(tree)) & (things == 0) & (unl <= MAX_UNLABELED_SHARE * (ends - starts))
+    stuff = (things == 0) & (unl <= MAX_UNLABELED_SHARE * (ends - starts))
+    keep_mask = scored_nodes(h, xyz, sweep_tree_options(tree)) & stuff
     keep = np.flatnonzero(keep_mask).astype(np.uint32)
     return dict(
         points=xyz,

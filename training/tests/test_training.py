@@ -97,6 +97,34 @@ def test_sweep_sources_sample_segment_scans_tree(tmp_path):
         assert (rect[seg, 2] > 0).all() and (np.abs(rect[seg, 0]) < 0.84 * rect[seg, 2]).all()
 
 
+def test_sweep_sources_sample_the_tree_they_are_given(tmp_path):
+    from ptseg_training.cli import _tree_overrides
+    from ptseg_training.dataset import sweep_tree_options
+
+    ptseg_rs.simulate_dataset(tmp_path / "scenes", 1, 11, clutter=True, curbs=True)
+    root = str(tmp_path / "scenes")
+    tree = _tree_overrides(["base_height=0.35", "base_radius=1.5"])
+    assert tree == {"base_height": 0.35, "base_radius": 1.5}
+    src = [SourceSpec("sweep", "object", root, scan=True)]
+    plain = load_cache(build_cache(src, tmp_path / "plain", progress=False))[0]
+    based = load_cache(build_cache(src, tmp_path / "based", progress=False, tree=tree))[0]
+    frame = next(iter(ptseg_rs.KittiDataset(root)))
+    # The nodes segment_scan scores with those options, on its tree with bases.
+    res = ptseg_rs.segment_scan(frame.points, keep_hierarchy=True, **tree)
+    assert res.segmentation.hierarchy is not None
+    np.testing.assert_array_equal(based.order, res.segmentation.hierarchy.order)
+    assert len(based) == res.segmentation.stats["scorer_items"]
+    assert not np.array_equal(based.order, plain.order)
+    assert json.loads((tmp_path / "based" / "index.json").read_text())["settings"]["sweep_tree"]["base_radius"] == 1.5
+    with pytest.raises(ValueError, match="unknown sweep tree options"):
+        sweep_tree_options({"bogus": 1})
+    with pytest.raises(SystemExit, match="--tree"):
+        _tree_overrides(["bogus=1"])
+    with pytest.raises(SystemExit, match="base_height"):
+        _tree_overrides(["base_height=high"])
+    assert _tree_overrides(["eps=3,1", "min_points=8"]) == {"eps": (3.0, 1.0), "min_points": 8}
+
+
 def test_a_source_from_another_folder_is_rebuilt(tmp_path):
     for seed, name in ((3, "x"), (4, "y")):
         ptseg_rs.simulate_dataset(tmp_path / name, 1, seed)

@@ -27,7 +27,11 @@ search (`SCAN_DEFAULTS`, the embedded sweep model) on the points each
 ground leaves and prints the floor-trimmed error on the held-out KITTI
 sweeps and on every second frame of tracking 0001 (validation).
 
-    .venv/bin/python benches/python/eval_ground.py [--grow] [--segment] [remove_ground options as k=v ...]
+    .venv/bin/python benches/python/eval_ground.py [--grow] [--segment] [--peers] [remove_ground options as k=v ...]
+
+`--peers` adds the same rows for the peers' ground (Patchwork++ from
+`pypatchworkpp`, TRAVEL's ground stage from `travel-seg`; `make bench-scan`'s
+`.venv-bench` has both), each skipped with a note when not installed.
 """
 
 from __future__ import annotations
@@ -179,6 +183,52 @@ def segmented(ground: Ground) -> str:
     )
 
 
+def _xyzi(points: np.ndarray, dtype: type) -> np.ndarray:
+    """(N, 4) x, y, z, intensity (0 where the scan has none)."""
+    out = np.zeros((len(points), 4), dtype)
+    out[:, : min(4, points.shape[1])] = points[:, :4]
+    return out
+
+
+def peer_grounds() -> dict[str, Ground]:
+    """The peers' ground masks that import here: Patchwork++ (pypatchworkpp,
+    KITTI parameters, the scan's sensor height where given) and TRAVEL
+    (travel-seg's ground stage, its defaults)."""
+    from ptseg_rs.stream.tasks import QuietNative
+
+    peers: dict[str, Ground] = {}
+    try:
+        import pypatchworkpp as pw
+
+        def patchwork(points: np.ndarray, kw: dict[str, Any]) -> np.ndarray:
+            params = pw.Parameters()
+            params.verbose = False
+            if "sensor_height" in kw:
+                params.sensor_height = kw["sensor_height"]
+            with QuietNative():  # its C++ side prints on construction
+                pp = pw.patchworkpp(params)
+                pp.estimateGround(np.ascontiguousarray(_xyzi(points, np.float64)))
+            mask = np.zeros(len(points), bool)
+            mask[np.asarray(pp.getGroundIndices(), np.int64)] = True
+            return mask
+
+        peers["Patchwork++"] = patchwork
+    except ImportError:
+        print("Patchwork++: pypatchworkpp not installed, skipped (pip install pypatchworkpp)")
+    try:
+        import travel_seg as ts
+
+        def travel(points: np.ndarray, kw: dict[str, Any]) -> np.ndarray:
+            with QuietNative():
+                ground, _ = ts.TravelGroundSeg(None).estimate_ground(_xyzi(points, np.float32))
+            return np.asarray(ground, bool)
+
+        peers["TRAVEL"] = travel
+    except ImportError:
+        print("TRAVEL: travel-seg not installed, skipped (pip install travel-seg)")
+    return peers
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grow", action="store_true", help="add the ground-growing rule (measured, not kept)")
@@ -187,6 +237,7 @@ def main() -> None:
     ap.add_argument("--grow-height", type=float, default=0.3)
     ap.add_argument("--grow-clearance", type=float, default=0.4)
     ap.add_argument("--segment", action="store_true", help="also run the sweep search on the ground's leftovers")
+    ap.add_argument("--peers", action="store_true", help="also the peers' ground: Patchwork++, TRAVEL (if installed)")
     ap.add_argument("options", nargs="*", help="remove_ground options, k=v")
     args = ap.parse_args()
     if not (SHARED / "data" / "semantic").is_dir():
@@ -202,6 +253,11 @@ def main() -> None:
     print(box_losses(ground))
     if args.segment:
         print(segmented(ground))
+    for name, peer in (peer_grounds() if args.peers else {}).items():
+        print(name)
+        for row in semantic(peer):
+            print(row)
+        print(box_losses(peer))
 
 
 if __name__ == "__main__":

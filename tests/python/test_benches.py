@@ -48,3 +48,11 @@ def test_eval_bases_prints_the_grid_rows(tmp_path):
         cells = [c.strip() for c in row.strip("|").split("|")]
         totals = [float(c.split()[0]) for c in cells[2:-1]]
         assert len(totals) == 2 and abs(sum(totals) - float(cells[-1])) < 0.11, row
+
+
+def test_eval_ground_names_the_peers_it_cannot_run_or_prints_their_rows(kitti_dir):
+    shared_or_skip(SHARED / "data" / "semantic", "real semantic scans")
+    shared_or_skip(SHARED / "data" / "kitti_tracking" / "training", "KITTI tracking sequence")
+    out = run("eval_ground.py", "--peers")
+    for peer, package in (("Patchwork++", "pypatchworkpp"), ("TRAVEL", "travel-seg")):
+        assert f"{peer}: {package} not installed" in out or f"\n{peer}\nSemanticKITTI 000700: recall" in out, out

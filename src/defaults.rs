@@ -69,6 +69,10 @@ pub const SWEEP_BASE_HEIGHT: f32 = 0.0;
 /// ([`crate::SegmentOptions::base_radius`]).
 pub const SWEEP_BASE_RADIUS: f32 = 0.0;
 
+/// How near (m) a raised point must be for a base to join its component
+/// too ([`crate::SegmentOptions::base_glue`]).
+pub const SWEEP_BASE_GLUE: f32 = 0.0;
+
 /// Sweep size gate (m): a node whose horizontal extent (the diagonal of its
 /// axis-aligned xy box) exceeds this is no object; it gets score 0 without
 /// being shown to the model.

@@ -931,6 +931,8 @@ SWEEP_FRAGMENT_RADIUS: float
 SWEEP_BASE_HEIGHT: float
 #: `segment_scan`'s reach (m) for a base to find the raised point it follows.
 SWEEP_BASE_RADIUS: float
+#: `segment_scan`'s reach (m) for a base to join the raised points it touches.
+SWEEP_BASE_GLUE: float
 #: Ground re-attachment: least height above the plane of a candidate (m).
 REATTACH_HEIGHT: float
 #: Ground re-attachment: reach to a non-ground point (m); 0 disables it.
@@ -1078,6 +1080,7 @@ def segment(
     heights: npt.ArrayLike | None = None,
     base_height: float = 0.0,
     base_radius: float = 0.0,
+    base_glue: float = 0.0,
 ) -> Segmentation:
     """The pipeline behind `ptseg_rs.segment` (which documents the options);
     `scorer` must be a callable or None (geometric scorer)."""

@@ -198,6 +198,7 @@ def segment_scan(
     fragment_radius: float = _D["fragment_radius"],
     base_height: float = _D["base_height"],
     base_radius: float = _D["base_radius"],
+    base_glue: float = _D["base_glue"],
     **segment_options: Any,
 ) -> ScanSegmentation:
     """Segments a raw LiDAR sweep: re-centring, crops, ground removal (with
@@ -253,9 +254,9 @@ def segment_scan(
             segment under ``min_points`` points joins the segment of its
             nearest point within ``SWEEP_FRAGMENT_RADIUS`` (m) that belongs
             to a larger one.
-        base_height, base_radius: as for `segment`, on the kept points'
-            heights above the ground model (``SWEEP_BASE_HEIGHT`` and
-            ``SWEEP_BASE_RADIUS``; without ground removal there are no
+        base_height, base_radius, base_glue: as for `segment`, on the kept
+            points' heights above the ground model (``SWEEP_BASE_HEIGHT``,
+            ``SWEEP_BASE_RADIUS``, ``SWEEP_BASE_GLUE``; without ground removal there are no
             heights and no bases).
         segment_cost: as for `segment`; ``None`` (the default) takes
             ``SWEEP_SEGMENT_COST`` with ``objective="sum"`` and 0 with the
@@ -338,6 +339,7 @@ def segment_scan(
         heights=prepared.kept_heights if base_height > 0 and base_radius > 0 else None,
         base_height=base_height,
         base_radius=base_radius,
+        base_glue=base_glue,
         **segment_options,
     )
     return ScanSegmentation(prepared, seg, time.perf_counter() - t0, shape)

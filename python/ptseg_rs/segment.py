@@ -91,6 +91,7 @@ def segment(
     heights: npt.ArrayLike | None = None,
     base_height: float = 0.0,
     base_radius: float = 0.0,
+    base_glue: float = 0.0,
 ) -> Segmentation:
     """Segments a point cloud: hierarchy, objectness, tree search.
 
@@ -183,7 +184,10 @@ def segment(
             raised points: it follows its nearest raised point within
             ``base_radius`` (m, on ``(x, y, z_scale * z)``) into all of
             that point's nodes, and the bases with none in reach are
-            clustered among themselves. A strip of ground-level points
+            clustered among themselves. ``base_glue`` (m, at most
+            ``base_radius``; 0 by default): a base also joins the nodes of
+            every raised point within this distance, so the pieces of one
+            object that only its base connects stay one. A strip of ground-level points
             (a curb, grass, an object's re-attached base) then no longer
             joins a car to the pole beside it. ``None`` or a 0 turns bases
             off (the default); `segment_scan` passes its kept points'
@@ -243,6 +247,7 @@ def segment(
         heights=heights,
         base_height=base_height,
         base_radius=base_radius,
+        base_glue=base_glue,
     )
 
 

@@ -75,6 +75,7 @@ fn _ptseg_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SWEEP_FRAGMENT_RADIUS", scan::f32_value(crate::SWEEP_FRAGMENT_RADIUS))?;
     m.add("SWEEP_BASE_HEIGHT", scan::f32_value(crate::SWEEP_BASE_HEIGHT))?;
     m.add("SWEEP_BASE_RADIUS", scan::f32_value(crate::SWEEP_BASE_RADIUS))?;
+    m.add("SWEEP_BASE_GLUE", scan::f32_value(crate::SWEEP_BASE_GLUE))?;
     m.add("REATTACH_HEIGHT", scan::f32_value(crate::REATTACH_HEIGHT))?;
     m.add("REATTACH_RADIUS", scan::f32_value(crate::REATTACH_RADIUS))?;
     m.add("REATTACH_FLOOR_HEIGHT", scan::f32_value(crate::REATTACH_FLOOR_HEIGHT))?;

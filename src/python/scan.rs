@@ -585,6 +585,7 @@ fn scan_defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("fragment_radius", f32_value(seg.fragment_radius))?;
     d.set_item("base_height", f32_value(seg.base_height))?;
     d.set_item("base_radius", f32_value(seg.base_radius))?;
+    d.set_item("base_glue", f32_value(seg.base_glue))?;
     Ok(d)
 }
 

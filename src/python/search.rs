@@ -155,7 +155,7 @@ fn preprocess<'py>(
     num_points = 1024, votes = 1, seed = 0, clip_scores = false, compare_exact = true,
     batch_size = None, prune = true, scorer_num_points = None, keep_hierarchy = false, min_segment_points = 0,
     z_scale = 1.0, max_extent = f32::INFINITY, max_height = f32::INFINITY, share_ratio = 0.0,
-    segment_cost = 0.0, fragment_radius = 0.0, heights = None, base_height = 0.0, base_radius = 0.0
+    segment_cost = 0.0, fragment_radius = 0.0, heights = None, base_height = 0.0, base_radius = 0.0, base_glue = 0.0
 ))]
 #[allow(clippy::too_many_arguments)]
 fn segment(
@@ -185,6 +185,7 @@ fn segment(
     heights: Option<&Bound<'_, PyAny>>,
     base_height: f32,
     base_radius: f32,
+    base_glue: f32,
 ) -> PyResult<PySegmentation> {
     guard(|| {
         let objective: Objective = objective.parse()?;
@@ -208,6 +209,7 @@ fn segment(
             fragment_radius,
             base_height,
             base_radius,
+            base_glue,
             ..SegmentOptions::default()
         };
         if let Some(eps) = eps {

@@ -16,7 +16,7 @@
 
 use crate::error::{Error, Result};
 use crate::grid::Columns;
-use crate::segment::cluster::check_points;
+use crate::segment::cluster::{check_points, UnionFind};
 use crate::segment::hierarchy::{Hierarchy, HierarchyBuilder};
 use crate::segment::tree::Tree;
 
@@ -26,12 +26,16 @@ impl HierarchyBuilder {
     /// points, each base point joins the components of its nearest raised
     /// point within `radius` (m, on `(x, y, z_scale * z)`; ties to the
     /// lower index), and the base points with none in reach are clustered
-    /// among themselves with the same thresholds. `radius` 0, or no base
-    /// point, gives [`HierarchyBuilder::build`]'s hierarchy.
+    /// among themselves with the same thresholds. A base also joins, at
+    /// every level, the components of all raised points within `glue` (at
+    /// most `radius`): two pieces of one object that touch through its
+    /// base stay one, while a strip of bases still cannot chain. `radius`
+    /// 0, or no base point, gives [`HierarchyBuilder::build`]'s hierarchy.
     ///
     /// Fails as [`HierarchyBuilder::build`] does, and when `bases` does not
-    /// hold one flag per point or `radius` is negative or not finite.
-    pub fn build_with_bases(&self, xyz: &[[f32; 3]], bases: &[bool], radius: f32) -> Result<Hierarchy> {
+    /// hold one flag per point, `radius` is negative or not finite, or
+    /// `glue` is negative or above `radius`.
+    pub fn build_with_bases(&self, xyz: &[[f32; 3]], bases: &[bool], radius: f32, glue: f32) -> Result<Hierarchy> {
         if bases.len() != xyz.len() {
             return Err(Error::invalid(
                 "bases",
@@ -44,6 +48,12 @@ impl HierarchyBuilder {
                 format!("expected a finite distance >= 0 (0 turns bases off), got {radius}"),
             ));
         }
+        if !(glue >= 0.0 && glue <= radius) {
+            return Err(Error::invalid(
+                "base_glue",
+                format!("expected a distance from 0 to base_radius ({radius}), got {glue}"),
+            ));
+        }
         let raised: Vec<u32> = (0..xyz.len() as u32).filter(|&i| !bases[i as usize]).collect();
         if radius == 0.0 || raised.len() == xyz.len() || raised.is_empty() {
             return self.build(xyz);
@@ -52,18 +62,20 @@ impl HierarchyBuilder {
         let low: Vec<u32> = (0..xyz.len() as u32).filter(|&i| bases[i as usize]).collect();
         let pick = |ids: &[u32]| ids.iter().map(|&i| xyz[i as usize]).collect::<Vec<_>>();
         let upper = self.build(&pick(&raised))?;
-        let follows = nearest_within(xyz, &raised, &low, radius, self.z_scale_of());
+        let num_levels = self.eps_of().len() as u8;
+        let fine = dense(&upper.tree().labels_at_level(num_levels - 1));
+        let near = nearest_within(xyz, &raised, &low, radius, self.z_scale_of(), &fine, glue);
         crate::interrupt::check()?;
-        let alone: Vec<u32> = low.iter().zip(&follows).filter(|(_, f)| f.is_none()).map(|(&i, _)| i).collect();
+        let alone: Vec<u32> = low.iter().zip(&near).filter(|(_, f)| f.0.is_none()).map(|(&i, _)| i).collect();
         let lower = if alone.is_empty() { None } else { Some(self.build(&pick(&alone))?) };
-        let levels: Vec<Vec<u32>> = (0..self.eps_of().len() as u8)
+        let levels: Vec<Vec<u32>> = (0..num_levels)
             .map(|level| {
                 let mut labels = vec![0u32; xyz.len()];
-                let up = dense(&upper.tree().labels_at_level(level));
+                let up = glued(&dense(&upper.tree().labels_at_level(level)), &fine, &near);
                 for (&i, &l) in raised.iter().zip(&up) {
                     labels[i as usize] = l;
                 }
-                for (&i, f) in low.iter().zip(&follows) {
+                for (&i, (f, _)) in low.iter().zip(&near) {
                     if let Some(j) = f {
                         labels[i as usize] = up[*j as usize];
                     }
@@ -95,10 +107,39 @@ fn dense(labels: &[u32]) -> Vec<u32> {
         .collect()
 }
 
-/// For each of `queries`, the position in `targets` of its nearest target
-/// within `radius` on `(x, y, z_scale * z)`, ties to the lower position;
-/// `None` when none is in reach.
-fn nearest_within(xyz: &[[f32; 3]], targets: &[u32], queries: &[u32], radius: f32, z_scale: f32) -> Vec<Option<u32>> {
+/// One level's labels of the raised points (`level`), with the components
+/// each base touches (`near[b].1`, labels of the finest level `fine`)
+/// joined; relabelled `0..k`.
+fn glued(level: &[u32], fine: &[u32], near: &[(Option<u32>, Vec<u32>)]) -> Vec<u32> {
+    if near.iter().all(|(_, t)| t.len() < 2) {
+        return level.to_vec();
+    }
+    let mut fine_to_level = vec![0u32; fine.iter().max().map_or(0, |&m| m as usize + 1)];
+    for (&f, &l) in fine.iter().zip(level) {
+        fine_to_level[f as usize] = l;
+    }
+    let mut uf = UnionFind::new(level.iter().max().map_or(0, |&m| m as usize + 1));
+    for (_, touched) in near {
+        for w in touched.windows(2) {
+            uf.union(fine_to_level[w[0] as usize], fine_to_level[w[1] as usize]);
+        }
+    }
+    dense(&level.iter().map(|&l| uf.find(l)).collect::<Vec<_>>())
+}
+
+/// For each of `queries`: the position in `targets` of its nearest target
+/// within `radius` on `(x, y, z_scale * z)`, ties to the lower position
+/// (`None` when none is in reach), and the distinct labels `fine` of the
+/// targets within `glue`, ascending.
+fn nearest_within(
+    xyz: &[[f32; 3]],
+    targets: &[u32],
+    queries: &[u32],
+    radius: f32,
+    z_scale: f32,
+    fine: &[u32],
+    glue: f32,
+) -> Vec<(Option<u32>, Vec<u32>)> {
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for &i in targets {
         for a in 0..2 {
@@ -109,7 +150,7 @@ fn nearest_within(xyz: &[[f32; 3]], targets: &[u32], queries: &[u32], radius: f3
     let columns = Columns::new(lo, hi, radius as f64);
     let positions: Vec<u32> = (0..targets.len() as u32).collect();
     let (start, sorted) = columns.sort(&positions, |&j| xyz[targets[j as usize] as usize]);
-    let r2 = radius * radius;
+    let (r2, g2) = (radius * radius, glue * glue);
     use crate::parallel::CHUNK_POINTS as CHUNK;
     let parts = crate::parallel::map_range(queries.len().div_ceil(CHUNK), |c| {
         queries[c * CHUNK..queries.len().min((c + 1) * CHUNK)]
@@ -117,6 +158,7 @@ fn nearest_within(xyz: &[[f32; 3]], targets: &[u32], queries: &[u32], radius: f3
             .map(|&q| {
                 let o = xyz[q as usize];
                 let mut best: Option<(f32, u32)> = None;
+                let mut touched = Vec::new();
                 for (a, b) in columns.neighbourhood(&o) {
                     for &j in &sorted[start[a] as usize..start[b + 1] as usize] {
                         let p = xyz[targets[j as usize] as usize];
@@ -125,9 +167,14 @@ fn nearest_within(xyz: &[[f32; 3]], targets: &[u32], queries: &[u32], radius: f3
                         if d <= r2 && best.is_none_or(|(bd, bj)| d < bd || (d == bd && j < bj)) {
                             best = Some((d, j));
                         }
+                        if glue > 0.0 && d <= g2 {
+                            touched.push(fine[j as usize]);
+                        }
                     }
                 }
-                best.map(|(_, j)| j)
+                touched.sort_unstable();
+                touched.dedup();
+                (best.map(|(_, j)| j), touched)
             })
             .collect::<Vec<_>>()
     });
@@ -167,7 +214,7 @@ mod tests {
         let b = HierarchyBuilder::new().eps(&[1.0, 0.5, 0.2]);
         let plain = b.build(&xyz).unwrap();
         assert_eq!(plain.tree().roots().len(), 1, "the strip joins the boxes at every level");
-        let based = b.build_with_bases(&xyz, &bases, 0.5).unwrap();
+        let based = b.build_with_bases(&xyz, &bases, 0.5, 0.0).unwrap();
         let fine = partition_of(based.tree(), 2);
         assert_ne!(fine[0], fine[25], "the boxes stay apart");
         assert_eq!(based.eps(), plain.eps());
@@ -193,27 +240,31 @@ mod tests {
         let (xyz, bases) = bridged();
         let b = HierarchyBuilder::new().eps(&[1.0, 0.5, 0.2]).z_scale(0.5);
         let plain = b.build(&xyz).unwrap();
-        assert_eq!(b.build_with_bases(&xyz, &vec![false; xyz.len()], 0.5).unwrap(), plain);
-        assert_eq!(b.build_with_bases(&xyz, &vec![true; xyz.len()], 0.5).unwrap(), plain);
-        assert_eq!(b.build_with_bases(&xyz, &bases, 0.0).unwrap(), plain);
+        assert_eq!(b.build_with_bases(&xyz, &vec![false; xyz.len()], 0.5, 0.2).unwrap(), plain);
+        assert_eq!(b.build_with_bases(&xyz, &vec![true; xyz.len()], 0.5, 0.2).unwrap(), plain);
+        assert_eq!(b.build_with_bases(&xyz, &bases, 0.0, 0.0).unwrap(), plain);
     }
 
     #[test]
     fn bad_bases_and_radius_are_named() {
         let (xyz, bases) = bridged();
         let b = HierarchyBuilder::new();
-        let e = b.build_with_bases(&xyz, &bases[1..], 0.5).unwrap_err().to_string();
+        let e = b.build_with_bases(&xyz, &bases[1..], 0.5, 0.0).unwrap_err().to_string();
         assert!(e.contains("bases") && e.contains("89 flags for 90 points"), "{e}");
         for r in [-1.0, f32::NAN, f32::INFINITY] {
-            let e = b.build_with_bases(&xyz, &bases, r).unwrap_err().to_string();
+            let e = b.build_with_bases(&xyz, &bases, r, 0.0).unwrap_err().to_string();
             assert!(e.contains("base_radius"), "{e}");
+        }
+        for g in [-0.1, 0.6, f32::NAN] {
+            let e = b.build_with_bases(&xyz, &bases, 0.5, g).unwrap_err().to_string();
+            assert!(e.contains("base_glue"), "{e}");
         }
     }
 
     /// Brute force: union-find over the raised pairs within each threshold,
     /// base points following their nearest raised point, the rest among
     /// themselves.
-    fn reference(xyz: &[[f32; 3]], bases: &[bool], eps: &[f32], radius: f32, zs: f32) -> Vec<Vec<u32>> {
+    fn reference(xyz: &[[f32; 3]], bases: &[bool], eps: &[f32], radius: f32, glue: f32, zs: f32) -> Vec<Vec<u32>> {
         let s = |p: &[f32; 3]| [p[0], p[1], p[2] * zs];
         let d2 = |a: usize, b: usize| dist2(&s(&xyz[a]), &s(&xyz[b]));
         let n = xyz.len();
@@ -241,7 +292,8 @@ mod tests {
                     for b in a + 1..n {
                         let same_kind = bases[a] == bases[b];
                         let alone = |i: usize| bases[i] && follow[i].is_none();
-                        let linked = same_kind && (!bases[a] || (alone(a) && alone(b))) && d2(a, b) <= e * e;
+                        let linked = (same_kind && (!bases[a] || (alone(a) && alone(b))) && d2(a, b) <= e * e)
+                            || (!same_kind && d2(a, b) <= glue * glue);
                         if linked {
                             let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
                             parent[ra] = rb;
@@ -269,8 +321,9 @@ mod tests {
                 (0..n).map(|_| [rng.uniform(0.0, 4.0), rng.uniform(0.0, 4.0), rng.uniform(0.0, 1.5)]).collect();
             let bases: Vec<bool> = xyz.iter().map(|p| p[2] < 0.4).collect();
             let (radius, zs) = ([0.3f32, 0.6, 1.0][trial % 3], [1.0f32, 0.5][trial % 2]);
-            let h = HierarchyBuilder::new().eps(&eps).z_scale(zs).build_with_bases(&xyz, &bases, radius).unwrap();
-            let want = reference(&xyz, &bases, &eps, radius, zs);
+            let glue = [0.0f32, 0.25, radius][trial % 4 % 3];
+            let h = HierarchyBuilder::new().eps(&eps).z_scale(zs).build_with_bases(&xyz, &bases, radius, glue).unwrap();
+            let want = reference(&xyz, &bases, &eps, radius, glue, zs);
             for (level, w) in want.iter().enumerate() {
                 assert_eq!(&partition_of(h.tree(), level as u8), w, "trial {trial}, level {level}");
             }

@@ -3,7 +3,7 @@
 use std::time::Instant;
 
 use crate::defaults::{
-    DEFAULT_EPS, DEFAULT_MIN_POINTS, DEFAULT_Z_SCALE, SWEEP_BASE_HEIGHT, SWEEP_BASE_RADIUS, SWEEP_EPS,
+    DEFAULT_EPS, DEFAULT_MIN_POINTS, DEFAULT_Z_SCALE, SWEEP_BASE_GLUE, SWEEP_BASE_HEIGHT, SWEEP_BASE_RADIUS, SWEEP_EPS,
     SWEEP_FRAGMENT_RADIUS, SWEEP_MAX_EXTENT, SWEEP_MAX_HEIGHT, SWEEP_MIN_POINTS, SWEEP_OBJECTIVE, SWEEP_SEGMENT_COST,
     SWEEP_SHARE_RATIO, SWEEP_Z_SCALE,
 };
@@ -94,6 +94,11 @@ pub struct SegmentOptions {
     /// How far (m, on `(x, y, z_scale * z)`) a base looks for the raised
     /// point it follows; 0 (the default) turns bases off.
     pub base_radius: f32,
+    /// A base also joins the components of every raised point within this
+    /// distance (m, at most `base_radius`), at every level: the pieces of
+    /// one object that only its base connects stay one. 0 (the default)
+    /// joins none.
+    pub base_glue: f32,
 }
 
 impl Default for SegmentOptions {
@@ -117,6 +122,7 @@ impl Default for SegmentOptions {
             fragment_radius: 0.0,
             base_height: 0.0,
             base_radius: 0.0,
+            base_glue: 0.0,
         }
     }
 }
@@ -143,6 +149,7 @@ impl SegmentOptions {
             fragment_radius: SWEEP_FRAGMENT_RADIUS,
             base_height: SWEEP_BASE_HEIGHT,
             base_radius: SWEEP_BASE_RADIUS,
+            base_glue: SWEEP_BASE_GLUE,
             min_points: SWEEP_MIN_POINTS,
             ..SegmentOptions::default()
         }
@@ -158,7 +165,9 @@ impl SegmentOptions {
             ));
         }
         validate_z_scale(self.z_scale)?;
-        for (name, v) in [("base_height", self.base_height), ("base_radius", self.base_radius)] {
+        for (name, v) in
+            [("base_height", self.base_height), ("base_radius", self.base_radius), ("base_glue", self.base_glue)]
+        {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(Error::invalid(name, format!("expected a finite value >= 0 (0 turns bases off), got {v}")));
             }
@@ -234,7 +243,7 @@ pub fn segment_with_heights(
     let hierarchy = match heights {
         Some(h) if options.base_height > 0.0 && options.base_radius > 0.0 => {
             let bases: Vec<bool> = h.iter().map(|&v| v < options.base_height).collect();
-            builder.build_with_bases(xyz, &bases, options.base_radius)?
+            builder.build_with_bases(xyz, &bases, options.base_radius, options.base_glue)?
         }
         _ => builder.build(xyz)?,
     };

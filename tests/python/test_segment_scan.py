@@ -146,7 +146,8 @@ def test_python_defaults_are_rusts(frame: ptseg_rs.SimulatedFrame) -> None:
     assert (d["reattach_height"], d["reattach_radius"]) == (ptseg_rs.REATTACH_HEIGHT, ptseg_rs.REATTACH_RADIUS)
     floor = (d["reattach_floor_height"], d["reattach_floor_radius"])
     assert floor == (ptseg_rs.REATTACH_FLOOR_HEIGHT, ptseg_rs.REATTACH_FLOOR_RADIUS)
-    assert (d["base_height"], d["base_radius"]) == (ptseg_rs.SWEEP_BASE_HEIGHT, ptseg_rs.SWEEP_BASE_RADIUS)
+    bases = (d["base_height"], d["base_radius"], d["base_glue"])
+    assert bases == (ptseg_rs.SWEEP_BASE_HEIGHT, ptseg_rs.SWEEP_BASE_RADIUS, ptseg_rs.SWEEP_BASE_GLUE)
     g = ptseg_rs.remove_ground(frame.points).bins  # the ground model's own defaults
     assert len(g["zone"]) > 0
     rust = _ptseg_rs._segment_scan_rust_defaults(frame.points)
@@ -286,10 +287,11 @@ def test_size_gates_and_score_sharing(frame: ptseg_rs.SimulatedFrame) -> None:
 
 
 def _bases_reference(
-    xyz: np.ndarray, bases: np.ndarray, eps: list[float], radius: float, zs: float
+    xyz: np.ndarray, bases: np.ndarray, eps: list[float], radius: float, glue: float, zs: float
 ) -> list[np.ndarray]:
     """Bases by scipy: raised points clustered per threshold, each base with
-    its nearest raised point within `radius`, the others among themselves."""
+    its nearest raised point within `radius` and every raised point within
+    `glue`, the others among themselves."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
@@ -301,6 +303,9 @@ def _bases_reference(
     d, j = cKDTree(s[raised]).query(s[low], distance_upper_bound=radius)
     follows = np.isfinite(d)
     alone = low[~follows]
+    touch = cKDTree(s[low]).query_ball_tree(cKDTree(s[raised]), glue) if glue > 0 else [[] for _ in low]
+    tr = np.concatenate([np.full(len(t), b) for b, t in zip(low, touch, strict=True)] + [np.zeros(0)]).astype(np.int64)
+    tc = raised[np.concatenate([np.asarray(t, np.int64) for t in touch] + [np.zeros(0, np.int64)])]
     out = []
     for e in eps:
         rows, cols = [], []
@@ -308,8 +313,8 @@ def _bases_reference(
             pairs = cKDTree(s[group]).query_pairs(e, output_type="ndarray")
             rows.append(group[pairs[:, 0]])
             cols.append(group[pairs[:, 1]])
-        rows.append(low[follows])
-        cols.append(raised[j[follows]])
+        rows += [low[follows], tr]
+        cols += [raised[j[follows]], tc]
         r, c = np.concatenate(rows), np.concatenate(cols)
         graph = coo_matrix((np.ones(len(r)), (r, c)), shape=(len(s), len(s)))
         out.append(connected_components(graph, directed=False)[1])
@@ -328,6 +333,7 @@ def test_bases_link_only_through_raised_points_as_scipy_says() -> None:
         xyz = rng.uniform([0, 0, 0], [6, 6, 1.5], size=(300, 3)).astype(np.float32)
         heights = xyz[:, 2] - 0.05
         radius, zs = [0.3, 0.6, 1.0][trial % 3], [1.0, 0.5][trial % 2]
+        glue = [0.0, 0.25, radius][trial % 3]
         seg = ptseg_rs.segment(
             xyz,
             "geometric",
@@ -337,10 +343,11 @@ def test_bases_link_only_through_raised_points_as_scipy_says() -> None:
             heights=heights,
             base_height=0.35,
             base_radius=radius,
+            base_glue=glue,
         )
         h = seg.hierarchy
         assert h is not None
-        want = _bases_reference(xyz, heights < 0.35, eps, radius, zs)
+        want = _bases_reference(xyz, heights < 0.35, eps, radius, glue, zs)
         for level, w in enumerate(want):
             assert _same_partition(np.asarray(h.labels(level)), w), (trial, level)
 
@@ -376,9 +383,11 @@ def test_bad_heights_and_base_options_are_named() -> None:
         ptseg_rs.segment(xyz, "geometric", heights=bad, base_height=0.3, base_radius=1.0)
     with pytest.raises(ptseg_rs.InvalidArgumentError, match=r"heights.*shape"):
         ptseg_rs.segment(xyz, "geometric", heights=h.reshape(5, 10), base_height=0.3, base_radius=1.0)
-    for name in ("base_height", "base_radius"):
+    for name in ("base_height", "base_radius", "base_glue"):
         with pytest.raises(ptseg_rs.InvalidArgumentError, match=name):
             ptseg_rs.segment(xyz, "geometric", heights=h, **{name: -1.0})
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match=r"base_glue.*from 0 to base_radius"):
+        ptseg_rs.segment(xyz, "geometric", heights=h, base_height=0.3, base_radius=0.5, base_glue=0.6)
 
 
 def test_segment_scan_passes_the_kept_heights(frame: ptseg_rs.SimulatedFrame) -> None:

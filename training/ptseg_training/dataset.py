@@ -74,6 +74,7 @@ SWEEP_TREE_KEYS = (
     "share_ratio",
     "base_height",
     "base_radius",
+    "base_glue",
 )
 
 

@@ -2,7 +2,7 @@
 total error on the validation sweeps, bases off and on.
 
     .venv/bin/python benches/python/eval_bases.py [--seeds 0 1 2] [--frames N]
-        [--work DIR] [--only off 0.3,1.5 ...] [--model PATH]
+        [--work DIR] [--only off 0.3,1.5 0.35,1.5,0.25 ...] [--model PATH]
 
 Validation sets: KITTI tracking 0001 (all 31 frames, from ../shared) and the
 20 simulated validation sweeps of the sweep recipe (seed 4000, clutter and
@@ -62,11 +62,14 @@ def run(sweeps: list[tuple[np.ndarray, ptseg_rs.SweepTruth]], model: object, opt
     return {**{k: total.all[k] for k in ("total", "under", "over", "objects")}, "scored": scored / len(sweeps)}
 
 
-def parse_setting(text: str) -> tuple[float, float] | None:
+def parse_setting(text: str) -> dict[str, float] | None:
+    """``off`` or ``HEIGHT,RADIUS[,GLUE]`` as segment_scan options."""
     if text == "off":
         return None
-    h, _, r = text.partition(",")
-    return float(h), float(r)
+    values = [float(v) for v in text.split(",")]
+    if len(values) not in (2, 3):
+        raise SystemExit(f"--only: expected off or HEIGHT,RADIUS[,GLUE], got {text!r}")
+    return dict(zip(("base_height", "base_radius", "base_glue"), values, strict=False))
 
 
 def main() -> None:
@@ -78,7 +81,8 @@ def main() -> None:
     ap.add_argument("--model", default=None, help="an .onnx sweep model (default: the embedded sweep.onnx)")
     args = ap.parse_args()
     warnings.simplefilter("ignore", ptseg_rs.SensorHeightWarning)
-    settings = [parse_setting(s) for s in args.only] if args.only else [None, *GRID]
+    grid = [{"base_height": h, "base_radius": r} for h, r in GRID]
+    settings = [parse_setting(s) for s in args.only] if args.only else [None, *grid]
     with tempfile.TemporaryDirectory() as tmp:
         sets = validation_sets(Path(args.work or tmp), args.frames)
         model = ptseg_rs.OnnxScorer(args.model or ptseg_rs.models.default_model_path("sweep"))
@@ -86,8 +90,8 @@ def main() -> None:
         print("| bases | seed | " + " | ".join(f"{n} ({len(sets[n])} sweeps)" for n in names) + " | sum |")
         print("|---|---|" + "---|" * len(names) + "---|")
         for setting in settings:
-            opts = {} if setting is None else {"base_height": setting[0], "base_radius": setting[1]}
-            label = "off" if setting is None else f"{setting[0]:g}, {setting[1]:g}"
+            opts = setting or {}
+            label = ", ".join(f"{v:g}" for v in opts.values()) or "off"
             for seed in args.seeds:
                 rows = {n: run(sets[n], model, {**opts, "seed": seed}) for n in names}
                 cells = [

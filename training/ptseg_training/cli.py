@@ -153,8 +153,28 @@ def _train_config(args: argparse.Namespace, **extra):
         threads=args.threads,
         thin=tuple(args.thin) if args.thin else None,
         jitter=args.jitter,
+        class_weights=_class_weights(getattr(args, "class_weight", None)),
         **extra,
     )
+
+
+def _class_weights(items: Sequence[str] | None) -> dict[str, float] | None:
+    """``--class-weight NAME=W`` as `TrainConfig.class_weights`."""
+    from .dataset import CLASSES
+
+    out: dict[str, float] = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        try:
+            weight = float(value)
+        except ValueError:
+            weight = float("nan")
+        if not sep or name not in CLASSES or not (weight > 0 and weight < float("inf")):
+            raise SystemExit(
+                f"--class-weight: expected NAME=W with NAME one of {', '.join(CLASSES)} and W > 0, got {item!r}"
+            )
+        out[name] = weight
+    return out or None
 
 
 def _augment_args(s: argparse.ArgumentParser) -> None:
@@ -167,6 +187,13 @@ def _augment_args(s: argparse.ArgumentParser) -> None:
         help="augmentation: keep a random fraction in [LO, HI] of each segment's points",
     )
     s.add_argument("--jitter", type=float, default=0.0, help="augmentation: Gaussian jitter (m) on the inputs")
+    s.add_argument(
+        "--class-weight",
+        nargs="+",
+        default=None,
+        metavar="NAME=W",
+        help="loss weight of the nodes of a class (its majority object's), e.g. Pedestrian=2; default 1",
+    )
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
@@ -343,6 +370,9 @@ def export_metadata(
     tree = _tree_overrides(getattr(args, "tree", None))
     if tree:
         note["tree"] = tree
+    weights = _class_weights(getattr(args, "class_weight", None))
+    if weights:
+        note["class_weights"] = weights
     if small is not None:
         note["small_score"] = small
     meta = {"ptseg.training": json.dumps(note)}

@@ -25,6 +25,25 @@ __all__ = ["TrainConfig", "train", "load_checkpoint", "predict", "per_class_mse"
 VAL_GROUPS = ("Car", "Pedestrian", "Cyclist")
 
 
+def _sample_weights(frames: Sequence[CachedFrame], class_weights: dict[str, float] | None) -> np.ndarray | None:
+    """Per training sample (`make_batch_inputs`' order) its class's loss
+    weight, 1 for the classes not named and for background; None without
+    weights. Unknown class names and weights that are not positive raise
+    ValueError."""
+    if not class_weights:
+        return None
+    bad = sorted(set(class_weights) - set(CLASSES))
+    if bad:
+        raise ValueError(f"class_weights: unknown classes {bad}; expected some of {list(CLASSES)}")
+    if any(not (w > 0 and np.isfinite(w)) for w in class_weights.values()):
+        raise ValueError(f"class_weights: expected positive finite weights, got {class_weights}")
+    classes = batch_classes(frames)
+    out = np.ones(len(classes), np.float32)
+    for name, w in class_weights.items():
+        out[classes == CLASSES.index(name)] = w
+    return out
+
+
 def per_class_mse(pred: np.ndarray, target: np.ndarray, classes: np.ndarray) -> dict[str, float | None]:
     """Validation MSE per group of `VAL_GROUPS` and "other" (every other
     class and background); None where a group has no node."""
@@ -54,6 +73,10 @@ class TrainConfig:
     # points, Gaussian jitter (m) on the preprocessed points. None / 0: off.
     thin: tuple[float, float] | None = None
     jitter: float = 0.0
+    # Loss weight per node class (`CLASSES` names; a node's class is its
+    # majority object's): the MSE becomes the weighted mean over a batch.
+    # None: the plain MSE.
+    class_weights: dict[str, float] | None = None
     progress: bool = True
     extra: dict = field(default_factory=dict)
 
@@ -131,6 +154,7 @@ def train(
         total = min(total, config.max_steps)
     warmup = max(1, int(config.warmup_epochs * steps_per_epoch))
     history: dict = {"config": config.__dict__, "preset": p.to_dict(), "epochs": []}
+    weights = _sample_weights(train_frames, config.class_weights)
     best = math.inf
     step = 0
     rng = np.random.default_rng(config.seed)
@@ -161,7 +185,11 @@ def train(
                 g["lr"] = _lr_at(step, total, warmup, config.lr)
             inputs = _tensors(x, idx, names, sel, dev)
             target = torch.from_numpy(t[sel]).to(dev)
-            loss = torch.nn.functional.mse_loss(model(*inputs), target)
+            if weights is None:
+                loss = torch.nn.functional.mse_loss(model(*inputs), target)
+            else:
+                w = torch.from_numpy(weights[sel]).to(dev)
+                loss = (w * (model(*inputs) - target) ** 2).sum() / w.sum()
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()

@@ -409,3 +409,29 @@ def test_validation_report_per_class(tmp_path):
         seg = ptseg_rs.segment(points, "geometric", objective="avg", seed=1, votes=2, min_points=15)
         table = table.merged(ptseg_rs.error_table(truth, np.asarray(seg.labels, np.int64)))
     assert base["pooled"]["avg"]["all"] == table.all["total"]
+
+
+def test_class_weights_weigh_the_loss_of_their_nodes(sim_cache, tmp_path):
+    from ptseg_training.cli import _class_weights
+    from ptseg_training.train import _sample_weights
+
+    frames = load_cache(sim_cache)
+    assert _sample_weights(frames, None) is None
+    w = _sample_weights(frames, {"Pedestrian": 3.0})
+    assert w is not None
+    classes = batch_classes(frames)
+    ped = classes == CLASSES.index("Pedestrian")
+    assert ped.any() and (w[ped] == 3.0).all() and (w[~ped] == 1.0).all()
+    with pytest.raises(ValueError, match="unknown classes"):
+        _sample_weights(frames, {"Walker": 2.0})
+    with pytest.raises(ValueError, match="positive"):
+        _sample_weights(frames, {"Car": 0.0})
+    assert _class_weights(["Pedestrian=2", "Cyclist=1.5"]) == {"Pedestrian": 2.0, "Cyclist": 1.5}
+    for bad in (["Pedestrian"], ["Walker=2"], ["Car=-1"], ["Car=x"]):
+        with pytest.raises(SystemExit, match="--class-weight"):
+            _class_weights(bad)
+    # A weighted run trains, and differs from the plain one.
+    cfg = dict(preset="tiny", epochs=1, max_steps=3, progress=False, threads=1)
+    plain = train(frames, frames[:1], tmp_path / "plain", TrainConfig(**cfg))
+    weighted = train(frames, frames[:1], tmp_path / "weighted", TrainConfig(**cfg, class_weights={"Pedestrian": 3.0}))
+    assert plain["epochs"][0]["train_loss"] != weighted["epochs"][0]["train_loss"]

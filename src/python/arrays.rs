@@ -64,6 +64,27 @@ pub fn labels_vec(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<Vec<i64>> 
     int_vec(obj, argument, "one label per point")
 }
 
+/// `obj` as a numpy array with its dtype and dtype kind, refused (naming
+/// `argument`, then `expected()`) when numpy cannot read it or it is not
+/// 1-d.
+fn one_d_array<'py>(
+    obj: &Bound<'py, PyAny>,
+    argument: &str,
+    expected: &dyn Fn() -> String,
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, String)> {
+    let np = obj.py().import("numpy")?;
+    let arr =
+        np.call_method1("asarray", (obj,)).map_err(|e| Error::invalid(argument, format!("{}, got {e}", expected())))?;
+    let ndim: usize = arr.getattr("ndim")?.extract()?;
+    if ndim != 1 {
+        let shape = arr.getattr("shape")?.to_string();
+        return Err(Error::invalid(argument, format!("{}, got shape {shape}", expected())).into());
+    }
+    let dtype = arr.getattr("dtype")?;
+    let kind: String = dtype.getattr("kind")?.extract()?;
+    Ok((arr, dtype, kind))
+}
+
 /// A 1-d array-like of integers as `i64`: an integer or bool array, or a
 /// float array whose values are all whole numbers. A fractional, NaN or
 /// out-of-range value is an error naming `argument` and the value's index
@@ -71,16 +92,7 @@ pub fn labels_vec(obj: &Bound<'_, PyAny>, argument: &str) -> PyResult<Vec<i64>> 
 /// `what` says what the array holds.
 pub fn int_vec(obj: &Bound<'_, PyAny>, argument: &str, what: &str) -> PyResult<Vec<i64>> {
     let expected = || format!("expected a 1-d integer array, {what}");
-    let np = obj.py().import("numpy")?;
-    let arr =
-        np.call_method1("asarray", (obj,)).map_err(|e| Error::invalid(argument, format!("{}, got {e}", expected())))?;
-    let ndim: usize = arr.getattr("ndim")?.extract()?;
-    let dtype = arr.getattr("dtype")?;
-    let kind: String = dtype.getattr("kind")?.extract()?;
-    if ndim != 1 {
-        let shape = arr.getattr("shape")?.to_string();
-        return Err(Error::invalid(argument, format!("{}, got shape {shape}", expected())).into());
-    }
+    let (arr, dtype, kind) = one_d_array(obj, argument, &expected)?;
     let bad =
         |k: usize, v: String| Error::invalid(argument, format!("{}; value {k} is {v}, not an integer", expected()));
     match kind.as_str() {
@@ -111,16 +123,7 @@ pub fn int_vec(obj: &Bound<'_, PyAny>, argument: &str, what: &str) -> PyResult<V
 /// Finiteness is the caller's to check.
 pub fn float_vec(obj: &Bound<'_, PyAny>, argument: &str, what: &str) -> PyResult<Vec<f32>> {
     let expected = || format!("expected a 1-d float array, {what}");
-    let np = obj.py().import("numpy")?;
-    let arr =
-        np.call_method1("asarray", (obj,)).map_err(|e| Error::invalid(argument, format!("{}, got {e}", expected())))?;
-    let ndim: usize = arr.getattr("ndim")?.extract()?;
-    let dtype = arr.getattr("dtype")?;
-    let kind: String = dtype.getattr("kind")?.extract()?;
-    if ndim != 1 {
-        let shape = arr.getattr("shape")?.to_string();
-        return Err(Error::invalid(argument, format!("{}, got shape {shape}", expected())).into());
-    }
+    let (arr, dtype, kind) = one_d_array(obj, argument, &expected)?;
     if !matches!(kind.as_str(), "f" | "i" | "u" | "b") {
         return Err(Error::invalid(argument, format!("{}, got dtype {dtype}", expected())).into());
     }

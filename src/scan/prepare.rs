@@ -469,7 +469,7 @@ pub fn segment_scan(
     let prepare_s = t0.elapsed().as_secs_f64();
     crate::interrupt::check()?;
     let kept_xyz = prepared.kept_xyz();
-    let heights = (options.base_height > 0.0 && options.base_radius > 0.0).then(|| prepared.kept_heights()).flatten();
+    let heights = options.uses_bases().then(|| prepared.kept_heights()).flatten();
     let (segmentation, _) = segment_with_heights(&kept_xyz, heights.as_deref(), scorer, options)?;
     let mut labels = prepared.class.clone();
     for (k, &i) in prepared.kept.iter().enumerate() {

@@ -155,6 +155,11 @@ impl SegmentOptions {
         }
     }
 
+    /// Whether bases are on: both `base_height` and `base_radius` above 0.
+    pub fn uses_bases(&self) -> bool {
+        self.base_height > 0.0 && self.base_radius > 0.0
+    }
+
     fn validate(&self, scorer: &dyn Objectness) -> Result<()> {
         self.features.validate()?;
         check_cost(self.segment_cost)?;
@@ -241,7 +246,7 @@ pub fn segment_with_heights(
     let t0 = Instant::now();
     let builder = HierarchyBuilder::new().eps(&options.eps).z_scale(options.z_scale);
     let hierarchy = match heights {
-        Some(h) if options.base_height > 0.0 && options.base_radius > 0.0 => {
+        Some(h) if options.uses_bases() => {
             let bases: Vec<bool> = h.iter().map(|&v| v < options.base_height).collect();
             builder.build_with_bases(xyz, &bases, options.base_radius, options.base_glue)?
         }

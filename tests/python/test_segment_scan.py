@@ -158,6 +158,24 @@ def test_python_defaults_are_rusts(frame: ptseg_rs.SimulatedFrame) -> None:
     assert seg["objective"].default == "avg"
 
 
+# The sweep defaults `segment_scan` hands to `segment`'s search.
+SEARCH_KEYS = (
+    "eps",
+    "z_scale",
+    "objective",
+    "segment_cost",
+    "fragment_radius",
+    "min_points",
+    "max_extent",
+    "max_height",
+    "share_ratio",
+)
+
+
+def _search_defaults() -> dict:
+    return {k: ptseg_rs.SCAN_DEFAULTS[k] for k in SEARCH_KEYS}
+
+
 def test_sweep_options_reach_the_search(frame: ptseg_rs.SimulatedFrame) -> None:
     prep = ptseg_rs.prepare_scan(frame.points)
     res = ptseg_rs.segment_scan(frame.points, "geometric")
@@ -170,18 +188,7 @@ def test_sweep_options_reach_the_search(frame: ptseg_rs.SimulatedFrame) -> None:
     assert off["reattached"] == 0 and off["ground"] == s["ground"] + s["reattached"]
     # The same as segment on the kept points with the sweep options.
     d = ptseg_rs.SCAN_DEFAULTS
-    keys = (
-        "eps",
-        "z_scale",
-        "objective",
-        "segment_cost",
-        "fragment_radius",
-        "min_points",
-        "max_extent",
-        "max_height",
-        "share_ratio",
-    )
-    opts = {k: d[k] for k in keys}
+    opts = _search_defaults()
     seg = ptseg_rs.segment(prep.kept_points, "geometric", **opts)
     np.testing.assert_array_equal(res.labels[prep.kept], seg.labels)
     assert s["nodes"] == len(ptseg_rs.build_hierarchy(prep.kept_points, d["eps"], z_scale=d["z_scale"]))
@@ -398,20 +405,8 @@ def test_segment_scan_passes_the_kept_heights(frame: ptseg_rs.SimulatedFrame) ->
     assert ptseg_rs.prepare_scan(frame.points, ground=False).kept_heights is None
     opts = {"base_height": 0.3, "base_radius": 1.0}
     res = ptseg_rs.segment_scan(frame.points, "geometric", **opts)
-    d = ptseg_rs.SCAN_DEFAULTS
-    keys = (
-        "eps",
-        "z_scale",
-        "objective",
-        "segment_cost",
-        "fragment_radius",
-        "min_points",
-        "max_extent",
-        "max_height",
-        "share_ratio",
-    )
     seg = ptseg_rs.segment(
-        prep.kept_points, "geometric", warn_sweep=False, heights=prep.kept_heights, **{k: d[k] for k in keys}, **opts
+        prep.kept_points, "geometric", warn_sweep=False, heights=prep.kept_heights, **_search_defaults(), **opts
     )
     np.testing.assert_array_equal(res.labels[prep.kept], seg.labels)
     assert not np.array_equal(res.labels, ptseg_rs.segment_scan(frame.points, "geometric").labels)

@@ -154,6 +154,8 @@ def _train_config(args: argparse.Namespace, **extra):
         thin=tuple(args.thin) if args.thin else None,
         jitter=args.jitter,
         class_weights=_class_weights(getattr(args, "class_weight", None)),
+        rank_weight=args.rank_weight,
+        rank_gap=args.rank_gap,
         **extra,
     )
 
@@ -194,6 +196,37 @@ def _augment_args(s: argparse.ArgumentParser) -> None:
         metavar="NAME=W",
         help="loss weight of the nodes of a class (its majority object's), e.g. Pedestrian=2; default 1",
     )
+    s.add_argument(
+        "--rank-weight",
+        type=_non_negative,
+        default=0.0,
+        metavar="W",
+        help="weight of a hinge loss on the order of each node and its parent, beside the MSE (default 0: off)",
+    )
+    s.add_argument(
+        "--rank-gap",
+        type=_unit_interval,
+        default=0.1,
+        metavar="G",
+        help="least target gap of a (node, parent) pair the order loss takes (default 0.1)",
+    )
+
+
+def _non_negative(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = float("nan")
+    if not (0 <= v < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return v
+
+
+def _unit_interval(text: str) -> float:
+    v = _non_negative(text)
+    if v > 1:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text!r}")
+    return v
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
@@ -373,6 +406,8 @@ def export_metadata(
     weights = _class_weights(getattr(args, "class_weight", None))
     if weights:
         note["class_weights"] = weights
+    if args.rank_weight > 0:
+        note["rank_loss"] = {"weight": args.rank_weight, "gap": args.rank_gap}
     if small is not None:
         note["small_score"] = small
     meta = {"ptseg.training": json.dumps(note)}

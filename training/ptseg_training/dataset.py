@@ -36,9 +36,11 @@ __all__ = [
     "CachedFrame",
     "SourceSpec",
     "StuffFrame",
+    "batch_parents",
     "build_cache",
     "load_cache",
     "make_batch_inputs",
+    "nested_parents",
     "scored_nodes",
     "stuff_frames",
     "sweep_tree",
@@ -235,6 +237,13 @@ class CachedFrame:
 
     def segments(self) -> list[np.ndarray]:
         return [self.order[s:e] for s, e in zip(self.starts, self.ends, strict=True)]
+
+    def parents(self) -> np.ndarray:
+        """Per node, the index of its parent among this frame's nodes: the
+        smallest node whose range strictly holds its own (nodes are nested
+        ranges of ``order``; a node with the same range as another shares
+        its parent); -1 for a root."""
+        return nested_parents(self.starts, self.ends)
 
 
 def _in_camera_view(points: np.ndarray, calib: ptseg_rs.Calib) -> np.ndarray:
@@ -482,6 +491,39 @@ def _thinned(segments: list[np.ndarray], keep: tuple[float, float], rng: np.rand
         k = max(min(n, 10), int(round(n * rng.uniform(*keep))))
         out.append(np.sort(rng.choice(seg, k, replace=False)) if k < n else seg)
     return out
+
+
+def nested_parents(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """For nested or disjoint ranges ``[starts[k], ends[k])``, the index of
+    the smallest range strictly holding each one, -1 where none does."""
+    starts = np.asarray(starts, np.int64)
+    ends = np.asarray(ends, np.int64)
+    out = np.full(len(starts), -1, np.int64)
+    # Outer ranges first among those starting at the same place.
+    stack: list[int] = []
+    for k in np.lexsort((-ends, starts)):
+        s, e = starts[k], ends[k]
+        while stack and not (starts[stack[-1]] <= s and e <= ends[stack[-1]]):
+            stack.pop()
+        i = len(stack) - 1
+        while i >= 0 and starts[stack[i]] == s and ends[stack[i]] == e:
+            i -= 1
+        out[k] = stack[i] if i >= 0 else -1
+        stack.append(int(k))
+    return out
+
+
+def batch_parents(frames: Sequence[CachedFrame]) -> np.ndarray:
+    """The parents (`CachedFrame.parents`) of `make_batch_inputs`' samples,
+    as indices into its order; -1 for roots."""
+    parts, offset = [], 0
+    for f in frames:
+        if not len(f):
+            continue
+        p = f.parents()
+        parts.append(np.where(p >= 0, p + offset, -1))
+        offset += len(f)
+    return np.concatenate(parts) if parts else np.zeros(0, np.int64)
 
 
 def batch_classes(frames: Sequence[CachedFrame]) -> np.ndarray:

@@ -1,5 +1,6 @@
-"""Training loop: MSE on the sigmoid output, Adam, cosine learning rate,
-seeded, a checkpoint per epoch, the best validation epoch kept."""
+"""Training loop: MSE on the sigmoid output (optionally with a loss on the
+order of each node and its parent), Adam, cosine learning rate, seeded, a
+checkpoint per epoch, the best validation epoch kept."""
 
 from __future__ import annotations
 
@@ -15,10 +16,20 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .dataset import CLASSES, CachedFrame, batch_classes, make_batch_inputs
+from .dataset import CLASSES, CachedFrame, batch_classes, batch_parents, make_batch_inputs
 from .model import PointNet2, Preset, build_model
 
-__all__ = ["TrainConfig", "train", "load_checkpoint", "predict", "per_class_mse", "VAL_GROUPS"]
+__all__ = [
+    "TrainConfig",
+    "train",
+    "load_checkpoint",
+    "predict",
+    "per_class_mse",
+    "rank_pairs",
+    "rank_loss",
+    "order_error",
+    "VAL_GROUPS",
+]
 
 # The groups per-class validation errors are reported for: a node counts
 # for the class of the object holding most of its points.
@@ -57,6 +68,41 @@ def per_class_mse(pred: np.ndarray, target: np.ndarray, classes: np.ndarray) -> 
     return out
 
 
+def rank_pairs(
+    nodes: np.ndarray, parents: np.ndarray, targets: np.ndarray, gap: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The (child, parent) sample pairs among ``nodes`` whose targets differ
+    by at least ``gap``: the pairs whose order the search depends on (a
+    merged group against one of its members, an object against a
+    fragment)."""
+    nodes = np.asarray(nodes, np.int64)
+    p = parents[nodes]
+    ok = p >= 0
+    ok[ok] = np.abs(targets[nodes[ok]] - targets[p[ok]]) >= gap
+    return nodes[ok], p[ok]
+
+
+def rank_loss(
+    pred_child: torch.Tensor, pred_parent: torch.Tensor, t_child: torch.Tensor, t_parent: torch.Tensor
+) -> torch.Tensor:
+    """Hinge on the order of a child and its parent: zero once their scores
+    are in the targets' order by at least half the targets' gap, linear
+    beyond. The per-node MSE leaves that order to chance when both errors
+    are small next to the gap's noise; the search decides on it alone."""
+    d = t_child - t_parent
+    return torch.relu(0.5 * d.abs() - torch.sign(d) * (pred_child - pred_parent)).mean()
+
+
+def order_error(pred: np.ndarray, targets: np.ndarray, parents: np.ndarray, gap: float) -> float | None:
+    """The share of (child, parent) pairs with targets at least ``gap``
+    apart whose scores are in the other order (ties count as wrong); None
+    without such pairs."""
+    c, p = rank_pairs(np.arange(len(targets)), parents, targets, gap)
+    if not len(c):
+        return None
+    return float(np.mean(np.sign(pred[c] - pred[p]) != np.sign(targets[c] - targets[p])))
+
+
 @dataclass
 class TrainConfig:
     preset: str = "fast"
@@ -77,6 +123,11 @@ class TrainConfig:
     # majority object's): the MSE becomes the weighted mean over a batch.
     # None: the plain MSE.
     class_weights: dict[str, float] | None = None
+    # Weight of `rank_loss` beside the MSE, and the least target gap of a
+    # (child, parent) pair it takes. With a weight, each step takes half a
+    # batch of random nodes and adds their parents. 0: the plain MSE.
+    rank_weight: float = 0.0
+    rank_gap: float = 0.1
     progress: bool = True
     extra: dict = field(default_factory=dict)
 
@@ -155,6 +206,15 @@ def train(
     warmup = max(1, int(config.warmup_epochs * steps_per_epoch))
     history: dict = {"config": config.__dict__, "preset": p.to_dict(), "epochs": []}
     weights = _sample_weights(train_frames, config.class_weights)
+    if not (config.rank_weight >= 0 and np.isfinite(config.rank_weight)):
+        raise ValueError(f"rank_weight: expected a finite weight >= 0, got {config.rank_weight}")
+    if not (0 <= config.rank_gap <= 1):
+        raise ValueError(f"rank_gap: expected a target gap in [0, 1], got {config.rank_gap}")
+    ranked = config.rank_weight > 0
+    parents = batch_parents(train_frames) if ranked else None
+    vparents = batch_parents(val_frames)
+    # With the order loss a step's half batch of nodes is joined by their parents.
+    kids = config.batch_size // 2 if ranked else config.batch_size
     best = math.inf
     step = 0
     rng = np.random.default_rng(config.seed)
@@ -173,27 +233,38 @@ def train(
         )
         perm = rng.permutation(len(t))
         model.train()
-        losses = []
+        losses, rank_losses = [], []
         bar = tqdm(range(steps_per_epoch), desc=f"epoch {epoch + 1}/{config.epochs}", disable=not config.progress)
         for b in bar:
             if step >= total:
                 break
-            sel = perm[b * config.batch_size : (b + 1) * config.batch_size]
+            sel = perm[b * kids : (b + 1) * kids]
+            if ranked:
+                child, parent = rank_pairs(sel, parents, t, config.rank_gap)
+                sel = np.unique(np.concatenate([sel, parent]))
             if len(sel) < 2:
                 continue
             for g in opt.param_groups:
                 g["lr"] = _lr_at(step, total, warmup, config.lr)
             inputs = _tensors(x, idx, names, sel, dev)
             target = torch.from_numpy(t[sel]).to(dev)
+            pred = model(*inputs)
             if weights is None:
-                loss = torch.nn.functional.mse_loss(model(*inputs), target)
+                mse = torch.nn.functional.mse_loss(pred, target)
             else:
                 w = torch.from_numpy(weights[sel]).to(dev)
-                loss = (w * (model(*inputs) - target) ** 2).sum() / w.sum()
+                mse = (w * (pred - target) ** 2).sum() / w.sum()
+            loss = mse
+            if ranked and len(child):
+                ci = torch.from_numpy(np.searchsorted(sel, child)).to(dev)
+                pi = torch.from_numpy(np.searchsorted(sel, parent)).to(dev)
+                rl = rank_loss(pred[ci], pred[pi], target[ci], target[pi])
+                loss = loss + config.rank_weight * rl
+                rank_losses.append(rl.item())
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
-            losses.append(loss.item())
+            losses.append(mse.item())
             step += 1
             if b % 20 == 0:
                 bar.set_postfix(loss=f"{np.mean(losses[-50:]):.4f}", lr=f"{opt.param_groups[0]['lr']:.2e}")
@@ -201,16 +272,20 @@ def train(
         train_loss = float(np.mean(losses)) if losses else float("nan")
         val_loss = float("nan")
         val_classes: dict[str, float | None] = {}
+        val_order = None
         if len(vt):
             pred = predict(model, vx, vidx, device=str(dev))
             val_loss = float(np.mean((pred - vt) ** 2))
             val_classes = per_class_mse(pred, vt, vclasses)
+            val_order = order_error(pred, vt, vparents, config.rank_gap)
         rec = {
             "epoch": epoch + 1,
             "steps": step,
             "train_loss": train_loss,
+            "train_rank_loss": float(np.mean(rank_losses)) if rank_losses else None,
             "val_loss": val_loss,
             "val_per_class": val_classes,
+            "val_order_error": val_order,
             "seconds": time.perf_counter() - t0,
         }
         history["epochs"].append(rec)
@@ -219,6 +294,7 @@ def train(
             print(
                 f"epoch {epoch + 1}: train mse {train_loss:.4f}, val mse {val_loss:.4f}"
                 + (f" ({per})" if per else "")
+                + (f", val order error {val_order:.3f}" if val_order is not None else "")
                 + f", {rec['seconds']:.0f} s",
                 flush=True,
             )

@@ -435,3 +435,91 @@ def test_class_weights_weigh_the_loss_of_their_nodes(sim_cache, tmp_path):
     plain = train(frames, frames[:1], tmp_path / "plain", TrainConfig(**cfg))
     weighted = train(frames, frames[:1], tmp_path / "weighted", TrainConfig(**cfg, class_weights={"Pedestrian": 3.0}))
     assert plain["epochs"][0]["train_loss"] != weighted["epochs"][0]["train_loss"]
+
+
+def _brute_parents(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    out = np.full(len(starts), -1, np.int64)
+    for k in range(len(starts)):
+        holds = (starts <= starts[k]) & (ends[k] <= ends) & (ends - starts > ends[k] - starts[k])
+        if holds.any():
+            cand = np.flatnonzero(holds)
+            out[k] = cand[np.argmin((ends - starts)[cand])]
+    return out
+
+
+def test_nested_parents_match_the_hierarchy_and_brute_force():
+    from ptseg_training.dataset import nested_parents
+
+    rng = np.random.default_rng(4)
+    for trial in range(5):
+        pts = np.concatenate([rng.normal(c, 0.4, (60, 3)) for c in rng.uniform(-6, 6, (5, 3))]).astype(np.float32)
+        h = ptseg_rs.build_hierarchy(pts, [2.0, 1.0, 0.5, 0.25])
+        starts, ends = np.asarray(h.starts, np.int64), np.asarray(h.ends, np.int64)
+        sizes = ends - starts
+        # The hierarchy's own parent links, skipping ancestors of the same range.
+        links = np.asarray(h.parents, np.int64)
+        want = np.full(len(starts), -1, np.int64)
+        for k in range(len(starts)):
+            p = links[k]
+            while p >= 0 and sizes[p] == sizes[k]:
+                p = links[p]
+            want[k] = p
+        got = nested_parents(starts, ends)
+        # Equal ranges make either twin a valid parent; compare the ranges.
+        np.testing.assert_array_equal(np.where(got >= 0, starts[got], -1), np.where(want >= 0, starts[want], -1))
+        np.testing.assert_array_equal(np.where(got >= 0, ends[got], -1), np.where(want >= 0, ends[want], -1))
+        # A sampled subset (the cache keeps nodes of >= min_points), in shuffled order.
+        keep = rng.permutation(np.flatnonzero(sizes >= 10 + 5 * trial))
+        got = nested_parents(starts[keep], ends[keep])
+        brute = _brute_parents(starts[keep], ends[keep])
+        s, e = starts[keep], ends[keep]
+        np.testing.assert_array_equal(np.where(got >= 0, e[got] - s[got], -1), np.where(brute >= 0, e[brute] - s[brute], -1))
+        assert ((got < 0) | ((s[got] <= s) & (e <= e[got]))).all()
+    assert len(nested_parents(np.zeros(0), np.zeros(0))) == 0
+
+
+def test_rank_loss_pairs_order_error_and_a_ranked_run(sim_cache, tmp_path):
+    from ptseg_training.cli import _non_negative, _unit_interval
+    from ptseg_training.dataset import batch_parents
+    from ptseg_training.train import order_error, rank_loss, rank_pairs
+
+    frames = load_cache(sim_cache)
+    parents = batch_parents(frames)
+    assert len(parents) == sum(len(f) for f in frames)
+    # Parents index the same frame's samples, and hold their children's points.
+    offset = 0
+    for f in frames:
+        p = parents[offset : offset + len(f)]
+        inner = p >= 0
+        assert ((p[inner] >= offset) & (p[inner] < offset + len(f))).all()
+        q = p[inner] - offset
+        assert (f.starts[q] <= f.starts[inner]).all() and (f.ends[inner] <= f.ends[q]).all()
+        offset += len(f)
+    t = np.concatenate([f.targets for f in frames])
+    child, parent = rank_pairs(np.arange(len(t)), parents, t, 0.1)
+    assert len(child) > 0 and (np.abs(t[child] - t[parent]) >= 0.1).all()
+    assert len(rank_pairs(np.arange(len(t)), parents, t, 1.01)[0]) == 0
+    # The targets themselves are in order; their negation is in none.
+    assert order_error(t, t, parents, 0.1) == 0.0
+    assert order_error(-t, t, parents, 0.1) == 1.0
+    assert order_error(t, t, np.full(len(t), -1), 0.1) is None
+    # The hinge: zero in order by half the gap, linear against it.
+    tc, tp = torch.tensor([0.9, 0.2]), torch.tensor([0.5, 0.6])
+    assert rank_loss(torch.tensor([0.8, 0.1]), torch.tensor([0.5, 0.5]), tc, tp).item() == 0.0
+    loss = rank_loss(torch.tensor([0.5, 0.5]), torch.tensor([0.5, 0.5]), tc, tp).item()
+    assert loss == pytest.approx(0.2)
+    cfg = dict(preset="tiny", epochs=1, max_steps=3, progress=False, threads=1)
+    ranked = train(frames, frames[:2], tmp_path / "ranked", TrainConfig(**cfg, rank_weight=1.0))
+    rec = ranked["epochs"][0]
+    assert rec["train_rank_loss"] is not None and rec["train_rank_loss"] >= 0
+    assert 0 <= rec["val_order_error"] <= 1
+    plain = train(frames, frames[:2], tmp_path / "plain", TrainConfig(**cfg))
+    assert plain["epochs"][0]["train_rank_loss"] is None
+    with pytest.raises(ValueError, match="rank_weight"):
+        train(frames, frames[:1], tmp_path / "bad", TrainConfig(**cfg, rank_weight=-1.0))
+    with pytest.raises(ValueError, match="rank_gap"):
+        train(frames, frames[:1], tmp_path / "bad", TrainConfig(**cfg, rank_gap=2.0))
+    assert _non_negative("0.5") == 0.5 and _unit_interval("1") == 1.0
+    for bad, fn in (("-1", _non_negative), ("inf", _non_negative), ("x", _non_negative), ("1.5", _unit_interval)):
+        with pytest.raises(Exception, match="expected"):
+            fn(bad)

@@ -473,7 +473,7 @@ def test_nested_parents_match_the_hierarchy_and_brute_force():
         got = nested_parents(starts[keep], ends[keep])
         brute = _brute_parents(starts[keep], ends[keep])
         s, e = starts[keep], ends[keep]
-        np.testing.assert_array_equal(np.where(got >= 0, e[got] - s[got], -1), np.where(brute >= 0, e[brute] - s[brute], -1))
+        np.testing.assert_array_equal(np.where(got >= 0, (e - s)[got], -1), np.where(brute >= 0, (e - s)[brute], -1))
         assert ((got < 0) | ((s[got] <= s) & (e <= e[got]))).all()
     assert len(nested_parents(np.zeros(0), np.zeros(0))) == 0
 

@@ -212,6 +212,16 @@ def _augment_args(s: argparse.ArgumentParser) -> None:
     )
 
 
+def _at_least_two(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        v = 0
+    if v < 2:
+        raise argparse.ArgumentTypeError(f"expected a whole number of points >= 2, got {text!r}")
+    return v
+
+
 def _non_negative(text: str) -> float:
     try:
         v = float(text)
@@ -406,6 +416,8 @@ def export_metadata(
     weights = _class_weights(getattr(args, "class_weight", None))
     if weights:
         note["class_weights"] = weights
+    if args.min_points != 10:
+        note["min_points"] = args.min_points
     if args.rank_weight > 0:
         note["rank_loss"] = {"weight": args.rank_weight, "gap": args.rank_gap}
     if small is not None:
@@ -457,7 +469,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     # A cache per tree: the sweep nodes depend on it.
     name = "cache" if args.bodies == "articulated" else f"cache_{args.bodies}"
     name += "".join(f"_{k}-{','.join(map(str, v)) if isinstance(v, tuple) else v}" for k, v in sorted(tree.items()))
-    cache = build_cache(sources, work / name, tree=tree)
+    if args.min_points != 10:
+        name += f"_mp{args.min_points}"
+    cache = build_cache(sources, work / name, tree=tree, min_points=args.min_points)
     tr, va = load_cache(cache, train_names), load_cache(cache, val_names)
     # Real frames are few next to the simulated ones: optionally repeat them.
     tr += [f for f in tr if not f.name.startswith(("sim_", "sweep_", "crowd_", "people_"))] * (args.real_weight - 1)
@@ -481,7 +495,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     tag = "" if args.bodies == "articulated" else f"_{args.bodies}"
     folders = _validation_folders(work, [f"{n}{tag}" for n in val_names if not n.startswith("sweep_")])
     if folders:
-        _report_validation(args.out, folders, run / "validation.json")
+        options = {"min_points": args.min_points} if args.min_points != 10 else None
+        _report_validation(args.out, folders, run / "validation.json", options=options)
     kitti = Path(args.shared) / "data" / "kitti" / "training"
     print(f"evaluate: ptseg eval {kitti} --split {work / 'heldout.txt'} --model {args.out}")
     print(f"          ptseg eval {work / 'scenes' / 'sim_test'} --model {args.out}")
@@ -648,7 +663,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--small-score",
         type=float,
         default=None,
-        help="score of the nodes under 10 points, stored in the model (ptseg.small_score); negative: none",
+        help="score of the nodes under --min-points, stored in the model (ptseg.small_score); negative: none",
+    )
+    s.add_argument(
+        "--min-points",
+        type=_at_least_two,
+        default=10,
+        metavar="N",
+        help="foreground sources: sample the nodes of at least N points (default 10, segment's min_points); "
+        "the validation report runs segment with the same min_points",
     )
     s.add_argument("--epochs", type=int, default=None)
     s.add_argument("--seed", type=int, default=0)

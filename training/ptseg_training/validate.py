@@ -5,8 +5,10 @@ For each folder (KITTI layout) and for all of them pooled, the paper's
 protocol on the foreground: total (under + over) error in % of the objects,
 per class and over all objects, for `segment` with the model (objectives
 ``min`` and ``avg``, seed 0), next to the search with ground-truth
-objectness (the ceiling of any model) and the best single EC threshold
-per class.
+objectness (the ceiling of any model), the same search with ground-truth
+objectness on the nodes the model is shown only (the nodes under
+``min_points`` held at the small-node score: the ceiling of a model that
+never sees them), and the best single EC threshold per class.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 import ptseg_rs
+from ptseg_rs.segment import load_model, model_small_score
 
 __all__ = ["REPORT_CLASSES", "validation_report", "format_report"]
 
@@ -47,13 +50,24 @@ def _tables(
         t = ptseg_rs.error_table(truth, np.asarray(labels, np.int64))
         tables[name] = tables[name].merged(t) if name in tables else t
 
+    opts = dict(options or {})
+    min_points = int(opts.get("min_points", ptseg_rs.DEFAULT_MIN_POINTS))
+    small_score = opts.get("small_score")
+    if small_score is None:
+        small_score = model_small_score(load_model(model))
     for points, truth in frames:
         h = ptseg_rs.build_hierarchy(points, list(EPS))
         for k, e in enumerate(EPS):
             add(f"EC({e:g})", truth, h.labels(k))
-        scores = ptseg_rs.node_objectness(h, truth)
+        scores = np.asarray(ptseg_rs.node_objectness(h, truth), np.float32)
+        # The small nodes' subtrees all hold the same score, and ties keep
+        # the coarse node: they are never split, as in `segment`.
+        shown = scores.copy()
+        shown[np.asarray(h.sizes) < min_points] = small_score
         for o in objectives:
             add(f"gt-{o}", truth, ptseg_rs.search_scores(h, scores, o).labels)
+            if min_points > 1:
+                add(f"gt-{o}, nodes >= {min_points}", truth, ptseg_rs.search_scores(h, shown, o).labels)
             seg = ptseg_rs.segment(points, model, objective=o, seed=seed, **(options or {}))
             add(o, truth, seg.labels)
     return tables
@@ -82,7 +96,9 @@ def validation_report(
     """``{source: {method: row}}`` for each folder and ``"pooled"``; a row
     holds the total error over all objects (``all``), per class of
     `REPORT_CLASSES` and the object counts. Methods: the objectives, their
-    ground-truth ceilings (``gt-min``, ``gt-avg``) and ``best EC`` (the best
+    ground-truth ceilings (``gt-min``, ``gt-avg``), the same with ground
+    truth on the scored nodes only (``gt-min, nodes >= N``: nodes under
+    ``min_points`` at the small-node score) and ``best EC`` (the best
     threshold per column, which may differ between columns). `seed` and
     `options` (more keywords: ``votes``, ``min_points``, ``small_score``,
     ...) are `segment`'s."""

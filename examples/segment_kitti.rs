@@ -158,6 +158,9 @@ fn run(input: &Input, scorer: &mut OnnxScorer) -> ptseg_rs::Result<Outcome> {
     if let Some(small) = scorer.small_score().filter(|_| options.objective != Objective::Sum) {
         options.small_score = small;
     }
+    if let (Input::Foreground { .. }, Some(n)) = (input, scorer.min_points()) {
+        options.min_points = n;
+    }
     Ok(match input {
         Input::Foreground { xyz, .. } => Outcome::Foreground(segment(xyz, scorer, &options)?),
         Input::Sweep(raw) => Outcome::Sweep(segment_scan(raw, scorer, &ScanOptions::default(), &options)?),

@@ -29,6 +29,8 @@ def _is_geometric(model: object) -> bool:
 
 # The metadata key of a model's score for nodes under `min_points`.
 SMALL_SCORE_KEY = "ptseg.small_score"
+# The metadata key of the smallest node a model was trained to score.
+MIN_POINTS_KEY = "ptseg.min_points"
 
 
 def model_small_score(model: object) -> float:
@@ -44,6 +46,23 @@ def model_small_score(model: object) -> float:
         value = float("nan")
     if not 0.0 <= value <= 1.0:
         raise ModelError(f"model metadata {SMALL_SCORE_KEY} = {raw!r}: expected a score in [0, 1]")
+    return value
+
+
+def model_min_points(model: object) -> int | None:
+    """The smallest node a model declares it scores (metadata
+    ``ptseg.min_points``: it was trained on nodes of that many points or
+    more), else None."""
+    meta = getattr(model, "metadata", None)
+    raw = meta.get(MIN_POINTS_KEY) if isinstance(meta, dict) else None
+    if raw is None:
+        return None
+    try:
+        value = int(raw)
+    except ValueError:
+        value = 0
+    if value < 1 or str(value) != str(raw).strip():
+        raise ModelError(f"model metadata {MIN_POINTS_KEY} = {raw!r}: expected a whole number of points >= 1")
     return value
 
 
@@ -70,7 +89,7 @@ def segment(
     *,
     eps: Sequence[float] = _ptseg_rs.DEFAULT_EPS,
     objective: str = "avg",
-    min_points: int = _ptseg_rs.DEFAULT_MIN_POINTS,
+    min_points: int | None = None,
     small_score: float | None = None,
     num_points: int | None = None,
     votes: int = 1,
@@ -117,6 +136,8 @@ def segment(
             ``segment_cost`` per segment).
         min_points: nodes with fewer points are not given to the model; they
             get ``small_score`` and are never split further. 0 or 1 disables.
+            ``None`` takes the one the model declares (ONNX metadata
+            ``ptseg.min_points``), else ``DEFAULT_MIN_POINTS`` (10).
         small_score: the fixed score of such small nodes, in ``[0, 1]``;
             ``None`` takes the one the model declares (ONNX metadata
             ``ptseg.small_score``), else 0.0.
@@ -221,6 +242,9 @@ def segment(
         num_points = scorer_np if scorer_np is not None else _ptseg_rs.DEFAULT_NUM_POINTS
     if small_score is None:
         small_score = model_small_score(model)
+    if min_points is None:
+        declared = model_min_points(model)
+        min_points = declared if declared is not None else _ptseg_rs.DEFAULT_MIN_POINTS
     return _ptseg_rs.segment(
         points,
         model,

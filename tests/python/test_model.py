@@ -140,6 +140,34 @@ def test_default_model_declares_its_small_node_score():
     assert a.stats["nodes_small"] > 0 and len(c) > 0
 
 
+def test_a_declared_min_points_is_segments_default(tmp_path):
+    onnx = pytest.importorskip("onnx")
+    from ptseg_rs.segment import model_min_points
+
+    assert model_min_points(default_scorer()) is None and model_min_points(None) is None
+    m = onnx.load(str(default_model_path()))
+    prop = m.metadata_props.add()
+    prop.key, prop.value = "ptseg.min_points", "4"
+    path = tmp_path / "mp4.onnx"
+    onnx.save(m, str(path))
+    assert model_min_points(ptseg_rs.OnnxScorer(path)) == 4
+    frame = ptseg_rs.simulate(5, people_groups=2)
+    pts, _, _ = ptseg_rs.ground_truth(frame.points, frame.labels, frame.calib).foreground()
+    declared = ptseg_rs.segment(pts, str(path), objective="min", prune=False)
+    explicit = ptseg_rs.segment(pts, objective="min", min_points=4, prune=False)
+    default = ptseg_rs.segment(pts, objective="min", prune=False)
+    np.testing.assert_array_equal(declared.labels, explicit.labels)
+    assert declared.stats["scorer_items"] > default.stats["scorer_items"]
+    # An explicit min_points wins over the model's.
+    again = ptseg_rs.segment(pts, str(path), objective="min", min_points=10, prune=False)
+    np.testing.assert_array_equal(again.labels, default.labels)
+    for bad in ("0", "x", "2.5", "-3"):
+        prop.value = bad
+        onnx.save(m, str(path))
+        with pytest.raises(ptseg_rs.ModelError, match="ptseg.min_points"):
+            ptseg_rs.segment(pts, str(path))
+
+
 def test_a_small_node_score_out_of_range_is_refused(tmp_path):
     onnx = pytest.importorskip("onnx")
     m = onnx.load(str(default_model_path()))

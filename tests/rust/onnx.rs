@@ -70,6 +70,8 @@ fn embedded_models_load_with_their_sampling() {
         let levels = &s.sampling().expect("a PointNet++ model").levels;
         assert_eq!(levels.iter().map(|l| l.centres).collect::<Vec<_>>(), [centres, 8]);
         assert_eq!(levels[0].radii, [0.3, 0.8]);
+        // Neither embedded model declares a smallest node: segment's default applies.
+        assert_eq!(s.min_points(), None);
     }
     assert!(EmbeddedModel::Foreground.bytes().len() > 100_000);
 }

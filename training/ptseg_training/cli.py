@@ -54,6 +54,7 @@ RECIPES: dict[str, dict[str, object]] = {
         "sweep_people_groups": 0,
         "roadside": False,
         "semantic": False,
+        "rank_weight": 0.0,
     },
     "sweep": {
         "out": "python/ptseg_rs/models/sweep.onnx",
@@ -69,6 +70,7 @@ RECIPES: dict[str, dict[str, object]] = {
         "sweep_people_groups": SWEEP_PEOPLE_GROUPS,
         "roadside": False,
         "semantic": True,
+        "rank_weight": 2.0,
     },
 }
 
@@ -154,7 +156,7 @@ def _train_config(args: argparse.Namespace, **extra):
         thin=tuple(args.thin) if args.thin else None,
         jitter=args.jitter,
         class_weights=_class_weights(getattr(args, "class_weight", None)),
-        rank_weight=args.rank_weight,
+        rank_weight=args.rank_weight or 0.0,
         rank_gap=args.rank_gap,
         **extra,
     )
@@ -199,9 +201,10 @@ def _augment_args(s: argparse.ArgumentParser) -> None:
     s.add_argument(
         "--rank-weight",
         type=_non_negative,
-        default=0.0,
+        default=None,
         metavar="W",
-        help="weight of a hinge loss on the order of each node and its parent, beside the MSE (default 0: off)",
+        help="weight of a hinge loss on the order of each node and its parent, beside the MSE "
+        "(default: the recipe's, 2 for sweep, else 0: off)",
     )
     s.add_argument(
         "--rank-gap",
@@ -387,8 +390,10 @@ def export_metadata(
 ) -> dict[str, str]:
     """The metadata `reproduce` writes into the model besides the preset's:
     the recipe as a note (``ptseg.training``) and, where the recipe sets
-    one, the score of the nodes too small to score (``ptseg.small_score``,
-    which `ptseg_rs.segment` takes when not told otherwise)."""
+    one, the score of the nodes too small to score (``ptseg.small_score``)
+    and, for a model trained on nodes other than segment's default of 10
+    points or more, that size (``ptseg.min_points``); `ptseg_rs.segment`
+    takes both when not told otherwise."""
     small = args.small_score if args.small_score is not None and args.small_score >= 0 else None
     note = {
         "recipe": args.recipe,
@@ -418,13 +423,15 @@ def export_metadata(
         note["class_weights"] = weights
     if args.min_points != 10:
         note["min_points"] = args.min_points
-    if args.rank_weight > 0:
+    if args.rank_weight:
         note["rank_loss"] = {"weight": args.rank_weight, "gap": args.rank_gap}
     if small is not None:
         note["small_score"] = small
     meta = {"ptseg.training": json.dumps(note)}
     if small is not None:
         meta["ptseg.small_score"] = repr(float(small))
+    if args.min_points != 10:
+        meta["ptseg.min_points"] = str(args.min_points)
     return meta
 
 

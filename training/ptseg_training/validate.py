@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 import ptseg_rs
-from ptseg_rs.segment import load_model, model_small_score
+from ptseg_rs.segment import load_model, model_min_points, model_small_score
 
 __all__ = ["REPORT_CLASSES", "validation_report", "format_report"]
 
@@ -51,10 +51,13 @@ def _tables(
         tables[name] = tables[name].merged(t) if name in tables else t
 
     opts = dict(options or {})
-    min_points = int(opts.get("min_points", ptseg_rs.DEFAULT_MIN_POINTS))
+    scorer = load_model(model)
+    min_points = opts.get("min_points")
+    if min_points is None:
+        min_points = model_min_points(scorer) or ptseg_rs.DEFAULT_MIN_POINTS
     small_score = opts.get("small_score")
     if small_score is None:
-        small_score = model_small_score(load_model(model))
+        small_score = model_small_score(scorer)
     for points, truth in frames:
         h = ptseg_rs.build_hierarchy(points, list(EPS))
         for k, e in enumerate(EPS):

@@ -395,7 +395,7 @@ def test_validation_report_per_class(tmp_path):
     report = validation_report("geometric", {"val": tmp_path / "val"})
     assert set(report) == {"val", "pooled"}
     rows = report["pooled"]
-    assert set(rows) == {"min", "avg", "gt-min", "gt-avg", "best EC"}
+    assert set(rows) == {"min", "avg", "gt-min", "gt-avg", "gt-min, nodes >= 10", "gt-avg, nodes >= 10", "best EC"}
     assert rows["avg"]["Pedestrian_objects"] > 5 and rows["avg"]["Car_objects"] > 5
     for method in rows.values():
         assert all(method[k] is None or 0.0 <= method[k] <= 100.0 for k in ("all", "Car", "Pedestrian"))
@@ -409,6 +409,20 @@ def test_validation_report_per_class(tmp_path):
         seg = ptseg_rs.segment(points, "geometric", objective="avg", seed=1, votes=2, min_points=15)
         table = table.merged(ptseg_rs.error_table(truth, np.asarray(seg.labels, np.int64)))
     assert base["pooled"]["avg"]["all"] == table.all["total"]
+    # Ground truth on the scored nodes only: with every node too small, no
+    # root is ever split, so the search returns the coarsest level, EC(2).
+    coarse = validation_report("geometric", {"val": tmp_path / "val"}, options={"min_points": 10**6})["pooled"]
+    ec2 = ptseg_rs.ErrorTable()
+    for points, truth in frames:
+        h = ptseg_rs.build_hierarchy(points, [2.0, 1.0, 0.5, 0.25])
+        ec2 = ec2.merged(ptseg_rs.error_table(truth, np.asarray(h.labels(0), np.int64)))
+    for o in ("min", "avg"):
+        assert coarse[f"gt-{o}, nodes >= 1000000"]["all"] == ec2.all["total"]
+        assert coarse[f"gt-{o}"]["all"] == rows[f"gt-{o}"]["all"]
+    assert (
+        "gt-min, nodes >= 1"
+        not in validation_report("geometric", {"val": tmp_path / "val"}, options={"min_points": 1})["pooled"]
+    )
 
 
 def test_class_weights_weigh_the_loss_of_their_nodes(sim_cache, tmp_path):

@@ -26,7 +26,7 @@ use crate::parallel::NUM_THREADS_ENV;
 use crate::segment::features::Features;
 use crate::segment::sampling::{sample_batch_on, SamplingConfig};
 use crate::segment::score::Objectness;
-use signature::{Elem, Port, Signature, SAMPLING_KEY, SMALL_SCORE_KEY};
+use signature::{Elem, Port, Signature, MIN_POINTS_KEY, SAMPLING_KEY, SMALL_SCORE_KEY};
 
 /// Segments per ONNX Runtime call for a model with a dynamic batch (the
 /// Python scorer's default too): the network's per-batch intermediates
@@ -138,6 +138,7 @@ pub struct OnnxScorer {
     chunk_size: Option<usize>,
     name: String,
     small_score: Option<f32>,
+    min_points: Option<usize>,
 }
 
 impl OnnxScorer {
@@ -225,13 +226,14 @@ impl OnnxScorer {
         let session = &sessions[0];
         let inputs: Vec<Port> = session.inputs().iter().map(|o| port(o.name(), o.dtype())).collect();
         let outputs: Vec<Port> = session.outputs().iter().map(|o| port(o.name(), o.dtype())).collect();
-        let (sampling, small_score) = {
+        let (sampling, small_score, min_points) = {
             let metadata = session.metadata().map_err(|e| fail(e.to_string()))?;
-            (metadata.custom(SAMPLING_KEY), metadata.custom(SMALL_SCORE_KEY))
+            (metadata.custom(SAMPLING_KEY), metadata.custom(SMALL_SCORE_KEY), metadata.custom(MIN_POINTS_KEY))
         };
         let small_score = signature::small_score(&name, small_score.as_deref())?;
+        let min_points = signature::min_points(&name, min_points.as_deref())?;
         let signature = signature::check(&name, &inputs, &outputs, sampling.as_deref())?;
-        Ok(OnnxScorer { sessions, signature, chunk_size: options.chunk_size, name, small_score })
+        Ok(OnnxScorer { sessions, signature, chunk_size: options.chunk_size, name, small_score, min_points })
     }
 
     /// `P`, the points per segment the model takes: set
@@ -246,6 +248,15 @@ impl OnnxScorer {
     /// to it to segment as Python does.
     pub fn small_score(&self) -> Option<f32> {
         self.small_score
+    }
+
+    /// The smallest node the model declares it scores (metadata
+    /// `ptseg.min_points`: it was trained on nodes of that many points or
+    /// more), which Python's `segment` uses when not told otherwise: set
+    /// [`SegmentOptions::min_points`](crate::SegmentOptions::min_points) to it
+    /// to segment as Python does.
+    pub fn min_points(&self) -> Option<usize> {
+        self.min_points
     }
 
     /// The model's fixed batch size, or `None` when dynamic.

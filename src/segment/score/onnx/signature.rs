@@ -20,6 +20,20 @@ pub(super) fn small_score(name: &str, raw: Option<&str>) -> Result<Option<f32>> 
     }
 }
 
+/// The metadata key of the smallest node a model was trained to score.
+pub(super) const MIN_POINTS_KEY: &str = "ptseg.min_points";
+
+/// The declared smallest node, checked: a whole number of points, at least 1.
+pub(super) fn min_points(name: &str, raw: Option<&str>) -> Result<Option<usize>> {
+    let Some(raw) = raw else { return Ok(None) };
+    match raw.trim().parse::<usize>() {
+        Ok(v) if v >= 1 => Ok(Some(v)),
+        _ => Err(Error::Model(format!(
+            "{name}: metadata {MIN_POINTS_KEY} = {raw:?}: expected a whole number of points >= 1"
+        ))),
+    }
+}
+
 /// Element type of a model input or output, as far as the checks care.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub(super) enum Elem {
@@ -269,6 +283,16 @@ mod tests {
         for bad in ["1.5", "-0.1", "nan", "half"] {
             let err = small_score("m.onnx", Some(bad)).unwrap_err().to_string();
             assert!(err.contains("m.onnx") && err.contains("ptseg.small_score"), "{err}");
+        }
+    }
+
+    #[test]
+    fn min_points_metadata_is_checked() {
+        assert_eq!(min_points("m", None).unwrap(), None);
+        assert_eq!(min_points("m", Some("3")).unwrap(), Some(3));
+        for bad in ["0", "-3", "2.5", "three"] {
+            let err = min_points("m.onnx", Some(bad)).unwrap_err().to_string();
+            assert!(err.contains("m.onnx") && err.contains("ptseg.min_points"), "{err}");
         }
     }
 

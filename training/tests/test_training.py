@@ -537,3 +537,18 @@ def test_rank_loss_pairs_order_error_and_a_ranked_run(sim_cache, tmp_path):
     for bad, fn in (("-1", _non_negative), ("inf", _non_negative), ("x", _non_negative), ("1.5", _unit_interval)):
         with pytest.raises(Exception, match="expected"):
             fn(bad)
+
+
+def test_the_embedded_models_record_the_recipes_that_rebuild_them():
+    from ptseg_rs.models import default_scorer
+    from ptseg_training.cli import RECIPES
+
+    for kind, recipe in (("foreground", "foreground"), ("sweep", "sweep")):
+        note = json.loads(default_scorer(kind).metadata["ptseg.training"])
+        want = RECIPES[recipe]
+        assert note["recipe"] == recipe
+        for key in ("preset", "epochs", "real_weight"):
+            assert note[key] == want[key], (kind, key)
+        # `reproduce --recipe NAME` trains with the order loss the shipped model had.
+        assert (note.get("rank_loss") or {}).get("weight", 0.0) == want["rank_weight"], kind
+        assert note.get("min_points", 10) == 10, kind

@@ -66,6 +66,18 @@ def model_min_points(model: object) -> int | None:
     return value
 
 
+def small_node_options(model: object, min_points: int | None, small_score: float | None) -> tuple[int, float]:
+    """The ``min_points`` and ``small_score`` `segment` runs `model` with:
+    each as given, else as the model declares it (`model_min_points`,
+    `model_small_score`), else ``DEFAULT_MIN_POINTS`` and 0.0."""
+    if min_points is None:
+        declared = model_min_points(model)
+        min_points = declared if declared is not None else _ptseg_rs.DEFAULT_MIN_POINTS
+    if small_score is None:
+        small_score = model_small_score(model)
+    return min_points, small_score
+
+
 def load_model(model: Model, kind: ModelKind = "foreground") -> Any:
     """The scorer `model` names, loaded: ``None`` is the embedded model of
     `kind` (``"foreground"`` or ``"sweep"``, see `ptseg_rs.models`), a path
@@ -240,11 +252,7 @@ def segment(
         scorer_np = np_attr if isinstance(np_attr, int) else None
     if num_points is None:
         num_points = scorer_np if scorer_np is not None else _ptseg_rs.DEFAULT_NUM_POINTS
-    if small_score is None:
-        small_score = model_small_score(model)
-    if min_points is None:
-        declared = model_min_points(model)
-        min_points = declared if declared is not None else _ptseg_rs.DEFAULT_MIN_POINTS
+    min_points, small_score = small_node_options(model, min_points, small_score)
     return _ptseg_rs.segment(
         points,
         model,

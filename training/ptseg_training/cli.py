@@ -421,8 +421,9 @@ def export_metadata(
     weights = _class_weights(getattr(args, "class_weight", None))
     if weights:
         note["class_weights"] = weights
-    if args.min_points != 10:
-        note["min_points"] = args.min_points
+    declared = _declared_min_points(args)
+    if declared is not None:
+        note["min_points"] = declared
     if args.rank_weight:
         note["rank_loss"] = {"weight": args.rank_weight, "gap": args.rank_gap}
     if small is not None:
@@ -430,9 +431,17 @@ def export_metadata(
     meta = {"ptseg.training": json.dumps(note)}
     if small is not None:
         meta["ptseg.small_score"] = repr(float(small))
-    if args.min_points != 10:
-        meta["ptseg.min_points"] = str(args.min_points)
+    if declared is not None:
+        meta["ptseg.min_points"] = str(declared)
     return meta
+
+
+def _declared_min_points(args: argparse.Namespace) -> int | None:
+    """``--min-points`` when it is not `segment`'s default: what the model
+    declares (``ptseg.min_points``) and its cache is named by."""
+    import ptseg_rs
+
+    return args.min_points if args.min_points != ptseg_rs.DEFAULT_MIN_POINTS else None
 
 
 def _tree_overrides(items: Sequence[str] | None) -> dict[str, object]:
@@ -476,7 +485,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     # A cache per tree: the sweep nodes depend on it.
     name = "cache" if args.bodies == "articulated" else f"cache_{args.bodies}"
     name += "".join(f"_{k}-{','.join(map(str, v)) if isinstance(v, tuple) else v}" for k, v in sorted(tree.items()))
-    if args.min_points != 10:
+    if _declared_min_points(args) is not None:
         name += f"_mp{args.min_points}"
     cache = build_cache(sources, work / name, tree=tree, min_points=args.min_points)
     tr, va = load_cache(cache, train_names), load_cache(cache, val_names)
@@ -502,8 +511,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     tag = "" if args.bodies == "articulated" else f"_{args.bodies}"
     folders = _validation_folders(work, [f"{n}{tag}" for n in val_names if not n.startswith("sweep_")])
     if folders:
-        options = {"min_points": args.min_points} if args.min_points != 10 else None
-        _report_validation(args.out, folders, run / "validation.json", options=options)
+        # The model declares its min_points, which the report's segment takes.
+        _report_validation(args.out, folders, run / "validation.json")
     kitti = Path(args.shared) / "data" / "kitti" / "training"
     print(f"evaluate: ptseg eval {kitti} --split {work / 'heldout.txt'} --model {args.out}")
     print(f"          ptseg eval {work / 'scenes' / 'sim_test'} --model {args.out}")

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 import ptseg_rs
-from ptseg_rs.segment import load_model, model_min_points, model_small_score
+from ptseg_rs.segment import load_model, small_node_options
 
 __all__ = ["REPORT_CLASSES", "validation_report", "format_report"]
 
@@ -51,13 +51,9 @@ def _tables(
         tables[name] = tables[name].merged(t) if name in tables else t
 
     opts = dict(options or {})
+    # Loaded once: `segment` takes a loaded model as it is.
     scorer = load_model(model)
-    min_points = opts.get("min_points")
-    if min_points is None:
-        min_points = model_min_points(scorer) or ptseg_rs.DEFAULT_MIN_POINTS
-    small_score = opts.get("small_score")
-    if small_score is None:
-        small_score = model_small_score(scorer)
+    min_points, small_score = small_node_options(scorer, opts.get("min_points"), opts.get("small_score"))
     for points, truth in frames:
         h = ptseg_rs.build_hierarchy(points, list(EPS))
         for k, e in enumerate(EPS):
@@ -71,7 +67,7 @@ def _tables(
             add(f"gt-{o}", truth, ptseg_rs.search_scores(h, scores, o).labels)
             if min_points > 1:
                 add(f"gt-{o}, nodes >= {min_points}", truth, ptseg_rs.search_scores(h, shown, o).labels)
-            seg = ptseg_rs.segment(points, model, objective=o, seed=seed, **(options or {}))
+            seg = ptseg_rs.segment(points, scorer, objective=o, seed=seed, **opts)
             add(o, truth, seg.labels)
     return tables
 

@@ -90,6 +90,19 @@ pub const SWEEP_SHARE_RATIO: f32 = 0.9;
 /// [`DEFAULT_MIN_POINTS`]).
 pub const SWEEP_MIN_POINTS: usize = 12;
 
+/// Settling (m): after the search, the points of a background segment
+/// less than this above the local ground surface are ground (see
+/// [`crate::Settle`]). 0 disables settling.
+pub const SWEEP_SETTLE_HEIGHT: f32 = 0.2;
+
+/// Settling: a segment scoring below this is background.
+pub const SWEEP_SETTLE_SCORE: f32 = 0.03;
+
+/// Settling (m): a segment whose xy box has a longer diagonal is
+/// background whatever its score (longer than any car or van; a truck or a
+/// bus beyond it loses its lowest 0.2 m, within the floor trim).
+pub const SWEEP_SETTLE_EXTENT: f32 = 10.0;
+
 /// Ground re-attachment (m): a ground point higher than this above the
 /// plane that judged it is a candidate to go back to the objects.
 pub const REATTACH_HEIGHT: f32 = 0.1;

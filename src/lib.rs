@@ -89,8 +89,10 @@
 //! ## A whole sweep
 //!
 //! [`segment_scan`] takes a raw sweep: re-centring, crops, ground removal,
-//! then the search on what is left; every input point gets a label
-//! ([`GROUND_LABEL`], [`CROPPED_LABEL`], [`INVALID_LABEL`] or a segment).
+//! then the search on what is left, then settling (the lowest layer of the
+//! segments the search calls background goes to the ground, [`Settle`]);
+//! every input point gets a label ([`GROUND_LABEL`], [`CROPPED_LABEL`],
+//! [`INVALID_LABEL`] or a segment).
 //! With the `onnx` feature, `OnnxScorer::embedded_sweep()` is the embedded
 //! sweep model that Python's `segment_scan` uses by default.
 //!
@@ -104,7 +106,8 @@
 //! let seg = segment_scan(&sweep, &mut GeometricScorer::default(), &options, &SegmentOptions::default())?;
 //! assert_eq!(seg.labels.len(), sweep.len());
 //! assert!(seg.labels.iter().any(|&l| l == GROUND_LABEL));
-//! println!("{} segments, {} ground points", seg.len(), seg.prepared.counts.ground);
+//! let c = seg.prepared.counts;
+//! println!("{} segments, {} ground points, {} settled", seg.len(), c.ground, c.settled);
 //! # Ok::<(), ptseg_rs::Error>(())
 //! ```
 //!
@@ -146,7 +149,7 @@ pub use defaults::{
     DEFAULT_EPS, DEFAULT_MIN_POINTS, DEFAULT_NUM_POINTS, DEFAULT_Z_SCALE, REATTACH_FLOOR_HEIGHT, REATTACH_FLOOR_RADIUS,
     REATTACH_HEIGHT, REATTACH_RADIUS, SWEEP_BASE_GLUE, SWEEP_BASE_HEIGHT, SWEEP_BASE_RADIUS, SWEEP_EPS,
     SWEEP_FRAGMENT_RADIUS, SWEEP_MAX_EXTENT, SWEEP_MAX_HEIGHT, SWEEP_MIN_POINTS, SWEEP_OBJECTIVE, SWEEP_SEGMENT_COST,
-    SWEEP_SHARE_RATIO, SWEEP_Z_SCALE,
+    SWEEP_SETTLE_EXTENT, SWEEP_SETTLE_HEIGHT, SWEEP_SETTLE_SCORE, SWEEP_SHARE_RATIO, SWEEP_Z_SCALE,
 };
 pub use error::{Error, Result};
 pub use interrupt::{check as check_interrupt, with_hook as with_interrupt_hook};
@@ -188,6 +191,7 @@ pub use scan::prepare::{
 };
 pub use scan::reattach::{reattach_ground, reattach_ground_with, Reattach, FLOOR_CELL};
 pub use scan::sensor_height::{estimate_sensor_height, SensorHeightEstimate};
+pub use scan::settle::{settle_points, surface_heights, Settle, SURFACE_CELL, SURFACE_MIN_POINTS, SURFACE_WINDOW};
 
 // --- segment: hierarchy, tree, scoring, search --------------------------------
 pub use segment::cluster::{euclidean_clusters, euclidean_clusters_with, ClusterMethod};

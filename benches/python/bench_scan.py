@@ -15,7 +15,8 @@ the stage split of its median run (crop = re-centring and crops,
 sensor_height = the sensor-height estimate, ground = the ground model's
 fit, reattach = re-attachment, then the search's
 hierarchy, preprocessing, scoring = sampling indices + onnxruntime, and
-search), the scored nodes; and the median of each peer:
+search, then settle = settling, its local ground surface included), the
+scored nodes; and the median of each peer:
 
 * `remove_ground + EC(1)`: the library's ground removal and one Euclidean
   clustering at 1 m of what is left, the best single-threshold baseline;
@@ -82,6 +83,7 @@ STAGES = (
     "preprocess_s",
     "scoring_s",
     "search_s",
+    "settle_s",
 )
 
 

@@ -27,7 +27,13 @@ search (`SCAN_DEFAULTS`, the embedded sweep model) on the points each
 ground leaves and prints the floor-trimmed error on the held-out KITTI
 sweeps and on every second frame of tracking 0001 (validation).
 
-    .venv/bin/python benches/python/eval_ground.py [--grow] [--segment] [--peers] [remove_ground options as k=v ...]
+    .venv/bin/python benches/python/eval_ground.py [--grow] [--segment] [--scan] [--peers] [options as k=v ...]
+
+`--scan` measures the ground of `segment_scan`'s labels instead (its
+defaults, the embedded sweep model: ground removal, then settling after
+the search; the sensor height estimated from each sweep unless the scan
+gives one, as for `remove_ground`); `--scan settle_height=0` is the same
+without settling.
 
 `--peers` adds the same rows for the peers' ground (Patchwork++ from
 `pypatchworkpp`, TRAVEL's ground stage from `travel-seg`; `make bench-scan`'s
@@ -38,6 +44,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -60,6 +67,19 @@ def plain(options: dict[str, Any]) -> Ground:
 
     def run(points: np.ndarray, kw: dict[str, Any]) -> np.ndarray:
         return np.asarray(ptseg_rs.remove_ground(points, **options, **kw).mask)
+
+    return run
+
+
+def scanned(options: dict[str, Any]) -> Ground:
+    """The points `segment_scan` (with `options`) labels ground."""
+    model = ptseg_rs.OnnxScorer(ptseg_rs.models.default_model_path("sweep"))
+
+    def run(points: np.ndarray, kw: dict[str, Any]) -> np.ndarray:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ptseg_rs.SensorHeightWarning)
+            res = ptseg_rs.segment_scan(points, model, **options, **kw)
+        return np.asarray(res.labels == ptseg_rs.GROUND_LABEL)
 
     return run
 
@@ -238,16 +258,20 @@ def main() -> None:
     ap.add_argument("--grow-clearance", type=float, default=0.4)
     ap.add_argument("--segment", action="store_true", help="also run the sweep search on the ground's leftovers")
     ap.add_argument("--peers", action="store_true", help="also the peers' ground: Patchwork++, TRAVEL (if installed)")
-    ap.add_argument("options", nargs="*", help="remove_ground options, k=v")
+    ap.add_argument("--scan", action="store_true", help="the ground of segment_scan's labels (settling included)")
+    ap.add_argument("options", nargs="*", help="remove_ground (or, with --scan, segment_scan) options, k=v")
     args = ap.parse_args()
     if not (SHARED / "data" / "semantic").is_dir():
         print(f"SKIPPED: {SHARED / 'data' / 'semantic'} not found")
         return
     options = {k: float(v) for k, _, v in (o.partition("=") for o in args.options)}
-    ground = plain(options)
+    if args.scan and (args.grow or args.segment):
+        ap.error("--scan measures segment_scan's own ground: not with --grow or --segment")
+    ground = scanned(options) if args.scan else plain(options)
     if args.grow:
         ground = grown(options, args.grow_radius, args.grow_step, args.grow_height, args.grow_clearance)
-    print(f"remove_ground {options or 'defaults'}" + (", grown" if args.grow else ""))
+    what = "segment_scan" if args.scan else "remove_ground"
+    print(f"{what} {options or 'defaults'}" + (", grown" if args.grow else ""))
     for row in semantic(ground):
         print(row)
     print(box_losses(ground))

@@ -933,6 +933,12 @@ SWEEP_BASE_HEIGHT: float
 SWEEP_BASE_RADIUS: float
 #: `segment_scan`'s reach (m) for a base to join the raised points it touches.
 SWEEP_BASE_GLUE: float
+#: Settling: points of a background segment less than this above the local ground surface (m) are ground (0: none).
+SWEEP_SETTLE_HEIGHT: float
+#: Settling: a segment scoring below this is background.
+SWEEP_SETTLE_SCORE: float
+#: Settling: a segment whose xy box has a longer diagonal (m) is background.
+SWEEP_SETTLE_EXTENT: float
 #: Ground re-attachment: least height above the plane of a candidate (m).
 REATTACH_HEIGHT: float
 #: Ground re-attachment: reach to a non-ground point (m); 0 disables it.
@@ -1447,6 +1453,11 @@ class PreparedScan:
         """(K,) the kept points' heights above the ground model (m), or None
         without ground removal."""
     @property
+    def kept_surface_heights(self) -> npt.NDArray[np.float32] | None:
+        """(K,) the kept points' heights above the local ground surface (m; inf
+        where none is known), what settling measures; None without ground
+        removal."""
+    @property
     def counts(self) -> dict[str, int]:
         """input, invalid, cropped_range, cropped_height, ground, kept (input is
         their sum), and reattached: how many of the kept points re-attachment
@@ -1464,7 +1475,8 @@ class PreparedScan:
     def times(self) -> dict[str, float]:
         """The split of `ground_s` (seconds): crop_s (re-centring, crops),
         sensor_height_s (the sensor-height estimate), ground_fit_s (the
-        ground model), reattach_s (re-attachment)."""
+        ground model), reattach_s (re-attachment), surface_s (the local
+        ground surface settling measures from)."""
 
 def prepare_scan(
     points: npt.ArrayLike,
@@ -1486,6 +1498,23 @@ def prepare_scan(
     with a NaN or infinite coordinate are labelled INVALID_LABEL and take no
     part. Every point is counted in exactly one stage. Unknown options raise
     InvalidArgumentError naming them."""
+
+def settle_points(
+    points: npt.ArrayLike,
+    heights: npt.ArrayLike,
+    labels: npt.ArrayLike,
+    scores: npt.ArrayLike,
+    *,
+    height: float,
+    score: float,
+    extent: float,
+) -> npt.NDArray[np.int64]:
+    """The points settling labels ground after the search (see `segment_scan`):
+    indices into `points` ((K, 3), the segmented points), ascending, of the
+    points whose `labels` segment (negative: none) is background (its
+    `scores` entry below `score`, or its xy box's diagonal over `extent` m)
+    and whose `heights` (`PreparedScan.kept_surface_heights`) are below
+    `height` m."""
 
 def _segment_scan_rust_defaults(points: npt.ArrayLike) -> npt.NDArray[np.int64]:
     """Rust's `segment_scan` with Rust's defaults and the geometric scorer (for tests)."""

@@ -59,22 +59,30 @@ class ScanSegmentation:
             input (flat indices for an organised input:
             ``np.unravel_index(segment, labels.shape)`` gives the pixels).
         scores: ``(S,)`` float32 objectness of each segment.
+        segment_ids: ``(S,)`` int64, each segment's index in
+            ``segmentation``: a segment whose points all settled (see
+            `segment_scan`'s ``settle_height``) is in ``segmentation`` only,
+            so the numbers differ after it.
         origin: the sensor position subtracted before any float32 work.
         stats: per-stage point counts (``input``, ``invalid``,
             ``cropped_range``, ``cropped_height``, ``ground``, ``kept``,
             ``segments``; ``input == invalid + cropped_range +
             cropped_height + ground + kept``; ``reattached`` of the kept
-            points were given back by re-attachment) and timings in seconds
+            points were given back by re-attachment, and ``settled`` of them
+            went to the ground after the search, ``GROUND_LABEL`` in
+            ``labels``) and timings in seconds
             (``prepare_s`` for re-centring, crop and ground removal, split
-            into ``crop_s``, ``sensor_height_s``, ``ground_fit_s`` and
-            ``reattach_s``; the
+            into ``crop_s``, ``sensor_height_s``, ``ground_fit_s``,
+            ``reattach_s`` and ``surface_s``; ``settle_s`` for settling,
+            the surface included; the
             search's ``hierarchy_s``,
             ``preprocess_s``, ``scoring_s``, ``search_s``, and ``total_s``
             for the whole call), plus the search's node counters,
             ``noise_segments`` and ``noise_points``, ``sensor_height`` (the
             height the ground was fitted with) and
             ``sensor_height_estimated`` (True when estimated from the sweep).
-        segmentation: the search's own `Segmentation` of the kept points.
+        segmentation: the search's own `Segmentation` of the kept points
+            (settled points still in their segments).
         kept: ``(K,)`` int64 input indices (flat) of the kept points, the
             points the search segmented, ascending: point ``j`` of
             ``segmentation`` (and of its ``hierarchy``) is input point
@@ -87,21 +95,46 @@ class ScanSegmentation:
         height_estimate: the `SensorHeightEstimate` when one was made.
     """
 
-    def __init__(self, prepared: Any, seg: Any, total_s: float, shape: tuple[int, ...] | None = None) -> None:
+    def __init__(
+        self,
+        prepared: Any,
+        seg: Any,
+        total_s: float,
+        shape: tuple[int, ...] | None = None,
+        settled: npt.NDArray[np.int64] | None = None,
+    ) -> None:
         kept = prepared.kept
         # The prepared scan is segment_scan's own and goes with this call:
         # its label array (a fresh int64 array) is filled in place.
         labels = np.asarray(prepared.labels, dtype=np.int64)
-        self._kept_labels = np.asarray(seg.labels, dtype=np.int64)
-        labels[kept] = self._kept_labels
+        kept_labels = np.array(seg.labels, dtype=np.int64)
+        scores = np.asarray(seg.scores, dtype=np.float32)
+        self._settled = np.zeros(len(kept_labels), dtype=bool)
+        if settled is not None and len(settled):
+            # Settled points are ground; a segment they leave empty leaves
+            # the numbering (as Rust's ScanSegmentation::segment_ids).
+            self._settled[settled] = True
+            left = np.bincount(kept_labels[~self._settled & (kept_labels >= 0)], minlength=len(scores))
+            self.segment_ids: npt.NDArray[np.int64] = np.flatnonzero(left > 0)
+            new_id = np.full(len(scores), GROUND_LABEL, dtype=np.int64)
+            new_id[self.segment_ids] = np.arange(len(self.segment_ids))
+            segmented = kept_labels >= 0
+            kept_labels[segmented] = new_id[kept_labels[segmented]]
+            kept_labels[self._settled] = GROUND_LABEL
+            scores = scores[self.segment_ids]
+        else:
+            self.segment_ids = np.arange(len(scores), dtype=np.int64)
+        self._kept_labels = kept_labels
+        labels[kept] = kept_labels
         self.labels: npt.NDArray[np.int64] = labels if shape is None else labels.reshape(shape)
-        self.scores: npt.NDArray[np.float32] = np.asarray(seg.scores, dtype=np.float32)
+        self.scores: npt.NDArray[np.float32] = scores
         self.origin: tuple[float, float, float] = prepared.origin
         self.segmentation = seg
         self.kept: npt.NDArray[np.int64] = np.asarray(kept, dtype=np.int64)
         self._kept_points = prepared.kept_points
         stats: dict[str, float] = dict(prepared.counts)
-        stats["segments"] = len(seg)
+        stats["segments"] = len(scores)
+        stats["settled"] = int(self._settled.sum())
         stats["prepare_s"] = prepared.ground_s
         # The split of prepare_s: re-centring and crops, the sensor-height
         # estimate, the ground model's fit, re-attachment.
@@ -128,10 +161,17 @@ class ScanSegmentation:
         first use: a sweep's few hundred arrays cost about half a
         millisecond, which a caller of ``labels`` alone need not pay)."""
         kept = self.kept
-        return [kept[np.asarray(s, dtype=np.int64)] for s in self.segmentation.segments]
+        search = self.segmentation.segments
+        if not self._settled.any():
+            return [kept[np.asarray(s, dtype=np.int64)] for s in search]
+        out = []
+        for s in self.segment_ids:
+            idx = np.asarray(search[s], dtype=np.int64)
+            out.append(kept[idx[~self._settled[idx]]])
+        return out
 
     def __len__(self) -> int:
-        return len(self.segmentation)
+        return len(self.scores)
 
     @property
     def ground_mask(self) -> npt.NDArray[np.bool_]:
@@ -199,6 +239,9 @@ def segment_scan(
     base_height: float = _D["base_height"],
     base_radius: float = _D["base_radius"],
     base_glue: float = _D["base_glue"],
+    settle_height: float = _D["settle_height"],
+    settle_score: float = _D["settle_score"],
+    settle_extent: float = _D["settle_extent"],
     **segment_options: Any,
 ) -> ScanSegmentation:
     """Segments a raw LiDAR sweep: re-centring, crops, ground removal (with
@@ -258,6 +301,17 @@ def segment_scan(
             points' heights above the ground model (``SWEEP_BASE_HEIGHT``,
             ``SWEEP_BASE_RADIUS``, ``SWEEP_BASE_GLUE``; without ground removal there are no
             heights and no bases).
+        settle_height, settle_score, settle_extent: settling, after the
+            search (``SWEEP_SETTLE_HEIGHT``, ``SWEEP_SETTLE_SCORE``,
+            ``SWEEP_SETTLE_EXTENT``; with ground removal only): a segment
+            scoring below ``settle_score``, or whose xy box has a diagonal
+            over ``settle_extent`` m, is background, and its points less than
+            ``settle_height`` m above the local ground surface (the lower of
+            their bin's plane and the mean height of the ground in the 5 x 5
+            m around them) are labelled ground. The zone model's planes miss
+            grass and verges 0.13-0.3 m above them; the search tells the
+            grass under a hedge from a car's base. ``settle_height=0`` turns
+            it off.
         segment_cost: as for `segment`; ``None`` (the default) takes
             ``SWEEP_SEGMENT_COST`` with ``objective="sum"`` and 0 with the
             others. With ``objective="sum"``, nodes under ``min_points``
@@ -280,6 +334,11 @@ def segment_scan(
     from .segment import load_model, segment
 
     t0 = time.perf_counter()
+    # The rule is checked before any work (Rust's Settle::validate).
+    none = np.zeros(0, dtype=np.float32)
+    _ptseg_rs.settle_points(
+        np.zeros((0, 3), np.float32), none, none, none, height=settle_height, score=settle_score, extent=settle_extent
+    )
     shape = None
     arr = np.asarray(points)
     if arr.ndim == 3:
@@ -342,4 +401,18 @@ def segment_scan(
         base_glue=base_glue,
         **segment_options,
     )
-    return ScanSegmentation(prepared, seg, time.perf_counter() - t0, shape)
+    settled = None
+    t_settle = time.perf_counter()
+    if settle_height > 0 and prepared.kept_surface_heights is not None:
+        settled = _ptseg_rs.settle_points(
+            prepared.kept_points,
+            prepared.kept_surface_heights,
+            seg.labels,
+            seg.scores,
+            height=settle_height,
+            score=settle_score,
+            extent=settle_extent,
+        )
+    result = ScanSegmentation(prepared, seg, time.perf_counter() - t0, shape, settled)
+    result.stats["settle_s"] = result.stats.get("surface_s", 0.0) + (time.perf_counter() - t_settle)
+    return result

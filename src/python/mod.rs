@@ -76,6 +76,9 @@ fn _ptseg_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SWEEP_BASE_HEIGHT", scan::f32_value(crate::SWEEP_BASE_HEIGHT))?;
     m.add("SWEEP_BASE_RADIUS", scan::f32_value(crate::SWEEP_BASE_RADIUS))?;
     m.add("SWEEP_BASE_GLUE", scan::f32_value(crate::SWEEP_BASE_GLUE))?;
+    m.add("SWEEP_SETTLE_HEIGHT", scan::f32_value(crate::SWEEP_SETTLE_HEIGHT))?;
+    m.add("SWEEP_SETTLE_SCORE", scan::f32_value(crate::SWEEP_SETTLE_SCORE))?;
+    m.add("SWEEP_SETTLE_EXTENT", scan::f32_value(crate::SWEEP_SETTLE_EXTENT))?;
     m.add("REATTACH_HEIGHT", scan::f32_value(crate::REATTACH_HEIGHT))?;
     m.add("REATTACH_RADIUS", scan::f32_value(crate::REATTACH_RADIUS))?;
     m.add("REATTACH_FLOOR_HEIGHT", scan::f32_value(crate::REATTACH_FLOOR_HEIGHT))?;

@@ -5,7 +5,10 @@ use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::arrays::{f32_rows, raw_from_array, raw_from_array_with_invalid, vec_to_array1, vec_to_array2};
+use super::arrays::{
+    f32_rows, float_vec, labels_vec, points_array, raw_from_array, raw_from_array_with_invalid, vec_to_array1,
+    vec_to_array2,
+};
 use super::options;
 use crate::io::formats::RawCloud;
 use crate::python::errors::guard;
@@ -14,7 +17,9 @@ use crate::scan::prepare::{
     default_origin, prepare_scan as rust_prepare_scan, prepare_scan_f32, Crop, PrepareTimes, ScanOptions, StageCounts,
 };
 use crate::scan::sensor_height::{estimate_sensor_height as rust_estimate, SensorHeightEstimate};
+use crate::scan::settle::{settle_points as rust_settle_points, Settle};
 use crate::segment::pipeline::SegmentOptions;
+use crate::segment::segmentation::NOISE_POINT;
 use crate::Error;
 
 /// An optional `(x, y, z)` origin; `None` picks [`default_origin`].
@@ -257,6 +262,11 @@ pub struct PyPreparedScan {
     /// without ground removal.
     #[pyo3(get)]
     kept_heights: Option<Py<PyArray1<f32>>>,
+    /// (K,) the kept points' heights above the local ground surface (m; inf
+    /// where none is known), what settling measures; None without ground
+    /// removal.
+    #[pyo3(get)]
+    kept_surface_heights: Option<Py<PyArray1<f32>>>,
     /// input, invalid, cropped_range, cropped_height, ground, kept (input is
     /// their sum), and reattached: how many of the kept points re-attachment
     /// gave back.
@@ -273,7 +283,8 @@ pub struct PyPreparedScan {
     height_estimate: Option<Py<PySensorHeight>>,
     /// The split of `ground_s` (seconds): crop_s (re-centring, crops),
     /// sensor_height_s (the sensor-height estimate), ground_fit_s (the
-    /// ground model), reattach_s (re-attachment).
+    /// ground model), reattach_s (re-attachment), surface_s (the local
+    /// ground surface settling measures from).
     #[pyo3(get)]
     times: Py<PyDict>,
 }
@@ -322,26 +333,36 @@ fn prepare_scan<'py>(
         };
         let ground = if ground { Some(ground_config(ground_options)?) } else { None };
         let crop = Crop { min_range, max_range, min_z, max_z };
-        let options = ScanOptions { origin, crop, ground, estimate_sensor_height };
-        let (mut p, secs) = py.detach(|| {
+        let options = ScanOptions { origin, crop, ground, estimate_sensor_height, settle: Settle::off() };
+        let (mut p, secs, surface) = py.detach(|| {
             let t = std::time::Instant::now();
             super::signals::interruptible(|| match &input {
                 Input::F32(rows, cols) => prepare_scan_f32(rows, *cols, &options),
                 Input::Raw(raw) => rust_prepare_scan(raw, &options),
             })
-            .map(|p| (p, t.elapsed().as_secs_f64()))
+            .and_then(|p| {
+                let ts = std::time::Instant::now();
+                let surface = p.kept_surface_heights().transpose()?;
+                Ok((p, t.elapsed().as_secs_f64(), (surface, ts.elapsed().as_secs_f64())))
+            })
         })?;
+        let (surface, surface_s) = surface;
         Ok(PyPreparedScan {
             origin: (p.origin[0], p.origin[1], p.origin[2]),
             labels: vec_to_array1(py, std::mem::take(&mut p.class)).unbind(),
             kept: vec_to_array1(py, p.kept.iter().map(|&i| i as i64).collect()).unbind(),
             kept_points: vec_to_array2(py, p.kept_xyz().into_iter().flatten().collect(), 3)?.unbind(),
             kept_heights: p.kept_heights().map(|h| vec_to_array1(py, h).unbind()),
+            kept_surface_heights: surface.map(|h| vec_to_array1(py, h).unbind()),
             counts: counts_dict(py, &p.counts)?.unbind(),
             ground_s: secs,
             sensor_height: p.sensor_height,
             height_estimate: p.height_estimate.map(|e| Py::new(py, PySensorHeight { inner: e })).transpose()?,
-            times: times_dict(py, &p.times)?.unbind(),
+            times: {
+                let d = times_dict(py, &p.times)?;
+                d.set_item("surface_s", surface_s)?;
+                d.unbind()
+            },
         })
     })
 }
@@ -586,6 +607,9 @@ fn scan_defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("base_height", f32_value(seg.base_height))?;
     d.set_item("base_radius", f32_value(seg.base_radius))?;
     d.set_item("base_glue", f32_value(seg.base_glue))?;
+    d.set_item("settle_height", f32_value(scan.settle.height))?;
+    d.set_item("settle_score", f32_value(scan.settle.score))?;
+    d.set_item("settle_extent", f32_value(scan.settle.extent))?;
     Ok(d)
 }
 
@@ -611,7 +635,42 @@ fn _segment_scan_rust_defaults<'py>(
     })
 }
 
+/// The points settling labels ground after the search (see `segment_scan`):
+/// indices into `points` ((K, 3), the segmented points), ascending, of the
+/// points whose `labels` segment (negative: none) is background (its
+/// `scores` entry below `score`, or its xy box's diagonal over `extent` m)
+/// and whose `heights` (`PreparedScan.kept_surface_heights`) are below
+/// `height` m.
+#[pyfunction]
+#[pyo3(signature = (points, heights, labels, scores, *, height, score, extent))]
+#[allow(clippy::too_many_arguments)]
+fn settle_points<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    heights: &Bound<'py, PyAny>,
+    labels: &Bound<'py, PyAny>,
+    scores: &Bound<'py, PyAny>,
+    height: f32,
+    score: f32,
+    extent: f32,
+) -> PyResult<Bound<'py, PyArray1<i64>>> {
+    guard(|| {
+        let pts = points_array::<f32>(points, "points", "float32")?;
+        let xyz: Vec<[f32; 3]> = pts.as_array().rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
+        let heights = float_vec(heights, "heights", "one per point")?;
+        let labels: Vec<u32> = labels_vec(labels, "labels")?
+            .into_iter()
+            .map(|l| if l < 0 { NOISE_POINT } else { u32::try_from(l).unwrap_or(NOISE_POINT - 1) })
+            .collect();
+        let scores = float_vec(scores, "scores", "one per segment")?;
+        let rule = Settle { height, score, extent };
+        let out = py.detach(|| rust_settle_points(&xyz, &heights, &labels, &scores, &rule))?;
+        Ok(vec_to_array1(py, out.into_iter().map(i64::from).collect()))
+    })
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(settle_points, m)?)?;
     m.add_class::<PyGroundResult>()?;
     m.add_class::<PyPreparedScan>()?;
     m.add_class::<PySensorHeight>()?;

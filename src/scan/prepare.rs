@@ -21,6 +21,7 @@ use crate::scan::boxes::{describe_segments, BoxMethod, SegmentGeometry};
 use crate::scan::ground::{fit_ground, GroundConfig, GroundSegmentation};
 use crate::scan::reattach::{reattach_ground_with, Reattach};
 use crate::scan::sensor_height::{estimate_sensor_height, SensorHeightEstimate};
+use crate::scan::settle::{settle_points, surface_heights, Settle};
 use crate::segment::pipeline::{segment_with_heights, SegmentOptions};
 use crate::segment::score::Objectness;
 use crate::segment::segmentation::{Segmentation, NOISE_LABEL, NOISE_POINT};
@@ -206,18 +207,23 @@ pub struct ScanOptions {
     /// ([`SensorHeightEstimate::reliable`]). On by default, as in Python's
     /// `segment_scan`; [`ScanOptions::kitti`] keeps KITTI's 1.73 m.
     pub estimate_sensor_height: bool,
+    /// After the search, the lowest layer of background segments goes to
+    /// the ground ([`Settle`]; [`segment_scan`] only, with ground removal
+    /// on; [`Settle::off`] keeps every segment whole).
+    pub settle: Settle,
 }
 
 impl Default for ScanOptions {
     /// What Python's `segment_scan` does by default: the default origin, no
     /// crop, ground removal with the default ground model (re-attachment
-    /// included) and the sensor height estimated from the sweep.
+    /// included), the sensor height estimated from the sweep, and settling.
     fn default() -> Self {
         ScanOptions {
             origin: None,
             crop: Crop::default(),
             ground: Some(GroundConfig::default()),
             estimate_sensor_height: true,
+            settle: Settle::default(),
         }
     }
 }
@@ -249,6 +255,10 @@ pub struct StageCounts {
     /// Of the kept points, those the ground model called ground and
     /// re-attachment gave back ([`crate::reattach_ground_with`]).
     pub reattached: usize,
+    /// Of the kept points, those labelled ground after the search
+    /// ([`ScanOptions::settle`]; 0 from [`prepare_scan`], which runs no
+    /// search).
+    pub settled: usize,
 }
 
 /// Seconds spent in each stage of [`prepare_scan`].
@@ -305,6 +315,16 @@ impl PreparedScan {
     pub fn kept_heights(&self) -> Option<Vec<f32>> {
         let g = self.ground.as_ref()?;
         Some((0..self.cropped_kept.len()).filter(|&k| !g.mask[k]).map(|k| g.height[k]).collect())
+    }
+
+    /// The kept points' heights above the local ground surface (m,
+    /// [`surface_heights`]: what settling measures), in `kept`'s order;
+    /// `None` without ground removal.
+    pub fn kept_surface_heights(&self) -> Option<Result<Vec<f32>>> {
+        let g = self.ground.as_ref()?;
+        let sub: Vec<[f32; 3]> = self.cropped_kept.iter().map(|&i| self.cloud.xyz(i as usize)).collect();
+        let kept: Vec<u32> = (0..self.cropped_kept.len() as u32).filter(|&k| !g.mask[k as usize]).collect();
+        Some(surface_heights(&sub, g, &kept))
     }
 }
 
@@ -418,13 +438,21 @@ fn prepare_points(points: ScanPoints<'_>, options: &ScanOptions) -> Result<Prepa
 /// A raw sweep segmented by [`segment_scan`]: every input point labelled.
 #[derive(Debug, Clone)]
 pub struct ScanSegmentation {
-    /// Per input point, in input order: the segment index,
-    /// [`GROUND_LABEL`], [`CROPPED_LABEL`], [`INVALID_LABEL`] or, with
-    /// `min_segment_points`, [`NOISE_LABEL`].
+    /// Per input point, in input order: the segment index (into `segments`),
+    /// [`GROUND_LABEL`] (settled points included), [`CROPPED_LABEL`],
+    /// [`INVALID_LABEL`] or, with `min_segment_points`, [`NOISE_LABEL`].
     pub labels: Vec<i64>,
-    /// Per segment, the indices of its points in the input, ascending.
+    /// Per segment, the indices of its points in the input, ascending
+    /// (settled points left out).
     pub segments: Vec<Vec<u32>>,
-    /// The search's result on the kept points (indices into `prepared.kept`).
+    /// Per segment, its index in `segmentation`: a segment whose points all
+    /// settled is in `segmentation` only, so the numbers differ after it.
+    pub segment_ids: Vec<u32>,
+    /// Indices in the input of the kept points settling labelled ground
+    /// after the search ([`ScanOptions::settle`]), ascending.
+    pub settled: Vec<u32>,
+    /// The search's result on the kept points (indices into `prepared.kept`;
+    /// the settled points are still in their segments here).
     pub segmentation: Segmentation,
     /// Re-centring, crops and ground removal.
     pub prepared: PreparedScan,
@@ -455,35 +483,72 @@ impl ScanSegmentation {
 /// A raw sweep to segments: [`prepare_scan`] (re-centring, crops, ground
 /// removal), then [`crate::segment::pipeline::segment_with_heights`]
 /// (hierarchy, objectness, search) on the kept points and their heights
-/// above the ground, which `options.base_height` turns into bases. Ground points are labelled [`GROUND_LABEL`],
-/// cropped points [`CROPPED_LABEL`], invalid rows (NaN or infinite
-/// coordinates) [`INVALID_LABEL`]; the counts say how many each stage took.
+/// above the ground, which `options.base_height` turns into bases, and
+/// settling ([`ScanOptions::settle`]: the lowest layer of background
+/// segments goes to the ground). Ground points are labelled
+/// [`GROUND_LABEL`], cropped points [`CROPPED_LABEL`], invalid rows (NaN or
+/// infinite coordinates) [`INVALID_LABEL`]; the counts say how many each
+/// stage took.
 pub fn segment_scan(
     raw: &RawCloud,
     scorer: &mut dyn Objectness,
     scan: &ScanOptions,
     options: &SegmentOptions,
 ) -> Result<ScanSegmentation> {
+    scan.settle.validate()?;
     let t0 = std::time::Instant::now();
-    let prepared = prepare_scan(raw, scan)?;
+    let mut prepared = prepare_scan(raw, scan)?;
     let prepare_s = t0.elapsed().as_secs_f64();
     crate::interrupt::check()?;
     let kept_xyz = prepared.kept_xyz();
     let heights = options.uses_bases().then(|| prepared.kept_heights()).flatten();
     let (segmentation, _) = segment_with_heights(&kept_xyz, heights.as_deref(), scorer, options)?;
+    let settled = match prepared.kept_surface_heights() {
+        Some(h) if scan.settle.is_on() => {
+            settle_points(&kept_xyz, &h?, &segmentation.labels, &segmentation.scores, &scan.settle)?
+        }
+        _ => Vec::new(),
+    };
+    prepared.counts.settled = settled.len();
+    // A segment that settles whole leaves the numbering: `labels` and
+    // `segments` count the segments that keep a point.
+    let mut gone = vec![false; kept_xyz.len()];
+    settled.iter().for_each(|&k| gone[k as usize] = true);
+    let mut left = vec![0u32; segmentation.len()];
+    for (k, &l) in segmentation.labels.iter().enumerate() {
+        if l != NOISE_POINT && !gone[k] {
+            left[l as usize] += 1;
+        }
+    }
+    let segment_ids: Vec<u32> = (0..segmentation.len() as u32).filter(|&s| left[s as usize] > 0).collect();
+    let mut new_id = vec![u32::MAX; segmentation.len()];
+    segment_ids.iter().enumerate().for_each(|(j, &s)| new_id[s as usize] = j as u32);
     let mut labels = prepared.class.clone();
     for (k, &i) in prepared.kept.iter().enumerate() {
         let l = segmentation.labels[k];
-        labels[i as usize] = if l == NOISE_POINT { NOISE_LABEL } else { l as i64 };
+        labels[i as usize] = if l == NOISE_POINT {
+            NOISE_LABEL
+        } else if gone[k] {
+            GROUND_LABEL
+        } else {
+            new_id[l as usize] as i64
+        };
     }
-    let segments: Vec<Vec<u32>> = (0..segmentation.len())
-        .map(|s| {
-            let mut v: Vec<u32> = segmentation.segment(s).iter().map(|&k| prepared.kept[k as usize]).collect();
+    let segments: Vec<Vec<u32>> = segment_ids
+        .iter()
+        .map(|&s| {
+            let mut v: Vec<u32> = segmentation
+                .segment(s as usize)
+                .iter()
+                .filter(|&&k| !gone[k as usize])
+                .map(|&k| prepared.kept[k as usize])
+                .collect();
             v.sort_unstable();
             v
         })
         .collect();
-    Ok(ScanSegmentation { labels, segments, segmentation, prepared, prepare_s })
+    let settled = settled.iter().map(|&k| prepared.kept[k as usize]).collect();
+    Ok(ScanSegmentation { labels, segments, segment_ids, settled, segmentation, prepared, prepare_s })
 }
 
 #[cfg(test)]
@@ -553,7 +618,8 @@ mod tests {
                 cropped_height: 1,
                 ground: 0,
                 kept: 1,
-                reattached: 0
+                reattached: 0,
+                settled: 0
             }
         );
         assert_eq!(p.kept, vec![4]);

@@ -1,9 +1,13 @@
-"""Ground removal: simulated sloped streets, the model's shape, precision far from the origin."""
+"""Ground removal: simulated sloped streets, the model's shape, precision far from the origin, and
+segment_scan's ground (settling included) on the real semantic scans."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
+from conftest import SHARED, shared_or_skip
 
 import ptseg_rs
 
@@ -138,3 +142,26 @@ def test_reattachment_is_counted_and_can_be_turned_off() -> None:
     # A higher threshold gives back fewer.
     assert ptseg_rs.remove_ground(frame.points, reattach_height=0.2).reattached < on.reattached
     assert sum(on.bins["ground"]) <= on.num_ground
+
+
+def test_segment_scan_ground_recall_on_the_real_scans() -> None:
+    # The ground classes (road, parking, sidewalk, terrain of SemanticKITTI;
+    # grass, concrete, puddle, mud of RELLIS-3D) that segment_scan labels
+    # ground, with settling (the bar: 0.99) and without (the zone model and
+    # re-attachment alone: 96.1, 98.1 and 97.7 %).
+    base = shared_or_skip(SHARED / "data" / "semantic", "the shared semantic scans")
+    scans = []
+    for name, origin in (("000700", (0.06, -99.8, 0.0)), ("000750", (0.0, 0.0, 0.0))):
+        pts = np.load(base / "semantickitti" / f"{name}_points.npy").astype(np.float32)
+        lab = np.load(base / "semantickitti" / f"{name}_labels.npy").reshape(-1)
+        scans.append((name, pts[:, :3] - np.asarray(origin, np.float32), np.isin(lab, (9, 10, 11, 17)), {}))
+    pts = np.fromfile(base / "rellis3d" / "000104.bin", np.float32).reshape(-1, 4)
+    lab = np.fromfile(base / "rellis3d" / "000104.label", np.uint32) & 0xFFFF
+    valid = np.abs(pts[:, :3]).sum(axis=1) > 0
+    scans.append(("RELLIS-3D", pts[valid, :3], np.isin(lab[valid], (3, 23, 31, 33)), {"sensor_height": 1.25}))
+    for name, xyz, truth, kw in scans:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ptseg_rs.SensorHeightWarning)
+            on = ptseg_rs.segment_scan(xyz, **kw).ground_mask[truth].mean()
+            off = ptseg_rs.segment_scan(xyz, settle_height=0.0, **kw).ground_mask[truth].mean()
+        assert on >= 0.99 and on > off, (name, on, off)

@@ -21,13 +21,14 @@ def test_every_point_is_labelled(frame: ptseg_rs.SimulatedFrame) -> None:
     assert s["cropped_range"] + s["cropped_height"] + s["ground"] + s["kept"] == n
     assert s["cropped_range"] > 0 and s["cropped_height"] > 0 and s["ground"] > n / 3
     assert res.labels.shape == (n,) and res.labels.dtype == np.int64
-    assert (res.labels == ptseg_rs.GROUND_LABEL).sum() == s["ground"]
+    # Settled points are kept points (the search segmented them) labelled ground.
+    assert (res.labels == ptseg_rs.GROUND_LABEL).sum() == s["ground"] + s["settled"]
     assert (res.labels == ptseg_rs.CROPPED_LABEL).sum() == s["cropped_range"] + s["cropped_height"]
-    assert sum(len(seg) for seg in res.segments) == s["kept"]
+    assert sum(len(seg) for seg in res.segments) == s["kept"] - s["settled"]
     for k, seg in enumerate(res.segments):
-        assert (res.labels[seg] == k).all()
-    assert len(res.scores) == len(res) == s["segments"]
-    assert res.ground_mask.sum() == s["ground"]
+        assert len(seg) and (res.labels[seg] == k).all()
+    assert len(res.scores) == len(res) == s["segments"] == len(res.segment_ids)
+    assert res.ground_mask.sum() == s["ground"] + s["settled"]
     assert s["total_s"] >= s["prepare_s"] > 0
     geo = res.geometry()
     assert len(geo) == len(res) and np.isfinite(geo.box_size).all()
@@ -79,7 +80,7 @@ def test_cli_segment_raw(tmp_path, frame: ptseg_rs.SimulatedFrame) -> None:
     assert labels.shape == (len(frame.points),)
     st = doc["stages"]
     assert st["cropped_range"] + st["cropped_height"] + st["ground"] + st["kept"] == len(frame.points)
-    assert (labels == -1).sum() == st["ground"] and (labels == -2).sum() == st["cropped_range"]
+    assert (labels == -1).sum() == st["ground"] + st["settled"] and (labels == -2).sum() == st["cropped_range"]
     assert len(doc["segments"]) == st["segments"] == labels.max() + 1
     seg = doc["segments"][0]
     assert set(seg["box"]) == {"center", "size", "yaw"} and len(seg["footprint"]) >= 1
@@ -111,7 +112,7 @@ def test_sweep_model_beats_every_ec_level_on_held_out_simulated_sweeps() -> None
         truth = ptseg_rs.ground_truth(prep.kept_points, f.labels, f.calib)
         runs = {f"EC({e})": ptseg_rs.euclidean_clusters(prep.kept_points, e) for e in ptseg_rs.DEFAULT_EPS}
         kept = np.flatnonzero(prep.labels != ptseg_rs.CROPPED_LABEL)
-        labels = ptseg_rs.segment_scan(f.points).labels
+        labels = ptseg_rs.segment_scan(f.points, settle_height=0.0).labels
         assert np.array_equal(np.flatnonzero(labels >= 0), prep.kept) and len(kept) >= len(prep.kept)
         runs["sweep model"] = labels[prep.kept]
         for name, lab in runs.items():
@@ -190,7 +191,7 @@ def test_sweep_options_reach_the_search(frame: ptseg_rs.SimulatedFrame) -> None:
     d = ptseg_rs.SCAN_DEFAULTS
     opts = _search_defaults()
     seg = ptseg_rs.segment(prep.kept_points, "geometric", **opts)
-    np.testing.assert_array_equal(res.labels[prep.kept], seg.labels)
+    np.testing.assert_array_equal(res.segmentation.labels, seg.labels)
     assert s["nodes"] == len(ptseg_rs.build_hierarchy(prep.kept_points, d["eps"], z_scale=d["z_scale"]))
     # The paper's options are one argument away.
     paper = ptseg_rs.segment_scan(frame.points, "geometric", eps=ptseg_rs.DEFAULT_EPS, z_scale=1.0)
@@ -408,5 +409,49 @@ def test_segment_scan_passes_the_kept_heights(frame: ptseg_rs.SimulatedFrame) ->
     seg = ptseg_rs.segment(
         prep.kept_points, "geometric", warn_sweep=False, heights=prep.kept_heights, **_search_defaults(), **opts
     )
-    np.testing.assert_array_equal(res.labels[prep.kept], seg.labels)
+    np.testing.assert_array_equal(res.segmentation.labels, seg.labels)
     assert not np.array_equal(res.labels, ptseg_rs.segment_scan(frame.points, "geometric").labels)
+
+
+def test_settling_takes_the_low_points_of_background_segments_only(frame: ptseg_rs.SimulatedFrame) -> None:
+    d = ptseg_rs.SCAN_DEFAULTS
+    on = ptseg_rs.segment_scan(frame.points)
+    off = ptseg_rs.segment_scan(frame.points, settle_height=0.0)
+    # The search is the same; off settles nothing.
+    np.testing.assert_array_equal(on.segmentation.labels, off.segmentation.labels)
+    assert off.stats["settled"] == 0 and on.stats["settled"] > 0
+    # The rule from its definition, in numpy, on the search's segments.
+    prep = ptseg_rs.prepare_scan(frame.points, estimate_sensor_height=True)
+    np.testing.assert_array_equal(prep.kept, on.kept)
+    seg = on.segmentation
+    lab, scores, xy = np.asarray(seg.labels), np.asarray(seg.scores), prep.kept_points[:, :2].astype(np.float64)
+    lo = np.full((len(scores), 2), np.inf)
+    hi = np.full((len(scores), 2), -np.inf)
+    np.minimum.at(lo, lab, xy)
+    np.maximum.at(hi, lab, xy)
+    background = (scores < d["settle_score"]) | (np.hypot(*(hi - lo).T) > d["settle_extent"])
+    want = background[lab] & (prep.kept_surface_heights < d["settle_height"])
+    settled = on.labels[on.kept] == ptseg_rs.GROUND_LABEL
+    np.testing.assert_array_equal(settled, want)
+    # Every other point keeps its segment, renumbered past the segments
+    # that settled whole; the scores follow.
+    rest = ~settled
+    np.testing.assert_array_equal(on.segment_ids[on.labels[on.kept][rest]], off.labels[off.kept][rest])
+    np.testing.assert_array_equal(on.scores, off.scores[on.segment_ids])
+    assert len(off.segment_ids) == len(off) and len(on) <= len(off)
+    # Settled points never come from an object's segment.
+    assert not (settled & ~background[lab]).any()
+    assert len(on.geometry()) == len(on)
+
+
+def test_bad_settle_options_are_named_before_any_work() -> None:
+    pts = ptseg_rs.simulate(1).points
+    for name, value in (("settle_height", -0.1), ("settle_height", float("nan")), ("settle_score", float("inf"))):
+        with pytest.raises(ptseg_rs.InvalidArgumentError, match=name):
+            ptseg_rs.segment_scan(pts, "geometric", **{name: value})
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match="settle_extent"):
+        ptseg_rs.segment_scan(pts, "geometric", settle_extent=0.0)
+    with pytest.raises(ptseg_rs.InvalidArgumentError, match="labels"):
+        ptseg_rs._ptseg_rs.settle_points(
+            np.zeros((2, 3), np.float32), [0.0, 0.0], [0, 3], [0.5], height=0.2, score=0.03, extent=10.0
+        )

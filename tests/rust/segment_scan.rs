@@ -5,6 +5,7 @@ use ptseg_rs::sim::{simulate_frame, SceneConfig, Sensor};
 use ptseg_rs::GeometricScorer;
 use ptseg_rs::RawCloud;
 use ptseg_rs::SegmentOptions;
+use ptseg_rs::{remove_ground, GroundConfig, Settle, NOISE_POINT};
 use ptseg_rs::{segment_scan, Crop, ScanOptions, CROPPED_LABEL, GROUND_LABEL, INVALID_LABEL};
 
 fn sim_raw(seed: u64) -> RawCloud {
@@ -25,10 +26,14 @@ fn every_point_is_labelled_and_counted() {
     assert_eq!(c.input, raw.len());
     assert_eq!(c.cropped_range + c.cropped_height + c.ground + c.kept, c.input);
     assert!(c.cropped_range > 0 && c.cropped_height > 0 && c.ground > c.input / 3);
-    assert_eq!(s.labels.iter().filter(|&&l| l == GROUND_LABEL).count(), c.ground);
+    // Settled points are kept points the search segmented, labelled ground.
+    assert_eq!(s.settled.len(), c.settled);
+    assert_eq!(s.labels.iter().filter(|&&l| l == GROUND_LABEL).count(), c.ground + c.settled);
     assert_eq!(s.labels.iter().filter(|&&l| l == CROPPED_LABEL).count(), c.cropped_range + c.cropped_height);
     let in_segments: usize = s.segments.iter().map(Vec::len).sum();
-    assert_eq!(in_segments, c.kept);
+    assert_eq!(in_segments, c.kept - c.settled);
+    assert!(s.segments.iter().all(|seg| !seg.is_empty()));
+    assert_eq!(s.segment_ids.len(), s.len());
     for (k, seg) in s.segments.iter().enumerate() {
         assert!(seg.iter().all(|&i| s.labels[i as usize] == k as i64));
     }
@@ -177,5 +182,95 @@ fn invalid_rows_keep_their_place() {
     assert_eq!(s.labels.iter().filter(|&&l| l == INVALID_LABEL).count(), c.invalid);
     for (k, &i) in at.iter().enumerate() {
         assert_eq!(s.labels[i], clean.labels[k]);
+    }
+}
+
+#[test]
+fn settling_moves_only_the_low_points_of_background_segments() {
+    let raw = sim_raw(3);
+    let opts = SegmentOptions::sweep();
+    let mut scorer = GeometricScorer::default();
+    let on = segment_scan(&raw, &mut scorer, &ScanOptions::kitti(), &opts).unwrap();
+    let off_scan = ScanOptions { settle: Settle::off(), ..ScanOptions::kitti() };
+    let off = segment_scan(&raw, &mut scorer, &off_scan, &opts).unwrap();
+    // Settling comes after the search and changes nothing in it.
+    assert_eq!(on.segmentation.labels, off.segmentation.labels);
+    assert!(off.settled.is_empty() && off.prepared.counts.settled == 0);
+    assert!(!on.settled.is_empty(), "nothing settled on a cluttered street");
+    // Brute force: the rule from its definition, on the search's segments.
+    let rule = Settle::default();
+    let seg = &on.segmentation;
+    let heights = on.prepared.kept_surface_heights().unwrap().unwrap();
+    let xyz = on.prepared.kept_xyz();
+    let background: Vec<bool> = (0..seg.len())
+        .map(|s| {
+            let pts = seg.segment(s);
+            let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
+            for &k in pts {
+                for d in 0..2 {
+                    lo[d] = lo[d].min(xyz[k as usize][d]);
+                    hi[d] = hi[d].max(xyz[k as usize][d]);
+                }
+            }
+            seg.scores[s] < rule.score || ((hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2)).sqrt() > rule.extent
+        })
+        .collect();
+    let want: Vec<u32> = (0..xyz.len())
+        .filter(|&k| {
+            let l = seg.labels[k];
+            l != NOISE_POINT && background[l as usize] && heights[k] < rule.height
+        })
+        .map(|k| on.prepared.kept[k])
+        .collect();
+    assert_eq!(on.settled, want);
+    // Every other label is the unsettled one, renumbered past segments
+    // that settled whole.
+    for (j, &s) in on.segment_ids.iter().enumerate() {
+        let left: Vec<u32> =
+            off.segments[s as usize].iter().copied().filter(|i| on.settled.binary_search(i).is_err()).collect();
+        assert_eq!(on.segments[j], left);
+    }
+    for (i, (&a, &b)) in on.labels.iter().zip(&off.labels).enumerate() {
+        if on.settled.binary_search(&(i as u32)).is_ok() {
+            assert_eq!(a, GROUND_LABEL);
+        } else if b >= 0 {
+            assert_eq!(on.segment_ids[a as usize], b as u32);
+        } else {
+            assert_eq!(a, b);
+        }
+    }
+    let bad = ScanOptions { settle: Settle { height: f32::NAN, ..Settle::default() }, ..ScanOptions::kitti() };
+    assert!(segment_scan(&raw, &mut scorer, &bad, &opts).is_err());
+}
+
+#[test]
+fn settled_ground_keeps_street_recall_over_099() {
+    // Simulator truth: the returns off the ground surface itself (road,
+    // sidewalks, bumps: no object, no clutter solid), the simulated street's
+    // road, sidewalk and terrain. Threshold: recall >= 0.99 after settling,
+    // never below the zone model's, and at most 1 % of object points
+    // called ground.
+    for seed in 0..2 {
+        for (slope, curbs) in [(0.0, true), (0.05, true), (0.05, false)] {
+            let bumps = if curbs { 8 } else { 0 };
+            let cfg = SceneConfig { max_slope: slope, curbs, bumps, clutter: true, ..SceneConfig::default() };
+            let frame = simulate_frame(&cfg, &Sensor::hdl64e(), seed);
+            let xyz = frame.scan.cloud.xyz_vec();
+            let plane = remove_ground(&xyz, &GroundConfig::default()).unwrap().mask;
+            let raw = RawCloud::from_cloud(&frame.scan.cloud);
+            let s =
+                segment_scan(&raw, &mut GeometricScorer::default(), &ScanOptions::kitti(), &SegmentOptions::sweep())
+                    .unwrap();
+            let settled: Vec<bool> = s.labels.iter().map(|&l| l == GROUND_LABEL).collect();
+            let surface: Vec<usize> =
+                (0..xyz.len()).filter(|&i| frame.scan.instance[i] < 0 && frame.scan.clutter[i] < 0).collect();
+            let recall = |m: &[bool]| surface.iter().filter(|&&i| m[i]).count() as f64 / surface.len() as f64;
+            let objects: Vec<usize> = (0..xyz.len()).filter(|&i| frame.scan.instance[i] >= 0).collect();
+            let eaten = objects.iter().filter(|&&i| settled[i]).count() as f64 / objects.len() as f64;
+            let (before, after) = (recall(&plane), recall(&settled));
+            eprintln!("seed {seed} slope {slope} curbs {curbs}: recall {before:.4} -> {after:.4}, objects {eaten:.4}");
+            assert!(after >= 0.99 && after >= before, "seed {seed} slope {slope}: recall {before} -> {after}");
+            assert!(eaten <= 0.01, "seed {seed} slope {slope}: {eaten} of object points called ground");
+        }
     }
 }

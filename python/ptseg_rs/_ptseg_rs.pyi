@@ -1456,7 +1456,7 @@ class PreparedScan:
     def kept_surface_heights(self) -> npt.NDArray[np.float32] | None:
         """(K,) the kept points' heights above the local ground surface (m; inf
         where none is known), what settling measures; None without ground
-        removal."""
+        removal or without `surface=True`."""
     @property
     def counts(self) -> dict[str, int]:
         """input, invalid, cropped_range, cropped_height, ground, kept (input is
@@ -1488,15 +1488,18 @@ def prepare_scan(
     min_z: float = ...,
     max_z: float = ...,
     estimate_sensor_height: bool = False,
+    surface: bool = False,
     **ground_options: Unpack[_GroundOptions],
 ) -> PreparedScan:
     """Re-centres `points` on `origin` in float64, crops them, and removes
     the ground (zone-wise model with the given overrides; see
     `remove_ground`). With `estimate_sensor_height`, the sensor height is
     estimated from the cropped sweep (`estimate_sensor_height`) and replaces
-    `sensor_height`, which is kept when the estimate is not reliable. Rows
-    with a NaN or infinite coordinate are labelled INVALID_LABEL and take no
-    part. Every point is counted in exactly one stage. Unknown options raise
+    `sensor_height`, which is kept when the estimate is not reliable. With
+    `surface`, the kept points' heights above the local ground surface are
+    measured too (`kept_surface_heights`, what settling needs). Rows with a
+    NaN or infinite coordinate are labelled INVALID_LABEL and take no part.
+    Every point is counted in exactly one stage. Unknown options raise
     InvalidArgumentError naming them."""
 
 def settle_points(

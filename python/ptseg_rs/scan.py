@@ -360,6 +360,7 @@ def segment_scan(
         reattach_floor_height=reattach_floor_height,
         reattach_floor_radius=reattach_floor_radius,
         estimate_sensor_height=ground and sensor_height is None,
+        surface=ground and settle_height > 0,
     )
     estimate = prepared.height_estimate
     # Clouds too small to be a sweep (tests, fragments) are not warned about.
@@ -413,6 +414,7 @@ def segment_scan(
             score=settle_score,
             extent=settle_extent,
         )
+    settle_s = time.perf_counter() - t_settle
     result = ScanSegmentation(prepared, seg, time.perf_counter() - t0, shape, settled)
-    result.stats["settle_s"] = result.stats.get("surface_s", 0.0) + (time.perf_counter() - t_settle)
+    result.stats["settle_s"] = result.stats.get("surface_s", 0.0) + settle_s
     return result

@@ -264,7 +264,7 @@ pub struct PyPreparedScan {
     kept_heights: Option<Py<PyArray1<f32>>>,
     /// (K,) the kept points' heights above the local ground surface (m; inf
     /// where none is known), what settling measures; None without ground
-    /// removal.
+    /// removal or without `surface=True`.
     #[pyo3(get)]
     kept_surface_heights: Option<Py<PyArray1<f32>>>,
     /// input, invalid, cropped_range, cropped_height, ground, kept (input is
@@ -300,13 +300,16 @@ impl PyPreparedScan {
 /// the ground (zone-wise model with the given overrides; see
 /// `remove_ground`). With `estimate_sensor_height`, the sensor height is
 /// estimated from the cropped sweep (`estimate_sensor_height`) and replaces
-/// `sensor_height`, which is kept when the estimate is not reliable. Rows
-/// with a NaN or infinite coordinate are labelled INVALID_LABEL and take no
-/// part. Every point is counted in exactly one stage. Unknown options raise
+/// `sensor_height`, which is kept when the estimate is not reliable. With
+/// `surface`, the kept points' heights above the local ground surface are
+/// measured too (`kept_surface_heights`, what settling needs). Rows with a
+/// NaN or infinite coordinate are labelled INVALID_LABEL and take no part.
+/// Every point is counted in exactly one stage. Unknown options raise
 /// InvalidArgumentError naming them.
 #[pyfunction]
 #[pyo3(signature = (points, *, origin = None, ground = true, min_range = 0.0, max_range = f32::INFINITY,
-    min_z = f32::NEG_INFINITY, max_z = f32::INFINITY, estimate_sensor_height = false, **ground_options))]
+    min_z = f32::NEG_INFINITY, max_z = f32::INFINITY, estimate_sensor_height = false, surface = false,
+    **ground_options))]
 #[allow(clippy::too_many_arguments)]
 fn prepare_scan<'py>(
     py: Python<'py>,
@@ -318,6 +321,7 @@ fn prepare_scan<'py>(
     min_z: f32,
     max_z: f32,
     estimate_sensor_height: bool,
+    surface: bool,
     ground_options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<PyPreparedScan> {
     guard(|| {
@@ -342,7 +346,7 @@ fn prepare_scan<'py>(
             })
             .and_then(|p| {
                 let ts = std::time::Instant::now();
-                let surface = p.kept_surface_heights().transpose()?;
+                let surface = if surface { p.kept_surface_heights().transpose()? } else { None };
                 Ok((p, t.elapsed().as_secs_f64(), (surface, ts.elapsed().as_secs_f64())))
             })
         })?;
@@ -656,7 +660,11 @@ fn settle_points<'py>(
 ) -> PyResult<Bound<'py, PyArray1<i64>>> {
     guard(|| {
         let pts = points_array::<f32>(points, "points", "float32")?;
-        let xyz: Vec<[f32; 3]> = pts.as_array().rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect();
+        let cols = pts.shape()[1];
+        let xyz: Vec<[f32; 3]> = match pts.as_slice() {
+            Ok(flat) => flat.chunks_exact(cols).map(|r| [r[0], r[1], r[2]]).collect(),
+            Err(_) => pts.as_array().rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect(),
+        };
         let heights = float_vec(heights, "heights", "one per point")?;
         let labels: Vec<u32> = labels_vec(labels, "labels")?
             .into_iter()

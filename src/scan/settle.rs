@@ -22,7 +22,6 @@
 
 use crate::defaults::{SWEEP_SETTLE_EXTENT, SWEEP_SETTLE_HEIGHT, SWEEP_SETTLE_SCORE};
 use crate::error::{Error, Result};
-use crate::grid::Columns;
 use crate::scan::ground::{bin_of, zone_layout, BinStatus, GroundSegmentation};
 use crate::segment::segmentation::NOISE_POINT;
 
@@ -102,20 +101,24 @@ pub fn surface_heights(xyz: &[[f32; 3]], g: &GroundSegmentation, points: &[u32])
     let cfg = g.model.config();
     let layout = zone_layout(cfg);
     let surface = Surface::new(xyz, g);
-    Ok(points
-        .iter()
-        .map(|&i| {
-            let p = &xyz[i as usize];
-            let local = surface.height_above(p);
-            let rejected = bin_of(cfg, &layout, p[0], p[1])
-                .is_some_and(|b| matches!(g.model.bins[b as usize].status, BinStatus::NotUpright | BinStatus::TooHigh));
-            if rejected {
-                local
-            } else {
-                local.min(g.height[i as usize])
-            }
-        })
-        .collect())
+    let height = |i: u32| {
+        let p = &xyz[i as usize];
+        let (local, plane) = (surface.height_above(p), g.height[i as usize]);
+        // Only where the surface lies lower than the plane does it matter
+        // whether the plane was rejected (then the surface alone counts).
+        if local <= plane {
+            return local;
+        }
+        let rejected = bin_of(cfg, &layout, p[0], p[1])
+            .is_some_and(|b| matches!(g.model.bins[b as usize].status, BinStatus::NotUpright | BinStatus::TooHigh));
+        if rejected {
+            local
+        } else {
+            plane
+        }
+    };
+    let chunks: Vec<&[u32]> = points.chunks(crate::parallel::CHUNK_POINTS).collect();
+    Ok(crate::parallel::map(&chunks, |c| c.iter().map(|&i| height(i)).collect::<Vec<f32>>()).concat())
 }
 
 /// The points that settle: indices `k` into `xyz` (the segmented points),
@@ -175,40 +178,50 @@ pub fn settle_points(
 /// Window sums of the ground points' heights and counts over a grid of
 /// [`SURFACE_CELL`] within the zone model's reach.
 struct Surface {
-    columns: Columns,
+    /// Lower corner of the grid (m), on both axes.
+    lo: f32,
+    n: usize,
     reach: f32,
-    sum: Vec<f64>,
-    count: Vec<u32>,
+    /// Per cell, the window's mean ground height; minus infinity with fewer
+    /// than [`SURFACE_MIN_POINTS`] ground points, so that the height above it
+    /// is infinite: no surface.
+    mean: Vec<f32>,
 }
 
 impl Surface {
     fn new(xyz: &[[f32; 3]], g: &GroundSegmentation) -> Surface {
         let reach = g.model.config().zone_edges.last().copied().unwrap_or(0.0);
-        let r = reach as f64;
-        let columns = Columns::new([-r, -r], [r, r], SURFACE_CELL as f64);
-        let (nx, ny) = (columns.nx, columns.ny);
-        let mut sum = vec![0.0f64; nx * ny];
-        let mut count = vec![0u32; nx * ny];
+        // The zones' reach is at most a few hundred metres: a grid of 1 m
+        // cells over it stays small (161 x 161 for KITTI's 80 m).
+        let n = (2.0 * reach / SURFACE_CELL) as usize + 1;
+        let mut surface = Surface { lo: -reach, n, reach, mean: Vec::new() };
+        let mut sum = vec![0.0f64; n * n];
+        let mut count = vec![0u32; n * n];
         for (p, _) in xyz.iter().zip(&g.mask).filter(|&(p, &m)| m && within(p, reach)) {
-            let c = columns.index(p);
+            let c = surface.cell(p);
             sum[c] += p[2] as f64;
             count[c] += 1;
         }
         let half = SURFACE_WINDOW / 2;
-        let sum = box_sum(&sum, nx, ny, half);
-        let count = box_sum(&count, nx, ny, half);
-        Surface { columns, reach, sum, count }
+        let (sum, count) = (box_sum(&sum, n, n, half), box_sum(&count, n, n, half));
+        surface.mean = sum
+            .iter()
+            .zip(&count)
+            .map(|(&s, &c)| if c >= SURFACE_MIN_POINTS { (s / c as f64) as f32 } else { f32::NEG_INFINITY })
+            .collect();
+        surface
+    }
+
+    fn cell(&self, p: &[f32; 3]) -> usize {
+        let at = |v: f32| (((v - self.lo) / SURFACE_CELL).max(0.0) as usize).min(self.n - 1);
+        at(p[0]) * self.n + at(p[1])
     }
 
     fn height_above(&self, p: &[f32; 3]) -> f32 {
         if !within(p, self.reach) {
             return f32::INFINITY;
         }
-        let c = self.columns.index(p);
-        if self.count[c] < SURFACE_MIN_POINTS {
-            return f32::INFINITY;
-        }
-        (p[2] as f64 - self.sum[c] / self.count[c] as f64) as f32
+        p[2] - self.mean[self.cell(p)]
     }
 }
 

@@ -421,7 +421,8 @@ def test_settling_takes_the_low_points_of_background_segments_only(frame: ptseg_
     np.testing.assert_array_equal(on.segmentation.labels, off.segmentation.labels)
     assert off.stats["settled"] == 0 and on.stats["settled"] > 0
     # The rule from its definition, in numpy, on the search's segments.
-    prep = ptseg_rs.prepare_scan(frame.points, estimate_sensor_height=True)
+    prep = ptseg_rs.prepare_scan(frame.points, estimate_sensor_height=True, surface=True)
+    assert ptseg_rs.prepare_scan(frame.points).kept_surface_heights is None  # measured only when asked
     np.testing.assert_array_equal(prep.kept, on.kept)
     seg = on.segmentation
     lab, scores, xy = np.asarray(seg.labels), np.asarray(seg.scores), prep.kept_points[:, :2].astype(np.float64)

@@ -175,11 +175,17 @@ pub fn settle_points(
         .collect())
 }
 
-/// Window sums of the ground points' heights and counts over a grid of
-/// [`SURFACE_CELL`] within the zone model's reach.
+/// Cells per axis of the surface grid at most: a zone model kilometres wide
+/// gets wider cells, never a larger grid.
+const MAX_CELLS: f32 = 1024.0;
+
+/// The window means of the ground points' heights over a grid of
+/// [`SURFACE_CELL`] (wider past [`MAX_CELLS`] cells a side) within the zone
+/// model's reach.
 struct Surface {
     /// Lower corner of the grid (m), on both axes.
     lo: f32,
+    cell: f32,
     n: usize,
     reach: f32,
     /// Per cell, the window's mean ground height; minus infinity with fewer
@@ -191,10 +197,10 @@ struct Surface {
 impl Surface {
     fn new(xyz: &[[f32; 3]], g: &GroundSegmentation) -> Surface {
         let reach = g.model.config().zone_edges.last().copied().unwrap_or(0.0);
-        // The zones' reach is at most a few hundred metres: a grid of 1 m
-        // cells over it stays small (161 x 161 for KITTI's 80 m).
-        let n = (2.0 * reach / SURFACE_CELL) as usize + 1;
-        let mut surface = Surface { lo: -reach, n, reach, mean: Vec::new() };
+        // 161 x 161 cells for KITTI's 80 m.
+        let cell = SURFACE_CELL.max(2.0 * reach / MAX_CELLS);
+        let n = ((2.0 * reach / cell) as usize + 1).min(MAX_CELLS as usize + 1);
+        let mut surface = Surface { lo: -reach, cell, n, reach, mean: Vec::new() };
         let mut sum = vec![0.0f64; n * n];
         let mut count = vec![0u32; n * n];
         for (p, _) in xyz.iter().zip(&g.mask).filter(|&(p, &m)| m && within(p, reach)) {
@@ -213,7 +219,7 @@ impl Surface {
     }
 
     fn cell(&self, p: &[f32; 3]) -> usize {
-        let at = |v: f32| (((v - self.lo) / SURFACE_CELL).max(0.0) as usize).min(self.n - 1);
+        let at = |v: f32| (((v - self.lo) / self.cell).max(0.0) as usize).min(self.n - 1);
         at(p[0]) * self.n + at(p[1])
     }
 
@@ -330,6 +336,17 @@ mod tests {
         assert_eq!(surface_heights(&far, &gf, &[0]).unwrap(), vec![gf.height[0]]);
         assert!(surface_heights(&xyz[..10], &g, &[0]).is_err());
         assert!(surface_heights(&xyz, &g, &[xyz.len() as u32]).is_err());
+    }
+
+    #[test]
+    fn a_zone_model_kilometres_wide_keeps_the_grid_small() {
+        let cfg = GroundConfig { zone_edges: vec![2.7, 100.0, 1000.0, 5000.0, 20_000.0], ..GroundConfig::default() };
+        let xyz = road_and_verge();
+        let g = fit_ground(&xyz, &cfg).unwrap();
+        let s = Surface::new(&xyz, &g);
+        assert!(s.n <= MAX_CELLS as usize + 1 && s.mean.len() == s.n * s.n);
+        let h = surface_heights(&xyz, &g, &[0, 1]).unwrap();
+        assert!(h.iter().all(|v| !v.is_nan()));
     }
 
     #[test]

@@ -1511,13 +1511,16 @@ def settle_points(
     height: float,
     score: float,
     extent: float,
-) -> npt.NDArray[np.int64]:
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64]]:
     """The points settling labels ground after the search (see `segment_scan`):
     indices into `points` ((K, 3), the segmented points), ascending, of the
     points whose `labels` segment (negative: none) is background (its
     `scores` entry below `score`, or its xy box's diagonal over `extent` m)
     and whose `heights` (`PreparedScan.kept_surface_heights`) are below
-    `height` m."""
+    `height` m. Returns `(settled, labels, segment_ids)`: those indices, the
+    points' labels after settling (GROUND_LABEL for a settled point,
+    NOISE_LABEL for a negative label, else the index among the segments that
+    keep a point) and, per such segment, its index among `scores`."""
 
 def _segment_scan_rust_defaults(points: npt.ArrayLike) -> npt.NDArray[np.int64]:
     """Rust's `segment_scan` with Rust's defaults and the geometric scorer (for tests)."""

@@ -101,29 +101,24 @@ class ScanSegmentation:
         seg: Any,
         total_s: float,
         shape: tuple[int, ...] | None = None,
-        settled: npt.NDArray[np.int64] | None = None,
+        settled: tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64]] | None = None,
     ) -> None:
         kept = prepared.kept
         # The prepared scan is segment_scan's own and goes with this call:
         # its label array (a fresh int64 array) is filled in place.
         labels = np.asarray(prepared.labels, dtype=np.int64)
-        kept_labels = np.array(seg.labels, dtype=np.int64)
+        kept_labels = np.asarray(seg.labels, dtype=np.int64)
         scores = np.asarray(seg.scores, dtype=np.float32)
         self._settled = np.zeros(len(kept_labels), dtype=bool)
-        if settled is not None and len(settled):
-            # Settled points are ground; a segment they leave empty leaves
-            # the numbering (as Rust's ScanSegmentation::segment_ids).
-            self._settled[settled] = True
-            left = np.bincount(kept_labels[~self._settled & (kept_labels >= 0)], minlength=len(scores))
-            self.segment_ids: npt.NDArray[np.int64] = np.flatnonzero(left > 0)
-            new_id = np.full(len(scores), GROUND_LABEL, dtype=np.int64)
-            new_id[self.segment_ids] = np.arange(len(self.segment_ids))
-            segmented = kept_labels >= 0
-            kept_labels[segmented] = new_id[kept_labels[segmented]]
-            kept_labels[self._settled] = GROUND_LABEL
+        if settled is not None and len(settled[0]):
+            # `_ptseg_rs.settle_points`' answer: the settled points, the
+            # labels renumbered past the segments that settled whole (as
+            # Rust's ScanSegmentation), and each segment's search index.
+            points, kept_labels, self.segment_ids = settled
+            self._settled[points] = True
             scores = scores[self.segment_ids]
         else:
-            self.segment_ids = np.arange(len(scores), dtype=np.int64)
+            self.segment_ids: npt.NDArray[np.int64] = np.arange(len(scores), dtype=np.int64)
         self._kept_labels = kept_labels
         labels[kept] = kept_labels
         self.labels: npt.NDArray[np.int64] = labels if shape is None else labels.reshape(shape)

@@ -6,7 +6,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use super::arrays::{
-    f32_rows, float_vec, labels_vec, points_array, raw_from_array, raw_from_array_with_invalid, vec_to_array1,
+    cloud_from_array, f32_rows, float_vec, labels_vec, raw_from_array, raw_from_array_with_invalid, vec_to_array1,
     vec_to_array2,
 };
 use super::options;
@@ -17,7 +17,7 @@ use crate::scan::prepare::{
     default_origin, prepare_scan as rust_prepare_scan, prepare_scan_f32, Crop, PrepareTimes, ScanOptions, StageCounts,
 };
 use crate::scan::sensor_height::{estimate_sensor_height as rust_estimate, SensorHeightEstimate};
-use crate::scan::settle::{settle_points as rust_settle_points, Settle};
+use crate::scan::settle::{settle_points as rust_settle_points, settled_labels, Settle};
 use crate::segment::pipeline::SegmentOptions;
 use crate::segment::segmentation::NOISE_POINT;
 use crate::Error;
@@ -644,7 +644,10 @@ fn _segment_scan_rust_defaults<'py>(
 /// points whose `labels` segment (negative: none) is background (its
 /// `scores` entry below `score`, or its xy box's diagonal over `extent` m)
 /// and whose `heights` (`PreparedScan.kept_surface_heights`) are below
-/// `height` m.
+/// `height` m. Returns `(settled, labels, segment_ids)`: those indices, the
+/// points' labels after settling (GROUND_LABEL for a settled point,
+/// NOISE_LABEL for a negative label, else the index among the segments that
+/// keep a point) and, per such segment, its index among `scores`.
 #[pyfunction]
 #[pyo3(signature = (points, heights, labels, scores, *, height, score, extent))]
 #[allow(clippy::too_many_arguments)]
@@ -657,14 +660,9 @@ fn settle_points<'py>(
     height: f32,
     score: f32,
     extent: f32,
-) -> PyResult<Bound<'py, PyArray1<i64>>> {
+) -> PyResult<SettledArrays<'py>> {
     guard(|| {
-        let pts = points_array::<f32>(points, "points", "float32")?;
-        let cols = pts.shape()[1];
-        let xyz: Vec<[f32; 3]> = match pts.as_slice() {
-            Ok(flat) => flat.chunks_exact(cols).map(|r| [r[0], r[1], r[2]]).collect(),
-            Err(_) => pts.as_array().rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect(),
-        };
+        let xyz = cloud_from_array(points, "points")?.xyz_vec();
         let heights = float_vec(heights, "heights", "one per point")?;
         let labels: Vec<u32> = labels_vec(labels, "labels")?
             .into_iter()
@@ -672,10 +670,18 @@ fn settle_points<'py>(
             .collect();
         let scores = float_vec(scores, "scores", "one per segment")?;
         let rule = Settle { height, score, extent };
-        let out = py.detach(|| rust_settle_points(&xyz, &heights, &labels, &scores, &rule))?;
-        Ok(vec_to_array1(py, out.into_iter().map(i64::from).collect()))
+        let (settled, kept_labels, ids) = py.detach(|| -> crate::Result<_> {
+            let settled = rust_settle_points(&xyz, &heights, &labels, &scores, &rule)?;
+            let (kept_labels, ids) = settled_labels(&labels, scores.len(), &settled);
+            Ok((settled, kept_labels, ids))
+        })?;
+        let to_i64 = |v: Vec<u32>| v.into_iter().map(i64::from).collect::<Vec<i64>>();
+        Ok((vec_to_array1(py, to_i64(settled)), vec_to_array1(py, kept_labels), vec_to_array1(py, to_i64(ids))))
     })
 }
+
+/// `settle_points`' answer: settled indices, labels after settling, segment ids.
+type SettledArrays<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<i64>>);
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(settle_points, m)?)?;

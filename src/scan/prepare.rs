@@ -21,10 +21,10 @@ use crate::scan::boxes::{describe_segments, BoxMethod, SegmentGeometry};
 use crate::scan::ground::{fit_ground, GroundConfig, GroundSegmentation};
 use crate::scan::reattach::{reattach_ground_with, Reattach};
 use crate::scan::sensor_height::{estimate_sensor_height, SensorHeightEstimate};
-use crate::scan::settle::{settle_points, surface_heights, Settle};
+use crate::scan::settle::{settle_points, settled_labels, surface_heights, Settle};
 use crate::segment::pipeline::{segment_with_heights, SegmentOptions};
 use crate::segment::score::Objectness;
-use crate::segment::segmentation::{Segmentation, NOISE_LABEL, NOISE_POINT};
+use crate::segment::segmentation::Segmentation;
 
 /// Label of ground points in a raw-scan segmentation.
 pub const GROUND_LABEL: i64 = -1;
@@ -440,7 +440,7 @@ fn prepare_points(points: ScanPoints<'_>, options: &ScanOptions) -> Result<Prepa
 pub struct ScanSegmentation {
     /// Per input point, in input order: the segment index (into `segments`),
     /// [`GROUND_LABEL`] (settled points included), [`CROPPED_LABEL`],
-    /// [`INVALID_LABEL`] or, with `min_segment_points`, [`NOISE_LABEL`].
+    /// [`INVALID_LABEL`] or, with `min_segment_points`, [`NOISE_LABEL`](crate::NOISE_LABEL).
     pub labels: Vec<i64>,
     /// Per segment, the indices of its points in the input, ascending
     /// (settled points left out).
@@ -503,36 +503,16 @@ pub fn segment_scan(
     let kept_xyz = prepared.kept_xyz();
     let heights = options.uses_bases().then(|| prepared.kept_heights()).flatten();
     let (segmentation, _) = segment_with_heights(&kept_xyz, heights.as_deref(), scorer, options)?;
-    let settled = match prepared.kept_surface_heights() {
-        Some(h) if scan.settle.is_on() => {
-            settle_points(&kept_xyz, &h?, &segmentation.labels, &segmentation.scores, &scan.settle)?
-        }
-        _ => Vec::new(),
+    // The surface is measured only when settling is on.
+    let settled = match scan.settle.is_on().then(|| prepared.kept_surface_heights()).flatten() {
+        Some(h) => settle_points(&kept_xyz, &h?, &segmentation.labels, &segmentation.scores, &scan.settle)?,
+        None => Vec::new(),
     };
     prepared.counts.settled = settled.len();
-    // A segment that settles whole leaves the numbering: `labels` and
-    // `segments` count the segments that keep a point.
-    let mut gone = vec![false; kept_xyz.len()];
-    settled.iter().for_each(|&k| gone[k as usize] = true);
-    let mut left = vec![0u32; segmentation.len()];
-    for (k, &l) in segmentation.labels.iter().enumerate() {
-        if l != NOISE_POINT && !gone[k] {
-            left[l as usize] += 1;
-        }
-    }
-    let segment_ids: Vec<u32> = (0..segmentation.len() as u32).filter(|&s| left[s as usize] > 0).collect();
-    let mut new_id = vec![u32::MAX; segmentation.len()];
-    segment_ids.iter().enumerate().for_each(|(j, &s)| new_id[s as usize] = j as u32);
+    let (kept_labels, segment_ids) = settled_labels(&segmentation.labels, segmentation.len(), &settled);
     let mut labels = prepared.class.clone();
-    for (k, &i) in prepared.kept.iter().enumerate() {
-        let l = segmentation.labels[k];
-        labels[i as usize] = if l == NOISE_POINT {
-            NOISE_LABEL
-        } else if gone[k] {
-            GROUND_LABEL
-        } else {
-            new_id[l as usize] as i64
-        };
+    for (&i, &l) in prepared.kept.iter().zip(&kept_labels) {
+        labels[i as usize] = l;
     }
     let segments: Vec<Vec<u32>> = segment_ids
         .iter()
@@ -540,7 +520,7 @@ pub fn segment_scan(
             let mut v: Vec<u32> = segmentation
                 .segment(s as usize)
                 .iter()
-                .filter(|&&k| !gone[k as usize])
+                .filter(|&&k| kept_labels[k as usize] != GROUND_LABEL)
                 .map(|&k| prepared.kept[k as usize])
                 .collect();
             v.sort_unstable();

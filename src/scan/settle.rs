@@ -23,7 +23,8 @@
 use crate::defaults::{SWEEP_SETTLE_EXTENT, SWEEP_SETTLE_HEIGHT, SWEEP_SETTLE_SCORE};
 use crate::error::{Error, Result};
 use crate::scan::ground::{bin_of, zone_layout, BinStatus, GroundSegmentation};
-use crate::segment::segmentation::NOISE_POINT;
+use crate::scan::prepare::GROUND_LABEL;
+use crate::segment::segmentation::{NOISE_LABEL, NOISE_POINT};
 
 /// Side (m) of the cells of the local ground surface.
 pub const SURFACE_CELL: f32 = 1.0;
@@ -178,6 +179,36 @@ pub fn settle_points(
 /// Cells per axis of the surface grid at most: a zone model kilometres wide
 /// gets wider cells, never a larger grid.
 const MAX_CELLS: f32 = 1024.0;
+
+/// The segmented points' labels after settling: per point the index of its
+/// segment among those that keep a point, [`GROUND_LABEL`] for a settled
+/// point, [`NOISE_LABEL`] for [`NOISE_POINT`]; and per such segment its index
+/// among the search's `segments` (a segment that settles whole leaves the
+/// numbering). `settled` holds indices into `labels`, as [`settle_points`]
+/// returns them.
+pub(crate) fn settled_labels(labels: &[u32], segments: usize, settled: &[u32]) -> (Vec<i64>, Vec<u32>) {
+    let mut gone = vec![false; labels.len()];
+    settled.iter().for_each(|&k| gone[k as usize] = true);
+    let mut left = vec![0u32; segments];
+    for (&l, &g) in labels.iter().zip(&gone) {
+        if l != NOISE_POINT && !g {
+            left[l as usize] += 1;
+        }
+    }
+    let segment_ids: Vec<u32> = (0..segments as u32).filter(|&s| left[s as usize] > 0).collect();
+    let mut new_id = vec![GROUND_LABEL; segments];
+    segment_ids.iter().enumerate().for_each(|(j, &s)| new_id[s as usize] = j as i64);
+    let out = labels
+        .iter()
+        .zip(&gone)
+        .map(|(&l, &g)| match (l, g) {
+            (NOISE_POINT, _) => NOISE_LABEL,
+            (_, true) => GROUND_LABEL,
+            _ => new_id[l as usize],
+        })
+        .collect();
+    (out, segment_ids)
+}
 
 /// The window means of the ground points' heights over a grid of
 /// [`SURFACE_CELL`] (wider past [`MAX_CELLS`] cells a side) within the zone
@@ -336,6 +367,18 @@ mod tests {
         assert_eq!(surface_heights(&far, &gf, &[0]).unwrap(), vec![gf.height[0]]);
         assert!(surface_heights(&xyz[..10], &g, &[0]).is_err());
         assert!(surface_heights(&xyz, &g, &[xyz.len() as u32]).is_err());
+    }
+
+    #[test]
+    fn settled_labels_renumber_past_segments_that_settle_whole() {
+        // Segment 1 settles whole; segment 2 loses one point.
+        let labels = [0, 1, 1, 2, 2, NOISE_POINT];
+        let (out, ids) = settled_labels(&labels, 3, &[1, 2, 4]);
+        assert_eq!(out, vec![0, GROUND_LABEL, GROUND_LABEL, 1, GROUND_LABEL, NOISE_LABEL]);
+        assert_eq!(ids, vec![0, 2]);
+        let (same, all) = settled_labels(&labels, 3, &[]);
+        assert_eq!(same, vec![0, 1, 1, 2, 2, NOISE_LABEL]);
+        assert_eq!(all, vec![0, 1, 2]);
     }
 
     #[test]
